@@ -16,8 +16,26 @@ pub fn check<T: Serialize + ?Sized>(value: &T) -> Result<(), String> {
     }
 }
 
+/// One step of a JSON path. Field names and indices are kept as they are and only rendered when a
+/// non-finite number is found: the walk runs on every record written, so it allocates nothing for fields.
+enum Step {
+    Field(&'static str),
+    Index(usize),
+    Key(String),
+}
+
+impl fmt::Display for Step {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Step::Field(name) => f.write_str(name),
+            Step::Index(i) => write!(f, "{i}"),
+            Step::Key(key) => f.write_str(key),
+        }
+    }
+}
+
 struct Walker {
-    path: Vec<String>,
+    path: Vec<Step>,
 }
 
 #[derive(Debug)]
@@ -40,10 +58,11 @@ impl Walker {
         if v.is_finite() {
             Ok(())
         } else {
-            Err(Found(self.path.join("/")))
+            let steps: Vec<String> = self.path.iter().map(Step::to_string).collect();
+            Err(Found(steps.join("/")))
         }
     }
-    fn nested<T: Serialize + ?Sized>(&mut self, key: String, value: &T) -> Result<(), Found> {
+    fn nested<T: Serialize + ?Sized>(&mut self, key: Step, value: &T) -> Result<(), Found> {
         self.path.push(key);
         value.serialize(&mut *self)?;
         self.path.pop();
@@ -110,7 +129,7 @@ impl<'a> ser::Serializer for &'a mut Walker {
         variant: &'static str,
         value: &T,
     ) -> Result<(), Found> {
-        self.nested(variant.to_string(), value)
+        self.nested(Step::Field(variant), value)
     }
     fn serialize_seq(self, _len: Option<usize>) -> Result<Compound<'a>, Found> {
         Ok(Compound {
@@ -153,7 +172,7 @@ impl<'a> ser::Serializer for &'a mut Walker {
 
 impl Compound<'_> {
     fn element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), Found> {
-        let key = self.index.to_string();
+        let key = Step::Index(self.index);
         self.index += 1;
         self.walker.nested(key, value)
     }
@@ -190,7 +209,7 @@ impl ser::SerializeMap for Compound<'_> {
     }
     fn serialize_value<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), Found> {
         let key = self.key.take().unwrap_or_default();
-        self.walker.nested(key, value)
+        self.walker.nested(Step::Key(key), value)
     }
     fn end(self) -> Result<(), Found> {
         Ok(())
@@ -203,7 +222,7 @@ macro_rules! field_impls {
             type Ok = ();
             type Error = Found;
             fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Result<(), Found> {
-                self.walker.nested(key.to_string(), value)
+                self.walker.nested(Step::Field(key), value)
             }
             fn end(self) -> Result<(), Found> {
                 Ok(())

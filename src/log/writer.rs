@@ -4,6 +4,10 @@
 //! a writer dropped unfinished (an error, a panic) deletes its temporary file, so a failed stage leaves
 //! nothing behind. The MCAP options are fixed — library and profile strings, zstd on one thread at a fixed
 //! level, a fixed chunk size — so that the bytes depend only on the records written.
+//!
+//! With more than one core, chunking and zstd run on a compressing thread fed with batches of encoded
+//! messages while the caller encodes the next ones ([`Compressing`]); the MCAP writer receives the same calls
+//! in the same order, so the bytes do not change.
 
 use crate::log::error::LogError;
 use crate::log::finite;
@@ -39,10 +43,200 @@ impl<T> Channel<T> {
     }
 }
 
+/// How a writer runs MCAP's chunking and zstd compression. Both give the same bytes: the same calls reach
+/// the MCAP writer in the same order, only on another thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compressing {
+    /// On the caller's thread.
+    Inline,
+    /// On a dedicated thread fed with batches of encoded messages, so that encoding (the caller) and
+    /// compression overlap.
+    Background,
+}
+
+impl Compressing {
+    /// Background when rayon's pool has more than one thread (`RAYON_NUM_THREADS=1` keeps everything on one
+    /// core), inline otherwise.
+    pub fn for_pool() -> Self {
+        if rayon::current_num_threads() > 1 {
+            Compressing::Background
+        } else {
+            Compressing::Inline
+        }
+    }
+}
+
+type Mcap = mcap::Writer<BufWriter<File>>;
+
+/// Encoded messages waiting for the MCAP writer: their bytes back to back, and each one's header and end.
+#[derive(Default)]
+struct Batch {
+    data: Vec<u8>,
+    messages: Vec<(mcap::records::MessageHeader, usize)>,
+}
+
+/// A batch is handed over when its bytes pass this size (a fraction of a chunk: the two threads stay busy,
+/// memory stays bounded at a few batches).
+const BATCH_BYTES: usize = 256 * 1024;
+/// Batches in flight between the caller and the compressing thread.
+const BATCHES_IN_FLIGHT: usize = 4;
+
+/// What the compressing thread is asked to do, in order.
+enum Command {
+    Messages(Batch),
+    Schema(&'static str, String),
+    Channel(u16, String),
+    Finish(mcap::records::Metadata),
+}
+
+/// What the compressing thread answers: ids of schemas and channels, the writer after `Finish`, or the first
+/// error.
+enum Reply {
+    Id(u16),
+    Finished(Box<Mcap>),
+    Failed(String),
+}
+
+/// The compressing thread's end of the writer.
+struct Background {
+    commands: std::sync::mpsc::SyncSender<Command>,
+    replies: std::sync::mpsc::Receiver<Reply>,
+    recycled: std::sync::mpsc::Receiver<Batch>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    batch: Batch,
+}
+
+enum Sink {
+    Inline(Box<Mcap>),
+    Background(Background),
+}
+
+/// The compressing thread: runs commands until the caller hangs up, `Finish` or an error.
+fn compress_loop(
+    mut mcap: Box<Mcap>,
+    commands: std::sync::mpsc::Receiver<Command>,
+    replies: std::sync::mpsc::Sender<Reply>,
+    recycle: std::sync::mpsc::SyncSender<Batch>,
+) {
+    while let Ok(command) = commands.recv() {
+        let reply = match command {
+            Command::Messages(mut batch) => {
+                let mut start = 0;
+                let mut failed = None;
+                for (header, end) in &batch.messages {
+                    if let Err(e) = mcap.write_to_known_channel(header, &batch.data[start..*end]) {
+                        failed = Some(e.to_string());
+                        break;
+                    }
+                    start = *end;
+                }
+                if let Some(e) = failed {
+                    let _ = replies.send(Reply::Failed(e));
+                    return;
+                }
+                batch.data.clear();
+                batch.messages.clear();
+                let _ = recycle.try_send(batch);
+                continue;
+            }
+            Command::Schema(name, text) => mcap.add_schema(name, "jsonschema", text.as_bytes()).map(Reply::Id),
+            Command::Channel(schema_id, topic) => mcap
+                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
+                .map(Reply::Id),
+            Command::Finish(metadata) => {
+                let done = mcap.write_metadata(&metadata).and_then(|()| mcap.finish().map(|_| ()));
+                let reply = match done {
+                    Ok(()) => Reply::Finished(mcap),
+                    Err(e) => Reply::Failed(e.to_string()),
+                };
+                let _ = replies.send(reply);
+                return;
+            }
+        };
+        let failed = reply.is_err();
+        let _ = replies.send(reply.unwrap_or_else(|e| Reply::Failed(e.to_string())));
+        if failed {
+            return;
+        }
+    }
+}
+
+impl Background {
+    fn start(mcap: Box<Mcap>) -> Result<Self, String> {
+        let (commands, commands_rx) = std::sync::mpsc::sync_channel(BATCHES_IN_FLIGHT);
+        let (replies_tx, replies) = std::sync::mpsc::channel();
+        let (recycle, recycled) = std::sync::mpsc::sync_channel(BATCHES_IN_FLIGHT + 1);
+        let thread = std::thread::Builder::new()
+            .name("argus-mcap".into())
+            .spawn(move || compress_loop(mcap, commands_rx, replies_tx, recycle))
+            .map_err(|e| format!("cannot start the compressing thread: {e}"))?;
+        Ok(Background {
+            commands,
+            replies,
+            recycled,
+            thread: Some(thread),
+            batch: Batch::default(),
+        })
+    }
+
+    /// The thread's error once it has stopped (it says why on the reply channel).
+    fn stopped(&mut self) -> String {
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        match self.replies.try_recv() {
+            Ok(Reply::Failed(e)) => e,
+            _ => "the compressing thread stopped".into(),
+        }
+    }
+
+    fn send(&mut self, command: Command) -> Result<(), String> {
+        self.commands.send(command).map_err(|_| self.stopped())
+    }
+
+    fn flush(&mut self) -> Result<(), String> {
+        if self.batch.messages.is_empty() {
+            return Ok(());
+        }
+        let fresh = self.recycled.try_recv().unwrap_or_default();
+        let full = std::mem::replace(&mut self.batch, fresh);
+        self.send(Command::Messages(full))
+    }
+
+    /// Sends a command that answers (after every message before it) and waits for the answer.
+    fn ask(&mut self, command: Command) -> Result<Reply, String> {
+        self.flush()?;
+        self.send(command)?;
+        match self.replies.recv() {
+            Ok(Reply::Failed(e)) => Err(e),
+            Ok(reply) => Ok(reply),
+            Err(_) => Err(self.stopped()),
+        }
+    }
+
+    fn id(&mut self, command: Command) -> Result<u16, String> {
+        match self.ask(command)? {
+            Reply::Id(id) => Ok(id),
+            _ => Err("the compressing thread answered out of turn".into()),
+        }
+    }
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        // Hang up and wait, so that nothing writes to the temporary file after the writer is gone.
+        let (dead, _) = std::sync::mpsc::sync_channel(0);
+        drop(std::mem::replace(&mut self.commands, dead));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 pub struct LogWriter {
     // Field order matters: the MCAP writer (which finishes itself on drop) goes before the temporary path
     // (which deletes the file on drop).
-    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    sink: Option<Sink>,
     temp: Option<tempfile::TempPath>,
     target: PathBuf,
     schemas: BTreeMap<&'static str, u16>,
@@ -51,8 +245,14 @@ pub struct LogWriter {
 }
 
 impl LogWriter {
-    /// Starts writing `target` (through a temporary file in the same folder).
+    /// Starts writing `target` (through a temporary file in the same folder), compressing in the background
+    /// when rayon's pool has more than one thread ([`Compressing::for_pool`]).
     pub fn create(target: &Path) -> Result<Self, LogError> {
+        Self::create_with(target, Compressing::for_pool())
+    }
+
+    /// Starts writing `target`, compressing as `compressing` says (the bytes are the same either way).
+    pub fn create_with(target: &Path, compressing: Compressing) -> Result<Self, LogError> {
         let dir = match target.parent() {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
@@ -83,8 +283,16 @@ impl LogWriter {
             path: target.to_path_buf(),
             detail: e.to_string(),
         })?;
+        let mcap = Box::new(mcap);
+        let sink = match compressing {
+            Compressing::Inline => Sink::Inline(mcap),
+            Compressing::Background => Sink::Background(Background::start(mcap).map_err(|detail| LogError::Write {
+                path: target.to_path_buf(),
+                detail,
+            })?),
+        };
         Ok(LogWriter {
-            mcap: Some(mcap),
+            sink: Some(sink),
             temp: Some(temp),
             target: target.to_path_buf(),
             schemas: BTreeMap::new(),
@@ -100,8 +308,28 @@ impl LogWriter {
         }
     }
 
-    fn mcap(&mut self) -> &mut mcap::Writer<BufWriter<File>> {
-        self.mcap.as_mut().expect("the MCAP writer lives until finish")
+    fn sink(&mut self) -> &mut Sink {
+        self.sink.as_mut().expect("the MCAP writer lives until finish")
+    }
+
+    fn add_schema(&mut self, name: &'static str, text: String) -> Result<u16, LogError> {
+        let id = match self.sink() {
+            Sink::Inline(m) => m
+                .add_schema(name, "jsonschema", text.as_bytes())
+                .map_err(|e| e.to_string()),
+            Sink::Background(b) => b.id(Command::Schema(name, text)),
+        };
+        id.map_err(|e| self.write_error(e))
+    }
+
+    fn add_channel(&mut self, schema_id: u16, topic: &str) -> Result<u16, LogError> {
+        let id = match self.sink() {
+            Sink::Inline(m) => m
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(|e| e.to_string()),
+            Sink::Background(b) => b.id(Command::Channel(schema_id, topic.to_string())),
+        };
+        id.map_err(|e| self.write_error(e))
     }
 
     /// Adds a channel on `topic` carrying `T`, with `T`'s JSON Schema embedded. A topic has one type.
@@ -117,15 +345,12 @@ impl LogWriter {
         let schema_id = match self.schemas.get(T::SCHEMA_NAME) {
             Some(&id) => id,
             None => {
-                let text = schema_text::<T>();
-                let id = self.mcap().add_schema(T::SCHEMA_NAME, "jsonschema", text.as_bytes());
-                let id = id.map_err(|e| self.write_error(e))?;
+                let id = self.add_schema(T::SCHEMA_NAME, schema_text::<T>())?;
                 self.schemas.insert(T::SCHEMA_NAME, id);
                 id
             }
         };
-        let id = self.mcap().add_channel(schema_id, topic, "json", &BTreeMap::new());
-        let id = id.map_err(|e| self.write_error(e))?;
+        let id = self.add_channel(schema_id, topic)?;
         self.topics.insert(topic.to_string(), T::SCHEMA_NAME);
         Ok(Channel {
             id,
@@ -145,9 +370,6 @@ impl LogWriter {
                 message: format!("non-finite number at /{json_path} (NaN and infinity are not JSON)"),
             });
         }
-        let mut buffer = std::mem::take(&mut self.buffer);
-        buffer.clear();
-        serde_json::to_writer(&mut buffer, record).expect("records serialise to JSON into memory");
         let header = mcap::records::MessageHeader {
             channel_id: channel.id,
             sequence: channel.sequence,
@@ -155,8 +377,23 @@ impl LogWriter {
             publish_time: log_time_ns,
         };
         channel.sequence = channel.sequence.wrapping_add(1);
-        let result = self.mcap().write_to_known_channel(&header, &buffer);
-        self.buffer = buffer;
+        let result = match self.sink.as_mut().expect("the MCAP writer lives until finish") {
+            Sink::Inline(mcap) => {
+                self.buffer.clear();
+                serde_json::to_writer(&mut self.buffer, record).expect("records serialise to JSON into memory");
+                mcap.write_to_known_channel(&header, &self.buffer)
+                    .map_err(|e| e.to_string())
+            }
+            Sink::Background(b) => {
+                serde_json::to_writer(&mut b.batch.data, record).expect("records serialise to JSON into memory");
+                b.batch.messages.push((header, b.batch.data.len()));
+                if b.batch.data.len() >= BATCH_BYTES {
+                    b.flush()
+                } else {
+                    Ok(())
+                }
+            }
+        };
         result.map_err(|e| self.write_error(e))
     }
 
@@ -166,9 +403,18 @@ impl LogWriter {
             name: METADATA_NAME.into(),
             metadata: provenance.to_metadata(),
         };
-        let mut mcap = self.mcap.take().expect("the MCAP writer lives until finish");
-        mcap.write_metadata(&metadata).map_err(|e| self.write_error(e))?;
-        mcap.finish().map_err(|e| self.write_error(e))?;
+        let mcap = match self.sink.take().expect("the MCAP writer lives until finish") {
+            Sink::Inline(mut mcap) => {
+                mcap.write_metadata(&metadata).map_err(|e| self.write_error(e))?;
+                mcap.finish().map_err(|e| self.write_error(e))?;
+                mcap
+            }
+            Sink::Background(mut b) => match b.ask(Command::Finish(metadata)) {
+                Ok(Reply::Finished(mcap)) => mcap,
+                Ok(_) => return Err(self.write_error("the compressing thread answered out of turn")),
+                Err(e) => return Err(self.write_error(e)),
+            },
+        };
         let file = mcap
             .into_inner()
             .into_inner()
@@ -178,5 +424,56 @@ impl LogWriter {
         let temp = self.temp.take().expect("the temporary path lives until finish");
         temp.persist(&self.target).map_err(|e| self.write_error(e.error))?;
         Ok(self.target.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Compressing, LogWriter};
+    use crate::bench::{record, BenchRecord};
+    use crate::log::Provenance;
+
+    /// Writes records on two interleaved channels (many chunks), adding the second channel mid-way.
+    fn write(path: &std::path::Path, compressing: Compressing) -> Vec<u8> {
+        let mut w = LogWriter::create_with(path, compressing).unwrap();
+        let mut a = w.channel::<BenchRecord>("/a").unwrap();
+        for i in 0..5_000 {
+            w.write(&mut a, i, &record(i)).unwrap();
+        }
+        let mut b = w.channel::<BenchRecord>("/b").unwrap();
+        for i in 5_000..20_000 {
+            let channel = if i % 3 == 0 { &mut b } else { &mut a };
+            w.write(channel, i, &record(i)).unwrap();
+        }
+        w.finish(&Provenance::new("test", &())).unwrap();
+        std::fs::read(path).unwrap()
+    }
+
+    #[test]
+    fn background_compression_gives_the_inline_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let inline = write(&dir.path().join("inline.mcap"), Compressing::Inline);
+        let background = write(&dir.path().join("background.mcap"), Compressing::Background);
+        let summary = mcap::Summary::read(&inline).unwrap().expect("a summary");
+        assert!(
+            summary.chunk_indexes.len() > 4,
+            "{} chunks",
+            summary.chunk_indexes.len()
+        );
+        assert!(inline == background, "the two writers' files differ");
+    }
+
+    #[test]
+    fn a_dropped_background_writer_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.mcap");
+        let mut w = LogWriter::create_with(&target, Compressing::Background).unwrap();
+        let mut a = w.channel::<BenchRecord>("/a").unwrap();
+        for i in 0..3_000 {
+            w.write(&mut a, i, &record(i)).unwrap();
+        }
+        drop(w);
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "{left:?}");
     }
 }
