@@ -6,6 +6,7 @@
 //! increasing order, and an object id appears once per frame.
 
 use crate::ingest::error::ParseError;
+use crate::ingest::outside::{self, OutsideCounts, OutsideImage};
 use crate::scene::BoxPx;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
@@ -17,6 +18,8 @@ pub struct CvmlBox {
     pub frame: u64,
     pub object_id: u64,
     pub box_in_image: BoxPx,
+    /// The line of its `<box>` element (for errors).
+    pub line: u64,
 }
 
 /// Line (1-based) of a byte offset.
@@ -200,6 +203,7 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<CvmlBox>, ParseError> {
                     frame: f,
                     object_id: id,
                     box_in_image,
+                    line,
                 });
             }
             _ => {}
@@ -251,7 +255,8 @@ mod tests {
                     top_px: 45.0,
                     width_px: 4.0,
                     height_px: 10.0
-                }
+                },
+                line: 4
             }
         );
         assert_eq!((b[2].frame, b[2].object_id), (3, 9));
@@ -309,6 +314,10 @@ pub struct CvmlParams {
     pub project_views: bool,
     /// The 3-D box of a person: width, depth, height in metres.
     pub person_size_m: [f64; 3],
+    /// Annotated boxes reaching outside the image: clip (default), reject or keep, counted (see
+    /// [`crate::ingest::outside`]). Boxes projected into other views are their visible part: clipped
+    /// (counted) under `clip` and `reject`, as they are under `keep`.
+    pub outside_image: OutsideImage,
 }
 
 impl Default for CvmlParams {
@@ -318,6 +327,7 @@ impl Default for CvmlParams {
             view: String::new(),
             project_views: false,
             person_size_m: [0.5, 0.5, 1.8],
+            outside_image: OutsideImage::Clip,
         }
     }
 }
@@ -342,8 +352,10 @@ impl CvmlParams {
 
 /// Builds the scene: the annotated view's boxes as image truth, their foot points on the ground through that
 /// view's calibration as ground truth, optionally boxes projected into the other views, and the viz.
-/// Foot points whose ray misses the ground are dropped and counted.
+/// Foot points whose ray misses the ground are dropped and counted; boxes reaching outside their image
+/// follow `outside_image`. `file` is the annotations' name (for errors).
 pub fn scene(
+    file: &str,
     boxes: &[CvmlBox],
     cameras: Vec<crate::scene::Camera>,
     params: &CvmlParams,
@@ -370,16 +382,32 @@ pub fn scene(
     let t_ns = |frame: u64| (frame as f64 * 1e9 / params.frame_rate_hz).round() as u64;
 
     let mut out = crate::ingest::Scene::default();
+    let mut counts = OutsideCounts::default();
+    let (w, h) = (
+        f64::from(annotated.image_width_px),
+        f64::from(annotated.image_height_px),
+    );
     for b in boxes {
         let t = t_ns(b.frame);
+        let fitted = outside::fit(b.box_in_image, w, h, params.outside_image).map_err(|r| {
+            let field = format!("frame[number={}]/objectlist/object[id={}]/box", b.frame, b.object_id);
+            ParseError::at_line(file, b.line, &field, &r.value, r.expected).to_string()
+        })?;
+        counts.count(&fitted, || {
+            format!("{file}:{}: frame {}, object {}", b.line, b.frame, b.object_id)
+        });
+        let Some(box_in_image) = fitted.bbox() else {
+            continue;
+        };
         out.image_truth.push(ImageTruth {
             t_ns: t,
             frame: b.frame,
             camera_id: view.clone(),
             target_id: b.object_id,
-            box_in_image: b.box_in_image,
+            box_in_image,
             visibility: None,
         });
+        // The foot point as annotated: a clipped box keeps the target's ground position.
         match model.ground_point(b.box_in_image.foot_point()) {
             Some(p) => out.ground_truth.push(GroundTruth {
                 t_ns: t,
@@ -397,13 +425,35 @@ pub fn scene(
             ),
         }
     }
+    counts.report(
+        provenance,
+        "",
+        &format!("annotated boxes of view {view} ({w} × {h} px)"),
+    );
     if params.project_views {
-        let frame_of: std::collections::BTreeMap<u64, u64> =
-            out.image_truth.iter().map(|g| (g.t_ns, g.frame)).collect();
+        let frame_of: std::collections::BTreeMap<u64, u64> = boxes.iter().map(|b| (t_ns(b.frame), b.frame)).collect();
+        // Projected boxes are the visible part of the person: never a reason to reject the input.
+        let policy = match params.outside_image {
+            OutsideImage::Keep => OutsideImage::Keep,
+            OutsideImage::Clip | OutsideImage::Reject => OutsideImage::Clip,
+        };
+        // A person wholly outside a view is not seen there (no record is lost); a box cut by the border is
+        // counted under its own codes, apart from the annotated boxes.
+        let mut projected = OutsideCounts::default();
         for camera in cameras.iter().filter(|c| c.camera_id != view) {
             let Some(m) = &camera.model else { continue };
+            let (w, h) = (f64::from(camera.image_width_px), f64::from(camera.image_height_px));
             for g in &out.ground_truth {
-                if let Some(bbox) = project_person(m, g.point_in_world_m, params.person_size_m, camera) {
+                let Some(whole) = project_person(m, g.point_in_world_m, params.person_size_m) else {
+                    continue;
+                };
+                let fitted = outside::fit(whole, w, h, policy).expect("clip and keep refuse nothing");
+                if fitted != outside::Fitted::Dropped {
+                    projected.count(&fitted, || {
+                        format!("view {}, t {} ns, target {}", camera.camera_id, g.t_ns, g.target_id)
+                    });
+                }
+                if let Some(bbox) = fitted.bbox() {
                     out.image_truth.push(ImageTruth {
                         t_ns: g.t_ns,
                         frame: frame_of[&g.t_ns],
@@ -417,20 +467,16 @@ pub fn scene(
         }
         out.image_truth
             .sort_by(|a, b| (a.t_ns, &a.camera_id, a.target_id).cmp(&(b.t_ns, &b.camera_id, b.target_id)));
+        projected.report(provenance, "projected_", "boxes projected into the other views");
     }
     out.viz = crate::scene::viz::ground_truth_scene(&cameras, &out.ground_truth, &Default::default());
     out.cameras = cameras;
     Ok(out)
 }
 
-/// The image box of a person-sized 3-D box standing at `point` on the ground, clipped to the image; `None`
-/// when any corner is behind the camera or nothing of it is inside the image.
-fn project_person(
-    model: &crate::geometry::CameraModel,
-    [x, y]: [f64; 2],
-    [w, d, h]: [f64; 3],
-    camera: &crate::scene::Camera,
-) -> Option<BoxPx> {
+/// The image box of a person-sized 3-D box standing at `point` on the ground (its corners' bounding box);
+/// `None` when any corner is behind the camera.
+fn project_person(model: &crate::geometry::CameraModel, [x, y]: [f64; 2], [w, d, h]: [f64; 3]) -> Option<BoxPx> {
     use crate::geometry::Projection;
     let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for (dx, dy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
@@ -439,13 +485,11 @@ fn project_person(
             (x0, y0, x1, y1) = (x0.min(u), y0.min(v), x1.max(u), y1.max(v));
         }
     }
-    let (iw, ih) = (f64::from(camera.image_width_px), f64::from(camera.image_height_px));
-    let (cx0, cy0, cx1, cy1) = (x0.max(0.0), y0.max(0.0), x1.min(iw), y1.min(ih));
-    (cx1 > cx0 && cy1 > cy0).then_some(BoxPx {
-        left_px: cx0,
-        top_px: cy0,
-        width_px: cx1 - cx0,
-        height_px: cy1 - cy0,
+    Some(BoxPx {
+        left_px: x0,
+        top_px: y0,
+        width_px: x1 - x0,
+        height_px: y1 - y0,
     })
 }
 

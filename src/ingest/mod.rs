@@ -5,6 +5,7 @@ pub mod cvml;
 pub mod error;
 pub mod mot;
 pub mod nocross;
+pub mod outside;
 pub mod wildtrack;
 
 pub use error::{ParseError, Position};

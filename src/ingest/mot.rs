@@ -12,17 +12,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
-/// What to do with a box that reaches outside the image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum OutsideImage {
-    /// Clip it to the image and count it in the diagnostics.
-    Clip,
-    /// Reject the file.
-    Reject,
-    /// Keep it as annotated (MOTChallenge's own evaluation does).
-    Keep,
-}
+pub use crate::ingest::outside::OutsideImage;
+use crate::ingest::outside::{self, Fitted};
 
 /// Parameters of a MOTChallenge sequence (the text files do not carry them; seqinfo.ini does).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -35,7 +26,8 @@ pub struct MotParams {
     /// Image size in pixels; 0 when unknown (then boxes are not checked against the image).
     pub image_width_px: u32,
     pub image_height_px: u32,
-    /// Boxes reaching outside the image (only checked when the image size is known).
+    /// Boxes reaching outside the image: clip, reject or keep (counted; see [`crate::ingest::outside`]).
+    /// Only checked when the image size is known. Default keep, as MOTChallenge's evaluation does.
     pub outside_image: OutsideImage,
 }
 
@@ -190,7 +182,8 @@ fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
     Ok(rows)
 }
 
-/// Checks a box against the image, clipping or rejecting it as the parameters say.
+/// Checks a box against the image, clipping, rejecting or keeping it as the parameters say (counted in the
+/// provenance under the codes of [`crate::ingest::outside`]).
 fn fit_to_image(
     file: &str,
     row: &Row,
@@ -199,56 +192,28 @@ fn fit_to_image(
 ) -> Result<Option<BoxPx>, ParseError> {
     let (w, h) = (f64::from(params.image_width_px), f64::from(params.image_height_px));
     let b = row.bbox;
-    if w == 0.0 || h == 0.0 || params.outside_image == OutsideImage::Keep {
+    if w == 0.0 || h == 0.0 {
         return Ok(Some(b));
     }
-    let inside = b.left_px >= 0.0 && b.top_px >= 0.0 && b.left_px + b.width_px <= w && b.top_px + b.height_px <= h;
-    if inside {
-        return Ok(Some(b));
-    }
-    let shown = format!(
-        "[{}, {}, {}, {}]",
-        b.left_px + 1.0,
-        b.top_px + 1.0,
-        b.width_px,
-        b.height_px
-    );
-    if params.outside_image == OutsideImage::Reject {
-        return Err(ParseError::at_line(
-            file,
-            row.line,
-            "box",
-            &shown,
-            format!("a box inside the {w}x{h} image"),
-        ));
-    }
-    let (x0, y0) = (b.left_px.max(0.0), b.top_px.max(0.0));
-    let (x1, y1) = ((b.left_px + b.width_px).min(w), (b.top_px + b.height_px).min(h));
-    if x1 <= x0 || y1 <= y0 {
-        provenance.add_diagnostic(
-            "mot_box_outside_image_dropped",
-            1,
-            format!(
-                "{file}:{}: box {shown} lies wholly outside the {w}x{h} image; dropped",
-                row.line
-            ),
-        );
-        return Ok(None);
-    }
-    provenance.add_diagnostic(
-        "mot_box_clipped_to_image",
-        1,
+    // As the file has it (1-based).
+    let shown = || {
         format!(
-            "{file}:{}: box {shown} reaches outside the {w}x{h} image; clipped",
-            row.line
-        ),
-    );
-    Ok(Some(BoxPx {
-        left_px: x0,
-        top_px: y0,
-        width_px: x1 - x0,
-        height_px: y1 - y0,
-    }))
+            "[{}, {}, {}, {}]",
+            b.left_px + 1.0,
+            b.top_px + 1.0,
+            b.width_px,
+            b.height_px
+        )
+    };
+    let fitted = outside::fit(b, w, h, params.outside_image)
+        .map_err(|r| ParseError::at_line(file, row.line, "box", &shown(), r.expected))?;
+    let mut counts = outside::OutsideCounts::default();
+    counts.count(&fitted, || format!("{file}:{}: box {}", row.line, shown()));
+    counts.report(provenance, "", &format!("boxes of the {w} × {h} px image"));
+    Ok(match fitted {
+        Fitted::Dropped => None,
+        f => f.bbox(),
+    })
 }
 
 /// Ground truth: every row with a non-zero "consider" flag becomes an [`ImageTruth`]; rows flagged 0 (MOT16+
@@ -429,19 +394,27 @@ mod tests {
             }
         );
         let codes: Vec<_> = p.diagnostics.iter().map(|d| (d.code.as_str(), d.count)).collect();
-        assert_eq!(
-            codes,
-            [("mot_box_clipped_to_image", 1), ("mot_box_outside_image_dropped", 1)]
-        );
+        assert_eq!(codes, [("box_clipped_to_image", 1), ("box_outside_image_dropped", 1)]);
         let reject = MotParams {
             outside_image: OutsideImage::Reject,
-            ..clip
+            ..clip.clone()
         };
         let e = parse_ground_truth("gt.txt", text, &reject, &mut p)
             .unwrap_err()
             .to_string();
+        let keep = MotParams {
+            outside_image: OutsideImage::Keep,
+            ..clip
+        };
+        let mut p = Provenance::new("t", &serde_json::json!({}));
+        let gt = parse_ground_truth("gt.txt", text, &keep, &mut p).unwrap();
+        assert_eq!(gt.len(), 3);
+        let codes: Vec<_> = p.diagnostics.iter().map(|d| (d.code.as_str(), d.count)).collect();
+        assert_eq!(codes, [("box_outside_image_kept", 2)]);
         assert!(
-            e.starts_with("gt.txt:1: box: \"[-9, 1, 20, 10]\": expected a box inside the 100x100 image"),
+            e.starts_with(
+                "gt.txt:1: box: \"[-9, 1, 20, 10]\": expected a box (left, top, width, height) inside the 100 × 100 px image"
+            ),
             "{e}"
         );
     }

@@ -8,6 +8,8 @@
 
 use crate::geometry::{CameraModel, Projection};
 use crate::ingest::error::{ParseError, Position};
+pub use crate::ingest::outside::Tally;
+use crate::ingest::outside::{self, Fitted, OutsideCounts, OutsideImage};
 use crate::scene::traffic::{AreaLink, AreaRole, CrossCameraIdentity, GeoArea, GeoOrigin, GpsFix, ImageArea};
 use crate::scene::{BoxPx, Camera, Detection};
 use serde::de::DeserializeOwned;
@@ -103,8 +105,9 @@ pub struct GeoAreaFile {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NocrossParams {
-    /// Reject the input when a detection box reaches outside its image, instead of clipping it (counted).
-    pub reject_outside_image: bool,
+    /// Detection boxes reaching outside their image: clip (default), reject or keep, counted (see
+    /// [`crate::ingest::outside`]).
+    pub outside_image: OutsideImage,
     /// GPS fixes of one vehicle further apart than this are not interpolated (no transit across the gap),
     /// seconds.
     pub gps_max_gap_s: f64,
@@ -115,7 +118,7 @@ pub struct NocrossParams {
 impl Default for NocrossParams {
     fn default() -> Self {
         NocrossParams {
-            reject_outside_image: false,
+            outside_image: OutsideImage::Clip,
             gps_max_gap_s: 5.0,
             footprint_range_m: 100.0,
         }
@@ -724,25 +727,16 @@ pub fn parse_identities<R: Read>(
 }
 
 /// What to do with detection boxes that reach outside their image.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DetectionOptions {
-    /// Reject the file instead of clipping the box to the image.
-    pub reject_outside_image: bool,
+    pub outside_image: OutsideImage,
 }
 
-/// A count of repaired or dropped rows for one reason, with the first example.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Tally {
-    pub count: u64,
-    pub first: String,
-}
-
-impl Tally {
-    fn add(&mut self, example: impl FnOnce() -> String) {
-        if self.count == 0 {
-            self.first = example();
+impl Default for DetectionOptions {
+    fn default() -> Self {
+        DetectionOptions {
+            outside_image: OutsideImage::Clip,
         }
-        self.count += 1;
     }
 }
 
@@ -751,10 +745,8 @@ impl Tally {
 pub struct DetectionStats {
     /// Detections returned, per camera index.
     pub per_camera: Vec<u64>,
-    /// Boxes clipped to the image.
-    pub clipped: Tally,
-    /// Rows dropped because their box lies wholly outside the image.
-    pub outside: Tally,
+    /// Boxes clipped, dropped (wholly outside) or kept outside their image.
+    pub outside: OutsideCounts,
     /// Class labels not in [`CLASSES`], removed from the detection.
     pub unknown_class: Tally,
     /// Every (camera index, track id) seen.
@@ -893,43 +885,23 @@ fn parse_detection(
         }
     }
     let (w, h) = (camera.width_px, camera.height_px);
-    const SLACK_PX: f64 = 1e-6; // decimal rounding of left + width
-    let mut b = BoxPx {
+    let b = BoxPx {
         left_px: left,
         top_px: top,
         width_px: width,
         height_px: height,
     };
-    if left < -SLACK_PX || top < -SLACK_PX || left + width > w + SLACK_PX || top + height > h + SLACK_PX {
-        let shown = || {
-            format!(
-                "{camera_id} frame {frame} (line {}): box [{left}, {top}, {width}, {height}]",
-                row.line
-            )
-        };
-        if options.reject_outside_image {
-            return Err(row.error(
-                4,
-                &format!("[{left}, {top}, {width}, {height}]"),
-                format!("a box (left, top, width, height) inside the {w} × {h} px image"),
-            ));
-        }
-        let (x0, y0) = (left.max(0.0), top.max(0.0));
-        let (x1, y1) = ((left + width).min(w), (top + height).min(h));
-        if x1 <= x0 || y1 <= y0 {
-            stats.outside.add(|| format!("first: {}", shown()));
-            return Ok(None);
-        }
-        stats
-            .clipped
-            .add(|| format!("first: {} clipped to the {w} × {h} image", shown()));
-        b = BoxPx {
-            left_px: x0,
-            top_px: y0,
-            width_px: x1 - x0,
-            height_px: y1 - y0,
-        };
-    }
+    let fitted = outside::fit(b, w, h, options.outside_image).map_err(|r| row.error(4, &r.value, r.expected))?;
+    stats.outside.count(&fitted, || {
+        format!(
+            "{camera_id} frame {frame} (line {}): box [{left}, {top}, {width}, {height}] in the {w} × {h} px image",
+            row.line
+        )
+    });
+    let b = match fitted {
+        Fitted::Dropped => return Ok(None),
+        f => f.bbox().expect("only a dropped box has none"),
+    };
 
     let class_text = row.text(8)?;
     let class = if class_text.is_empty() {
@@ -1175,7 +1147,7 @@ mod tests {
     }
 
     #[test]
-    fn boxes_outside_are_clipped_or_rejected() {
+    fn boxes_outside_are_clipped_rejected_or_kept() {
         let text = format!(
             "{}cam_1,0,0.0,,1900.0,10.0,40.0,20.0,sedan,,,,{},0.9\n",
             header(),
@@ -1183,14 +1155,22 @@ mod tests {
         );
         let (got, stats) = read(&text, DetectionOptions::default());
         assert_eq!(got.unwrap()[0].box_in_image.width_px, 20.0);
-        assert_eq!(stats.clipped.count, 1);
+        assert_eq!((stats.outside.clipped.count, stats.outside.kept.count), (1, 0));
         let (got, _) = read(
             &text,
             DetectionOptions {
-                reject_outside_image: true,
+                outside_image: OutsideImage::Reject,
             },
         );
         assert!(got.unwrap_err().to_string().contains("inside the 1920 × 1080 px image"));
+        let (got, stats) = read(
+            &text,
+            DetectionOptions {
+                outside_image: OutsideImage::Keep,
+            },
+        );
+        assert_eq!(got.unwrap()[0].box_in_image.width_px, 40.0);
+        assert_eq!((stats.outside.clipped.count, stats.outside.kept.count), (0, 1));
     }
 
     #[test]

@@ -2,10 +2,12 @@
 //! ymax}]}]`) and seven OpenCV calibrations (tvec in centimetres).
 //!
 //! `positionID` indexes a 480 × 1440 ground grid, X first, 2.5 cm apart, origin (−3.0 m, −9.0 m). Boxes of
-//! −1 mean "not visible in this view". File numbers count frames of the dataset's 10 Hz numbering (the 400
-//! annotated frames are 5 apart, 2 per second).
+//! −1 mean "not visible in this view". File numbers count frames of the dataset's numbering (its 10 fps
+//! video); annotations are every `frame_step`-th frame of it (WILDTRACK: every 5th, so the 400 annotated
+//! frames are 2 per second), so a camera's frame rate is `numbering_rate_hz / frame_step` (10 / 5 = 2 Hz).
 
 use crate::ingest::error::ParseError;
+use crate::ingest::outside::{self, OutsideCounts, OutsideImage};
 use crate::log::Provenance;
 use crate::scene::{BoxPx, Camera, GroundTruth, ImageTruth};
 use schemars::JsonSchema;
@@ -19,8 +21,16 @@ pub const VIEWS: [&str; 7] = ["CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct WildtrackParams {
-    /// Rate of the dataset's frame numbering, frames per second (file 00000005.json is frame 5).
+    /// Rate of the dataset's frame numbering, frames per second (file 00000005.json is frame 5): the video's
+    /// frame rate (WILDTRACK: 10).
     pub numbering_rate_hz: f64,
+    /// Annotations are every `frame_step`-th frame of the numbering (WILDTRACK: 5); the cameras' frame rate
+    /// is `numbering_rate_hz / frame_step` (WILDTRACK: 10 / 5 = 2 Hz), and a file whose number is not a
+    /// multiple of it is rejected.
+    pub frame_step: u64,
+    /// Boxes reaching outside the image: clip (default), reject or keep, counted (see
+    /// [`crate::ingest::outside`]).
+    pub outside_image: OutsideImage,
     /// Image size of every view, pixels.
     pub image_width_px: u32,
     pub image_height_px: u32,
@@ -39,6 +49,8 @@ impl Default for WildtrackParams {
     fn default() -> Self {
         WildtrackParams {
             numbering_rate_hz: 10.0,
+            frame_step: 5,
+            outside_image: OutsideImage::Clip,
             image_width_px: 1920,
             image_height_px: 1080,
             grid_columns: 480,
@@ -57,6 +69,9 @@ impl WildtrackParams {
                 "numbering_rate_hz must be a positive number, got {}",
                 self.numbering_rate_hz
             ));
+        }
+        if self.frame_step == 0 {
+            return Err("frame_step must be at least 1 (frames of the numbering per annotated frame)".into());
         }
         if self.grid_columns == 0 || self.grid_rows == 0 {
             return Err(format!(
@@ -98,7 +113,13 @@ struct View {
 }
 
 impl WildtrackParams {
+    /// The cameras' frame rate: one annotated frame every `frame_step` frames of the numbering, Hz.
+    pub fn frame_rate_hz(&self) -> f64 {
+        self.numbering_rate_hz / self.frame_step as f64
+    }
+
     /// The ground position of a grid cell, metres.
+
     pub fn position_of(&self, position_id: i64) -> [f64; 2] {
         let columns = i64::from(self.grid_columns);
         [
@@ -143,7 +164,19 @@ pub fn parse_annotations(
             format!("one file per frame ({} too)", w[0].1),
         ));
     }
+    if let Some((frame, file, _)) = frames.iter().find(|(f, _, _)| f % params.frame_step != 0) {
+        return Err(ParseError::in_file(
+            file,
+            "file name",
+            &frame.to_string(),
+            format!(
+                "a frame number that is a multiple of frame_step = {} (annotations every {}th frame of the numbering)",
+                params.frame_step, params.frame_step
+            ),
+        ));
+    }
     let (mut image, mut ground) = (Vec::new(), Vec::new());
+    let mut counts = OutsideCounts::default();
     let (w, h) = (f64::from(params.image_width_px), f64::from(params.image_height_px));
     for (frame, file, text) in frames {
         let t_ns = (frame as f64 * 1e9 / params.numbering_rate_hz).round() as u64;
@@ -209,33 +242,38 @@ pub fn parse_annotations(
                         "xmin < xmax and ymin < ymax",
                     ));
                 }
-                let (x0, y0, x1, y1) = (v.xmin.max(0.0), v.ymin.max(0.0), v.xmax.min(w), v.ymax.min(h));
-                if (x0, y0, x1, y1) != (v.xmin, v.ymin, v.xmax, v.ymax) {
-                    provenance.add_diagnostic(
-                        "wildtrack_box_clipped_to_image",
-                        1,
-                        format!("{file}: {}: box reaches outside the {w}x{h} image; clipped", at("xmin")),
-                    );
-                }
-                if x1 <= x0 || y1 <= y0 {
+                let annotated = BoxPx {
+                    left_px: v.xmin,
+                    top_px: v.ymin,
+                    width_px: v.xmax - v.xmin,
+                    height_px: v.ymax - v.ymin,
+                };
+                let fitted = outside::fit(annotated, w, h, params.outside_image).map_err(|r| {
+                    let value = format!("[{}, {}, {}, {}]", v.xmin, v.ymin, v.xmax, v.ymax);
+                    ParseError::at_path(
+                        file,
+                        at("xmin"),
+                        "box",
+                        &value,
+                        format!("{} (xmin, ymin, xmax, ymax)", r.expected),
+                    )
+                })?;
+                counts.count(&fitted, || format!("{file}: {} (person {})", at("xmin"), p.person_id));
+                let Some(box_in_image) = fitted.bbox() else {
                     continue;
-                }
+                };
                 image.push(ImageTruth {
                     t_ns,
                     frame,
                     camera_id: camera.to_string(),
                     target_id: p.person_id as u64,
-                    box_in_image: BoxPx {
-                        left_px: x0,
-                        top_px: y0,
-                        width_px: x1 - x0,
-                        height_px: y1 - y0,
-                    },
+                    box_in_image,
                     visibility: None,
                 });
             }
         }
     }
+    counts.report(provenance, "", &format!("boxes of the {w} × {h} px views"));
     image.sort_by(|a, b| (a.t_ns, &a.camera_id, a.target_id).cmp(&(b.t_ns, &b.camera_id, b.target_id)));
     ground.sort_by_key(|g| (g.t_ns, g.target_id));
     Ok((image, ground))
@@ -259,7 +297,7 @@ pub fn cameras(calibrations: &[ViewCalibration<'_>], params: &WildtrackParams) -
                 camera_id: view.name.to_string(),
                 image_width_px: params.image_width_px,
                 image_height_px: params.image_height_px,
-                frame_rate_hz: params.numbering_rate_hz / 5.0,
+                frame_rate_hz: params.frame_rate_hz(),
                 model: Some(crate::geometry::CameraModel::Pinhole(pinhole)),
             })
         })

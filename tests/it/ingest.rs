@@ -39,8 +39,16 @@ fn mot_tud_campus_matches_its_stated_counts() {
     assert_eq!(res.len(), 222);
     assert_eq!(gt.iter().map(|g| g.frame).max(), Some(71));
     assert_eq!(gt.last().unwrap().t_ns, 2_800_000_000);
-    // Kept as annotated by default: MOTChallenge's own evaluation uses the boxes as they are.
-    assert!(r.provenance().unwrap().unwrap().diagnostics.is_empty());
+    // Kept as annotated by default (MOTChallenge's own evaluation uses the boxes as they are), and counted.
+    let beyond = |b: &argus::scene::BoxPx| {
+        b.left_px < 0.0 || b.top_px < 0.0 || b.left_px + b.width_px > 640.0 || b.top_px + b.height_px > 480.0
+    };
+    let outside =
+        gt.iter().filter(|g| beyond(&g.box_in_image)).count() + res.iter().filter(|d| beyond(&d.box_in_image)).count();
+    let diagnostics = r.provenance().unwrap().unwrap().diagnostics;
+    let codes: Vec<(&str, u64)> = diagnostics.iter().map(|d| (d.code.as_str(), d.count)).collect();
+    assert!(outside > 0);
+    assert_eq!(codes, [("box_outside_image_kept", outside as u64)]);
 }
 
 #[test]
@@ -195,6 +203,8 @@ fn wildtrack_positions_land_in_their_boxes() {
         .map(|s| (s.record.camera_id.clone(), s.record))
         .collect();
     assert_eq!(cameras.len(), 7);
+    // Annotations every 5th frame of the 10 fps video: 2 Hz, 0.5 s apart.
+    assert!(cameras.values().all(|c| c.frame_rate_hz == 2.0), "{cameras:?}");
     let ground: BTreeMap<(u64, u64), [f64; 2]> = r
         .read_all::<argus::scene::GroundTruth>("/scene/truth")
         .unwrap()
@@ -245,4 +255,213 @@ fn wildtrack_positions_land_in_their_boxes() {
             "{camera}: only {hit} of {n} projections land in their boxes"
         );
     }
+}
+
+/// Writes a small input of `format` with one box reaching across its image's border and (where the format
+/// allows it) one wholly outside, in `dir`; returns the ingest's arguments (without the policy and output)
+/// and the start of the error `reject` must give. `None` when the format's inputs need absent data.
+fn outside_image_case(format: &str, dir: &std::path::Path) -> Option<(Vec<std::ffi::OsString>, &'static str)> {
+    let path = |name: &str| dir.join(name).into_os_string();
+    let args = |list: &[&str]| list.iter().map(std::ffi::OsString::from).collect::<Vec<_>>();
+    match format {
+        "mot" => {
+            let text = "1,1,-9,1,20,10,1,-1,-1,-1\n1,2,200,200,5,5,1,-1,-1,-1\n1,3,5,5,5,5,1,-1,-1,-1\n";
+            std::fs::write(dir.join("gt.txt"), text).unwrap();
+            let mut a = args(&[
+                "ingest",
+                "mot",
+                "--image-width-px",
+                "100",
+                "--image-height-px",
+                "100",
+                "--gt",
+            ]);
+            a.push(path("gt.txt"));
+            Some((
+                a,
+                "gt.txt:1: box: \"[-9, 1, 20, 10]\": expected a box (left, top, width, height) inside",
+            ))
+        }
+        "nocross" => {
+            let fixture = crate::support::root().join("fixtures/town");
+            std::fs::copy(fixture.join("cameras.json"), dir.join("cameras.json")).unwrap();
+            let case = crate::support::root().join("tests/corpus/nocross/detections-outside-image.csv");
+            let mut text = std::fs::read_to_string(case).unwrap();
+            // A second row, wholly right of the 1920 px image.
+            let second = text.lines().nth(1).unwrap().replacen(
+                "cam_1,0,0.000000000,1,1850.0",
+                "cam_1,0,0.000000000,2,1950.0",
+                1,
+            );
+            text.push_str(&second);
+            text.push('\n');
+            std::fs::write(dir.join("detections.csv"), text).unwrap();
+            let mut a = args(&["ingest", "nocross", "--dir"]);
+            a.push(dir.as_os_str().into());
+            Some((a, "detections.csv:2: left_px: \"[1850, 500, 120, 60]\": expected a box (left, top, width, height) inside the 1920 × 1080 px image"))
+        }
+        "wildtrack" => {
+            let plaza = crate::support::root().join("fixtures/plaza");
+            for sub in [
+                "calibrations/extrinsic",
+                "calibrations/intrinsic_zero",
+                "annotations_positions",
+            ] {
+                std::fs::create_dir_all(dir.join(sub)).unwrap();
+            }
+            for entry in [
+                "extrinsic/extr_cam_1.xml",
+                "extrinsic/extr_cam_2.xml",
+                "intrinsic_zero/intr_cam_1.xml",
+                "intrinsic_zero/intr_cam_2.xml",
+            ] {
+                std::fs::copy(
+                    plaza.join("calibrations").join(entry),
+                    dir.join("calibrations").join(entry),
+                )
+                .unwrap();
+            }
+            std::fs::copy(plaza.join("wildtrack.toml"), dir.join("wildtrack.toml")).unwrap();
+            let annotation = r#"[{"personID":0,"positionID":63842,"views":[{"viewNum":0,"xmax":50,"xmin":-10,"ymax":591,"ymin":453},{"viewNum":1,"xmax":2100,"xmin":2000,"ymax":515,"ymin":397}]}]"#;
+            std::fs::write(dir.join("annotations_positions/00000000.json"), annotation).unwrap();
+            let mut a = args(&["ingest", "wildtrack", "--dir"]);
+            a.push(dir.as_os_str().into());
+            a.push("--config".into());
+            a.push(path("wildtrack.toml"));
+            Some((a, "00000000.json: [0].views[0].xmin: box: \"[-10, 453, 50, 591]\": expected a box (left, top, width, height) inside the 1920 × 1080 px image (xmin, ymin, xmax, ymax)"))
+        }
+        "cvml" => {
+            let pets = data("pets2009")?;
+            let xml = "<dataset>\n<frame number=\"0\"><objectlist>\n<object id=\"1\"><box h=\"100\" w=\"40\" xc=\"5\" yc=\"300\"/></object>\n<object id=\"2\"><box h=\"100\" w=\"40\" xc=\"2000\" yc=\"300\"/></object>\n</objectlist></frame>\n</dataset>\n";
+            std::fs::write(dir.join("a.xml"), xml).unwrap();
+            let mut a = args(&["ingest", "cvml", "--annotations"]);
+            a.push(path("a.xml"));
+            a.push("--calibration".into());
+            a.push(pets.join("calibration/View_001.xml").into());
+            Some((a, "a.xml:3: frame[number=0]/objectlist/object[id=1]/box: \"[-15, 250, 40, 100]\": expected a box (left, top, width, height) inside the 768 × 576 px image"))
+        }
+        other => panic!("no case for {other}"),
+    }
+}
+
+/// Every ingest follows the one `--outside-image` policy: clip (cut and count; drop and count a box wholly
+/// outside), reject (one-line error naming the file and where, no output), keep (as annotated, counted).
+#[test]
+fn every_ingest_clips_rejects_or_keeps_boxes_outside_the_image_by_one_flag() {
+    for format in ["mot", "nocross", "wildtrack", "cvml"] {
+        for (policy, expected) in [
+            (
+                "clip",
+                vec![("box_clipped_to_image", 1), ("box_outside_image_dropped", 1)],
+            ),
+            ("keep", vec![("box_outside_image_kept", 2)]),
+            ("reject", vec![]),
+        ] {
+            let dir = scratch();
+            let Some((mut args, error)) = outside_image_case(format, dir.path()) else {
+                return;
+            };
+            let out = dir.path().join("scene.mcap");
+            args.extend([
+                "--outside-image".into(),
+                policy.into(),
+                "-o".into(),
+                out.clone().into_os_string(),
+            ]);
+            let o = argus(&args);
+            if policy == "reject" {
+                assert_eq!(o.status.code(), Some(2), "{format}: {}", stderr(&o));
+                assert!(
+                    stderr(&o).contains(error),
+                    "{format}: expected {error:?} in\n{}",
+                    stderr(&o)
+                );
+                assert!(!out.exists(), "{format}: a rejected input left an output");
+                continue;
+            }
+            ok(&o);
+            let provenance = LogReader::open(&out).unwrap().provenance().unwrap().unwrap();
+            let codes: Vec<(&str, u64)> = provenance
+                .diagnostics
+                .iter()
+                .filter(|d| d.code.starts_with("box_"))
+                .map(|d| (d.code.as_str(), d.count))
+                .collect();
+            assert_eq!(codes, expected, "{format} --outside-image {policy}");
+            let reader = LogReader::open(&out).unwrap();
+            let boxes: Vec<argus::scene::BoxPx> = if format == "nocross" {
+                records::<Detection>(&reader, "/scene/detections")
+                    .iter()
+                    .map(|d| d.box_in_image)
+                    .collect()
+            } else {
+                records::<ImageTruth>(&reader, "/scene/image_truth")
+                    .iter()
+                    .map(|t| t.box_in_image)
+                    .collect()
+            };
+            let (w, h) = match format {
+                "mot" => (100.0, 100.0),
+                "cvml" => (768.0, 576.0),
+                _ => (1920.0, 1080.0),
+            };
+            let inside = |b: &argus::scene::BoxPx| {
+                b.left_px >= 0.0 && b.top_px >= 0.0 && b.left_px + b.width_px <= w && b.top_px + b.height_px <= h
+            };
+            match policy {
+                "clip" => assert!(boxes.iter().all(inside), "{format}: {boxes:?}"),
+                _ => assert_eq!(boxes.iter().filter(|b| !inside(b)).count(), 2, "{format}: {boxes:?}"),
+            }
+        }
+    }
+}
+
+/// The WILDTRACK frame step: the cameras' frame rate is numbering_rate_hz / frame_step, times follow the
+/// numbering, and a file off the step is refused.
+#[test]
+fn wildtrack_frame_step_sets_the_frame_rate_and_refuses_files_off_the_step() {
+    let plaza = crate::support::root().join("fixtures/plaza");
+    let config = plaza.join("wildtrack.toml");
+    let ingest = |step: &str, out: &std::path::Path| {
+        argus([
+            "-q".as_ref(),
+            "ingest".as_ref(),
+            "wildtrack".as_ref(),
+            "--dir".as_ref(),
+            plaza.as_os_str(),
+            "--config".as_ref(),
+            config.as_os_str(),
+            "--frame-step".as_ref(),
+            step.as_ref(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ])
+    };
+    let dir = scratch();
+    let mut rates = Vec::new();
+    for step in ["5", "1"] {
+        let out = dir.path().join(format!("step-{step}.mcap"));
+        ok(&ingest(step, &out));
+        let r = LogReader::open(&out).unwrap();
+        let cameras = records::<argus::scene::Camera>(&r, "/scene/cameras");
+        let times: BTreeSet<u64> = records::<ImageTruth>(&r, "/scene/image_truth")
+            .iter()
+            .map(|t| t.t_ns)
+            .collect();
+        let times: Vec<u64> = times.into_iter().collect();
+        // The plaza numbers its 5 Hz frames at 25 Hz: files 0, 5, 10, ... are 0.2 s apart whatever the step.
+        assert_eq!(times[1] - times[0], 200_000_000, "step {step}");
+        rates.push(cameras[0].frame_rate_hz);
+    }
+    assert_eq!(rates, [5.0, 25.0]);
+    let out = dir.path().join("step-10.mcap");
+    let o = ingest("10", &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("00000005.json: file name: \"5\": expected a frame number that is a multiple of frame_step = 10"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
 }

@@ -329,7 +329,7 @@ fn malformed_inputs_fail_with_their_place_and_leave_no_output() {
         std::fs::copy(case, dir.path().join(&target)).unwrap();
         let out = dir.path().join("scene.mcap");
         let extra: &[&str] = if stem.contains("outside-image") {
-            &["--reject-outside-image"]
+            &["--outside-image", "reject"]
         } else {
             &[]
         };
@@ -378,14 +378,14 @@ fn boxes_outside_the_image_are_clipped_and_counted() {
         out.as_os_str(),
     ]);
     ok(&o);
-    assert!(stderr(&o).contains("box_clipped"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("box_clipped_to_image"), "{}", stderr(&o));
     let provenance = LogReader::open(&out).unwrap().provenance().unwrap().unwrap();
     let codes: Vec<(&str, u64)> = provenance
         .diagnostics
         .iter()
         .map(|d| (d.code.as_str(), d.count))
         .collect();
-    assert!(codes.contains(&("box_clipped", 1)), "{codes:?}");
+    assert!(codes.contains(&("box_clipped_to_image", 1)), "{codes:?}");
     // The fixture's identities name tracks this one-row file does not have.
     assert!(
         codes.iter().any(|(c, _)| *c == "identity_without_detections"),

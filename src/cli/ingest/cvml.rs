@@ -8,6 +8,7 @@ use argus::config;
 use argus::geometry::tsai::Tsai;
 use argus::geometry::CameraModel;
 use argus::ingest::cvml::{self, CvmlParams};
+use argus::ingest::outside::OutsideImage;
 use argus::log::Provenance;
 use argus::scene::Camera;
 use std::path::PathBuf;
@@ -23,7 +24,7 @@ pub struct Args {
     /// Output scene file.
     #[arg(short, long)]
     out: PathBuf,
-    /// TOML file of parameters (frame_rate_hz, view, project_views, person_size_m).
+    /// TOML file of parameters (frame_rate_hz, view, project_views, person_size_m, outside_image).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Frames per second of the sequence [default: 7, as PETS 2009].
@@ -36,6 +37,12 @@ pub struct Args {
     /// default 0.5 × 0.5 × 1.8 m) through their calibrations.
     #[arg(long)]
     project_views: bool,
+    /// Annotated boxes reaching outside their image: clip them to it (a box wholly outside is dropped), reject
+    /// the input, or keep them as annotated; clipped, dropped and kept boxes are counted in the provenance
+    /// [default: clip]. Boxes projected into other views are always their visible part (clipped, counted as
+    /// projected_box_clipped_to_image) unless keep.
+    #[arg(long, value_enum, value_name = "POLICY")]
+    outside_image: Option<OutsideImage>,
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -45,6 +52,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "frame_rate_hz" => args.frame_rate_hz,
         "view" => args.view,
         "project_views" => project_views,
+        "outside_image" => args.outside_image,
     };
     let params: CvmlParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("ingest cvml: {e}"))?;
@@ -70,8 +78,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     let input = read_input(&args.annotations, &mut provenance)?;
     let boxes = cvml::parse(&input.name, &input.text)?;
-    let scene =
-        cvml::scene(&boxes, cameras, &params, &mut provenance).map_err(|e| anyhow::anyhow!("ingest cvml: {e}"))?;
+    let scene = cvml::scene(&input.name, &boxes, cameras, &params, &mut provenance)
+        .map_err(|e| anyhow::anyhow!("ingest cvml: {e}"))?;
     write_scene(&args.out, &scene, &provenance, ui)?;
     Ok(Outcome::Success)
 }

@@ -37,8 +37,10 @@ pub struct Args {
     /// Image height in pixels [default: 0, unknown].
     #[arg(long, value_name = "PX")]
     image_height_px: Option<u32>,
-    /// Boxes reaching outside the image: clip them (counted), reject the file, or keep them [default: keep].
-    #[arg(long, value_enum)]
+    /// Boxes reaching outside the image (checked only when the image size is given): clip them to it (a box
+    /// wholly outside is dropped), reject the input, or keep them as annotated; clipped, dropped and kept
+    /// boxes are counted in the provenance [default: keep, as MOTChallenge's evaluation does].
+    #[arg(long, value_enum, value_name = "POLICY")]
     outside_image: Option<OutsideImage>,
 }
 

@@ -8,6 +8,7 @@ use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
 use argus::ingest::nocross::{self, Areas, DetectionOptions, DetectionReader, GpsReader, NocrossParams};
+use argus::ingest::outside::OutsideImage;
 use argus::log::provenance::{Input, Provenance};
 use argus::log::{LogWriter, Record};
 use argus::scene::traffic::{self, TransitTracker};
@@ -41,12 +42,14 @@ pub struct Args {
     /// Output scene file.
     #[arg(short, long)]
     out: PathBuf,
-    /// TOML file of parameters (reject_outside_image, gps_max_gap_s, footprint_range_m); flags override it.
+    /// TOML file of parameters (outside_image, gps_max_gap_s, footprint_range_m); flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Reject the input when a box reaches outside its image [default: clip it, counted as a diagnostic].
-    #[arg(long)]
-    reject_outside_image: bool,
+    /// Detection boxes reaching outside their image: clip them to it (a box wholly outside is dropped), reject
+    /// the input, or keep them as they are; clipped, dropped and kept boxes are counted in the provenance
+    /// [default: clip].
+    #[arg(long, value_enum, value_name = "POLICY")]
+    outside_image: Option<OutsideImage>,
     /// GPS fixes further apart than this are not interpolated, seconds [default: 5].
     #[arg(long, value_name = "S")]
     gps_max_gap_s: Option<f64>,
@@ -108,9 +111,8 @@ fn finish_streamed<R>(provenance: &mut Provenance, name: String, reader: Digesti
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
-    let reject: Option<bool> = args.reject_outside_image.then_some(true);
     let flags = argus::flags! {
-        "reject_outside_image" => reject,
+        "outside_image" => args.outside_image,
         "gps_max_gap_s" => args.gps_max_gap_s,
     };
     let params: NocrossParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
@@ -204,7 +206,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     // Detections, row by row.
     let (name, reader) = open_streamed(&detections_path)?;
     let options = DetectionOptions {
-        reject_outside_image: params.reject_outside_image,
+        outside_image: params.outside_image,
     };
     let mut detections = DetectionReader::new(&name, reader, &cameras.cameras, options);
     let mut channel = w.channel("/scene/detections")?;
@@ -222,26 +224,14 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let (stats, reader) = detections.into_parts();
     finish_streamed(&mut provenance, name, reader);
 
-    for (code, tally, what) in [
-        (
-            "box_clipped",
-            &stats.clipped,
-            "detection boxes reaching outside the image, clipped to it",
-        ),
-        (
-            "detection_outside_image",
-            &stats.outside,
-            "detections wholly outside the image, dropped",
-        ),
-        (
+    stats.outside.report(&mut provenance, "", "detection boxes");
+    if stats.unknown_class.count > 0 {
+        let what = "class labels not in the format's list, removed";
+        provenance.add_diagnostic(
             "unknown_class",
-            &stats.unknown_class,
-            "class labels not in the format's list, removed",
-        ),
-    ] {
-        if tally.count > 0 {
-            provenance.add_diagnostic(code, tally.count, format!("{what}; {}", tally.first));
-        }
+            stats.unknown_class.count,
+            format!("{what}; {}", stats.unknown_class.first),
+        );
     }
     let index: std::collections::BTreeMap<&str, usize> = cameras
         .cameras

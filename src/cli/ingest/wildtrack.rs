@@ -6,6 +6,7 @@ use crate::cli::input::read_input;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
+use argus::ingest::outside::OutsideImage;
 use argus::ingest::wildtrack::{self, ViewCalibration, WildtrackParams};
 use argus::ingest::Scene;
 use argus::log::Provenance;
@@ -24,10 +25,19 @@ pub struct Args {
     /// Output scene file.
     #[arg(short, long)]
     out: PathBuf,
-    /// TOML file of parameters (numbering_rate_hz, image size, the ground grid, the view names); defaults are
-    /// WILDTRACK's.
+    /// TOML file of parameters (numbering_rate_hz, frame_step, outside_image, image size, the ground grid, the
+    /// view names); defaults are WILDTRACK's. Flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Annotations are every N-th frame of the file numbering, frames; the cameras' frame rate is
+    /// numbering_rate_hz / N (WILDTRACK: annotations every 5th frame of its 10 fps video, so 2 Hz)
+    /// [default: 5].
+    #[arg(long, value_name = "N")]
+    frame_step: Option<u64>,
+    /// Boxes reaching outside their image: clip them to it (a box wholly outside is dropped), reject the input,
+    /// or keep them as annotated; clipped, dropped and kept boxes are counted in the provenance [default: clip].
+    #[arg(long, value_enum, value_name = "POLICY")]
+    outside_image: Option<OutsideImage>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -38,10 +48,11 @@ enum Intrinsics {
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
-    let params: WildtrackParams = config::resolve(
-        file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
-        serde_json::Value::Null,
-    )?;
+    let flags = argus::flags! {
+        "frame_step" => args.frame_step,
+        "outside_image" => args.outside_image,
+    };
+    let params: WildtrackParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params
         .validate()
         .map_err(|e| anyhow::anyhow!("ingest wildtrack: {e}"))?;

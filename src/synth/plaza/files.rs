@@ -19,7 +19,8 @@ pub const GENERATOR: &str = "argus synth plaza";
 /// The ground truth's file name.
 pub const TRUTH_FILE: &str = "truth.json";
 /// Annotation files are numbered like WILDTRACK's: frame k is file 5·k of a numbering at 5 × the frame
-/// rate (`argus ingest wildtrack` takes the cameras' frame rate as a fifth of `numbering_rate_hz`).
+/// rate (the ingest parameters written beside them say so: `frame_step = 5`, and `argus ingest wildtrack`
+/// takes the cameras' frame rate as `numbering_rate_hz / frame_step`).
 pub const NUMBERING_STEP: u64 = 5;
 
 /// The `argus ingest wildtrack` parameters of a plaza scene: its numbering, image size, a ground grid of
@@ -28,6 +29,8 @@ pub fn wildtrack_params(params: &PlazaParams) -> WildtrackParams {
     let cells = |extent_m: f64| ((extent_m / params.grid_step_m) - 1e-9).ceil() as u32 + 1;
     WildtrackParams {
         numbering_rate_hz: params.frame_rate_hz * NUMBERING_STEP as f64,
+        frame_step: NUMBERING_STEP,
+        outside_image: crate::ingest::outside::OutsideImage::Clip,
         image_width_px: params.image_width_px,
         image_height_px: params.image_height_px,
         grid_columns: cells(params.plaza_width_m),
