@@ -109,6 +109,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         },
     );
     let (cameras, areas, detections) = read?;
+    // The file's bytes are not needed once decoded (the largest scenes are as large as their detections).
+    drop(reader);
     provenance.inputs.push(Input {
         name: file_name(&args.scene),
         sha256,

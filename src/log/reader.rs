@@ -359,7 +359,8 @@ impl LogReader {
                 Ok(out)
             })
             .collect();
-        let mut all = Vec::new();
+        let total = decoded.iter().map(|c| c.as_ref().map_or(0, Vec::len)).sum();
+        let mut all = Vec::with_capacity(total);
         for chunk in decoded {
             all.extend(chunk?);
         }

@@ -20,7 +20,17 @@ const INITIAL_BOX_SD_PX: f64 = 1000.0;
 /// BC the Bhattacharyya coefficient averaged over the three groups: 0 for equal histograms, 1 for disjoint
 /// ones (OpenCV's `HISTCMP_BHATTACHARYYA` on normalised histograms).
 pub fn bhattacharyya_distance(a: &[f64], b: &[f64]) -> f64 {
-    let bc: f64 = a.iter().zip(b).map(|(p, q)| (p * q).max(0.0).sqrt()).sum::<f64>() / 3.0;
+    let bc: f64 = match (
+        <&[f64; HISTOGRAM_BINS]>::try_from(a),
+        <&[f64; HISTOGRAM_BINS]>::try_from(b),
+    ) {
+        // The square roots bin by bin (vectorised), then the same left-to-right sum: the same bits.
+        (Ok(a), Ok(b)) => {
+            let roots: [f64; HISTOGRAM_BINS] = std::array::from_fn(|k| (a[k] * b[k]).max(0.0).sqrt());
+            roots.iter().sum::<f64>()
+        }
+        _ => a.iter().zip(b).map(|(p, q)| (p * q).max(0.0).sqrt()).sum::<f64>(),
+    } / 3.0;
     (1.0 - bc).max(0.0).sqrt()
 }
 
@@ -106,6 +116,41 @@ impl EdgeModel {
     }
 }
 
+/// A cheap necessary condition for a pair to pass the gate, checked before its innovation is computed: for
+/// every edge k, ν² = ν'S⁻¹ν ≥ ν_k² / S_kk (Cauchy–Schwarz, S positive definite), so a pair with
+/// ν_k² > gate · S_kk for some edge is outside the gate whatever the other edges. S_kk = (H P Hᵀ)_kk + R_kk,
+/// with H P Hᵀ's diagonal computed once per track and frame. A relative slack keeps rounding from
+/// excluding a pair the full test would admit; where the diagonal is not positive the full test decides.
+struct GateBound {
+    z_hat: SVector<f64, 4>,
+    hph_diagonal: SVector<f64, 4>,
+    gate: f64,
+}
+
+/// Relative slack of [`GateBound`]: far above rounding, far below any gate that matters.
+const GATE_BOUND_SLACK: f64 = 1e-9;
+
+impl GateBound {
+    fn new(h: &SMatrix<f64, 4, 8>, prior: &State<8>, gate: f64) -> Self {
+        let hp = h * prior.p;
+        let hph_diagonal = SVector::<f64, 4>::from_fn(|k, _| hp.row(k).dot(&h.row(k)));
+        GateBound {
+            z_hat: h * prior.x,
+            hph_diagonal,
+            gate: gate * (1.0 + GATE_BOUND_SLACK),
+        }
+    }
+
+    /// True when the pair with measured edges `z` and noise `r` is surely outside the gate.
+    fn excludes(&self, z: &SVector<f64, 4>, r: &SMatrix<f64, 4, 4>) -> bool {
+        (0..4).any(|k| {
+            let s_kk = self.hph_diagonal[k] + r[(k, k)];
+            let nu = z[k] - self.z_hat[k];
+            s_kk > 0.0 && s_kk.is_finite() && nu * nu > self.gate * s_kk
+        })
+    }
+}
+
 /// The camera's tracker: models, gate and the running tracks.
 struct Tracker<'a> {
     params: &'a TrackletParams,
@@ -118,8 +163,12 @@ struct Tracker<'a> {
     summary: TrackletSummary,
     kalman_errors: u64,
     predicted: Vec<Option<State<8>>>,
-    innovations: Vec<Option<Innovation<8, 4>>>,
+    /// The innovations of the gated pairs, by pair index (track × detections of the frame + detection).
+    innovations: Vec<(usize, Innovation<8, 4>)>,
     cost: Vec<Option<f64>>,
+    ended: Vec<usize>,
+    taken: Vec<bool>,
+    updates: Vec<(usize, usize)>,
 }
 
 impl<'a> Tracker<'a> {
@@ -137,6 +186,9 @@ impl<'a> Tracker<'a> {
             predicted: Vec::new(),
             innovations: Vec::new(),
             cost: Vec::new(),
+            ended: Vec::new(),
+            taken: Vec::new(),
+            updates: Vec::new(),
         }
     }
 
@@ -191,11 +243,14 @@ impl<'a> Tracker<'a> {
         let (frame, t_ns) = (first.frame, first.t_ns);
         // Tracks that have now missed more frames than allowed end before they are offered detections.
         let max_missed = self.params.max_missed_frames;
-        let stale: Vec<usize> = (0..self.running.len())
-            .filter(|&i| frame.saturating_sub(self.running[i].last_frame + 1) > max_missed)
-            .collect();
-        self.summary.ended_by_misses += stale.len() as u64;
-        self.end(&stale);
+        let mut ended = std::mem::take(&mut self.ended);
+        ended.clear();
+        ended.extend(
+            (0..self.running.len()).filter(|&i| frame.saturating_sub(self.running[i].last_frame + 1) > max_missed),
+        );
+        self.summary.ended_by_misses += ended.len() as u64;
+        self.end(&ended);
+        ended.clear();
 
         // Predictions, then every pair's innovation and cost; pairs outside the gates are forbidden.
         let (rows, cols) = (self.running.len(), frame_detections.len());
@@ -213,15 +268,18 @@ impl<'a> Tracker<'a> {
             predicted.push(prior);
         }
         innovations.clear();
-        innovations.resize(rows * cols, None);
         cost.clear();
         cost.resize(rows * cols, None);
         for (i, track) in self.running.iter().enumerate() {
             let Some(prior) = &predicted[i] else { continue };
+            let bound = GateBound::new(&self.edges.h, prior, self.gate);
             let mean = track.mean_histogram();
             for (jj, j) in frame_detections.clone().enumerate() {
                 let d = self.detections[j];
                 let (z, measurement) = self.edges.of(d);
+                if bound.excludes(&z, &measurement.r) {
+                    continue;
+                }
                 let Ok(nu) = kalman::innovation(&measurement, prior, &z) else {
                     self.kalman_errors += 1;
                     continue;
@@ -241,16 +299,19 @@ impl<'a> Tracker<'a> {
                     _ => 0.0,
                 };
                 cost[i * cols + jj] = Some(0.5 * (d2 + nu.ln_det_s()) + colour);
-                innovations[i * cols + jj] = Some(nu);
+                // Pushed in increasing pair index: found again by binary search.
+                innovations.push((i * cols + jj, nu));
             }
         }
 
         // The optimal assignment, then the margin test on each pair.
         let pairs = assignment_with_forbidden_pairs(&cost, rows, cols);
         let margin = self.params.margin_nats;
-        let mut taken = vec![false; cols];
-        let mut ended: Vec<usize> = Vec::new();
-        let mut updates: Vec<(usize, usize)> = Vec::new();
+        let mut taken = std::mem::take(&mut self.taken);
+        taken.clear();
+        taken.resize(cols, false);
+        let mut updates = std::mem::take(&mut self.updates);
+        updates.clear();
         for &(i, jj) in &pairs {
             let c = cost[i * cols + jj].expect("assigned pairs are allowed");
             let rival_detection = (0..cols)
@@ -270,10 +331,13 @@ impl<'a> Tracker<'a> {
                 updates.push((i, jj));
             }
         }
-        for (i, jj) in updates {
+        for &(i, jj) in &updates {
             let j = frame_detections.start + jj;
             let prior = predicted[i].as_ref().expect("a pair has a prediction");
-            let nu = innovations[i * cols + jj].as_ref().expect("a pair has an innovation");
+            let at = innovations
+                .binary_search_by_key(&(i * cols + jj), |(k, _)| *k)
+                .expect("a pair has an innovation");
+            let nu = &innovations[at].1;
             let track = &mut self.running[i];
             track.state = kalman::correct(prior, nu);
             track.t_ns = t_ns;
@@ -292,6 +356,9 @@ impl<'a> Tracker<'a> {
                 self.start(j);
             }
         }
+        self.ended = ended;
+        self.taken = taken;
+        self.updates = updates;
     }
 }
 
@@ -507,9 +574,60 @@ mod tests {
         }
         assert_eq!(bhattacharyya_distance(&a, &a), 0.0);
         assert_eq!(bhattacharyya_distance(&a, &b), 1.0);
+        // The 24-bin path gives the bits of the plain sum (tracklet decisions must not move).
+        let c: Vec<f64> = (0..24).map(|k| ((k * 37 % 11) as f64 + 0.3) / 47.0).collect();
+        let plain = |x: &[f64], y: &[f64]| {
+            let bc = x.iter().zip(y).map(|(p, q)| (p * q).max(0.0).sqrt()).sum::<f64>() / 3.0;
+            (1.0 - bc).max(0.0).sqrt()
+        };
+        assert_eq!(bhattacharyya_distance(&c, &a).to_bits(), plain(&c, &a).to_bits());
+        assert_eq!(
+            bhattacharyya_distance(&c, &c[..23]).to_bits(),
+            plain(&c, &c[..23]).to_bits()
+        );
         let flat = [0.125; 24];
         // BC of a one-hot group against a flat one is √(1/8) per group.
         assert!((bhattacharyya_distance(&a, &flat) - (1.0 - 0.125f64.sqrt()).sqrt()).abs() < 1e-12);
+    }
+
+    /// Guards the pre-gate: it may only exclude pairs that the full Mahalanobis gate excludes too.
+    #[test]
+    fn the_gate_bound_never_excludes_a_pair_inside_the_gate() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let camera = Camera {
+            camera_id: "c".into(),
+            image_width_px: 1920,
+            image_height_px: 1080,
+            frame_rate_hz: 6.0,
+            model: None,
+        };
+        let edges = EdgeModel::new(&camera, &TrackletParams::default());
+        let gate = 13.28;
+        let (mut excluded, mut inside) = (0, 0);
+        for _ in 0..20_000 {
+            let a = SMatrix::<f64, 8, 8>::from_fn(|_, _| rng.random_range(-30.0..30.0));
+            let p = a * a.transpose() + SMatrix::<f64, 8, 8>::identity();
+            let x = SVector::<f64, 8>::from_fn(|k, _| if k < 4 { rng.random_range(50.0..900.0) } else { 0.0 });
+            let prior = State::new(x, p);
+            let z_hat = edges.h * x;
+            let z = SVector::<f64, 4>::from_fn(|k, _| z_hat[k] + rng.random_range(-150.0..150.0));
+            let r = SMatrix::<f64, 4, 4>::from_diagonal_element(9.0);
+            let nu = kalman::innovation(&LinearMeasurement::new(edges.h, r), &prior, &z).unwrap();
+            let bound = GateBound::new(&edges.h, &prior, gate);
+            if bound.excludes(&z, &r) {
+                excluded += 1;
+                assert!(
+                    nu.mahalanobis_squared() > gate,
+                    "excluded a pair at d² = {}",
+                    nu.mahalanobis_squared()
+                );
+            } else if nu.mahalanobis_squared() <= gate {
+                inside += 1;
+            }
+        }
+        // Both branches were exercised.
+        assert!(excluded > 1000 && inside > 100, "{excluded} excluded, {inside} inside");
     }
 
     #[test]
