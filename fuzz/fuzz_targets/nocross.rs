@@ -2,6 +2,7 @@
 //! must give records or a located error, never a panic.
 #![no_main]
 use argus::ingest::nocross::{parse_areas, parse_cameras, parse_identities, DetectionOptions, DetectionReader};
+use argus::ingest::outside::OutsideImage;
 use libfuzzer_sys::fuzz_target;
 
 const CAMERAS: &str = include_str!("../../fixtures/town/cameras.json");
@@ -12,7 +13,9 @@ fuzz_target!(|data: &[u8]| {
     let Ok(cameras) = parse_cameras("cameras.json", CAMERAS) else { return };
     let _ = parse_areas("areas.json", text, &cameras);
     let _ = parse_identities("identities.csv", data, &cameras.cameras);
-    let reader = DetectionReader::new("detections.csv", data, &cameras.cameras, DetectionOptions::default());
+    // Each input under one of the outside-image policies, picked by its length.
+    let outside_image = [OutsideImage::Clip, OutsideImage::Reject, OutsideImage::Keep][data.len() % 3];
+    let reader = DetectionReader::new("detections.csv", data, &cameras.cameras, DetectionOptions { outside_image });
     for row in reader.take(10_000) {
         let _ = row;
     }
