@@ -16,6 +16,7 @@ pub mod ingest;
 pub mod kalman;
 pub mod log;
 pub mod replay;
+pub mod report;
 pub mod scene;
 pub mod synth;
 pub mod tracklets;

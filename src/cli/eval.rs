@@ -9,6 +9,7 @@ use argus::eval::record::Matching;
 use argus::eval::{self, Counts, MetricsRecord};
 use argus::ingest::mot::{self, MotParams};
 use argus::log::{LogWriter, Provenance};
+use argus::report::{BarChart, BarSeries};
 use argus::scene::BoxPx;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -382,68 +383,32 @@ fn markdown(rows: &[(String, Counts)]) -> String {
 
 /// Bars of the ratio metrics per sequence: MOTA, IDF1, recall and precision side by side.
 fn bars_svg(rows: &[(String, Counts)]) -> String {
-    const SERIES: [(&str, &str); 4] = [
-        ("MOTA", "#4e79a7"),
-        ("IDF1", "#f28e2b"),
-        ("Recall", "#59a14f"),
-        ("Precision", "#e15759"),
-    ];
-    let (left, top, plot_h, group_w, bar_w) = (60.0, 30.0, 200.0, 110.0, 22.0);
-    let width = left + group_w * rows.len() as f64 + 20.0;
-    let height = top + plot_h + 70.0;
-    let y = |v: f64| top + plot_h * (1.0 - v.clamp(0.0, 1.0));
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" \
-         font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    );
-    for k in 0..=4 {
-        let v = k as f64 / 4.0;
-        s += &format!(
-            "<line x1=\"{left}\" x2=\"{}\" y1=\"{y}\" y2=\"{y}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{}\" \
-             text-anchor=\"end\">{}%</text>\n",
-            width - 20.0,
-            left - 6.0,
-            y(v) + 4.0,
-            (v * 100.0) as u32,
-            y = y(v)
-        );
+    let metrics: Vec<eval::Metrics> = rows.iter().map(|(_, c)| c.metrics()).collect();
+    let series = |name: &str, f: fn(&eval::Metrics) -> f64| BarSeries {
+        name: name.into(),
+        values: metrics.iter().map(f).collect(),
+    };
+    BarChart {
+        title: "Tracking metrics per sequence".into(),
+        y_label: "ratio".into(),
+        groups: rows.iter().map(|(n, _)| n.clone()).collect(),
+        series: vec![
+            series("MOTA", |m| m.mota),
+            series("IDF1", |m| m.idf1),
+            series("Recall", |m| m.recall),
+            series("Precision", |m| m.precision),
+        ],
+        // MOTA may be negative; ratios otherwise lie in [0, 1].
+        y_range: Some((
+            metrics
+                .iter()
+                .map(|m| m.mota)
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::min),
+            1.0,
+        )),
     }
-    for (g, (name, c)) in rows.iter().enumerate() {
-        let m = c.metrics();
-        let x0 = left + group_w * g as f64 + 10.0;
-        for (k, ((label, colour), v)) in SERIES.iter().zip([m.mota, m.idf1, m.recall, m.precision]).enumerate() {
-            let v = if v.is_finite() { v } else { 0.0 };
-            s += &format!(
-                "<rect x=\"{}\" y=\"{}\" width=\"{bar_w}\" height=\"{}\" fill=\"{colour}\"><title>{name} {label} \
-                 {:.1}%</title></rect>\n",
-                x0 + bar_w * k as f64,
-                y(v),
-                top + plot_h - y(v),
-                100.0 * v
-            );
-        }
-        s += &format!(
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-            x0 + bar_w * 2.0,
-            top + plot_h + 16.0,
-            xml_escape(name)
-        );
-    }
-    for (k, (label, colour)) in SERIES.iter().enumerate() {
-        let x = left + 90.0 * k as f64;
-        s += &format!(
-            "<rect x=\"{x}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>\n",
-            height - 24.0,
-            x + 14.0,
-            height - 15.0
-        );
-    }
-    s += "</svg>\n";
-    s
-}
-
-fn xml_escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    .render()
 }
 
 fn write_report(dir: &Path, rows: &[(String, Counts)]) -> anyhow::Result<()> {

@@ -1,0 +1,170 @@
+//! A grouped bar chart: one group per category (a camera, a camera pair), one bar per series in each.
+
+use crate::report::axis::{axis, draw_y_axis, finite_range, format_tick, nice_ticks};
+use crate::report::svg::{colour, legend, text_width, Anchor, Doc};
+
+/// One series: a value per group, in the chart's group order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarSeries {
+    pub name: String,
+    pub values: Vec<f64>,
+}
+
+/// Bars grouped by category; the k-th series gets the palette's k-th colour in every group.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarChart {
+    pub title: String,
+    pub y_label: String,
+    /// Group labels, left to right.
+    pub groups: Vec<String>,
+    /// Each series has one value per group (missing ones are not drawn).
+    pub series: Vec<BarSeries>,
+    /// The y range to show [default: from 0 (or the smallest value, if negative) to the largest].
+    pub y_range: Option<(f64, f64)>,
+}
+
+const PLOT_HEIGHT: f64 = 220.0;
+const LEFT: f64 = 70.0;
+const RIGHT: f64 = 20.0;
+const TOP: f64 = 40.0;
+const BAR_WIDTH: f64 = 16.0;
+const GROUP_GAP: f64 = 24.0;
+
+impl BarChart {
+    /// The chart as an SVG document. Each bar carries a tooltip `group series value`; non-finite values
+    /// are not drawn and their tooltip says `n/a`. Group labels are turned vertical when they do not fit
+    /// under their group.
+    pub fn render(&self) -> String {
+        let values = || self.series.iter().flat_map(|s| s.values.iter().copied());
+        let y_range = self.y_range.unwrap_or_else(|| {
+            let (lo, hi) = finite_range(values()).unwrap_or((0.0, 1.0));
+            (lo.min(0.0), hi.max(0.0))
+        });
+        let nseries = self.series.len().max(1);
+        let group_w = BAR_WIDTH * nseries as f64 + GROUP_GAP;
+        let plot_w = (group_w * self.groups.len() as f64).max(200.0);
+        let width = (LEFT + plot_w + RIGHT).max(360.0);
+        let longest = self.groups.iter().map(|g| text_width(g, 11.0)).fold(0.0, f64::max);
+        let vertical = longest > group_w - 4.0;
+        let label_h = if vertical { longest + 12.0 } else { 20.0 };
+        let plot_bottom = TOP + PLOT_HEIGHT;
+        let (y_ticks, y_step, y) = axis(y_range, plot_bottom, TOP, 5);
+        // Tooltips print values with two more decimals than the axis.
+        let (_, fine_step) = nice_ticks(y.lo, y.hi, 500);
+
+        let entries: Vec<(String, &str)> = self
+            .series
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s.name.clone(), colour(k)))
+            .collect();
+        let legend_top = plot_bottom + label_h + 12.0;
+        let legend_h = legend(
+            &mut Doc::new(0.0, 0.0),
+            LEFT,
+            legend_top,
+            width - LEFT - RIGHT,
+            &entries,
+        );
+        let mut doc = Doc::new(width, legend_top + legend_h + 8.0);
+        doc.title(LEFT, 22.0, &self.title);
+        draw_y_axis(&mut doc, &y_ticks, y_step, &y, LEFT, LEFT + plot_w);
+        doc.text(16.0, (TOP + plot_bottom) / 2.0, Anchor::Middle, &self.y_label, true);
+        let zero = y.px(0.0f64.clamp(y.lo, y.hi));
+
+        for (g, group) in self.groups.iter().enumerate() {
+            let x0 = LEFT + group_w * g as f64 + GROUP_GAP / 2.0;
+            for (k, s) in self.series.iter().enumerate() {
+                let v = s.values.get(g).copied().unwrap_or(f64::NAN);
+                if !v.is_finite() {
+                    let tip = format!("{group} {}: n/a", s.name);
+                    doc.rect(x0 + BAR_WIDTH * k as f64, zero, BAR_WIDTH, 0.0, colour(k), Some(&tip));
+                    continue;
+                }
+                let top = y.px(v.clamp(y.lo, y.hi));
+                let tip = format!("{group} {}: {}", s.name, format_tick(v, fine_step));
+                doc.rect(
+                    x0 + BAR_WIDTH * k as f64,
+                    top.min(zero),
+                    BAR_WIDTH,
+                    (top - zero).abs(),
+                    colour(k),
+                    Some(&tip),
+                );
+            }
+            let cx = x0 + BAR_WIDTH * nseries as f64 / 2.0;
+            if vertical {
+                doc.text(cx + 4.0, plot_bottom + 8.0, Anchor::End, group, true);
+            } else {
+                doc.text(cx, plot_bottom + 16.0, Anchor::Middle, group, false);
+            }
+        }
+        doc.line(LEFT, zero, LEFT + plot_w, zero, "#333333", 1.0);
+        doc.line(LEFT, TOP, LEFT, plot_bottom, "#333333", 1.0);
+        legend(&mut doc, LEFT, legend_top, width - LEFT - RIGHT, &entries);
+        doc.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chart() -> BarChart {
+        BarChart {
+            title: "per camera".into(),
+            y_label: "ratio".into(),
+            groups: vec!["cam_1".into(), "cam_2".into()],
+            series: vec![
+                BarSeries {
+                    name: "MOTA".into(),
+                    values: vec![0.5, 1.0],
+                },
+                BarSeries {
+                    name: "IDF1".into(),
+                    values: vec![0.25, f64::NAN],
+                },
+            ],
+            y_range: Some((0.0, 1.0)),
+        }
+    }
+
+    /// The `height` attribute of the bar whose tooltip is `tip`.
+    fn bar_height(svg: &str, tip: &str) -> f64 {
+        let end = svg.find(&format!("<title>{tip}</title>")).expect(tip);
+        let start = svg[..end].rfind("<rect").unwrap();
+        let h = &svg[start..end];
+        let h = &h[h.find("height=\"").unwrap() + 8..];
+        h[..h.find('"').unwrap()].parse().unwrap()
+    }
+
+    #[test]
+    fn bars_are_as_tall_as_their_values() {
+        let svg = chart().render();
+        let full = bar_height(&svg, "cam_2 MOTA: 1.000");
+        assert_eq!(full, PLOT_HEIGHT);
+        assert_eq!(bar_height(&svg, "cam_1 MOTA: 0.500"), PLOT_HEIGHT / 2.0);
+        assert_eq!(bar_height(&svg, "cam_1 IDF1: 0.250"), PLOT_HEIGHT / 4.0);
+        assert_eq!(bar_height(&svg, "cam_2 IDF1: n/a"), 0.0);
+        assert!(!svg.contains("NaN"));
+    }
+
+    #[test]
+    fn long_group_labels_turn_vertical() {
+        let mut c = chart();
+        assert_eq!(c.render().matches("rotate(").count(), 1, "the y label only");
+        c.groups[0] = "a very long camera pair label".into();
+        let svg = c.render();
+        assert_eq!(svg.matches("rotate(").count(), 3, "two group labels and the y label");
+    }
+
+    #[test]
+    fn negative_values_hang_below_zero() {
+        let mut c = chart();
+        c.y_range = None;
+        c.series[0].values = vec![-0.5, 1.0];
+        let svg = c.render();
+        assert!(svg.contains(">-0.5</text>") || svg.contains(">-0.6</text>"), "{svg}");
+        assert!(bar_height(&svg, "cam_1 MOTA: -0.500") > 0.0);
+    }
+}
