@@ -7,6 +7,7 @@
 // so their size on the error path costs nothing worth boxing them for.
 #![allow(clippy::result_large_err)]
 
+pub mod associate;
 pub mod bench;
 pub mod config;
 pub mod eval;
@@ -35,6 +36,7 @@ pub fn record_kinds() -> Vec<RecordKind> {
         RecordKind::of::<bench::BenchRecord>(),
         RecordKind::of::<eval::MetricsRecord>(),
     ];
+    kinds.extend(associate::record_kinds());
     kinds.extend(scene::traffic::record_kinds());
     kinds.extend(replay::record_kinds());
     kinds.extend(tracklets::record_kinds());
