@@ -36,6 +36,7 @@ pub fn record_kinds() -> Vec<RecordKind> {
         RecordKind::of::<scene::Detection>(),
         RecordKind::of::<bench::BenchRecord>(),
         RecordKind::of::<eval::MetricsRecord>(),
+        RecordKind::of::<eval::TrackletTruth>(),
     ];
     kinds.extend(associate::record_kinds());
     kinds.extend(scene::traffic::record_kinds());

@@ -22,10 +22,18 @@ pub struct Args {
     command: Command,
 }
 
+mod scene;
+
 #[derive(Debug, clap::Subcommand)]
 enum Command {
     /// MOTChallenge files: `--gt GT --res RES` per sequence; metrics per sequence and OVERALL.
     Mot(MotArgs),
+    /// Single-camera tracklets against the scene's per-camera ground truth: metrics per camera and OVERALL,
+    /// with IoU and with ground-plane matching.
+    Tracklets(scene::TrackletsArgs),
+    /// Global trajectories across cameras: cross-camera link recall, precision and F-measure per camera
+    /// pair, X-Frag, per-camera MT/PT/ML and Frag, multi-camera IDF1.
+    Trajectories(scene::TrajectoriesArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -63,6 +71,8 @@ struct MotArgs {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.command {
         Command::Mot(args) => run_mot(args, ui),
+        Command::Tracklets(args) => scene::run_tracklets(args, ui),
+        Command::Trajectories(args) => scene::run_trajectories(args, ui),
     }
 }
 
@@ -166,7 +176,12 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("wrote {}: {} metric records", path.display(), rows.len() * 3));
     }
     if let Some(dir) = &args.report {
-        write_report(dir, &rows)?;
+        let files = [
+            ("metrics.json".to_string(), json_text(&rows) + "\n"),
+            ("metrics.md".to_string(), markdown(&rows)),
+            ("metrics.svg".to_string(), bars_svg(&rows)),
+        ];
+        write_report(dir, &files)?;
         ui.note(&format!(
             "wrote {}: metrics.json, metrics.md, metrics.svg",
             dir.display()
@@ -411,16 +426,17 @@ fn bars_svg(rows: &[(String, Counts)]) -> String {
     .render()
 }
 
-fn write_report(dir: &Path, rows: &[(String, Counts)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report folder {}", dir.display()))?;
-    for (file, text) in [
-        ("metrics.json", json_text(rows) + "\n"),
-        ("metrics.md", markdown(rows)),
-        ("metrics.svg", bars_svg(rows)),
-    ] {
+/// Writes `(relative path, text)` files into `dir` (folders made as needed), each beside its target first
+/// and then renamed, so that no half-written file is left behind.
+fn write_report(dir: &Path, files: &[(String, String)]) -> anyhow::Result<()> {
+    for (file, text) in files {
         let path = dir.join(file);
-        // Written beside the target and renamed, so that no half-written file is left behind.
-        let tmp = dir.join(format!(".{file}.tmp"));
+        let parent = path.parent().unwrap_or(dir);
+        std::fs::create_dir_all(parent).with_context(|| format!("creating folder {}", parent.display()))?;
+        let name = path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let tmp = parent.join(format!(".{name}.tmp"));
         std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
     }

@@ -79,6 +79,8 @@ pub(crate) struct Accumulator {
     pub num_misses: u64,
     /// Sum of the distances of MATCH and SWITCH events.
     pub sum_matched_distance: f64,
+    /// When set, every MATCH and SWITCH as (frame index from 0, object, hypothesis), in event order.
+    pub matches: Option<Vec<(usize, u64, u64)>>,
     // Per-frame scratch space, kept to avoid allocations.
     object_done: Vec<bool>,
     hypothesis_done: Vec<bool>,
@@ -128,6 +130,9 @@ impl Accumulator {
                     self.matched_objects.insert(o);
                     self.matched_hypotheses.insert(h_prev);
                     self.track(o, true);
+                    if let Some(m) = &mut self.matches {
+                        m.push((self.num_frames as usize - 1, o, h_prev));
+                    }
                 }
             }
 
@@ -168,6 +173,9 @@ impl Accumulator {
                 self.last_hypothesis_of.insert(o, h);
                 self.last_object_of.insert(h, o);
                 self.track(o, true);
+                if let Some(m) = &mut self.matches {
+                    m.push((self.num_frames as usize - 1, o, h));
+                }
             }
         }
 

@@ -14,13 +14,17 @@
 //!   [`Metrics`].
 
 pub mod assignment;
+pub mod camera;
+pub mod cross;
 pub mod distance;
 mod events;
 pub mod metrics;
 pub mod record;
+pub mod scene;
+pub mod tracklets;
 
 pub use metrics::{motp_overlap_percent, Counts, Metrics};
-pub use record::{MetricGroup, MetricsRecord};
+pub use record::{MetricGroup, MetricsRecord, TrackletTruth};
 
 use crate::scene::BoxPx;
 
@@ -97,6 +101,47 @@ pub fn frames_from<T>(
 /// Evaluates one sequence with a distance that returns `None` for pairs that may not be matched.
 pub fn evaluate<T>(frames: &[Frame<T>], distance: impl Fn(&T, &T) -> Option<f64>) -> Result<Counts, EvalError> {
     let mut acc = events::Accumulator::default();
+    run(&mut acc, frames, distance)?;
+    Ok(Counts::from_accumulator(&acc))
+}
+
+/// One pairing of the CLEAR-MOT matching (a MATCH or a SWITCH): in `frames[frame]`, the ground-truth
+/// object `truth_id` was matched to the hypothesis `hypothesis_id`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Match {
+    pub frame: usize,
+    pub truth_id: u64,
+    pub hypothesis_id: u64,
+}
+
+/// [`evaluate`], also returning every pairing in frame order (for coverage plots and for giving each
+/// hypothesis the ground-truth identity it covers most).
+pub fn evaluate_with_matches<T>(
+    frames: &[Frame<T>],
+    distance: impl Fn(&T, &T) -> Option<f64>,
+) -> Result<(Counts, Vec<Match>), EvalError> {
+    let mut acc = events::Accumulator::default();
+    acc.matches = Some(Vec::new());
+    run(&mut acc, frames, distance)?;
+    let matches = acc
+        .matches
+        .take()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(frame, truth_id, hypothesis_id)| Match {
+            frame,
+            truth_id,
+            hypothesis_id,
+        })
+        .collect();
+    Ok((Counts::from_accumulator(&acc), matches))
+}
+
+fn run<T>(
+    acc: &mut events::Accumulator,
+    frames: &[Frame<T>],
+    distance: impl Fn(&T, &T) -> Option<f64>,
+) -> Result<(), EvalError> {
     let (mut oids, mut hids, mut dist) = (Vec::new(), Vec::new(), Vec::new());
     let mut previous: Option<u64> = None;
     for f in frames {
@@ -119,7 +164,7 @@ pub fn evaluate<T>(frames: &[Frame<T>], distance: impl Fn(&T, &T) -> Option<f64>
         }
         acc.update(&oids, &hids, &dist);
     }
-    Ok(Counts::from_accumulator(&acc))
+    Ok(())
 }
 
 /// Image boxes matched by IoU distance `1 − IoU ≤ max_iou_distance` (MOTChallenge: 0.5).

@@ -69,6 +69,31 @@ pub enum MetricGroup {
         idfp: u64,
         idfn: u64,
     },
+    /// Cross-camera links of global trajectories (`argus eval trajectories`), for a camera pair
+    /// (`cam_1-cam_2`, both directions) or `OVERALL`.
+    CrossCamera {
+        /// Consecutive visits of the same target in two different cameras.
+        true_links: u64,
+        /// True links joined by at least one correct hypothesised link.
+        recovered_links: u64,
+        /// Consecutive tracklets of a trajectory in different cameras.
+        hypothesis_links: u64,
+        /// Hypothesised links joining consecutive visits of one target.
+        correct_links: u64,
+        /// recovered_links / true_links.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        recall: Option<f64>,
+        /// correct_links / hypothesis_links.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        precision: Option<f64>,
+        /// 2·precision·recall / (precision + recall).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        f_measure: Option<f64>,
+        /// true_links − recovered_links (crossing fragments).
+        x_frag: u64,
+        /// hypothesis_links − correct_links (crossing identity switches).
+        x_ids: u64,
+    },
     /// How much of each ground-truth trajectory was tracked.
     Coverage {
         num_unique_objects: u64,
@@ -105,6 +130,16 @@ impl Record for MetricsRecord {
         };
         let iou = Matching::Iou { max_distance: 0.5 };
         let mut out = MetricsRecord::groups("TUD-Campus", &iou, &counts);
+        out.push(MetricsRecord::cross_camera(
+            "cam_1-cam_2",
+            &iou,
+            &crate::eval::cross::LinkCounts {
+                true_links: 40,
+                recovered_links: 36,
+                hypothesis_links: 38,
+                correct_links: 36,
+            },
+        ));
         out.extend(MetricsRecord::groups(
             "OVERALL",
             &Matching::Ground { max_distance_m: 1.0 },
@@ -115,6 +150,26 @@ impl Record for MetricsRecord {
 }
 
 impl MetricsRecord {
+    /// The cross-camera link group of one camera pair or of all.
+    pub fn cross_camera(scope: &str, matching: &Matching, c: &crate::eval::cross::LinkCounts) -> MetricsRecord {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        MetricsRecord {
+            scope: scope.to_string(),
+            matching: matching.clone(),
+            metrics: MetricGroup::CrossCamera {
+                true_links: c.true_links,
+                recovered_links: c.recovered_links,
+                hypothesis_links: c.hypothesis_links,
+                correct_links: c.correct_links,
+                recall: finite(c.recall()),
+                precision: finite(c.precision()),
+                f_measure: finite(c.f_measure()),
+                x_frag: c.x_frag(),
+                x_ids: c.x_ids(),
+            },
+        }
+    }
+
     /// The three groups of one scope.
     pub fn groups(scope: &str, matching: &Matching, counts: &Counts) -> Vec<MetricsRecord> {
         let m = counts.metrics();
@@ -165,5 +220,47 @@ impl MetricsRecord {
                 metrics,
             })
             .collect()
+    }
+}
+
+/// The ground-truth identity of one tracklet: the target its detections were matched to most often (IoU
+/// matching against its camera's truth), and how much of the tracklet that is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrackletTruth {
+    pub tracklet_id: String,
+    pub camera_id: String,
+    /// The global target id; absent when no detection of the tracklet matched any target (a false alarm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_id: Option<u64>,
+    /// Detections of the tracklet matched to `target_id`.
+    pub matched_detections: u64,
+    /// Detections of the tracklet.
+    pub detections: u64,
+    /// matched_detections / detections, in [0, 1].
+    pub share: f64,
+}
+
+impl Record for TrackletTruth {
+    const SCHEMA_NAME: &'static str = "argus.TrackletTruth";
+    fn examples() -> Vec<Self> {
+        vec![
+            TrackletTruth {
+                tracklet_id: "cam_1/1500000000/0".into(),
+                camera_id: "cam_1".into(),
+                target_id: Some(17),
+                matched_detections: 38,
+                detections: 40,
+                share: 0.95,
+            },
+            TrackletTruth {
+                tracklet_id: "cam_2/9000000000/1".into(),
+                camera_id: "cam_2".into(),
+                target_id: None,
+                matched_detections: 0,
+                detections: 3,
+                share: 0.0,
+            },
+        ]
     }
 }

@@ -1,0 +1,833 @@
+//! `argus eval tracklets` and `argus eval trajectories`: a pipeline's outputs against the scene's ground truth,
+//! per camera and across cameras.
+
+use super::{json_number, metrics_json, table, write_report, OVERALL};
+use crate::cli::input::read_config;
+use crate::cli::{Outcome, Ui};
+use anyhow::Context;
+use argus::associate::Trajectory;
+use argus::config;
+use argus::eval::camera::CameraEval;
+use argus::eval::cross::{evaluate_cross_camera, CrossEval, CrossParams, LinkCounts};
+use argus::eval::record::Matching;
+use argus::eval::scene::{scene_truth, SceneTruth, TruthSource};
+use argus::eval::tracklets::{evaluate_tracklets, CameraTracklets, SceneEvalParams, TrackletEval};
+use argus::eval::{Counts, MetricsRecord, TrackletTruth};
+use argus::log::provenance::{sha256_hex, Input};
+use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::report::{BarChart, BarSeries, Span, Timeline, TimelineRow};
+use argus::tracklets::Tracklet;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// Flags both commands share.
+#[derive(Debug, clap::Args)]
+pub struct SceneFlags {
+    /// The scene file (what `argus ingest` or `argus synth` wrote): its ground truth is /scene/image_truth
+    /// (with /scene/truth for ground positions) or, when it has none, the detections of /scene/detections
+    /// labelled by /scene/identities.
+    #[arg(long, value_name = "FILE")]
+    scene: PathBuf,
+    /// TOML file of parameters (the flags' names with underscores); flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Largest IoU distance 1 − IoU at which a box pair may be matched [default: 0.5, IoU at least 0.5 as
+    /// MOTChallenge].
+    #[arg(long, value_name = "DISTANCE")]
+    max_iou_distance: Option<f64>,
+    /// Largest ground-plane distance at which a pair may be matched, metres [default: 1].
+    #[arg(long, value_name = "M")]
+    max_ground_distance_m: Option<f64>,
+    /// Print one JSON object (metric names as py-motmetrics names them; undefined ratios are null).
+    #[arg(long)]
+    json: bool,
+    /// Also write the metrics as `argus.Metrics` records (/metrics) and every tracklet's ground-truth
+    /// identity as `argus.TrackletTruth` (/eval/tracklet_truth) to this MCAP file.
+    #[arg(short, long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Also write a report folder: metrics.json, metrics.md and SVG plots.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Per camera, the tracklets' detections are the hypotheses (one id per tracklet) and the camera's ground truth \
+the objects, matched frame by frame as py-motmetrics 1.4.0 does: by IoU (MOTChallenge's 0.5) and, where both \
+sides have ground positions (tracklet points' point_in_world_m; /scene/truth or the labelled detections' own \
+positions), by Euclidean distance on the ground plane. Frames are the distinct data times. OVERALL adds up \
+the cameras' counts. Each tracklet gets the identity it was matched to most (its share of detections is \
+recorded). With labelled detections as truth, targets the detector missed are not in the truth.
+
+--json prints {\"iou\": {CAMERA | \"OVERALL\": {idf1, idp, idr, recall, precision, num_unique_objects, \
+mostly_tracked, partially_tracked, mostly_lost, num_false_positives, num_misses, num_switches, \
+num_fragmentations, mota, motp}}, \"ground\": {...}}. --export-mot writes, per camera, the MOTChallenge text \
+the metrics were computed from (frames numbered 1, 2, ... in time order), so outside tools such as \
+py-motmetrics can check them.")]
+pub struct TrackletsArgs {
+    /// The tracklets file (what `argus tracklets` wrote).
+    tracklets: PathBuf,
+    #[command(flatten)]
+    flags: SceneFlags,
+    /// Also write per camera CAMERA/gt.txt and CAMERA/res.txt (frame, id, left, top, width, height, 1,
+    /// -1, -1, -1) and CAMERA/gt_ground.txt and CAMERA/res_ground.txt (frame, id, x_m, y_m) to this folder.
+    #[arg(long, value_name = "DIR")]
+    export_mot: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Ground truth: each tracklet gets the identity its detections were matched to most (IoU matching against its \
+camera's truth). A target's visit of a camera is a run of its truth there, split where it is absent for more \
+than --visit-gap-s; its visits in all cameras are ordered by start. A TRUE CROSS-CAMERA LINK joins two \
+consecutive visits of the same target in two different cameras. Each pair of consecutive tracklets of a \
+trajectory in different cameras is a HYPOTHESISED LINK; it is CORRECT when both tracklets have the same \
+identity and lie in consecutive visits of it (a tracklet lies in the visit holding most of its matched \
+detections), and it then RECOVERS that true link. Per camera pair (both directions together) and overall: \
+recall = recovered / true links, precision = correct / hypothesised links, F = 2PR / (P + R), X-Frag = true \
+links not recovered, X-IDS = hypothesised links not correct.
+
+Also: per camera, MT/PT/ML, Frag and the other CLEAR-MOT and identity metrics with the trajectory ids as \
+hypotheses (tracklets on no trajectory are left out, as the association rejected them); and the \
+multi-camera IDF1 as the AI City Challenge computes it: all cameras' frames as one sequence, global truth \
+ids against trajectory ids, one identity matching.
+
+--json prints {\"pairs\": {\"CAM_A-CAM_B\" | \"OVERALL\": {true_links, recovered_links, hypothesis_links, \
+correct_links, recall, precision, f_measure, x_frag, x_ids}}, \"cameras\": {CAMERA | \"OVERALL\": \
+{py-motmetrics names}}, \"multi_camera\": {py-motmetrics names}, \"tracklets\": {...}}.")]
+pub struct TrajectoriesArgs {
+    /// The trajectories file (what `argus associate` wrote).
+    trajectories: PathBuf,
+    /// The tracklets the trajectories are made of (what `argus tracklets` wrote).
+    #[arg(long, value_name = "FILE")]
+    tracklets: PathBuf,
+    #[command(flatten)]
+    flags: SceneFlags,
+    /// A target absent from a camera's truth for longer than this starts a new visit, seconds [default: 10].
+    #[arg(long, value_name = "S")]
+    visit_gap_s: Option<f64>,
+}
+
+/// An input file, open, with its digest recorded.
+fn open(path: &Path, provenance: &mut Provenance) -> anyhow::Result<LogReader> {
+    let reader = LogReader::open(path)?;
+    provenance.inputs.push(Input {
+        name: path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        sha256: sha256_hex(reader.bytes()),
+    });
+    Ok(reader)
+}
+
+fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> anyhow::Result<Vec<T>> {
+    let records = reader
+        .read_all::<T>(topic)
+        .with_context(|| format!("{}: topic {topic}", path.display()))?;
+    Ok(records.into_iter().map(|s| s.record).collect())
+}
+
+fn params(flags: &SceneFlags, visit_gap_s: Option<f64>, command: &str) -> anyhow::Result<SceneEvalParams> {
+    let file = read_config(flags.config.as_deref())?;
+    let given = argus::flags! {
+        "max_iou_distance" => flags.max_iou_distance,
+        "max_ground_distance_m" => flags.max_ground_distance_m,
+        "visit_gap_s" => visit_gap_s,
+    };
+    let params: SceneEvalParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), given)?;
+    params.validate().map_err(|e| anyhow::anyhow!("{command}: {e}"))?;
+    Ok(params)
+}
+
+/// Reads the scene's truth.
+fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow::Result<SceneTruth> {
+    let reader = open(path, provenance)?;
+    let image_truth = records(&reader, path, "/scene/image_truth")?;
+    let ground = records(&reader, path, "/scene/truth")?;
+    let (detections, identities) = if image_truth.is_empty() {
+        (
+            records(&reader, path, "/scene/detections")?,
+            records(&reader, path, "/scene/identities")?,
+        )
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let truth = scene_truth(&image_truth, &ground, &detections, &identities).with_context(|| {
+        format!(
+            "{command}: {}: no ground truth: expected argus.ImageTruth on /scene/image_truth, or argus.Detection \
+             on /scene/detections with track ids that argus.CrossCameraIdentity on /scene/identities labels",
+            path.display()
+        )
+    })?;
+    for d in &truth.diagnostics {
+        provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
+    }
+    Ok(truth)
+}
+
+fn read_tracklets(path: &Path, provenance: &mut Provenance) -> anyhow::Result<Vec<Tracklet>> {
+    let reader = open(path, provenance)?;
+    records(&reader, path, "/tracklets")
+}
+
+fn report_diagnostics(provenance: &Provenance, ui: &Ui, command: &str) {
+    if !ui.quiet {
+        for d in &provenance.diagnostics {
+            eprintln!("{command}: {}: {} ({}×)", d.code, d.detail, d.count);
+        }
+    }
+}
+
+fn source_note(source: TruthSource) -> &'static str {
+    match source {
+        TruthSource::ImageTruth => "ground truth: the scene's annotated image boxes (argus.ImageTruth)",
+        TruthSource::LabelledDetections => {
+            "ground truth: the scene's detections labelled by argus.CrossCameraIdentity (targets the detector \
+             missed are not in it)"
+        }
+    }
+}
+
+/// Rows (per camera, then OVERALL) of one matching; `None` when no camera has it.
+fn rows_of(cameras: &[(String, &CameraEval)], ground: bool) -> Option<Vec<(String, Counts)>> {
+    let mut rows: Vec<(String, Counts)> = cameras
+        .iter()
+        .filter_map(|(c, e)| if ground { e.ground } else { Some(e.iou) }.map(|k| (c.clone(), k)))
+        .collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let overall = Counts::overall(&rows.iter().map(|(_, c)| *c).collect::<Vec<_>>());
+    rows.push((OVERALL.to_string(), overall));
+    Some(rows)
+}
+
+fn rows_json(rows: &[(String, Counts)]) -> serde_json::Value {
+    serde_json::Value::Object(rows.iter().map(|(n, c)| (n.clone(), metrics_json(c))).collect())
+}
+
+fn write_metrics(
+    w: &mut LogWriter,
+    iou: &[(String, Counts)],
+    ground: Option<&[(String, Counts)]>,
+    params: &SceneEvalParams,
+) -> anyhow::Result<u64> {
+    let mut channel = w.channel::<MetricsRecord>("/metrics")?;
+    let mut n = 0;
+    let sets = [
+        (
+            Some(iou),
+            Matching::Iou {
+                max_distance: params.max_iou_distance,
+            },
+        ),
+        (
+            ground,
+            Matching::Ground {
+                max_distance_m: params.max_ground_distance_m,
+            },
+        ),
+    ];
+    for (rows, matching) in sets {
+        for (name, counts) in rows.into_iter().flatten() {
+            for record in MetricsRecord::groups(name, &matching, counts) {
+                w.write(&mut channel, 0, &record)?;
+                n += 1;
+            }
+        }
+    }
+    Ok(n)
+}
+
+fn write_tracklet_truth(w: &mut LogWriter, truth: &[TrackletTruth], tracklets: &[Tracklet]) -> anyhow::Result<()> {
+    let start: BTreeMap<&str, u64> = tracklets.iter().map(|t| (t.tracklet_id.as_str(), t.start_ns)).collect();
+    let mut sorted: Vec<&TrackletTruth> = truth.iter().collect();
+    sorted.sort_by(|a, b| {
+        (start[a.tracklet_id.as_str()], &a.tracklet_id).cmp(&(start[b.tracklet_id.as_str()], &b.tracklet_id))
+    });
+    let mut channel = w.channel::<TrackletTruth>("/eval/tracklet_truth")?;
+    for t in sorted {
+        w.write(&mut channel, start[t.tracklet_id.as_str()], t)?;
+    }
+    Ok(())
+}
+
+/// How the tracklets' identities came out: labelled tracklets, false alarms, mean share.
+fn identity_summary(truth: &[TrackletTruth]) -> serde_json::Value {
+    let labelled: Vec<&TrackletTruth> = truth.iter().filter(|t| t.target_id.is_some()).collect();
+    let detections: u64 = labelled.iter().map(|t| t.detections).sum();
+    let matched: u64 = labelled.iter().map(|t| t.matched_detections).sum();
+    serde_json::json!({
+        "tracklets": truth.len(),
+        "labelled": labelled.len(),
+        "false_alarms": truth.len() - labelled.len(),
+        "pure": labelled.iter().filter(|t| t.matched_detections == t.detections).count(),
+        "detection_share": json_number(matched as f64 / detections as f64),
+    })
+}
+
+pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
+    const COMMAND: &str = "eval tracklets";
+    let params = params(&args.flags, None, COMMAND)?;
+    let mut provenance = Provenance::new(COMMAND, &params);
+    if let Some(path) = &args.flags.config {
+        provenance.add_input(path, std::fs::read(path)?.as_slice());
+    }
+    let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
+    let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
+    let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
+        anyhow::anyhow!(
+            "{COMMAND}: {} against {}: {e}",
+            args.tracklets.display(),
+            args.flags.scene.display()
+        )
+    })?;
+    let cameras: Vec<(String, &CameraEval)> = eval.cameras.iter().map(|(c, e)| (c.camera_id.clone(), e)).collect();
+    let iou = rows_of(&cameras, false).expect("the truth has a camera");
+    let ground = rows_of(&cameras, true);
+    report_diagnostics(&provenance, ui, COMMAND);
+
+    let json = serde_json::json!({
+        "iou": rows_json(&iou),
+        "ground": ground.as_deref().map_or(serde_json::Value::Null, rows_json),
+        "tracklets": identity_summary(&eval.tracklet_truth),
+    });
+    let text = tracklets_text(&iou, ground.as_deref(), &params, truth.source, &eval.tracklet_truth);
+    if args.flags.json {
+        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
+    } else {
+        print!("{text}");
+    }
+    if let Some(out) = &args.flags.out {
+        let mut w = LogWriter::create(out)?;
+        let n = write_metrics(&mut w, &iou, ground.as_deref(), &params)?;
+        write_tracklet_truth(&mut w, &eval.tracklet_truth, &tracklets)?;
+        let path = w.finish(&provenance)?;
+        ui.note(&format!(
+            "wrote {}: {n} metric records, {} tracklet identities",
+            path.display(),
+            eval.tracklet_truth.len()
+        ));
+    }
+    if let Some(dir) = &args.flags.report {
+        let mut files = vec![
+            (
+                "metrics.json".to_string(),
+                serde_json::to_string_pretty(&json).expect("plain JSON") + "\n",
+            ),
+            (
+                "metrics.md".to_string(),
+                format!("# Tracklets against the scene's ground truth\n\n{}", markdown_of(&text)),
+            ),
+            (
+                "cameras.svg".to_string(),
+                camera_bars(&iou, "Tracklets per camera (IoU matching)"),
+            ),
+        ];
+        if let Some(g) = &ground {
+            files.push((
+                "cameras_ground.svg".into(),
+                camera_bars(g, "Tracklets per camera (ground-plane matching)"),
+            ));
+        }
+        for (c, e) in &eval.cameras {
+            let gap_ns = (params.visit_gap_s * 1e9).round() as u64;
+            files.push((
+                format!("coverage_{}.svg", file_safe(&c.camera_id)),
+                coverage(c, e, gap_ns),
+            ));
+        }
+        write_report(dir, &files)?;
+        ui.note(&format!("wrote {}: {} files", dir.display(), files.len()));
+    }
+    if let Some(dir) = &args.export_mot {
+        export_mot(dir, &truth, &eval)?;
+        ui.note(&format!("wrote {}: MOTChallenge text per camera", dir.display()));
+    }
+    Ok(Outcome::Success)
+}
+
+fn tracklets_text(
+    iou: &[(String, Counts)],
+    ground: Option<&[(String, Counts)]>,
+    params: &SceneEvalParams,
+    source: TruthSource,
+    truth: &[TrackletTruth],
+) -> String {
+    let mut s = format!(
+        "{}\n\nIoU matching (1 - IoU <= {}):\n{}",
+        source_note(source),
+        params.max_iou_distance,
+        table(iou)
+    );
+    match ground {
+        Some(g) => {
+            let _ = write!(
+                s,
+                "\nGround-plane matching (<= {} m; MOTP in metres):\n{}",
+                params.max_ground_distance_m,
+                table(g)
+            );
+        }
+        None => s += "\nGround-plane matching: not possible (no ground positions on one side)\n",
+    }
+    let summary = identity_summary(truth);
+    let _ = writeln!(
+        s,
+        "\nTracklets: {} ({} labelled, {} pure, {} false alarms); share of labelled tracklets' detections on their target: {}",
+        summary["tracklets"],
+        summary["labelled"],
+        summary["pure"],
+        summary["false_alarms"],
+        summary["detection_share"].as_f64().map_or("-".into(), |x| format!("{:.1}%", 100.0 * x)),
+    );
+    s
+}
+
+/// The plain-text report as Markdown: tables in code blocks keep their columns.
+fn markdown_of(text: &str) -> String {
+    let mut out = String::new();
+    let mut in_table = false;
+    for line in text.lines() {
+        let is_table = line.starts_with(' ') || line.contains("  ");
+        if is_table && !in_table {
+            out += "```\n";
+        } else if !is_table && in_table {
+            out += "```\n";
+        }
+        in_table = is_table;
+        out += line;
+        out.push('\n');
+    }
+    if in_table {
+        out += "```\n";
+    }
+    out
+}
+
+fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn camera_bars(rows: &[(String, Counts)], title: &str) -> String {
+    let metrics: Vec<argus::eval::Metrics> = rows.iter().map(|(_, c)| c.metrics()).collect();
+    let series = |name: &str, f: fn(&argus::eval::Metrics) -> f64| BarSeries {
+        name: name.into(),
+        values: metrics.iter().map(f).collect(),
+    };
+    let lowest = metrics
+        .iter()
+        .map(|m| m.mota)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::min);
+    BarChart {
+        title: title.into(),
+        y_label: "ratio".into(),
+        groups: rows.iter().map(|(n, _)| n.clone()).collect(),
+        series: vec![
+            series("MOTA", |m| m.mota),
+            series("IDF1", |m| m.idf1),
+            series("Recall", |m| m.recall),
+            series("Precision", |m| m.precision),
+        ],
+        y_range: Some((lowest, 1.0)),
+    }
+    .render()
+}
+
+/// Per target of a camera (in order of first appearance): where it is in the truth (runs split at gaps over
+/// `gap_ns`), and the runs of consecutive matches to one tracklet, coloured by tracklet (a miss inside a run
+/// does not break it; a match to another tracklet does).
+fn coverage(c: &CameraTracklets, e: &CameraEval, gap_ns: u64) -> String {
+    let seconds = |t: u64| t as f64 * 1e-9;
+    let mut by_target: BTreeMap<u64, Vec<(u64, u64)>> = BTreeMap::new();
+    for m in &e.matches {
+        by_target.entry(m.truth_id).or_default().push((m.t_ns, m.hypothesis_id));
+    }
+    let mut targets: Vec<(&u64, &Vec<u64>)> = e.truth_times_ns.iter().collect();
+    targets.sort_by_key(|(id, times)| (times[0], **id));
+    let rows = targets
+        .into_iter()
+        .map(|(id, times)| {
+            let mut present: Vec<(f64, f64)> = Vec::new();
+            let mut last = times[0];
+            for &t in times {
+                match present.last_mut() {
+                    Some(run) if t - last <= gap_ns => run.1 = seconds(t),
+                    _ => present.push((seconds(t), seconds(t))),
+                }
+                last = t;
+            }
+            let mut spans: Vec<Span> = Vec::new();
+            let mut previous: Option<u64> = None;
+            for &(t, h) in by_target.get(id).map_or(&[][..], Vec::as_slice) {
+                match spans.last_mut() {
+                    Some(s) if previous == Some(h) => s.end = seconds(t),
+                    _ => spans.push(Span {
+                        start: seconds(t),
+                        end: seconds(t),
+                        key: c.tracklets[h as usize].tracklet_id.clone(),
+                    }),
+                }
+                previous = Some(h);
+            }
+            TimelineRow {
+                label: format!("target {id}"),
+                present,
+                spans,
+            }
+        })
+        .collect();
+    Timeline {
+        title: format!("{}: targets covered by tracklets (IoU matching)", c.camera_id),
+        x_label: "time (s)".into(),
+        rows,
+    }
+    .render()
+}
+
+/// Per camera, the MOTChallenge text the metrics were computed from.
+fn export_mot(dir: &Path, truth: &SceneTruth, eval: &TrackletEval) -> anyhow::Result<()> {
+    let empty = Vec::new();
+    let mut files: Vec<(String, String)> = Vec::new();
+    for (c, e) in &eval.cameras {
+        let frame_of = |t: u64| e.frame_times_ns.binary_search(&t).map(|k| k + 1);
+        let camera_truth = truth.cameras.get(&c.camera_id).unwrap_or(&empty);
+        let (mut gt, mut gt_ground, mut res, mut res_ground) =
+            (String::new(), String::new(), String::new(), String::new());
+        for t in camera_truth {
+            let f = frame_of(t.t_ns).expect("truth times are frames");
+            let b = &t.box_in_image;
+            let _ = writeln!(
+                gt,
+                "{f},{},{},{},{},{},1,-1,-1,-1",
+                t.target_id, b.left_px, b.top_px, b.width_px, b.height_px
+            );
+            if let Some([x, y]) = t.point_in_world_m {
+                let _ = writeln!(gt_ground, "{f},{},{x},{y}", t.target_id);
+            }
+        }
+        for (k, tr) in c.tracklets.iter().enumerate() {
+            for p in &tr.path {
+                let f = frame_of(p.t_ns).expect("tracklet times are frames");
+                let b = &p.box_in_image;
+                let _ = writeln!(
+                    res,
+                    "{f},{k},{},{},{},{},1,-1,-1,-1",
+                    b.left_px, b.top_px, b.width_px, b.height_px
+                );
+                if let Some([x, y]) = p.point_in_world_m {
+                    let _ = writeln!(res_ground, "{f},{k},{x},{y}");
+                }
+            }
+        }
+        let name = file_safe(&c.camera_id);
+        for (file, text) in [
+            ("gt.txt", gt),
+            ("res.txt", res),
+            ("gt_ground.txt", gt_ground),
+            ("res_ground.txt", res_ground),
+        ] {
+            files.push((format!("{name}/{file}"), text));
+        }
+    }
+    write_report(dir, &files)
+}
+
+pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outcome> {
+    const COMMAND: &str = "eval trajectories";
+    let params = params(&args.flags, args.visit_gap_s, COMMAND)?;
+    let mut provenance = Provenance::new(COMMAND, &params);
+    if let Some(path) = &args.flags.config {
+        provenance.add_input(path, std::fs::read(path)?.as_slice());
+    }
+    let trajectories: Vec<Trajectory> = {
+        let reader = open(&args.trajectories, &mut provenance)?;
+        records(&reader, &args.trajectories, "/trajectories")?
+    };
+    let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
+    let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
+    let cross = CrossParams {
+        matching: params.matching(),
+        visit_gap_s: params.visit_gap_s,
+    };
+    let eval = evaluate_cross_camera(&truth, &tracklets, &trajectories, &cross).map_err(|e| {
+        anyhow::anyhow!(
+            "{COMMAND}: {} (with {} against {}): {e}",
+            args.trajectories.display(),
+            args.tracklets.display(),
+            args.flags.scene.display()
+        )
+    })?;
+    for d in &eval.diagnostics {
+        provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
+    }
+    report_diagnostics(&provenance, ui, COMMAND);
+    let cameras: Vec<(String, &CameraEval)> = eval.cameras.iter().map(|(c, e)| (c.clone(), e)).collect();
+    let per_camera = rows_of(&cameras, false).expect("the truth has a camera");
+    let pairs = pair_rows(&eval);
+    let json = serde_json::json!({
+        "pairs": serde_json::Value::Object(pairs.iter().map(|(n, c)| (n.clone(), links_json(c))).collect()),
+        "cameras": rows_json(&per_camera),
+        "multi_camera": metrics_json(&eval.multi_camera),
+        "tracklets": identity_summary(&eval.tracklet_truth),
+        "trajectories": trajectories.len(),
+    });
+    let text = trajectories_text(&eval, &pairs, &per_camera, &params, truth.source, trajectories.len());
+    if args.flags.json {
+        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
+    } else {
+        print!("{text}");
+    }
+    if let Some(out) = &args.flags.out {
+        let mut w = LogWriter::create(out)?;
+        let n = write_metrics(&mut w, &per_camera, None, &params)?;
+        let matching = Matching::Iou {
+            max_distance: params.max_iou_distance,
+        };
+        let mut channel = w.channel::<MetricsRecord>("/metrics/cross_camera")?;
+        for (name, c) in &pairs {
+            w.write(&mut channel, 0, &MetricsRecord::cross_camera(name, &matching, c))?;
+        }
+        let mut channel = w.channel::<MetricsRecord>("/metrics/multi_camera")?;
+        for record in MetricsRecord::groups(MULTI_CAMERA, &matching, &eval.multi_camera) {
+            w.write(&mut channel, 0, &record)?;
+        }
+        write_tracklet_truth(&mut w, &eval.tracklet_truth, &tracklets)?;
+        let path = w.finish(&provenance)?;
+        ui.note(&format!(
+            "wrote {}: {} metric records",
+            path.display(),
+            n + pairs.len() as u64 + 3
+        ));
+    }
+    if let Some(dir) = &args.flags.report {
+        let files = vec![
+            (
+                "metrics.json".to_string(),
+                serde_json::to_string_pretty(&json).expect("plain JSON") + "\n",
+            ),
+            (
+                "metrics.md".to_string(),
+                format!("# Trajectories across cameras\n\n{}", markdown_of(&text)),
+            ),
+            ("pairs.svg".to_string(), pair_bars(&pairs)),
+            (
+                "cameras.svg".to_string(),
+                camera_bars(&per_camera, "Trajectories per camera (IoU matching)"),
+            ),
+            (
+                "targets.svg".to_string(),
+                target_timeline(&eval, &trajectories, &tracklets),
+            ),
+        ];
+        write_report(dir, &files)?;
+        ui.note(&format!("wrote {}: {} files", dir.display(), files.len()));
+    }
+    Ok(Outcome::Success)
+}
+
+const MULTI_CAMERA: &str = "MULTI_CAMERA";
+
+/// Camera pairs as `a-b`, then OVERALL.
+fn pair_rows(eval: &CrossEval) -> Vec<(String, LinkCounts)> {
+    let mut rows: Vec<(String, LinkCounts)> = eval.pairs.iter().map(|((a, b), c)| (format!("{a}-{b}"), *c)).collect();
+    rows.push((OVERALL.to_string(), eval.overall));
+    rows
+}
+
+fn links_json(c: &LinkCounts) -> serde_json::Value {
+    serde_json::json!({
+        "true_links": c.true_links,
+        "recovered_links": c.recovered_links,
+        "hypothesis_links": c.hypothesis_links,
+        "correct_links": c.correct_links,
+        "recall": json_number(c.recall()),
+        "precision": json_number(c.precision()),
+        "f_measure": json_number(c.f_measure()),
+        "x_frag": c.x_frag(),
+        "x_ids": c.x_ids(),
+    })
+}
+
+fn percent(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.1}%", 100.0 * x)
+    } else {
+        "-".into()
+    }
+}
+
+/// The paper's Table 4 shape: one row per camera pair, then overall.
+fn pair_table(rows: &[(String, LinkCounts)]) -> String {
+    let header = [
+        "camera pair",
+        "true links",
+        "hyp. links",
+        "correct",
+        "recall",
+        "precision",
+        "F-measure",
+        "X-Frag",
+        "X-IDS",
+    ];
+    let cells: Vec<[String; 9]> = rows
+        .iter()
+        .map(|(n, c)| {
+            [
+                n.clone(),
+                c.true_links.to_string(),
+                c.hypothesis_links.to_string(),
+                c.correct_links.to_string(),
+                percent(c.recall()),
+                percent(c.precision()),
+                percent(c.f_measure()),
+                c.x_frag().to_string(),
+                c.x_ids().to_string(),
+            ]
+        })
+        .collect();
+    let widths: Vec<usize> = (0..9)
+        .map(|k| {
+            cells
+                .iter()
+                .map(|r| r[k].len())
+                .chain([header[k].len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut s = String::new();
+    for (k, h) in header.iter().enumerate() {
+        let _ = if k == 0 {
+            write!(s, "{h:<w$}", w = widths[0])
+        } else {
+            write!(s, "  {h:>w$}", w = widths[k])
+        };
+    }
+    s.push('\n');
+    for r in &cells {
+        for (k, v) in r.iter().enumerate() {
+            let _ = if k == 0 {
+                write!(s, "{v:<w$}", w = widths[0])
+            } else {
+                write!(s, "  {v:>w$}", w = widths[k])
+            };
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn trajectories_text(
+    eval: &CrossEval,
+    pairs: &[(String, LinkCounts)],
+    per_camera: &[(String, Counts)],
+    params: &SceneEvalParams,
+    source: TruthSource,
+    trajectories: usize,
+) -> String {
+    let m = eval.multi_camera.metrics();
+    let summary = identity_summary(&eval.tracklet_truth);
+    let mut s = format!(
+        "{}\n{} trajectories over {} tracklets ({} labelled, {} false alarms); visits split at gaps over {} s\n\n",
+        source_note(source),
+        trajectories,
+        summary["tracklets"],
+        summary["labelled"],
+        summary["false_alarms"],
+        params.visit_gap_s
+    );
+    let _ = write!(s, "Cross-camera links (Table 4):\n{}", pair_table(pairs));
+    let _ = write!(
+        s,
+        "\nMulti-camera identity (AI City Challenge: all cameras as one sequence): IDF1 {}  IDP {}  IDR {}\n",
+        percent(m.idf1),
+        percent(m.idp),
+        percent(m.idr)
+    );
+    let _ = write!(
+        s,
+        "\nPer camera, trajectories as hypotheses (IoU matching, 1 - IoU <= {}):\n{}",
+        params.max_iou_distance,
+        table(per_camera)
+    );
+    s
+}
+
+fn pair_bars(pairs: &[(String, LinkCounts)]) -> String {
+    let series = |name: &str, f: fn(&LinkCounts) -> f64| BarSeries {
+        name: name.into(),
+        values: pairs.iter().map(|(_, c)| f(c)).collect(),
+    };
+    BarChart {
+        title: "Cross-camera links per camera pair".into(),
+        y_label: "ratio".into(),
+        groups: pairs.iter().map(|(n, _)| n.clone()).collect(),
+        series: vec![
+            series("Recall", LinkCounts::recall),
+            series("Precision", LinkCounts::precision),
+            series("F-measure", LinkCounts::f_measure),
+        ],
+        y_range: Some((0.0, 1.0)),
+    }
+    .render()
+}
+
+/// Per target (in order of first visit): its visits (grey) and the trajectories covering its tracklets,
+/// coloured by trajectory — one colour along a row is a target kept under one identity across cameras.
+fn target_timeline(eval: &CrossEval, trajectories: &[Trajectory], tracklets: &[Tracklet]) -> String {
+    let seconds = |t: u64| t as f64 * 1e-9;
+    let trajectory_of: BTreeMap<&str, u64> = trajectories
+        .iter()
+        .flat_map(|tr| tr.tracklet_ids.iter().map(move |id| (id.as_str(), tr.trajectory_id)))
+        .collect();
+    let span_of: BTreeMap<&str, (u64, u64)> = tracklets
+        .iter()
+        .map(|t| (t.tracklet_id.as_str(), (t.start_ns, t.end_ns)))
+        .collect();
+    let mut spans: BTreeMap<u64, Vec<Span>> = BTreeMap::new();
+    for t in &eval.tracklet_truth {
+        let (Some(target), Some(id)) = (t.target_id, trajectory_of.get(t.tracklet_id.as_str())) else {
+            continue;
+        };
+        let (a, b) = span_of[t.tracklet_id.as_str()];
+        spans.entry(target).or_default().push(Span {
+            start: seconds(a),
+            end: seconds(b),
+            key: format!("trajectory {id}"),
+        });
+    }
+    let mut targets: Vec<(&u64, &Vec<argus::eval::cross::Visit>)> = eval.visits.iter().collect();
+    targets.sort_by_key(|(id, v)| (v[0].start_ns, **id));
+    let rows = targets
+        .into_iter()
+        .map(|(id, visits)| {
+            let mut s = spans.remove(id).unwrap_or_default();
+            s.sort_by(|a, b| a.start.total_cmp(&b.start).then(a.key.cmp(&b.key)));
+            TimelineRow {
+                label: format!("target {id}"),
+                present: visits
+                    .iter()
+                    .map(|v| (seconds(v.start_ns), seconds(v.end_ns)))
+                    .collect(),
+                spans: s,
+            }
+        })
+        .collect();
+    Timeline {
+        title: "Targets across cameras: visits (grey) and the trajectories covering them".into(),
+        x_label: "time (s)".into(),
+        rows,
+    }
+    .render()
+}

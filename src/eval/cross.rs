@@ -1,0 +1,414 @@
+//! Cross-camera evaluation of global trajectories (`argus.Trajectory`: chains of single-camera tracklets).
+//!
+//! **Ground truth.** Each tracklet has the identity it covers most ([`crate::eval::tracklets`]). A target's
+//! *visits* are the maximal runs of its truth in one camera, split where it is absent from that camera's
+//! truth for more than `visit_gap_s`; its visits in all cameras are ordered by start time (then camera id).
+//! A **true cross-camera link** joins two consecutive visits of the same target that are in different
+//! cameras; its camera pair is unordered (`cam_1-cam_2` holds links both ways).
+//!
+//! **Hypotheses.** Each pair of consecutive tracklets of a trajectory that are in different cameras is a
+//! *hypothesised link*. It is **correct** when both tracklets have the same identity and lie in consecutive
+//! visits of that target (a tracklet lies in the visit holding most of its matched detections); it then
+//! *recovers* that true link. Consecutive tracklets in the same camera are within-camera links, not counted.
+//!
+//! **Metrics** per camera pair and over all pairs (the max-flow paper's Table 4, and Kuo, Huang & Nevatia
+//! 2010's crossing measures):
+//! - recall = recovered true links / true links; precision = correct links / hypothesised links;
+//!   F-measure = 2·P·R / (P + R);
+//! - X-Frag = true links not recovered; X-IDS = hypothesised links that are not correct.
+//!
+//! Alongside: each camera's CLEAR-MOT and identity counts with the trajectory ids as hypotheses (mostly
+//! tracked / partially tracked / mostly lost and fragmentations per camera), and the **multi-camera IDF1**
+//! as the AI City Challenge computes it: every camera's frames in one sequence (cameras one after another),
+//! truth ids global, hypotheses the trajectory ids, one global identity matching.
+
+use crate::associate::Trajectory;
+use crate::eval::camera::{evaluate_camera, CameraEval, Hypothesis, MatchParams, TimedMatch};
+use crate::eval::record::TrackletTruth;
+use crate::eval::scene::SceneTruth;
+use crate::eval::tracklets::{evaluate_tracklets, SceneEvalError, TrackletEval};
+use crate::eval::{evaluate_boxes, frames_from, Counts, Frame};
+use crate::log::Diagnostic;
+use crate::scene::BoxPx;
+use crate::tracklets::{Tracklet, TrackletPoint};
+use rayon::prelude::*;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// Parameters of the cross-camera evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CrossParams {
+    pub matching: MatchParams,
+    /// A target absent from a camera's truth for longer than this starts a new visit there, seconds.
+    pub visit_gap_s: f64,
+}
+
+/// Link counts of a camera pair (or of all pairs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkCounts {
+    pub true_links: u64,
+    /// True links recovered by at least one correct hypothesised link.
+    pub recovered_links: u64,
+    pub hypothesis_links: u64,
+    pub correct_links: u64,
+}
+
+impl LinkCounts {
+    /// Recovered over true links (NaN without true links).
+    pub fn recall(&self) -> f64 {
+        self.recovered_links as f64 / self.true_links as f64
+    }
+    /// Correct over hypothesised links (NaN without hypothesised links).
+    pub fn precision(&self) -> f64 {
+        self.correct_links as f64 / self.hypothesis_links as f64
+    }
+    /// Harmonic mean of precision and recall (NaN when either is undefined, 0 when both are 0).
+    pub fn f_measure(&self) -> f64 {
+        let (p, r) = (self.precision(), self.recall());
+        if p + r == 0.0 {
+            0.0
+        } else {
+            2.0 * p * r / (p + r)
+        }
+    }
+    /// True links not recovered (crossing fragments).
+    pub fn x_frag(&self) -> u64 {
+        self.true_links - self.recovered_links
+    }
+    /// Hypothesised links that are wrong (crossing identity switches).
+    pub fn x_ids(&self) -> u64 {
+        self.hypothesis_links - self.correct_links
+    }
+    fn add(&mut self, o: &LinkCounts) {
+        self.true_links += o.true_links;
+        self.recovered_links += o.recovered_links;
+        self.hypothesis_links += o.hypothesis_links;
+        self.correct_links += o.correct_links;
+    }
+}
+
+/// A hypothesised cross-camera link and its verdict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkVerdict {
+    pub trajectory_id: u64,
+    pub from_tracklet_id: String,
+    pub to_tracklet_id: String,
+    pub correct: bool,
+}
+
+/// A target's visit of one camera.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Visit {
+    pub camera_id: String,
+    pub start_ns: u64,
+    pub end_ns: u64,
+}
+
+/// The cross-camera evaluation.
+#[derive(Clone, Debug)]
+pub struct CrossEval {
+    /// Every tracklet's identity (camera order, then start).
+    pub tracklet_truth: Vec<TrackletTruth>,
+    /// Link counts per unordered camera pair `(a, b)`, `a < b`.
+    pub pairs: BTreeMap<(String, String), LinkCounts>,
+    /// The sum over pairs.
+    pub overall: LinkCounts,
+    /// Every hypothesised cross-camera link, in trajectory order.
+    pub links: Vec<LinkVerdict>,
+    /// Per camera (sorted by id), the trajectories as hypotheses.
+    pub cameras: Vec<(String, CameraEval)>,
+    /// All cameras as one sequence with one global identity matching (AI City Challenge).
+    pub multi_camera: Counts,
+    /// Per target, its visits in order.
+    pub visits: BTreeMap<u64, Vec<Visit>>,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Evaluates `trajectories` (over `tracklets`) against the scene's truth.
+pub fn evaluate_cross_camera(
+    truth: &SceneTruth,
+    tracklets: &[Tracklet],
+    trajectories: &[Trajectory],
+    params: &CrossParams,
+) -> Result<CrossEval, SceneEvalError> {
+    let by_id: HashMap<&str, &Tracklet> = tracklets.iter().map(|t| (t.tracklet_id.as_str(), t)).collect();
+    check_trajectories(trajectories, &by_id)?;
+    let per_tracklet = evaluate_tracklets(truth, tracklets, &params.matching)?;
+    let visits = visits_of(&per_tracklet, (params.visit_gap_s * 1e9).round() as u64);
+    let placed = place_tracklets(&per_tracklet, &visits);
+
+    // True links, by pair; the set of (target, index of the earlier visit) for recovery.
+    let mut pairs: BTreeMap<(String, String), LinkCounts> = BTreeMap::new();
+    for v in visits.values() {
+        for w in v.windows(2).filter(|w| w[0].camera_id != w[1].camera_id) {
+            pairs
+                .entry(pair(&w[0].camera_id, &w[1].camera_id))
+                .or_default()
+                .true_links += 1;
+        }
+    }
+    let mut recovered: BTreeSet<(u64, usize)> = BTreeSet::new();
+    let mut links = Vec::new();
+    for tr in trajectories {
+        for (k, w) in tr.tracklet_ids.windows(2).enumerate() {
+            if tr.camera_ids[k] == tr.camera_ids[k + 1] {
+                continue;
+            }
+            let (a, b) = (placed.get(w[0].as_str()), placed.get(w[1].as_str()));
+            let covers = match (a, b) {
+                (Some(&(ga, va)), Some(&(gb, vb))) if ga == gb && va.abs_diff(vb) == 1 => Some((ga, va.min(vb))),
+                _ => None,
+            };
+            let counts = pairs.entry(pair(&tr.camera_ids[k], &tr.camera_ids[k + 1])).or_default();
+            counts.hypothesis_links += 1;
+            if let Some(link) = covers {
+                counts.correct_links += 1;
+                if recovered.insert(link) {
+                    counts.recovered_links += 1;
+                }
+            }
+            links.push(LinkVerdict {
+                trajectory_id: tr.trajectory_id,
+                from_tracklet_id: w[0].clone(),
+                to_tracklet_id: w[1].clone(),
+                correct: covers.is_some(),
+            });
+        }
+    }
+    let mut overall = LinkCounts::default();
+    for c in pairs.values() {
+        overall.add(c);
+    }
+
+    let (cameras, multi_camera, diagnostics) =
+        trajectory_metrics(truth, &per_tracklet, trajectories, &params.matching)?;
+    Ok(CrossEval {
+        tracklet_truth: per_tracklet.tracklet_truth,
+        pairs,
+        overall,
+        links,
+        cameras,
+        multi_camera,
+        visits,
+        diagnostics,
+    })
+}
+
+fn pair(a: &str, b: &str) -> (String, String) {
+    if a <= b {
+        (a.to_string(), b.to_string())
+    } else {
+        (b.to_string(), a.to_string())
+    }
+}
+
+fn check_trajectories(trajectories: &[Trajectory], by_id: &HashMap<&str, &Tracklet>) -> Result<(), SceneEvalError> {
+    let mut on: HashMap<&str, u64> = HashMap::new();
+    for tr in trajectories {
+        if tr.tracklet_ids.len() != tr.camera_ids.len() {
+            return Err(SceneEvalError::LengthMismatch {
+                trajectory_id: tr.trajectory_id,
+                tracklets: tr.tracklet_ids.len(),
+                cameras: tr.camera_ids.len(),
+            });
+        }
+        for (id, camera) in tr.tracklet_ids.iter().zip(&tr.camera_ids) {
+            let Some(t) = by_id.get(id.as_str()) else {
+                return Err(SceneEvalError::UnknownTracklet {
+                    trajectory_id: tr.trajectory_id,
+                    tracklet_id: id.clone(),
+                });
+            };
+            if &t.camera_id != camera {
+                return Err(SceneEvalError::CameraMismatch {
+                    trajectory_id: tr.trajectory_id,
+                    tracklet_id: id.clone(),
+                    given: camera.clone(),
+                    actual: t.camera_id.clone(),
+                });
+            }
+            if let Some(other) = on.insert(id.as_str(), tr.trajectory_id) {
+                return Err(SceneEvalError::TrackletOnTwoTrajectories {
+                    trajectory_id: tr.trajectory_id,
+                    tracklet_id: id.clone(),
+                    other,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every target's visits: per camera, runs of its truth times split at gaps longer than `gap_ns`; then all
+/// cameras' visits ordered by (start, camera).
+fn visits_of(eval: &TrackletEval, gap_ns: u64) -> BTreeMap<u64, Vec<Visit>> {
+    let mut visits: BTreeMap<u64, Vec<Visit>> = BTreeMap::new();
+    for (c, e) in &eval.cameras {
+        for (&target, times) in &e.truth_times_ns {
+            let mut start = times[0];
+            let mut last = times[0];
+            for &t in &times[1..] {
+                if t - last > gap_ns {
+                    visits.entry(target).or_default().push(Visit {
+                        camera_id: c.camera_id.clone(),
+                        start_ns: start,
+                        end_ns: last,
+                    });
+                    start = t;
+                }
+                last = t;
+            }
+            visits.entry(target).or_default().push(Visit {
+                camera_id: c.camera_id.clone(),
+                start_ns: start,
+                end_ns: last,
+            });
+        }
+    }
+    for v in visits.values_mut() {
+        v.sort_by(|a, b| (a.start_ns, &a.camera_id).cmp(&(b.start_ns, &b.camera_id)));
+    }
+    visits
+}
+
+/// Each labelled tracklet's (target, visit index): the visit of its target, in its camera, holding most of
+/// the detections matched to that target (the earlier on a tie).
+fn place_tracklets<'a>(eval: &'a TrackletEval, visits: &BTreeMap<u64, Vec<Visit>>) -> HashMap<&'a str, (u64, usize)> {
+    let mut placed = HashMap::new();
+    let target_of: HashMap<&str, Option<u64>> = eval
+        .tracklet_truth
+        .iter()
+        .map(|x| (x.tracklet_id.as_str(), x.target_id))
+        .collect();
+    for (c, e) in &eval.cameras {
+        let mut matched: BTreeMap<u64, Vec<&TimedMatch>> = BTreeMap::new();
+        for m in &e.matches {
+            matched.entry(m.hypothesis_id).or_default().push(m);
+        }
+        for (k, t) in c.tracklets.iter().enumerate() {
+            let Some(ms) = matched.get(&(k as u64)) else { continue };
+            let Some(&Some(target)) = target_of.get(t.tracklet_id.as_str()) else {
+                continue;
+            };
+            let Some(vs) = visits.get(&target) else { continue };
+            let mut per_visit: BTreeMap<usize, u64> = BTreeMap::new();
+            for m in ms.iter().filter(|m| m.truth_id == target) {
+                if let Some(i) = vs
+                    .iter()
+                    .position(|v| v.camera_id == c.camera_id && v.start_ns <= m.t_ns && m.t_ns <= v.end_ns)
+                {
+                    *per_visit.entry(i).or_default() += 1;
+                }
+            }
+            let best = per_visit
+                .iter()
+                .fold(None, |best: Option<(usize, u64)>, (&i, &n)| match best {
+                    Some((_, m)) if m >= n => best,
+                    _ => Some((i, n)),
+                });
+            if let Some((i, _)) = best {
+                placed.insert(t.tracklet_id.as_str(), (target, i));
+            }
+        }
+    }
+    placed
+}
+
+/// Per camera, the trajectories as hypotheses (a trajectory's detections in the camera, one per time: where
+/// two of its tracklets overlap, the earlier tracklet's detection is kept), and all cameras as one sequence.
+#[allow(clippy::type_complexity)]
+fn trajectory_metrics(
+    truth: &SceneTruth,
+    eval: &TrackletEval,
+    trajectories: &[Trajectory],
+    params: &MatchParams,
+) -> Result<(Vec<(String, CameraEval)>, Counts, Vec<Diagnostic>), SceneEvalError> {
+    let trajectory_of: HashMap<&str, u64> = trajectories
+        .iter()
+        .flat_map(|tr| tr.tracklet_ids.iter().map(move |id| (id.as_str(), tr.trajectory_id)))
+        .collect();
+    let mut overlaps = 0u64;
+    let per_camera: Vec<(String, BTreeMap<u64, Vec<TrackletPoint>>)> = eval
+        .cameras
+        .iter()
+        .map(|(c, _)| {
+            let mut points: BTreeMap<u64, Vec<TrackletPoint>> = BTreeMap::new();
+            for t in &c.tracklets {
+                if let Some(&id) = trajectory_of.get(t.tracklet_id.as_str()) {
+                    points.entry(id).or_default().extend(t.path.iter().cloned());
+                }
+            }
+            for p in points.values_mut() {
+                let before = p.len();
+                p.sort_by_key(|q| q.t_ns);
+                p.dedup_by_key(|q| q.t_ns);
+                overlaps += (before - p.len()) as u64;
+            }
+            (c.camera_id.clone(), points)
+        })
+        .collect();
+    let empty = Vec::new();
+    let cameras: Vec<Result<(String, CameraEval), SceneEvalError>> = per_camera
+        .par_iter()
+        .map(|(camera_id, points)| {
+            let hypotheses: Vec<Hypothesis> = points.iter().map(|(&id, p)| Hypothesis { id, points: p }).collect();
+            let truth = truth.cameras.get(camera_id).unwrap_or(&empty);
+            let e = evaluate_camera(truth, &hypotheses, params).map_err(|source| SceneEvalError::Camera {
+                camera_id: camera_id.clone(),
+                source,
+            })?;
+            Ok((camera_id.clone(), e))
+        })
+        .collect();
+    let cameras = cameras.into_iter().collect::<Result<Vec<_>, _>>()?;
+
+    // AI City Challenge: the cameras' frames one after another, renumbered 0, 1, ...
+    let mut frames: Vec<Frame<BoxPx>> = Vec::new();
+    for (camera_id, points) in &per_camera {
+        let truth = truth.cameras.get(camera_id).unwrap_or(&empty);
+        let camera_frames = frames_from(
+            truth.iter().map(|t| (t.t_ns, t.target_id, t.box_in_image)),
+            points
+                .iter()
+                .flat_map(|(&id, p)| p.iter().map(move |q| (q.t_ns, id, q.box_in_image))),
+        );
+        for mut f in camera_frames {
+            f.frame = frames.len() as u64;
+            frames.push(f);
+        }
+    }
+    let multi_camera = evaluate_boxes(&frames, params.max_iou_distance).map_err(|source| SceneEvalError::Camera {
+        camera_id: "all cameras".into(),
+        source,
+    })?;
+    let mut diagnostics = Vec::new();
+    if overlaps > 0 {
+        diagnostics.push(Diagnostic {
+            code: "trajectory_overlaps_itself".into(),
+            count: overlaps,
+            detail: "detections of a trajectory at a time its earlier tracklet in the same camera already covers: \
+                     left out of the trajectory's per-camera evaluation"
+                .into(),
+        });
+    }
+    Ok((cameras, multi_camera, diagnostics))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn link_ratios() {
+        let c = LinkCounts {
+            true_links: 10,
+            recovered_links: 8,
+            hypothesis_links: 9,
+            correct_links: 8,
+        };
+        assert_eq!(c.recall(), 0.8);
+        assert!((c.precision() - 8.0 / 9.0).abs() < 1e-15);
+        assert!((c.f_measure() - 2.0 * 0.8 * (8.0 / 9.0) / (0.8 + 8.0 / 9.0)).abs() < 1e-15);
+        assert_eq!((c.x_frag(), c.x_ids()), (2, 1));
+        assert!(LinkCounts::default().recall().is_nan());
+    }
+}
