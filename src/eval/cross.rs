@@ -396,6 +396,206 @@ fn trajectory_metrics(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::scene::{TruthBox, TruthSource};
+
+    const SECOND: u64 = 1_000_000_000;
+
+    fn b(left_px: f64) -> BoxPx {
+        BoxPx {
+            left_px,
+            top_px: 0.0,
+            width_px: 10.0,
+            height_px: 10.0,
+        }
+    }
+
+    /// A target at `left` in `camera` for seconds `from..=to`, one frame a second.
+    fn truth(
+        cameras: &mut BTreeMap<String, Vec<TruthBox>>,
+        camera: &str,
+        target_id: u64,
+        left: f64,
+        from: u64,
+        to: u64,
+    ) {
+        let boxes = cameras.entry(camera.into()).or_default();
+        boxes.extend((from..=to).map(|s| TruthBox {
+            t_ns: s * SECOND,
+            target_id,
+            box_in_image: b(left),
+            point_in_world_m: None,
+        }));
+        boxes.sort_by_key(|t| t.t_ns);
+    }
+
+    fn tracklet(id: &str, camera: &str, left: f64, from: u64, to: u64) -> Tracklet {
+        Tracklet {
+            tracklet_id: id.into(),
+            camera_id: camera.into(),
+            start_ns: from * SECOND,
+            end_ns: to * SECOND,
+            first_frame: from,
+            last_frame: to,
+            enter_area_id: None,
+            exit_area_id: None,
+            start_point_in_world_m: None,
+            end_point_in_world_m: None,
+            path: (from..=to)
+                .map(|s| TrackletPoint {
+                    t_ns: s * SECOND,
+                    frame: s,
+                    box_in_image: b(left),
+                    point_in_world_m: None,
+                })
+                .collect(),
+            class_votes: BTreeMap::new(),
+            size_m: None,
+            mean_hsv_histogram: Vec::new(),
+            detection_count: to - from + 1,
+            span_frames: to - from + 1,
+            miss_rate: 0.0,
+        }
+    }
+
+    fn trajectory(trajectory_id: u64, tracklets: &[&Tracklet]) -> Trajectory {
+        Trajectory {
+            trajectory_id,
+            tracklet_ids: tracklets.iter().map(|t| t.tracklet_id.clone()).collect(),
+            camera_ids: tracklets.iter().map(|t| t.camera_id.clone()).collect(),
+            start_ns: tracklets[0].start_ns,
+            end_ns: tracklets.last().unwrap().end_ns,
+            links: Vec::new(),
+            cost: 0.0,
+        }
+    }
+
+    const PARAMS: CrossParams = CrossParams {
+        matching: MatchParams {
+            max_iou_distance: 0.5,
+            max_ground_distance_m: 1.0,
+        },
+        visit_gap_s: 10.0,
+    };
+
+    /// Target 1: A 0–3 s, B 10–12 s, A 40–41 s (three visits, two true links A-B). Target 2: A 20–22 s,
+    /// B 30–31 s (one true link). Tracklets: one per visit, target 1's B visit in two fragments.
+    fn scene() -> (SceneTruth, Vec<Tracklet>) {
+        let mut cameras = BTreeMap::new();
+        truth(&mut cameras, "A", 1, 0.0, 0, 3);
+        truth(&mut cameras, "B", 1, 0.0, 10, 12);
+        truth(&mut cameras, "A", 1, 0.0, 40, 41);
+        truth(&mut cameras, "A", 2, 100.0, 20, 22);
+        truth(&mut cameras, "B", 2, 100.0, 30, 31);
+        let tracklets = vec![
+            tracklet("a1", "A", 0.0, 0, 3),
+            tracklet("b1", "B", 0.0, 10, 11),
+            tracklet("b1'", "B", 0.0, 12, 12),
+            tracklet("a1'", "A", 0.0, 40, 41),
+            tracklet("a2", "A", 100.0, 20, 22),
+            tracklet("b2", "B", 100.0, 30, 31),
+            tracklet("fa", "B", 500.0, 5, 6),
+        ];
+        let truth = SceneTruth {
+            source: TruthSource::ImageTruth,
+            cameras,
+            diagnostics: Vec::new(),
+        };
+        (truth, tracklets)
+    }
+
+    #[test]
+    fn the_oracle_association_recovers_every_link() {
+        let (truth, t) = scene();
+        let oracle = vec![
+            trajectory(0, &[&t[0], &t[1], &t[2], &t[3]]),
+            trajectory(1, &[&t[4], &t[5]]),
+        ];
+        let e = evaluate_cross_camera(&truth, &t, &oracle, &PARAMS).unwrap();
+        assert_eq!(e.visits[&1].len(), 3);
+        let want = LinkCounts {
+            true_links: 3,
+            recovered_links: 3,
+            hypothesis_links: 3,
+            correct_links: 3,
+        };
+        assert_eq!(e.overall, want);
+        assert_eq!(e.pairs[&("A".to_string(), "B".to_string())], want);
+        assert_eq!(e.multi_camera.metrics().idf1, 1.0);
+        let fa = e.tracklet_truth.iter().find(|x| x.tracklet_id == "fa").unwrap();
+        assert_eq!(fa.target_id, None);
+    }
+
+    #[test]
+    fn a_wrong_merge_costs_precision_and_a_missing_link_costs_recall() {
+        let (truth, t) = scene();
+        // Target 2's tracklets appended to target 1's first visit: a1 → a2 is a wrong merge but within camera
+        // A, so not a cross-camera link; target 1's first link a1 → b1 is lost.
+        let merged = vec![
+            trajectory(0, &[&t[0], &t[4], &t[5]]),
+            trajectory(1, &[&t[1], &t[2], &t[3]]),
+        ];
+        let e = evaluate_cross_camera(&truth, &t, &merged, &PARAMS).unwrap();
+        // Links: a2 → b2 (correct, target 2), b1' → a1' (correct: target 1's visits 2 and 3).
+        assert_eq!(e.overall.hypothesis_links, 2);
+        assert_eq!(e.overall.correct_links, 2);
+        assert_eq!(e.overall.recovered_links, 2);
+        assert_eq!(e.overall.x_frag(), 1, "a1 → b1 was not made");
+        // Now a wrong cross link: target 2's B tracklet continued by target 1's last A visit.
+        let wrong = vec![
+            trajectory(0, &[&t[0], &t[1], &t[2]]),
+            trajectory(1, &[&t[4], &t[5], &t[3]]),
+        ];
+        let e = evaluate_cross_camera(&truth, &t, &wrong, &PARAMS).unwrap();
+        assert_eq!(e.overall.hypothesis_links, 3);
+        assert_eq!(e.overall.correct_links, 2);
+        assert_eq!(e.overall.precision(), 2.0 / 3.0);
+        assert_eq!(e.overall.recall(), 2.0 / 3.0);
+        assert_eq!(e.overall.x_ids(), 1);
+    }
+
+    #[test]
+    fn multi_camera_idf1_of_a_split_identity() {
+        // Target 1 only: A 0–3 s (4 frames), B 10–12 s (3 frames). Two trajectories, one per camera: the
+        // global matching gives target 1 the A trajectory: IDTP 4 of 7 truth and 7 predicted boxes,
+        // IDF1 = 2·4 / 14.
+        let mut cameras = BTreeMap::new();
+        truth(&mut cameras, "A", 1, 0.0, 0, 3);
+        truth(&mut cameras, "B", 1, 0.0, 10, 12);
+        let truth = SceneTruth {
+            source: TruthSource::ImageTruth,
+            cameras,
+            diagnostics: Vec::new(),
+        };
+        let t = vec![tracklet("a", "A", 0.0, 0, 3), tracklet("b", "B", 0.0, 10, 12)];
+        let split = vec![trajectory(0, &[&t[0]]), trajectory(1, &[&t[1]])];
+        let e = evaluate_cross_camera(&truth, &t, &split, &PARAMS).unwrap();
+        assert_eq!(
+            (e.multi_camera.idtp, e.multi_camera.idfp, e.multi_camera.idfn),
+            (4, 3, 3)
+        );
+        assert_eq!(e.multi_camera.metrics().idf1, 8.0 / 14.0);
+        // Per camera each trajectory is perfect.
+        assert!(e.cameras.iter().all(|(_, c)| c.iou.metrics().idf1 == 1.0));
+        let joined = vec![trajectory(0, &[&t[0], &t[1]])];
+        let e = evaluate_cross_camera(&truth, &t, &joined, &PARAMS).unwrap();
+        assert_eq!(e.multi_camera.metrics().idf1, 1.0);
+        assert_eq!(e.overall.recall(), 1.0);
+    }
+
+    #[test]
+    fn trajectories_must_name_known_tracklets_once() {
+        let (truth, t) = scene();
+        let mut bad = trajectory(0, &[&t[0]]);
+        bad.tracklet_ids[0] = "nope".into();
+        let err = evaluate_cross_camera(&truth, &t, &[bad], &PARAMS).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "trajectory 0: tracklet nope is not among the tracklets"
+        );
+        let twice = vec![trajectory(0, &[&t[0]]), trajectory(1, &[&t[0]])];
+        let err = evaluate_cross_camera(&truth, &t, &twice, &PARAMS).unwrap_err();
+        assert_eq!(err.to_string(), "trajectory 1: tracklet a1 is already on trajectory 0");
+    }
 
     #[test]
     fn link_ratios() {
