@@ -1,9 +1,10 @@
 //! `argus eval`: py-motmetrics' figures on the TUD sequences and the MOT15 devkit pairs, the metric
 //! definitions on hand-made sequences, and the command's outputs and errors.
 
-use crate::support::{argus, data, kept_outputs, ok, scratch, stderr, stdout};
+use crate::support::{argus, data, kept_outputs, ok, records, root, scratch, stderr, stdout};
 use argus::eval::{self, Counts, Frame};
 use argus::scene::BoxPx;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// py-motmetrics 1.4.0 on TUD (../shared/data/motmetrics-tud/EXPECTED.txt, table 1), in its column order:
@@ -441,5 +442,280 @@ fn eval_mot_refuses_unpaired_files_and_detections_without_tracks() {
         stderr(&o).contains("frame 1: a detection without a track id"),
         "{}",
         stderr(&o)
+    );
+}
+
+// ---- argus eval tracklets / trajectories on the town fixture ----
+
+const TOWN_SCENE: &str = "fixtures/golden/town-scene.mcap";
+const TOWN_TRACKLETS: &str = "fixtures/golden/town-tracklets.mcap";
+
+fn run_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let mut all: Vec<&std::ffi::OsStr> = vec!["-q".as_ref(), "eval".as_ref()];
+    all.extend_from_slice(args);
+    let out = argus(&all);
+    ok(&out);
+    serde_json::from_str(&stdout(&out)).expect("--json prints JSON")
+}
+
+/// Each tracklet's target, found without argus's matching: its detections looked up in the scene by
+/// (camera, time, box), their track ids mapped to global ids through /scene/identities, the majority taken.
+fn tracklet_targets(scene: &Path, tracklets: &[argus::tracklets::Tracklet]) -> BTreeMap<String, u64> {
+    use argus::scene::traffic::CrossCameraIdentity;
+    use argus::scene::Detection;
+    let reader = argus::log::LogReader::open(scene).unwrap();
+    let identities: Vec<CrossCameraIdentity> = records(&reader, "/scene/identities");
+    let global: BTreeMap<(String, u64), u64> = identities
+        .into_iter()
+        .map(|i| ((i.camera_id, i.track_id), i.global_id))
+        .collect();
+    let detections: Vec<Detection> = records(&reader, "/scene/detections");
+    let key = |c: &str, t: u64, b: &BoxPx| (c.to_string(), t, b.left_px.to_bits(), b.top_px.to_bits());
+    let target: BTreeMap<_, u64> = detections
+        .iter()
+        .filter_map(|d| {
+            let g = global.get(&(d.camera_id.clone(), d.track_id?))?;
+            Some((key(&d.camera_id, d.t_ns, &d.box_in_image), *g))
+        })
+        .collect();
+    let mut out = BTreeMap::new();
+    for t in tracklets {
+        let mut votes: BTreeMap<u64, u64> = BTreeMap::new();
+        for p in &t.path {
+            if let Some(g) = target.get(&key(&t.camera_id, p.t_ns, &p.box_in_image)) {
+                *votes.entry(*g).or_default() += 1;
+            }
+        }
+        if let Some((g, _)) = votes.into_iter().max_by_key(|&(g, n)| (n, std::cmp::Reverse(g))) {
+            out.insert(t.tracklet_id.clone(), g);
+        }
+    }
+    out
+}
+
+/// Trajectories from groups of tracklets (each group in time order), numbered as the association numbers them.
+fn trajectories_of(groups: Vec<Vec<&argus::tracklets::Tracklet>>) -> Vec<argus::associate::Trajectory> {
+    let mut groups: Vec<Vec<&argus::tracklets::Tracklet>> = groups
+        .into_iter()
+        .map(|mut g| {
+            g.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+            g
+        })
+        .collect();
+    groups.sort_by(|a, b| (a[0].start_ns, &a[0].tracklet_id).cmp(&(b[0].start_ns, &b[0].tracklet_id)));
+    groups
+        .into_iter()
+        .enumerate()
+        .map(|(k, g)| argus::associate::Trajectory {
+            trajectory_id: k as u64,
+            tracklet_ids: g.iter().map(|t| t.tracklet_id.clone()).collect(),
+            camera_ids: g.iter().map(|t| t.camera_id.clone()).collect(),
+            start_ns: g[0].start_ns,
+            end_ns: g.iter().map(|t| t.end_ns).max().unwrap(),
+            links: Vec::new(),
+            cost: 0.0,
+        })
+        .collect()
+}
+
+fn write_trajectories(path: &Path, trajectories: &[argus::associate::Trajectory]) {
+    let mut w = argus::log::LogWriter::create(path).unwrap();
+    let mut channel = w.channel::<argus::associate::Trajectory>("/trajectories").unwrap();
+    for t in trajectories {
+        w.write(&mut channel, t.start_ns, t).unwrap();
+    }
+    w.finish(&argus::log::Provenance::new("test oracle", &())).unwrap();
+}
+
+#[test]
+fn eval_tracklets_on_the_town_fixture() {
+    let (scene, tracklets) = (root().join(TOWN_SCENE), root().join(TOWN_TRACKLETS));
+    let kept = kept_outputs().join("eval-tracklets-town");
+    let _ = std::fs::remove_dir_all(&kept);
+    let dir = scratch();
+    let (m1, m2) = (dir.path().join("m1.mcap"), dir.path().join("m2.mcap"));
+    let report = dir.path().join("report");
+    let got = run_json(&[
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--json".as_ref(),
+        "-o".as_ref(),
+        m1.as_os_str(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+    ]);
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+
+    // The truth is every labelled detection, each in some tracklet: recall is 1 and nothing is missed.
+    let reader = argus::log::LogReader::open(&scene).unwrap();
+    let cameras: Vec<argus::scene::Camera> = records(&reader, "/scene/cameras");
+    for matching in ["iou", "ground"] {
+        let rows = got[matching].as_object().expect("one object per matching");
+        let mut names: Vec<&str> = rows.keys().map(String::as_str).collect();
+        names.sort_unstable();
+        let mut want: Vec<&str> = cameras
+            .iter()
+            .map(|c| c.camera_id.as_str())
+            .chain(["OVERALL"])
+            .collect();
+        want.sort_unstable();
+        assert_eq!(names, want, "{matching}");
+        for (name, row) in rows {
+            let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
+            keys.sort_unstable();
+            let mut want_keys = KEYS.to_vec();
+            want_keys.sort_unstable();
+            assert_eq!(keys, want_keys, "{matching} {name}");
+            assert_eq!(row["num_misses"], 0, "{matching} {name}");
+            assert_eq!(row["recall"], 1.0, "{matching} {name}");
+        }
+        let sum: u64 = cameras
+            .iter()
+            .map(|c| rows[&c.camera_id]["num_false_positives"].as_u64().unwrap())
+            .sum();
+        assert_eq!(rows["OVERALL"]["num_false_positives"].as_u64(), Some(sum));
+    }
+    // False positives are exactly the detections of unlabelled tracks that ended up in tracklets.
+    let all: Vec<argus::tracklets::Tracklet> = records(&argus::log::LogReader::open(&tracklets).unwrap(), "/tracklets");
+    let targets = tracklet_targets(&scene, &all);
+    let unlabelled: u64 = all
+        .iter()
+        .filter(|t| !targets.contains_key(&t.tracklet_id))
+        .map(|t| t.path.len() as u64)
+        .sum();
+    assert!(got["iou"]["OVERALL"]["num_false_positives"].as_u64().unwrap() >= unlabelled);
+    assert_eq!(got["tracklets"]["tracklets"].as_u64(), Some(all.len() as u64));
+    assert_eq!(got["tracklets"]["labelled"].as_u64(), Some(targets.len() as u64));
+
+    // metrics.mcap: 3 groups per row and matching, and one identity per tracklet agreeing with ours.
+    let r = argus::log::LogReader::open(&m1).unwrap();
+    let metrics: Vec<eval::MetricsRecord> = records(&r, "/metrics");
+    assert_eq!(metrics.len(), 3 * 2 * (cameras.len() + 1));
+    let truth: Vec<eval::TrackletTruth> = records(&r, "/eval/tracklet_truth");
+    assert_eq!(truth.len(), all.len());
+    for t in &truth {
+        assert_eq!(t.target_id, targets.get(&t.tracklet_id).copied(), "{}", t.tracklet_id);
+    }
+    // Deterministic bytes, and the report's files.
+    ok(&argus([
+        "-q".as_ref(),
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        m2.as_os_str(),
+    ]));
+    assert_eq!(std::fs::read(&m1).unwrap(), std::fs::read(&m2).unwrap());
+    for f in [
+        "metrics.json",
+        "metrics.md",
+        "cameras.svg",
+        "cameras_ground.svg",
+        "coverage_cam_1.svg",
+    ] {
+        let text = std::fs::read_to_string(report.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        if f.ends_with(".svg") {
+            assert!(text.starts_with("<svg") && text.ends_with("</svg>\n"), "{f}");
+        }
+    }
+    for c in &cameras {
+        assert!(kept.join("mot").join(&c.camera_id).join("res.txt").is_file());
+    }
+}
+
+#[test]
+fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
+    let (scene, tracklets_path) = (root().join(TOWN_SCENE), root().join(TOWN_TRACKLETS));
+    let all: Vec<argus::tracklets::Tracklet> =
+        records(&argus::log::LogReader::open(&tracklets_path).unwrap(), "/tracklets");
+    let targets = tracklet_targets(&scene, &all);
+    let mut by_target: BTreeMap<u64, Vec<&argus::tracklets::Tracklet>> = BTreeMap::new();
+    for t in &all {
+        if let Some(g) = targets.get(&t.tracklet_id) {
+            by_target.entry(*g).or_default().push(t);
+        }
+    }
+    let oracle = trajectories_of(by_target.values().cloned().collect());
+    let dir = scratch();
+    let path = dir.path().join("oracle.mcap");
+    write_trajectories(&path, &oracle);
+    let eval_trajectories = |path: &Path| {
+        run_json(&[
+            "trajectories".as_ref(),
+            path.as_os_str(),
+            "--tracklets".as_ref(),
+            tracklets_path.as_os_str(),
+            "--scene".as_ref(),
+            scene.as_os_str(),
+            "--json".as_ref(),
+        ])
+    };
+    let got = eval_trajectories(&path);
+    let overall = &got["pairs"]["OVERALL"];
+    let true_links = overall["true_links"].as_u64().unwrap();
+    assert!(true_links > 0, "the fixture has vehicles crossing: {got:#}");
+    assert_eq!(overall["recall"], 1.0, "{got:#}");
+    assert_eq!(overall["precision"], 1.0, "{got:#}");
+    assert_eq!(overall["x_frag"], 0);
+    assert_eq!(got["multi_camera"]["idf1"], 1.0, "{got:#}");
+    assert!(got["pairs"]["cam_1-cam_2"].is_object(), "{got:#}");
+
+    // A wrong merge: one target's trajectory continued by another target's that starts later in another
+    // camera adds one wrong cross-camera link and nothing else.
+    let mut groups: Vec<Vec<&argus::tracklets::Tracklet>> = by_target.values().cloned().collect();
+    groups.sort_by_key(|g| g[0].start_ns);
+    let (i, j) = (0..groups.len())
+        .flat_map(|i| (0..groups.len()).map(move |j| (i, j)))
+        .find(|&(i, j)| {
+            let (a, b) = (&groups[i], &groups[j]);
+            let end = a.iter().map(|t| t.end_ns).max().unwrap();
+            let last = a.iter().max_by_key(|t| t.end_ns).unwrap();
+            i != j && b[0].start_ns > end && b[0].camera_id != last.camera_id
+        })
+        .expect("two targets, one after the other in different cameras");
+    let b = groups[j].clone();
+    groups[i].extend(b);
+    groups.remove(j);
+    let merged = trajectories_of(groups);
+    let path = dir.path().join("merged.mcap");
+    write_trajectories(&path, &merged);
+    let got = eval_trajectories(&path);
+    let o = &got["pairs"]["OVERALL"];
+    let correct = overall["correct_links"].as_u64().unwrap();
+    assert_eq!(
+        o["hypothesis_links"].as_u64(),
+        Some(overall["hypothesis_links"].as_u64().unwrap() + 1)
+    );
+    assert_eq!(o["correct_links"].as_u64(), Some(correct));
+    assert_eq!(o["precision"].as_f64(), Some(correct as f64 / (correct + 1) as f64));
+    assert_eq!(o["recall"], 1.0);
+    assert_eq!(o["x_ids"], 1);
+    assert!(got["multi_camera"]["idf1"].as_f64().unwrap() < 1.0);
+
+    // A trajectory naming a tracklet that does not exist is refused with the file named.
+    let mut bad = oracle.clone();
+    bad[0].tracklet_ids[0] = "cam_9/0/0".into();
+    let path = dir.path().join("bad.mcap");
+    write_trajectories(&path, &bad);
+    let out = argus([
+        "eval".as_ref(),
+        "trajectories".as_ref(),
+        path.as_os_str(),
+        "--tracklets".as_ref(),
+        tracklets_path.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("bad.mcap") && err.contains("tracklet cam_9/0/0 is not among the tracklets"),
+        "{err}"
     );
 }
