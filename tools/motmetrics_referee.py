@@ -4,7 +4,14 @@ Pairs (every pair of the shared data that has ground truth):
   tud      TUD-Campus, TUD-Stadtmitte: motmetrics-tud/<seq>/gt.txt vs test.txt (py-motmetrics' own test data)
   devkit   TUD-Campus, TUD-Stadtmitte: motmetrics-tud/<seq>/gt.txt vs motchallenge-devkit-mot15/res_CEM/<seq>.txt,
            PETS09-S2L1: motchallenge-devkit-mot15/pets09-s2l1-idmeasures-demo/PETS09-S2L1_{gt,res}.txt
-Each group is one `argus eval mot --json` run and one py-motmetrics `compute_many(..., generate_overall=True)`, so
+  tracklets  our tracklets of generated scenes: every `eval-tracklets-*` folder the integration tests keep in
+           target/tmp/argus-outputs holds `argus eval tracklets --json` (metrics.json) and, per camera, the
+           MOTChallenge text it was computed from (`--export-mot`: mot/<camera>/{gt,res}.txt boxes and
+           {gt,res}_ground.txt ground positions). py-motmetrics' MOTAccumulator is fed frame by frame with
+           `iou_matrix(max_iou=0.5)` and with `sqrt(norm2squared_matrix(max_d2=d²))` (its 'euc' distance), as
+           `compare_to_groundtruth` does, and every metric of every camera and OVERALL is compared for both
+           matchings.
+Each group of the first two is one `argus eval mot --json` run and one py-motmetrics `compute_many(..., generate_overall=True)`, so
 the OVERALL rows are compared too. py-motmetrics is driven as its MOTChallenge test does: `mm.io.loadtxt` (default
 min_confidence), `mm.utils.compare_to_groundtruth(gt, res, 'iou', distth=0.5)`, `mm.metrics.motchallenge_metrics`, of which the
 15 metrics argus prints are compared.
@@ -15,7 +22,7 @@ Tolerance: 1e-9 absolute for every metric (counts must be equal). A ratio py-mot
 py-motmetrics 1.4.0 calls `np.asfarray`, which numpy 2 removed; the referee defines it as `np.asarray(a, float64)`
 (what it was) before importing motmetrics.
 
-Usage: motmetrics_referee.py --argus PATH [--data DIR] [--tolerance 1e-9]
+Usage: motmetrics_referee.py --argus PATH [--data DIR] [--outputs DIR] [--tolerance 1e-9]
 Prints one line per (group, sequence) row, then `motmetrics-referee: N passed, M failed`; exits non-zero on any
 failure. When the data folder is missing it says so and passes nothing (exit 0), as the tests skip then.
 """
@@ -109,6 +116,65 @@ def argus_summary(argus: str, pairs: list[tuple[str, Path, Path]]) -> dict:
     return json.loads(done.stdout)
 
 
+def load_rows(path: Path, columns: int) -> np.ndarray:
+    """Comma-separated numbers, `columns` per row (an empty file is no rows)."""
+    rows = [line.split(",") for line in path.read_text().splitlines() if line.strip()]
+    return np.array([[float(v) for v in r[:columns]] for r in rows], dtype=np.float64).reshape(-1, columns)
+
+
+def accumulate(gt: np.ndarray, res: np.ndarray, distance) -> mm.MOTAccumulator:
+    """Rows (frame, id, values...) fed to a MOTAccumulator frame by frame, frames the union of both sides."""
+    acc = mm.MOTAccumulator(auto_id=False)
+    frames = sorted(set(gt[:, 0].astype(int)) | set(res[:, 0].astype(int)))
+    for f in frames:
+        g, r = gt[gt[:, 0] == f], res[res[:, 0] == f]
+        acc.update(g[:, 1].astype(int), r[:, 1].astype(int), distance(g[:, 2:], r[:, 2:]), frameid=f)
+    return acc
+
+
+def tracklet_groups(outputs: Path) -> list[Path]:
+    return sorted(p for p in outputs.glob("eval-tracklets-*") if (p / "metrics.json").is_file())
+
+
+def referee_tracklets(folder: Path, tolerance: float) -> tuple[int, int]:
+    ours = json.loads((folder / "metrics.json").read_text())
+    params = ours["params"]
+    max_d2 = params["max_ground_distance_m"] ** 2
+    matchings = {
+        "iou": ("gt.txt", "res.txt", 6, lambda a, b: mm.distances.iou_matrix(a, b, max_iou=params["max_iou_distance"])),
+        "ground": ("gt_ground.txt", "res_ground.txt", 4, lambda a, b: np.sqrt(mm.distances.norm2squared_matrix(a, b, max_d2=max_d2))),
+    }
+    cameras = sorted(p.name for p in (folder / "mot").iterdir() if p.is_dir())
+    passed = failed = 0
+    mh = mm.metrics.create()
+    for matching, (gt_name, res_name, columns, distance) in matchings.items():
+        if ours.get(matching) is None:
+            continue
+        accs = [
+            accumulate(
+                load_rows(folder / "mot" / c / gt_name, columns), load_rows(folder / "mot" / c / res_name, columns), distance
+            )
+            for c in cameras
+        ]
+        summary = mh.compute_many(accs, metrics=mm.metrics.motchallenge_metrics, names=cameras, generate_overall=True)
+        for row in summary.index:
+            py = {k: float(summary.loc[row, k]) for k in METRICS}
+            got = ours[matching].get(str(row))
+            problems = compare(py, got, tolerance) if got is not None else [f"no row {row}"]
+            label = f"{folder.name}/{matching}/{row}"
+            if problems:
+                failed += 1
+                for p in problems:
+                    print(f"FAIL  {label}: {p}")
+            else:
+                passed += 1
+                print(
+                    f"ok    {label}: {len(py)} metrics agree (idf1 {py['idf1']:.6f} mota {py['mota']:.6f} "
+                    f"IDs {py['num_switches']:g} FP {py['num_false_positives']:g} FM {py['num_fragmentations']:g})"
+                )
+    return passed, failed
+
+
 def compare(py: dict[str, float], ours: dict, tolerance: float) -> list[str]:
     """What differs between py-motmetrics' row and argus's row (empty when they agree)."""
     problems = []
@@ -133,14 +199,24 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--argus", required=True, help="the argus binary")
     parser.add_argument("--data", type=Path, default=default_data(), help="the shared data folder")
+    parser.add_argument(
+        "--outputs", type=Path, default=ROOT / "target" / "tmp" / "argus-outputs", help="the tests' kept outputs"
+    )
     parser.add_argument("--tolerance", type=float, default=1e-9, help="absolute tolerance per metric")
     args = parser.parse_args()
 
+    passed = failed = 0
+    folders = tracklet_groups(args.outputs)
+    if not folders:
+        print(f"FAIL  tracklets: no eval-tracklets-* folder in {args.outputs} (run the integration tests first)")
+        failed += 1
+    for folder in folders:
+        p, f = referee_tracklets(folder, args.tolerance)
+        passed, failed = passed + p, failed + f
     if not (args.data / "motmetrics-tud").is_dir():
         print(f"skipped: {args.data / 'motmetrics-tud'} not found (set ARGUS_DATA or --data)")
-        print("motmetrics-referee: 0 passed, 0 failed")
-        return 0
-    passed = failed = 0
+        print(f"motmetrics-referee: {passed} passed, {failed} failed")
+        return 1 if failed else 0
     for group, pairs in groups(args.data).items():
         present = [p for p in pairs if p[1].is_file() and p[2].is_file()]
         for name, gt, res in pairs:

@@ -719,3 +719,55 @@ fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
         "{err}"
     );
 }
+
+/// A denser generated town than the fixture (identity switches, impure tracklets, false alarms), evaluated
+/// and exported for tools/motmetrics_referee.py, which recomputes every metric with py-motmetrics.
+#[test]
+fn eval_tracklets_of_a_generated_town_for_the_referee() {
+    let dir = scratch();
+    let (raw, scene, tracklets) = (
+        dir.path().join("town"),
+        dir.path().join("scene.mcap"),
+        dir.path().join("t.mcap"),
+    );
+    for args in [
+        vec![
+            "synth",
+            "town",
+            "--seed",
+            "2",
+            "--cameras",
+            "2",
+            "--duration-min",
+            "4",
+            "--vehicles-per-hour",
+            "1200",
+        ],
+        vec!["ingest", "nocross"],
+        vec!["tracklets"],
+    ] {
+        let mut all: Vec<std::ffi::OsString> = vec!["-q".into()];
+        all.extend(args.iter().map(|a| a.into()));
+        match args[0] {
+            "synth" => all.extend(["--out-dir".into(), raw.clone().into()]),
+            "ingest" => all.extend(["--dir".into(), raw.clone().into(), "-o".into(), scene.clone().into()]),
+            _ => all.extend([scene.clone().into(), "-o".into(), tracklets.clone().into()]),
+        }
+        ok(&argus(&all));
+    }
+    let kept = kept_outputs().join("eval-tracklets-generated-town");
+    let _ = std::fs::remove_dir_all(&kept);
+    let got = run_json(&[
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--json".as_ref(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+    ]);
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+    let overall = &got["iou"]["OVERALL"];
+    assert!(overall["num_switches"].as_u64().unwrap() > 0, "{overall}");
+    assert!(overall["num_false_positives"].as_u64().unwrap() > 0, "{overall}");
+}

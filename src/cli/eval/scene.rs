@@ -62,7 +62,8 @@ recorded). With labelled detections as truth, targets the detector missed are no
 
 --json prints {\"iou\": {CAMERA | \"OVERALL\": {idf1, idp, idr, recall, precision, num_unique_objects, \
 mostly_tracked, partially_tracked, mostly_lost, num_false_positives, num_misses, num_switches, \
-num_fragmentations, mota, motp}}, \"ground\": {...}}. --export-mot writes, per camera, the MOTChallenge text \
+num_fragmentations, mota, motp}}, \"ground\": {...} or null, \"tracklets\": {tracklets, labelled, \
+false_alarms, pure, detection_share}, \"params\": {...}}. --export-mot writes, per camera, the MOTChallenge text \
 the metrics were computed from (frames numbered 1, 2, ... in time order), so outside tools such as \
 py-motmetrics can check them.")]
 pub struct TrackletsArgs {
@@ -95,7 +96,8 @@ ids against trajectory ids, one identity matching.
 
 --json prints {\"pairs\": {\"CAM_A-CAM_B\" | \"OVERALL\": {true_links, recovered_links, hypothesis_links, \
 correct_links, recall, precision, f_measure, x_frag, x_ids}}, \"cameras\": {CAMERA | \"OVERALL\": \
-{py-motmetrics names}}, \"multi_camera\": {py-motmetrics names}, \"tracklets\": {...}}.")]
+{py-motmetrics names}}, \"multi_camera\": {py-motmetrics names}, \"tracklets\": {...}, \"trajectories\": N, \
+\"params\": {...}}.")]
 pub struct TrajectoriesArgs {
     /// The trajectories file (what `argus associate` wrote).
     trajectories: PathBuf,
@@ -292,6 +294,7 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "iou": rows_json(&iou),
         "ground": ground.as_deref().map_or(serde_json::Value::Null, rows_json),
         "tracklets": identity_summary(&eval.tracklet_truth),
+        "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = tracklets_text(&iou, ground.as_deref(), &params, truth.source, &eval.tracklet_truth);
     if args.flags.json {
@@ -581,6 +584,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         "multi_camera": metrics_json(&eval.multi_camera),
         "tracklets": identity_summary(&eval.tracklet_truth),
         "trajectories": trajectories.len(),
+        "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = trajectories_text(&eval, &pairs, &per_camera, &params, truth.source, trajectories.len());
     if args.flags.json {
