@@ -15,6 +15,7 @@ DEMO := $(OUT)/smoke.mcap $(OUT)/plaza-scene.mcap $(OUT)/plaza-replay.mcap $(OUT
 demo: $(DEMO)
 	$(ARGUS_RELEASE) info $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
+	$(ARGUS_RELEASE) eval tracklets $(OUT)/town-tracklets.mcap --scene $(OUT)/town-scene.mcap -o $(OUT)/town-tracklet-metrics.mcap --report $(OUT)/town-tracklet-report
 
 $(OUT)/smoke.mcap: | build-release
 	@mkdir -p $(OUT)
