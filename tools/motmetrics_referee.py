@@ -11,6 +11,9 @@ Pairs (every pair of the shared data that has ground truth):
            `iou_matrix(max_iou=0.5)` and with `sqrt(norm2squared_matrix(max_d2=d²))` (its 'euc' distance), as
            `compare_to_groundtruth` does, and every metric of every camera and OVERALL is compared for both
            matchings.
+  trajectories  the same for `argus eval trajectories` (`eval-trajectories-*` folders): each camera's CLEAR-MOT
+           and identity metrics with the trajectory ids as hypotheses (and OVERALL), and the multi-camera metrics
+           (the AI City Challenge's IDF1) on mot/ALL_CAMERAS, the cameras' frames one after another.
 Each group of the first two is one `argus eval mot --json` run and one py-motmetrics `compute_many(..., generate_overall=True)`, so
 the OVERALL rows are compared too. py-motmetrics is driven as its MOTChallenge test does: `mm.io.loadtxt` (default
 min_confidence), `mm.utils.compare_to_groundtruth(gt, res, 'iou', distth=0.5)`, `mm.metrics.motchallenge_metrics`, of which the
@@ -175,6 +178,42 @@ def referee_tracklets(folder: Path, tolerance: float) -> tuple[int, int]:
     return passed, failed
 
 
+def report(label: str, py: dict[str, float], got, tolerance: float) -> bool:
+    problems = compare(py, got, tolerance) if got is not None else ["no such row in argus's output"]
+    for p in problems:
+        print(f"FAIL  {label}: {p}")
+    if not problems:
+        print(
+            f"ok    {label}: {len(py)} metrics agree (idf1 {py['idf1']:.6f} mota {py['mota']:.6f} "
+            f"IDs {py['num_switches']:g} FP {py['num_false_positives']:g} FM {py['num_fragmentations']:g})"
+        )
+    return not problems
+
+
+def referee_trajectories(folder: Path, tolerance: float) -> tuple[int, int]:
+    ours = json.loads((folder / "metrics.json").read_text())
+    max_iou = ours["params"]["max_iou_distance"]
+
+    def acc(c: str) -> mm.MOTAccumulator:
+        return accumulate(
+            load_rows(folder / "mot" / c / "gt.txt", 6),
+            load_rows(folder / "mot" / c / "res.txt", 6),
+            lambda a, b: mm.distances.iou_matrix(a, b, max_iou=max_iou),
+        )
+
+    cameras = sorted(p.name for p in (folder / "mot").iterdir() if p.is_dir() and p.name != "ALL_CAMERAS")
+    mh = mm.metrics.create()
+    results = []
+    summary = mh.compute_many([acc(c) for c in cameras], metrics=mm.metrics.motchallenge_metrics, names=cameras, generate_overall=True)
+    for row in summary.index:
+        py = {k: float(summary.loc[row, k]) for k in METRICS}
+        results.append(report(f"{folder.name}/cameras/{row}", py, ours["cameras"].get(str(row)), tolerance))
+    multi = mh.compute(acc("ALL_CAMERAS"), metrics=mm.metrics.motchallenge_metrics, name="ALL_CAMERAS")
+    py = {k: float(multi.loc["ALL_CAMERAS", k]) for k in METRICS}
+    results.append(report(f"{folder.name}/multi_camera", py, ours["multi_camera"], tolerance))
+    return sum(results), len(results) - sum(results)
+
+
 def compare(py: dict[str, float], ours: dict, tolerance: float) -> list[str]:
     """What differs between py-motmetrics' row and argus's row (empty when they agree)."""
     problems = []
@@ -212,6 +251,13 @@ def main() -> int:
         failed += 1
     for folder in folders:
         p, f = referee_tracklets(folder, args.tolerance)
+        passed, failed = passed + p, failed + f
+    trajectory_folders = sorted(p for p in args.outputs.glob("eval-trajectories-*") if (p / "metrics.json").is_file())
+    if not trajectory_folders:
+        print(f"FAIL  trajectories: no eval-trajectories-* folder in {args.outputs} (run the integration tests first)")
+        failed += 1
+    for folder in trajectory_folders:
+        p, f = referee_trajectories(folder, args.tolerance)
         passed, failed = passed + p, failed + f
     if not (args.data / "motmetrics-tud").is_dir():
         print(f"skipped: {args.data / 'motmetrics-tud'} not found (set ARGUS_DATA or --data)")

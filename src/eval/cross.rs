@@ -121,6 +121,9 @@ pub struct CrossEval {
     /// Per target, its visits in order.
     pub visits: BTreeMap<u64, Vec<Visit>>,
     pub diagnostics: Vec<Diagnostic>,
+    /// Per camera (as `cameras`), each trajectory's detections there, one per time: the hypotheses of the
+    /// per-camera and multi-camera evaluations.
+    pub trajectory_points: Vec<(String, BTreeMap<u64, Vec<TrackletPoint>>)>,
 }
 
 /// Evaluates `trajectories` (over `tracklets`) against the scene's truth.
@@ -179,7 +182,7 @@ pub fn evaluate_cross_camera(
         overall.add(c);
     }
 
-    let (cameras, multi_camera, diagnostics) =
+    let (cameras, multi_camera, diagnostics, trajectory_points) =
         trajectory_metrics(truth, &per_tracklet, trajectories, &params.matching)?;
     Ok(CrossEval {
         tracklet_truth: per_tracklet.tracklet_truth,
@@ -190,6 +193,7 @@ pub fn evaluate_cross_camera(
         multi_camera,
         visits,
         diagnostics,
+        trajectory_points,
     })
 }
 
@@ -321,7 +325,15 @@ fn trajectory_metrics(
     eval: &TrackletEval,
     trajectories: &[Trajectory],
     params: &MatchParams,
-) -> Result<(Vec<(String, CameraEval)>, Counts, Vec<Diagnostic>), SceneEvalError> {
+) -> Result<
+    (
+        Vec<(String, CameraEval)>,
+        Counts,
+        Vec<Diagnostic>,
+        Vec<(String, BTreeMap<u64, Vec<TrackletPoint>>)>,
+    ),
+    SceneEvalError,
+> {
     let trajectory_of: HashMap<&str, u64> = trajectories
         .iter()
         .flat_map(|tr| tr.tracklet_ids.iter().map(move |id| (id.as_str(), tr.trajectory_id)))
@@ -390,7 +402,7 @@ fn trajectory_metrics(
                 .into(),
         });
     }
-    Ok((cameras, multi_camera, diagnostics))
+    Ok((cameras, multi_camera, diagnostics, per_camera))
 }
 
 #[cfg(test)]

@@ -686,6 +686,22 @@ fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
     let path = dir.path().join("merged.mcap");
     write_trajectories(&path, &merged);
     let got = eval_trajectories(&path);
+    // Kept with its MOTChallenge text for tools/motmetrics_referee.py (per-camera and multi-camera metrics).
+    let kept = kept_outputs().join("eval-trajectories-town-wrong-merge");
+    let _ = std::fs::remove_dir_all(&kept);
+    ok(&argus([
+        "-q".as_ref(),
+        "eval".as_ref(),
+        "trajectories".as_ref(),
+        path.as_os_str(),
+        "--tracklets".as_ref(),
+        tracklets_path.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+    ]));
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
     let o = &got["pairs"]["OVERALL"];
     let correct = overall["correct_links"].as_u64().unwrap();
     assert_eq!(

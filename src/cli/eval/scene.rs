@@ -109,6 +109,11 @@ pub struct TrajectoriesArgs {
     /// A target absent from a camera's truth for longer than this starts a new visit, seconds [default: 10].
     #[arg(long, value_name = "S")]
     visit_gap_s: Option<f64>,
+    /// Also write, per camera, CAMERA/gt.txt and CAMERA/res.txt (MOTChallenge text, the trajectory ids as
+    /// track ids, frames numbered 1, 2, ... in time order), and ALL_CAMERAS/gt.txt and ALL_CAMERAS/res.txt:
+    /// the cameras' frames one after another, the multi-camera sequence.
+    #[arg(long, value_name = "DIR")]
+    export_mot: Option<PathBuf>,
 }
 
 /// An input file, open, with its digest recorded.
@@ -637,7 +642,61 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         write_report(dir, &files)?;
         ui.note(&format!("wrote {}: {} files", dir.display(), files.len()));
     }
+    if let Some(dir) = &args.export_mot {
+        export_trajectories_mot(dir, &truth, &eval)?;
+        ui.note(&format!(
+            "wrote {}: MOTChallenge text per camera and of all cameras",
+            dir.display()
+        ));
+    }
     Ok(Outcome::Success)
+}
+
+/// The per-camera and the multi-camera sequences of the trajectory evaluation as MOTChallenge text.
+fn export_trajectories_mot(dir: &Path, truth: &SceneTruth, eval: &CrossEval) -> anyhow::Result<()> {
+    let empty = Vec::new();
+    let (mut all_gt, mut all_res, mut offset) = (String::new(), String::new(), 0usize);
+    let mut files: Vec<(String, String)> = Vec::new();
+    for ((camera_id, e), (_, points)) in eval.cameras.iter().zip(&eval.trajectory_points) {
+        let frame_of = |t: u64| {
+            e.frame_times_ns
+                .binary_search(&t)
+                .map(|k| k + 1)
+                .expect("times are frames")
+        };
+        let (mut gt, mut res) = (String::new(), String::new());
+        for t in truth.cameras.get(camera_id).unwrap_or(&empty) {
+            let b = &t.box_in_image;
+            let row = |f: usize| {
+                format!(
+                    "{f},{},{},{},{},{},1,-1,-1,-1\n",
+                    t.target_id, b.left_px, b.top_px, b.width_px, b.height_px
+                )
+            };
+            gt += &row(frame_of(t.t_ns));
+            all_gt += &row(offset + frame_of(t.t_ns));
+        }
+        for (id, ps) in points {
+            for p in ps {
+                let b = &p.box_in_image;
+                let row = |f: usize| {
+                    format!(
+                        "{f},{id},{},{},{},{},1,-1,-1,-1\n",
+                        b.left_px, b.top_px, b.width_px, b.height_px
+                    )
+                };
+                res += &row(frame_of(p.t_ns));
+                all_res += &row(offset + frame_of(p.t_ns));
+            }
+        }
+        offset += e.frame_times_ns.len();
+        let name = file_safe(camera_id);
+        files.push((format!("{name}/gt.txt"), gt));
+        files.push((format!("{name}/res.txt"), res));
+    }
+    files.push(("ALL_CAMERAS/gt.txt".into(), all_gt));
+    files.push(("ALL_CAMERAS/res.txt".into(), all_res));
+    write_report(dir, &files)
 }
 
 const MULTI_CAMERA: &str = "MULTI_CAMERA";
