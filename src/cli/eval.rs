@@ -350,18 +350,27 @@ const COLUMNS: [Column; 16] = [
 
 /// py-motmetrics' MOTChallenge summary layout: one row per sequence, right-aligned columns.
 fn table(rows: &[(String, Counts)]) -> String {
+    table_of(rows, &COLUMNS)
+}
+
+/// The same without MOTChallenge's MOTP% (for ground-plane matching, whose MOTP is in metres).
+fn ground_table(rows: &[(String, Counts)]) -> String {
+    table_of(rows, &COLUMNS[..COLUMNS.len() - 1])
+}
+
+fn table_of(rows: &[(String, Counts)], columns: &[Column]) -> String {
     let cells: Vec<Vec<String>> = rows
         .iter()
-        .map(|(_, c)| COLUMNS.iter().map(|(_, f)| f(c)).collect())
+        .map(|(_, c)| columns.iter().map(|(_, f)| f(c)).collect())
         .collect();
     let name_width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
-    let widths: Vec<usize> = COLUMNS
+    let widths: Vec<usize> = columns
         .iter()
         .enumerate()
         .map(|(k, (h, _))| cells.iter().map(|r| r[k].len()).chain([h.len()]).max().unwrap_or(0))
         .collect();
     let mut out = format!("{:name_width$}", "");
-    for ((h, _), w) in COLUMNS.iter().zip(&widths) {
+    for ((h, _), w) in columns.iter().zip(&widths) {
         out += &format!(" {h:>w$}");
     }
     out.push('\n');

@@ -1,7 +1,7 @@
 //! `argus eval tracklets` and `argus eval trajectories`: a pipeline's outputs against the scene's ground truth,
 //! per camera and across cameras.
 
-use super::{json_number, metrics_json, table, write_report, OVERALL};
+use super::{ground_table, json_number, metrics_json, table, write_report, OVERALL};
 use crate::cli::input::read_config;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
@@ -375,7 +375,7 @@ fn tracklets_text(
                 s,
                 "\nGround-plane matching (<= {} m; MOTP in metres):\n{}",
                 params.max_ground_distance_m,
-                table(g)
+                ground_table(g)
             );
         }
         None => s += "\nGround-plane matching: not possible (no ground positions on one side)\n",
@@ -399,9 +399,7 @@ fn markdown_of(text: &str) -> String {
     let mut in_table = false;
     for line in text.lines() {
         let is_table = line.starts_with(' ') || line.contains("  ");
-        if is_table && !in_table {
-            out += "```\n";
-        } else if !is_table && in_table {
+        if is_table != in_table {
             out += "```\n";
         }
         in_table = is_table;
