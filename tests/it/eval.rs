@@ -686,9 +686,12 @@ fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
     let path = dir.path().join("merged.mcap");
     write_trajectories(&path, &merged);
     let got = eval_trajectories(&path);
-    // Kept with its MOTChallenge text for tools/motmetrics_referee.py (per-camera and multi-camera metrics).
+    // Kept with its MOTChallenge text for tools/motmetrics_referee.py (per-camera and multi-camera metrics),
+    // and the trajectories and metrics files for tools/referee.py.
     let kept = kept_outputs().join("eval-trajectories-town-wrong-merge");
     let _ = std::fs::remove_dir_all(&kept);
+    std::fs::create_dir_all(&kept).unwrap();
+    std::fs::copy(&path, kept.join("trajectories.mcap")).unwrap();
     ok(&argus([
         "-q".as_ref(),
         "eval".as_ref(),
@@ -700,8 +703,19 @@ fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
         scene.as_os_str(),
         "--export-mot".as_ref(),
         kept.join("mot").as_os_str(),
+        "-o".as_ref(),
+        kept.join("metrics.mcap").as_os_str(),
+        "--report".as_ref(),
+        kept.join("report").as_os_str(),
     ]));
     std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+    let r = argus::log::LogReader::open(&kept.join("metrics.mcap")).unwrap();
+    let pairs: Vec<eval::MetricsRecord> = records(&r, "/metrics/cross_camera");
+    assert_eq!(pairs.last().unwrap().scope, "OVERALL");
+    let eval::MetricGroup::CrossCamera { x_ids, .. } = pairs.last().unwrap().metrics else {
+        panic!("{:?}", pairs.last())
+    };
+    assert_eq!(x_ids, 1);
     let o = &got["pairs"]["OVERALL"];
     let correct = overall["correct_links"].as_u64().unwrap();
     assert_eq!(
