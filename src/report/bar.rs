@@ -41,9 +41,12 @@ impl BarChart {
             (lo.min(0.0), hi.max(0.0))
         });
         let nseries = self.series.len().max(1);
-        let group_w = BAR_WIDTH * nseries as f64 + GROUP_GAP;
-        let plot_w = (group_w * self.groups.len() as f64).max(200.0);
-        let width = (LEFT + plot_w + RIGHT).max(360.0);
+        let ngroups = self.groups.len().max(1) as f64;
+        // At least as wide as the title; groups spread evenly over the plot.
+        let min_plot_w = (text_width(&self.title, 14.0) + 10.0 - RIGHT).max(300.0);
+        let plot_w = (BAR_WIDTH * nseries as f64 + GROUP_GAP).max(min_plot_w / ngroups) * ngroups;
+        let group_w = plot_w / ngroups;
+        let width = LEFT + plot_w + RIGHT;
         let longest = self.groups.iter().map(|g| text_width(g, 11.0)).fold(0.0, f64::max);
         let vertical = longest > group_w - 4.0;
         let label_h = if vertical { longest + 12.0 } else { 20.0 };
@@ -73,7 +76,7 @@ impl BarChart {
         let zero = y.px(0.0f64.clamp(y.lo, y.hi));
 
         for (g, group) in self.groups.iter().enumerate() {
-            let x0 = LEFT + group_w * g as f64 + GROUP_GAP / 2.0;
+            let x0 = LEFT + group_w * g as f64 + (group_w - BAR_WIDTH * nseries as f64) / 2.0;
             for (k, s) in self.series.iter().enumerate() {
                 let v = s.values.get(g).copied().unwrap_or(f64::NAN);
                 if !v.is_finite() {
