@@ -801,3 +801,37 @@ fn eval_tracklets_of_a_generated_town_for_the_referee() {
     assert!(overall["num_switches"].as_u64().unwrap() > 0, "{overall}");
     assert!(overall["num_false_positives"].as_u64().unwrap() > 0, "{overall}");
 }
+
+#[test]
+fn eval_tracklets_refuses_a_scene_without_ground_truth() {
+    let tracklets = root().join(TOWN_TRACKLETS);
+    let out = argus([
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        tracklets.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("town-tracklets.mcap: no ground truth: expected argus.ImageTruth on /scene/image_truth"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let out = argus([
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        root().join(TOWN_SCENE).as_os_str(),
+        "--max-iou-distance".as_ref(),
+        "1.5".as_ref(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("max_iou_distance must lie in [0, 1], got 1.5"),
+        "{}",
+        stderr(&out)
+    );
+}
