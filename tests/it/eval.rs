@@ -600,17 +600,19 @@ fn eval_tracklets_on_the_town_fixture() {
     for t in &truth {
         assert_eq!(t.target_id, targets.get(&t.tracklet_id).copied(), "{}", t.tracklet_id);
     }
-    // Deterministic bytes, and the report's files.
-    ok(&argus([
-        "-q".as_ref(),
-        "eval".as_ref(),
-        "tracklets".as_ref(),
-        tracklets.as_os_str(),
-        "--scene".as_ref(),
-        scene.as_os_str(),
-        "-o".as_ref(),
-        m2.as_os_str(),
-    ]));
+    // The same bytes on one thread (cameras are evaluated in parallel), and the report's files.
+    let o = std::process::Command::new(crate::support::ARGUS)
+        .env("RAYON_NUM_THREADS", "1")
+        .args([
+            "-q".as_ref(),
+            "eval".as_ref(),
+            "tracklets".as_ref(),
+            tracklets.as_os_str(),
+        ])
+        .args(["--scene".as_ref(), scene.as_os_str(), "-o".as_ref(), m2.as_os_str()])
+        .output()
+        .unwrap();
+    ok(&o);
     assert_eq!(std::fs::read(&m1).unwrap(), std::fs::read(&m2).unwrap());
     for f in [
         "metrics.json",
