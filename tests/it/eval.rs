@@ -837,3 +837,88 @@ fn eval_tracklets_refuses_a_scene_without_ground_truth() {
         stderr(&out)
     );
 }
+
+/// `eval tracklets` on a scene with annotated boxes (`ingest mot --gt --results`), its tracklets made from
+/// the tracker's results (one per track id), gives py-motmetrics' figures for TUD, as `eval mot` does.
+#[test]
+fn eval_tracklets_on_tud_reproduces_py_motmetrics() {
+    let Some(dir) = data("motmetrics-tud") else { return };
+    let work = scratch();
+    let mut got = serde_json::Map::new();
+    for (name, _) in &TUD_EXPECTED[..2] {
+        let scene = work.path().join(format!("{name}.mcap"));
+        ok(&argus([
+            "-q".as_ref(),
+            "ingest".as_ref(),
+            "mot".as_ref(),
+            "--gt".as_ref(),
+            dir.join(name).join("gt.txt").as_os_str(),
+            "--results".as_ref(),
+            dir.join(name).join("test.txt").as_os_str(),
+            "-o".as_ref(),
+            scene.as_os_str(),
+        ]));
+        let reader = argus::log::LogReader::open(&scene).unwrap();
+        let detections: Vec<argus::scene::Detection> = records(&reader, "/scene/detections");
+        let mut tracks: BTreeMap<u64, Vec<&argus::scene::Detection>> = BTreeMap::new();
+        for d in &detections {
+            tracks
+                .entry(d.track_id.expect("results have track ids"))
+                .or_default()
+                .push(d);
+        }
+        let tracklets: Vec<argus::tracklets::Tracklet> = tracks
+            .values()
+            .map(|ds| {
+                let (first, last) = (ds[0], ds[ds.len() - 1]);
+                argus::tracklets::Tracklet {
+                    tracklet_id: format!("{}/{}/{}", first.camera_id, first.t_ns, first.track_id.unwrap()),
+                    camera_id: first.camera_id.clone(),
+                    start_ns: first.t_ns,
+                    end_ns: last.t_ns,
+                    first_frame: first.frame,
+                    last_frame: last.frame,
+                    enter_area_id: None,
+                    exit_area_id: None,
+                    start_point_in_world_m: None,
+                    end_point_in_world_m: None,
+                    path: ds
+                        .iter()
+                        .map(|d| argus::tracklets::TrackletPoint {
+                            t_ns: d.t_ns,
+                            frame: d.frame,
+                            box_in_image: d.box_in_image,
+                            point_in_world_m: None,
+                        })
+                        .collect(),
+                    class_votes: BTreeMap::new(),
+                    size_m: None,
+                    mean_hsv_histogram: Vec::new(),
+                    detection_count: ds.len() as u64,
+                    span_frames: last.frame - first.frame + 1,
+                    miss_rate: 0.0,
+                }
+            })
+            .collect();
+        let path = work.path().join(format!("{name}-tracklets.mcap"));
+        let mut w = argus::log::LogWriter::create(&path).unwrap();
+        let mut channel = w.channel::<argus::tracklets::Tracklet>("/tracklets").unwrap();
+        for t in &tracklets {
+            w.write(&mut channel, t.start_ns, t).unwrap();
+        }
+        w.finish(&argus::log::Provenance::new("test", &())).unwrap();
+        let json = run_json(&[
+            "tracklets".as_ref(),
+            path.as_os_str(),
+            "--scene".as_ref(),
+            scene.as_os_str(),
+            "--json".as_ref(),
+        ]);
+        assert!(json["ground"].is_null(), "MOTChallenge scenes have no ground positions");
+        got.insert(name.to_string(), json["iou"][name].clone());
+    }
+    let got = serde_json::Value::Object(got);
+    for (name, expected) in &TUD_EXPECTED[..2] {
+        check_row(&got, name, expected);
+    }
+}
