@@ -135,7 +135,12 @@ fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> an
     Ok(records.into_iter().map(|s| s.record).collect())
 }
 
-fn params(flags: &SceneFlags, visit_gap_s: Option<f64>, command: &str) -> anyhow::Result<SceneEvalParams> {
+/// The resolved parameters, and a provenance holding them and the config file's digest.
+fn params(
+    flags: &SceneFlags,
+    visit_gap_s: Option<f64>,
+    command: &str,
+) -> anyhow::Result<(SceneEvalParams, Provenance)> {
     let file = read_config(flags.config.as_deref())?;
     let given = argus::flags! {
         "max_iou_distance" => flags.max_iou_distance,
@@ -144,7 +149,11 @@ fn params(flags: &SceneFlags, visit_gap_s: Option<f64>, command: &str) -> anyhow
     };
     let params: SceneEvalParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), given)?;
     params.validate().map_err(|e| anyhow::anyhow!("{command}: {e}"))?;
-    Ok(params)
+    let mut provenance = Provenance::new(command, &params);
+    if let Some((name, text)) = &file {
+        provenance.add_input(Path::new(name), text.as_bytes());
+    }
+    Ok((params, provenance))
 }
 
 /// Reads the scene's truth.
@@ -276,11 +285,7 @@ fn identity_summary(truth: &[TrackletTruth]) -> serde_json::Value {
 
 pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval tracklets";
-    let params = params(&args.flags, None, COMMAND)?;
-    let mut provenance = Provenance::new(COMMAND, &params);
-    if let Some(path) = &args.flags.config {
-        provenance.add_input(path, std::fs::read(path)?.as_slice());
-    }
+    let (params, mut provenance) = params(&args.flags, None, COMMAND)?;
     let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
     let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
     let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
@@ -551,11 +556,7 @@ fn export_mot(dir: &Path, truth: &SceneTruth, eval: &TrackletEval) -> anyhow::Re
 
 pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval trajectories";
-    let params = params(&args.flags, args.visit_gap_s, COMMAND)?;
-    let mut provenance = Provenance::new(COMMAND, &params);
-    if let Some(path) = &args.flags.config {
-        provenance.add_input(path, std::fs::read(path)?.as_slice());
-    }
+    let (params, mut provenance) = params(&args.flags, args.visit_gap_s, COMMAND)?;
     let trajectories: Vec<Trajectory> = {
         let reader = open(&args.trajectories, &mut provenance)?;
         records(&reader, &args.trajectories, "/trajectories")?
