@@ -36,14 +36,16 @@ pub struct SceneFlags {
     /// MOTChallenge].
     #[arg(long, value_name = "DISTANCE")]
     max_iou_distance: Option<f64>,
-    /// Largest ground-plane distance at which a pair may be matched, metres [default: 1].
+    /// Largest ground-plane distance at which a pair may be matched, metres (ground-plane matching of
+    /// `eval tracklets`; trajectories are matched by IoU) [default: 1].
     #[arg(long, value_name = "M")]
     max_ground_distance_m: Option<f64>,
     /// Print one JSON object (metric names as py-motmetrics names them; undefined ratios are null).
     #[arg(long)]
     json: bool,
-    /// Also write the metrics as `argus.Metrics` records (/metrics) and every tracklet's ground-truth
-    /// identity as `argus.TrackletTruth` (/eval/tracklet_truth) to this MCAP file.
+    /// Also write the metrics as `argus.Metrics` records (/metrics; trajectories also /metrics/cross_camera
+    /// and /metrics/multi_camera) and every tracklet's ground-truth identity as `argus.TrackletTruth`
+    /// (/eval/tracklet_truth) to this MCAP file.
     #[arg(short, long, value_name = "FILE")]
     out: Option<PathBuf>,
     /// Also write a report folder: metrics.json, metrics.md and SVG plots.
