@@ -1,9 +1,10 @@
 //! `argus eval`: py-motmetrics' figures on the TUD sequences and the MOT15 devkit pairs, the metric
 //! definitions on hand-made sequences, and the command's outputs and errors.
 
-use crate::support::{argus, data, kept_outputs, ok, scratch, stderr, stdout};
+use crate::support::{argus, data, kept_outputs, ok, records, root, scratch, stderr, stdout};
 use argus::eval::{self, Counts, Frame};
 use argus::scene::BoxPx;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// py-motmetrics 1.4.0 on TUD (../shared/data/motmetrics-tud/EXPECTED.txt, table 1), in its column order:
@@ -442,4 +443,482 @@ fn eval_mot_refuses_unpaired_files_and_detections_without_tracks() {
         "{}",
         stderr(&o)
     );
+}
+
+// ---- argus eval tracklets / trajectories on the town fixture ----
+
+const TOWN_SCENE: &str = "fixtures/golden/town-scene.mcap";
+const TOWN_TRACKLETS: &str = "fixtures/golden/town-tracklets.mcap";
+
+fn run_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let mut all: Vec<&std::ffi::OsStr> = vec!["-q".as_ref(), "eval".as_ref()];
+    all.extend_from_slice(args);
+    let out = argus(&all);
+    ok(&out);
+    serde_json::from_str(&stdout(&out)).expect("--json prints JSON")
+}
+
+/// Each tracklet's target, found without argus's matching: its detections looked up in the scene by
+/// (camera, time, box), their track ids mapped to global ids through /scene/identities, the majority taken.
+fn tracklet_targets(scene: &Path, tracklets: &[argus::tracklets::Tracklet]) -> BTreeMap<String, u64> {
+    use argus::scene::traffic::CrossCameraIdentity;
+    use argus::scene::Detection;
+    let reader = argus::log::LogReader::open(scene).unwrap();
+    let identities: Vec<CrossCameraIdentity> = records(&reader, "/scene/identities");
+    let global: BTreeMap<(String, u64), u64> = identities
+        .into_iter()
+        .map(|i| ((i.camera_id, i.track_id), i.global_id))
+        .collect();
+    let detections: Vec<Detection> = records(&reader, "/scene/detections");
+    let key = |c: &str, t: u64, b: &BoxPx| (c.to_string(), t, b.left_px.to_bits(), b.top_px.to_bits());
+    let target: BTreeMap<_, u64> = detections
+        .iter()
+        .filter_map(|d| {
+            let g = global.get(&(d.camera_id.clone(), d.track_id?))?;
+            Some((key(&d.camera_id, d.t_ns, &d.box_in_image), *g))
+        })
+        .collect();
+    let mut out = BTreeMap::new();
+    for t in tracklets {
+        let mut votes: BTreeMap<u64, u64> = BTreeMap::new();
+        for p in &t.path {
+            if let Some(g) = target.get(&key(&t.camera_id, p.t_ns, &p.box_in_image)) {
+                *votes.entry(*g).or_default() += 1;
+            }
+        }
+        if let Some((g, _)) = votes.into_iter().max_by_key(|&(g, n)| (n, std::cmp::Reverse(g))) {
+            out.insert(t.tracklet_id.clone(), g);
+        }
+    }
+    out
+}
+
+/// Trajectories from groups of tracklets (each group in time order), numbered as the association numbers them.
+fn trajectories_of(groups: Vec<Vec<&argus::tracklets::Tracklet>>) -> Vec<argus::associate::Trajectory> {
+    let mut groups: Vec<Vec<&argus::tracklets::Tracklet>> = groups
+        .into_iter()
+        .map(|mut g| {
+            g.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+            g
+        })
+        .collect();
+    groups.sort_by(|a, b| (a[0].start_ns, &a[0].tracklet_id).cmp(&(b[0].start_ns, &b[0].tracklet_id)));
+    groups
+        .into_iter()
+        .enumerate()
+        .map(|(k, g)| argus::associate::Trajectory {
+            trajectory_id: k as u64,
+            tracklet_ids: g.iter().map(|t| t.tracklet_id.clone()).collect(),
+            camera_ids: g.iter().map(|t| t.camera_id.clone()).collect(),
+            start_ns: g[0].start_ns,
+            end_ns: g.iter().map(|t| t.end_ns).max().unwrap(),
+            links: Vec::new(),
+            cost: 0.0,
+        })
+        .collect()
+}
+
+fn write_trajectories(path: &Path, trajectories: &[argus::associate::Trajectory]) {
+    let mut w = argus::log::LogWriter::create(path).unwrap();
+    let mut channel = w.channel::<argus::associate::Trajectory>("/trajectories").unwrap();
+    for t in trajectories {
+        w.write(&mut channel, t.start_ns, t).unwrap();
+    }
+    w.finish(&argus::log::Provenance::new("test oracle", &())).unwrap();
+}
+
+#[test]
+fn eval_tracklets_on_the_town_fixture() {
+    let (scene, tracklets) = (root().join(TOWN_SCENE), root().join(TOWN_TRACKLETS));
+    let kept = kept_outputs().join("eval-tracklets-town");
+    let _ = std::fs::remove_dir_all(&kept);
+    let dir = scratch();
+    let (m1, m2) = (dir.path().join("m1.mcap"), dir.path().join("m2.mcap"));
+    let report = dir.path().join("report");
+    let got = run_json(&[
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--json".as_ref(),
+        "-o".as_ref(),
+        m1.as_os_str(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+    ]);
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+
+    // The truth is every labelled detection, each in some tracklet: recall is 1 and nothing is missed.
+    let reader = argus::log::LogReader::open(&scene).unwrap();
+    let cameras: Vec<argus::scene::Camera> = records(&reader, "/scene/cameras");
+    for matching in ["iou", "ground"] {
+        let rows = got[matching].as_object().expect("one object per matching");
+        let mut names: Vec<&str> = rows.keys().map(String::as_str).collect();
+        names.sort_unstable();
+        let mut want: Vec<&str> = cameras
+            .iter()
+            .map(|c| c.camera_id.as_str())
+            .chain(["OVERALL"])
+            .collect();
+        want.sort_unstable();
+        assert_eq!(names, want, "{matching}");
+        for (name, row) in rows {
+            let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
+            keys.sort_unstable();
+            let mut want_keys = KEYS.to_vec();
+            want_keys.sort_unstable();
+            assert_eq!(keys, want_keys, "{matching} {name}");
+            assert_eq!(row["num_misses"], 0, "{matching} {name}");
+            assert_eq!(row["recall"], 1.0, "{matching} {name}");
+        }
+        let sum: u64 = cameras
+            .iter()
+            .map(|c| rows[&c.camera_id]["num_false_positives"].as_u64().unwrap())
+            .sum();
+        assert_eq!(rows["OVERALL"]["num_false_positives"].as_u64(), Some(sum));
+    }
+    // False positives are exactly the detections of unlabelled tracks that ended up in tracklets.
+    let all: Vec<argus::tracklets::Tracklet> = records(&argus::log::LogReader::open(&tracklets).unwrap(), "/tracklets");
+    let targets = tracklet_targets(&scene, &all);
+    let unlabelled: u64 = all
+        .iter()
+        .filter(|t| !targets.contains_key(&t.tracklet_id))
+        .map(|t| t.path.len() as u64)
+        .sum();
+    assert!(got["iou"]["OVERALL"]["num_false_positives"].as_u64().unwrap() >= unlabelled);
+    assert_eq!(got["tracklets"]["tracklets"].as_u64(), Some(all.len() as u64));
+    assert_eq!(got["tracklets"]["labelled"].as_u64(), Some(targets.len() as u64));
+
+    // metrics.mcap: 3 groups per row and matching, and one identity per tracklet agreeing with ours.
+    let r = argus::log::LogReader::open(&m1).unwrap();
+    let metrics: Vec<eval::MetricsRecord> = records(&r, "/metrics");
+    assert_eq!(metrics.len(), 3 * 2 * (cameras.len() + 1));
+    let truth: Vec<eval::TrackletTruth> = records(&r, "/eval/tracklet_truth");
+    assert_eq!(truth.len(), all.len());
+    for t in &truth {
+        assert_eq!(t.target_id, targets.get(&t.tracklet_id).copied(), "{}", t.tracklet_id);
+    }
+    // The same bytes on one thread (cameras are evaluated in parallel), and the report's files.
+    let o = std::process::Command::new(crate::support::ARGUS)
+        .env("RAYON_NUM_THREADS", "1")
+        .args([
+            "-q".as_ref(),
+            "eval".as_ref(),
+            "tracklets".as_ref(),
+            tracklets.as_os_str(),
+        ])
+        .args(["--scene".as_ref(), scene.as_os_str(), "-o".as_ref(), m2.as_os_str()])
+        .output()
+        .unwrap();
+    ok(&o);
+    assert_eq!(std::fs::read(&m1).unwrap(), std::fs::read(&m2).unwrap());
+    for f in [
+        "metrics.json",
+        "metrics.md",
+        "cameras.svg",
+        "cameras_ground.svg",
+        "coverage_cam_1.svg",
+    ] {
+        let text = std::fs::read_to_string(report.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        if f.ends_with(".svg") {
+            assert!(text.starts_with("<svg") && text.ends_with("</svg>\n"), "{f}");
+        }
+    }
+    for c in &cameras {
+        assert!(kept.join("mot").join(&c.camera_id).join("res.txt").is_file());
+    }
+}
+
+#[test]
+fn eval_trajectories_of_an_oracle_and_of_a_wrong_merge() {
+    let (scene, tracklets_path) = (root().join(TOWN_SCENE), root().join(TOWN_TRACKLETS));
+    let all: Vec<argus::tracklets::Tracklet> =
+        records(&argus::log::LogReader::open(&tracklets_path).unwrap(), "/tracklets");
+    let targets = tracklet_targets(&scene, &all);
+    let mut by_target: BTreeMap<u64, Vec<&argus::tracklets::Tracklet>> = BTreeMap::new();
+    for t in &all {
+        if let Some(g) = targets.get(&t.tracklet_id) {
+            by_target.entry(*g).or_default().push(t);
+        }
+    }
+    let oracle = trajectories_of(by_target.values().cloned().collect());
+    let dir = scratch();
+    let path = dir.path().join("oracle.mcap");
+    write_trajectories(&path, &oracle);
+    let eval_trajectories = |path: &Path| {
+        run_json(&[
+            "trajectories".as_ref(),
+            path.as_os_str(),
+            "--tracklets".as_ref(),
+            tracklets_path.as_os_str(),
+            "--scene".as_ref(),
+            scene.as_os_str(),
+            "--json".as_ref(),
+        ])
+    };
+    let got = eval_trajectories(&path);
+    let overall = &got["pairs"]["OVERALL"];
+    let true_links = overall["true_links"].as_u64().unwrap();
+    assert!(true_links > 0, "the fixture has vehicles crossing: {got:#}");
+    assert_eq!(overall["recall"], 1.0, "{got:#}");
+    assert_eq!(overall["precision"], 1.0, "{got:#}");
+    assert_eq!(overall["x_frag"], 0);
+    assert_eq!(got["multi_camera"]["idf1"], 1.0, "{got:#}");
+    assert!(got["pairs"]["cam_1-cam_2"].is_object(), "{got:#}");
+
+    // A wrong merge: one target's trajectory continued by another target's that starts later in another
+    // camera adds one wrong cross-camera link and nothing else.
+    let mut groups: Vec<Vec<&argus::tracklets::Tracklet>> = by_target.values().cloned().collect();
+    groups.sort_by_key(|g| g[0].start_ns);
+    let (i, j) = (0..groups.len())
+        .flat_map(|i| (0..groups.len()).map(move |j| (i, j)))
+        .find(|&(i, j)| {
+            let (a, b) = (&groups[i], &groups[j]);
+            let end = a.iter().map(|t| t.end_ns).max().unwrap();
+            let last = a.iter().max_by_key(|t| t.end_ns).unwrap();
+            i != j && b[0].start_ns > end && b[0].camera_id != last.camera_id
+        })
+        .expect("two targets, one after the other in different cameras");
+    let b = groups[j].clone();
+    groups[i].extend(b);
+    groups.remove(j);
+    let merged = trajectories_of(groups);
+    let path = dir.path().join("merged.mcap");
+    write_trajectories(&path, &merged);
+    let got = eval_trajectories(&path);
+    // Kept with its MOTChallenge text for tools/motmetrics_referee.py (per-camera and multi-camera metrics),
+    // and the trajectories and metrics files for tools/referee.py.
+    let kept = kept_outputs().join("eval-trajectories-town-wrong-merge");
+    let _ = std::fs::remove_dir_all(&kept);
+    std::fs::create_dir_all(&kept).unwrap();
+    std::fs::copy(&path, kept.join("trajectories.mcap")).unwrap();
+    ok(&argus([
+        "-q".as_ref(),
+        "eval".as_ref(),
+        "trajectories".as_ref(),
+        path.as_os_str(),
+        "--tracklets".as_ref(),
+        tracklets_path.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+        "-o".as_ref(),
+        kept.join("metrics.mcap").as_os_str(),
+        "--report".as_ref(),
+        kept.join("report").as_os_str(),
+    ]));
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+    let r = argus::log::LogReader::open(&kept.join("metrics.mcap")).unwrap();
+    let pairs: Vec<eval::MetricsRecord> = records(&r, "/metrics/cross_camera");
+    assert_eq!(pairs.last().unwrap().scope, "OVERALL");
+    let eval::MetricGroup::CrossCamera { x_ids, .. } = pairs.last().unwrap().metrics else {
+        panic!("{:?}", pairs.last())
+    };
+    assert_eq!(x_ids, 1);
+    let o = &got["pairs"]["OVERALL"];
+    let correct = overall["correct_links"].as_u64().unwrap();
+    assert_eq!(
+        o["hypothesis_links"].as_u64(),
+        Some(overall["hypothesis_links"].as_u64().unwrap() + 1)
+    );
+    assert_eq!(o["correct_links"].as_u64(), Some(correct));
+    assert_eq!(o["precision"].as_f64(), Some(correct as f64 / (correct + 1) as f64));
+    assert_eq!(o["recall"], 1.0);
+    assert_eq!(o["x_ids"], 1);
+    assert!(got["multi_camera"]["idf1"].as_f64().unwrap() < 1.0);
+
+    // A trajectory naming a tracklet that does not exist is refused with the file named.
+    let mut bad = oracle.clone();
+    bad[0].tracklet_ids[0] = "cam_9/0/0".into();
+    let path = dir.path().join("bad.mcap");
+    write_trajectories(&path, &bad);
+    let out = argus([
+        "eval".as_ref(),
+        "trajectories".as_ref(),
+        path.as_os_str(),
+        "--tracklets".as_ref(),
+        tracklets_path.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("bad.mcap") && err.contains("tracklet cam_9/0/0 is not among the tracklets"),
+        "{err}"
+    );
+}
+
+/// A denser generated town than the fixture (identity switches, impure tracklets, false alarms), evaluated
+/// and exported for tools/motmetrics_referee.py, which recomputes every metric with py-motmetrics.
+#[test]
+fn eval_tracklets_of_a_generated_town_for_the_referee() {
+    let dir = scratch();
+    let (raw, scene, tracklets) = (
+        dir.path().join("town"),
+        dir.path().join("scene.mcap"),
+        dir.path().join("t.mcap"),
+    );
+    for args in [
+        vec![
+            "synth",
+            "town",
+            "--seed",
+            "2",
+            "--cameras",
+            "2",
+            "--duration-min",
+            "4",
+            "--vehicles-per-hour",
+            "1200",
+        ],
+        vec!["ingest", "nocross"],
+        vec!["tracklets"],
+    ] {
+        let mut all: Vec<std::ffi::OsString> = vec!["-q".into()];
+        all.extend(args.iter().map(|a| a.into()));
+        match args[0] {
+            "synth" => all.extend(["--out-dir".into(), raw.clone().into()]),
+            "ingest" => all.extend(["--dir".into(), raw.clone().into(), "-o".into(), scene.clone().into()]),
+            _ => all.extend([scene.clone().into(), "-o".into(), tracklets.clone().into()]),
+        }
+        ok(&argus(&all));
+    }
+    let kept = kept_outputs().join("eval-tracklets-generated-town");
+    let _ = std::fs::remove_dir_all(&kept);
+    let got = run_json(&[
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        scene.as_os_str(),
+        "--json".as_ref(),
+        "--export-mot".as_ref(),
+        kept.join("mot").as_os_str(),
+    ]);
+    std::fs::write(kept.join("metrics.json"), serde_json::to_string_pretty(&got).unwrap()).unwrap();
+    let overall = &got["iou"]["OVERALL"];
+    assert!(overall["num_switches"].as_u64().unwrap() > 0, "{overall}");
+    assert!(overall["num_false_positives"].as_u64().unwrap() > 0, "{overall}");
+}
+
+#[test]
+fn eval_tracklets_refuses_a_scene_without_ground_truth() {
+    let tracklets = root().join(TOWN_TRACKLETS);
+    let out = argus([
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        tracklets.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("town-tracklets.mcap: no ground truth: expected argus.ImageTruth on /scene/image_truth"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let out = argus([
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        root().join(TOWN_SCENE).as_os_str(),
+        "--max-iou-distance".as_ref(),
+        "1.5".as_ref(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("max_iou_distance must lie in [0, 1], got 1.5"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+/// `eval tracklets` on a scene with annotated boxes (`ingest mot --gt --results`), its tracklets made from
+/// the tracker's results (one per track id), gives py-motmetrics' figures for TUD, as `eval mot` does.
+#[test]
+fn eval_tracklets_on_tud_reproduces_py_motmetrics() {
+    let Some(dir) = data("motmetrics-tud") else { return };
+    let work = scratch();
+    let mut got = serde_json::Map::new();
+    for (name, _) in &TUD_EXPECTED[..2] {
+        let scene = work.path().join(format!("{name}.mcap"));
+        ok(&argus([
+            "-q".as_ref(),
+            "ingest".as_ref(),
+            "mot".as_ref(),
+            "--gt".as_ref(),
+            dir.join(name).join("gt.txt").as_os_str(),
+            "--results".as_ref(),
+            dir.join(name).join("test.txt").as_os_str(),
+            "-o".as_ref(),
+            scene.as_os_str(),
+        ]));
+        let reader = argus::log::LogReader::open(&scene).unwrap();
+        let detections: Vec<argus::scene::Detection> = records(&reader, "/scene/detections");
+        let mut tracks: BTreeMap<u64, Vec<&argus::scene::Detection>> = BTreeMap::new();
+        for d in &detections {
+            tracks
+                .entry(d.track_id.expect("results have track ids"))
+                .or_default()
+                .push(d);
+        }
+        let tracklets: Vec<argus::tracklets::Tracklet> = tracks
+            .values()
+            .map(|ds| {
+                let (first, last) = (ds[0], ds[ds.len() - 1]);
+                argus::tracklets::Tracklet {
+                    tracklet_id: format!("{}/{}/{}", first.camera_id, first.t_ns, first.track_id.unwrap()),
+                    camera_id: first.camera_id.clone(),
+                    start_ns: first.t_ns,
+                    end_ns: last.t_ns,
+                    first_frame: first.frame,
+                    last_frame: last.frame,
+                    enter_area_id: None,
+                    exit_area_id: None,
+                    start_point_in_world_m: None,
+                    end_point_in_world_m: None,
+                    path: ds
+                        .iter()
+                        .map(|d| argus::tracklets::TrackletPoint {
+                            t_ns: d.t_ns,
+                            frame: d.frame,
+                            box_in_image: d.box_in_image,
+                            point_in_world_m: None,
+                        })
+                        .collect(),
+                    class_votes: BTreeMap::new(),
+                    size_m: None,
+                    mean_hsv_histogram: Vec::new(),
+                    detection_count: ds.len() as u64,
+                    span_frames: last.frame - first.frame + 1,
+                    miss_rate: 0.0,
+                }
+            })
+            .collect();
+        let path = work.path().join(format!("{name}-tracklets.mcap"));
+        let mut w = argus::log::LogWriter::create(&path).unwrap();
+        let mut channel = w.channel::<argus::tracklets::Tracklet>("/tracklets").unwrap();
+        for t in &tracklets {
+            w.write(&mut channel, t.start_ns, t).unwrap();
+        }
+        w.finish(&argus::log::Provenance::new("test", &())).unwrap();
+        let json = run_json(&[
+            "tracklets".as_ref(),
+            path.as_os_str(),
+            "--scene".as_ref(),
+            scene.as_os_str(),
+            "--json".as_ref(),
+        ]);
+        assert!(json["ground"].is_null(), "MOTChallenge scenes have no ground positions");
+        got.insert(name.to_string(), json["iou"][name].clone());
+    }
+    let got = serde_json::Value::Object(got);
+    for (name, expected) in &TUD_EXPECTED[..2] {
+        check_row(&got, name, expected);
+    }
 }
