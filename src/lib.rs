@@ -17,6 +17,7 @@ pub mod kalman;
 pub mod log;
 pub mod replay;
 pub mod scene;
+pub mod score;
 pub mod synth;
 pub mod tracklets;
 pub mod viz;
@@ -38,6 +39,7 @@ pub fn record_kinds() -> Vec<RecordKind> {
     kinds.extend(scene::traffic::record_kinds());
     kinds.extend(replay::record_kinds());
     kinds.extend(tracklets::record_kinds());
+    kinds.extend(score::record_kinds());
     kinds.extend(viz::record_kinds());
     kinds.sort_by_key(|k| k.schema_name);
     kinds
