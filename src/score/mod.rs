@@ -3,7 +3,7 @@
 
 pub mod record;
 
-pub use record::{LinkScore, LinkTerms, TrackletScore};
+pub use record::{LinkKind, LinkScore, LinkTerms, TrackletScore};
 
 use crate::log::record::RecordKind;
 

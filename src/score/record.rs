@@ -40,6 +40,9 @@ pub struct LinkScore {
     pub to_tracklet_id: String,
     pub from_camera_id: String,
     pub to_camera_id: String,
+    /// What made the pair a candidate (an addition to interfaces.md; absent in a file means `network`).
+    #[serde(default)]
+    pub kind: LinkKind,
     /// to.start − from.end, seconds (negative while both are seen, for overlapping cameras).
     pub gap_s: f64,
     /// Each factor's log-likelihood ratio ln(p(· | same) / p(· | different)), nats; absent where the factor
@@ -50,6 +53,20 @@ pub struct LinkScore {
     /// P_link in (0, 1] and the arc cost −ln P_link.
     pub p_link: f64,
     pub cost: f64,
+}
+
+/// What made a pair of tracklets a candidate link.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkKind {
+    /// From an exit area to an enter area of another camera (directly or skipping cameras), within the
+    /// learned transit window.
+    #[default]
+    Network,
+    /// Tracklets of two cameras seen at the same time close together on the ground (overlapping views).
+    Overlap,
+    /// Two fragments of one camera: the later starts soon after the earlier ends, near where it would be.
+    Rejoin,
 }
 
 /// The factors of a link's log-likelihood ratio, nats each.
@@ -138,6 +155,7 @@ impl Record for LinkScore {
                 to_tracklet_id: "cam_2/452000000000/0".into(),
                 from_camera_id: "cam_1".into(),
                 to_camera_id: "cam_2".into(),
+                kind: LinkKind::Network,
                 gap_s: 442.17,
                 terms,
                 log_likelihood_ratio: llr,
@@ -149,6 +167,7 @@ impl Record for LinkScore {
                 to_tracklet_id: "C2/1200000000/0".into(),
                 from_camera_id: "C1".into(),
                 to_camera_id: "C2".into(),
+                kind: LinkKind::Overlap,
                 gap_s: -3.5,
                 terms: LinkTerms {
                     location: Some(3.2),
@@ -157,6 +176,24 @@ impl Record for LinkScore {
                 log_likelihood_ratio: 3.2,
                 p_link: 0.4,
                 cost: -f64::ln(0.4),
+            },
+            LinkScore {
+                from_tracklet_id: "cam_2/452000000000/0".into(),
+                to_tracklet_id: "cam_2/453500000000/0".into(),
+                from_camera_id: "cam_2".into(),
+                to_camera_id: "cam_2".into(),
+                kind: LinkKind::Rejoin,
+                gap_s: 0.5,
+                terms: LinkTerms {
+                    location: Some(4.1),
+                    size: Some(0.3),
+                    class: Some(0.02),
+                    colour: Some(1.2),
+                    ..LinkTerms::default()
+                },
+                log_likelihood_ratio: 5.62,
+                p_link: 0.99,
+                cost: -f64::ln(0.99),
             },
         ]
     }
