@@ -1,11 +1,13 @@
 //! `argus flow`: the min-cost-flow solver on its own, on graphs in the DIMACS-like text other solvers read.
-//! `solve` prints the optimum of a file; `export` writes graphs in that format (for now seeded random
-//! networks in tracklet form, for the OR-tools referee and the benchmark; association graphs from
-//! `scores.mcap` come with `argus score`).
+//! `solve` prints the optimum of a file; `export` writes graphs in that format: the association network of a
+//! `scores.mcap` (exactly what `argus associate` solves), or seeded random networks in tracklet form (for the
+//! OR-tools referee and the benchmark).
 
+use crate::cli::associate::read_scores;
 use crate::cli::input::read_input_undigested;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
+use argus::associate;
 use argus::flow::{self, dimacs, random::RandomParams};
 use serde_json::json;
 use std::io::Write;
@@ -27,7 +29,13 @@ too), `c` comments and optional `n ID 0` lines; node 1 is the source, node NODES
 is part of the optimum: as many source-to-sink paths as lower the total cost. solve_s is the wall time of the \
 solve alone (not reading or parsing the file).")]
     Solve(SolveArgs),
-    /// Write a network in the format `argus flow solve` reads.
+    /// Write a network in the format `argus flow solve` reads: the association network of a scores file, or a
+    /// seeded random one.
+    #[command(after_help = "\
+From SCORES: node 1 is the source, tracklet i (the i-th /score/tracklets record, from 0) the nodes 2i + 2 \
+(start) and 2i + 3 (end), the last node the sink; arcs per tracklet (entry, own, exit), then one per \
+/score/links record in file order. Costs are written in the shortest form that reads back to the same \
+number.")]
     Export(ExportArgs),
 }
 
@@ -47,12 +55,15 @@ struct SolveArgs {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("network").required(true).args(["scores", "random"])))]
 struct ExportArgs {
-    /// Write a seeded random network in tracklet form with this many tracklets: per tracklet the arcs
-    /// source → start (entry cost in [0.5, 4)), start → end (own cost in [−6, 1)), end → sink (exit cost in
-    /// [0.5, 4)), then links to later tracklets (cost in [0, 6)); costs are multiples of 1e-6.
-    #[arg(long, value_name = "TRACKLETS", required = true)]
-    random: usize,
+    /// Scores file (what `argus score` writes): its association network, as `argus associate` builds it.
+    scores: Option<PathBuf>,
+    /// Instead of a scores file, a seeded random network in tracklet form with this many tracklets: per
+    /// tracklet the arcs source → start (entry cost in [0.5, 4)), start → end (own cost in [−6, 1)), end → sink
+    /// (exit cost in [0.5, 4)), then links to later tracklets (cost in [0, 6)); costs are multiples of 1e-6.
+    #[arg(long, value_name = "TRACKLETS")]
+    random: Option<usize>,
     /// Links out of each tracklet (with --random), to distinct tracklets among the next --window.
     #[arg(long, value_name = "COUNT", default_value_t = 4)]
     links_per_tracklet: usize,
@@ -138,13 +149,26 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
 }
 
 fn export(args: ExportArgs, ui: &Ui) -> anyhow::Result<Outcome> {
-    let graph = flow::random::tracklet_graph(RandomParams {
-        tracklets: args.random,
-        links_per_tracklet: args.links_per_tracklet,
-        window: args.window,
-        seed: args.seed,
-    })
-    .into_graph();
+    let (graph, what) = match (&args.scores, args.random) {
+        (Some(path), _) => {
+            let (scores, _) = read_scores(path, false)?;
+            let network = associate::network(&scores.tracklets, &scores.links)
+                .with_context(|| format!("flow export: {}", path.display()))?;
+            let what = format!("{} tracklets, {} links", scores.tracklets.len(), scores.links.len());
+            (network.into_graph(), what)
+        }
+        (None, Some(tracklets)) => {
+            let graph = flow::random::tracklet_graph(RandomParams {
+                tracklets,
+                links_per_tracklet: args.links_per_tracklet,
+                window: args.window,
+                seed: args.seed,
+            })
+            .into_graph();
+            (graph, format!("{tracklets} random tracklets, seed {}", args.seed))
+        }
+        (None, None) => unreachable!("clap requires SCORES or --random"),
+    };
     let text = dimacs::to_dimacs(&graph);
     let dir = match args.out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -157,12 +181,10 @@ fn export(args: ExportArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     file.persist(&args.out)
         .with_context(|| format!("renaming the finished file to {}", args.out.display()))?;
     ui.note(&format!(
-        "wrote {}: {} nodes, {} arcs ({} tracklets, seed {})",
+        "wrote {}: {} nodes, {} arcs ({what})",
         args.out.display(),
         graph.node_count(),
         graph.arcs().len(),
-        args.random,
-        args.seed
     ));
     Ok(Outcome::Success)
 }

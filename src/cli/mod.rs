@@ -1,5 +1,6 @@
 //! Command-line interface: global options, one module per subcommand, and the exit-code convention.
 
+mod associate;
 mod bench;
 mod cat;
 mod diff;
@@ -72,6 +73,10 @@ pub enum Command {
     /// Generate scenes with known ground truth.
     #[command(after_help = EXIT_CODES)]
     Synth(synth::Args),
+    /// Scored tracklets and links into global trajectories: the exact min-cost flow with a free number of
+    /// trajectories, each used link with its margin.
+    #[command(after_help = EXIT_CODES)]
+    Associate(associate::Args),
     /// Benchmarks of argus's own machinery (not timed tests: figures for docs/benchmarks.md).
     #[command(after_help = EXIT_CODES)]
     Bench(bench::Args),
@@ -108,6 +113,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Validate(args) => validate::run(args, &ui),
         Command::Ingest(args) => ingest::run(args, &ui),
         Command::Synth(args) => synth::run(args, &ui),
+        Command::Associate(args) => associate::run(args, &ui),
         Command::Bench(args) => bench::run(args, &ui),
         Command::Eval(args) => eval::run(args, &ui),
         Command::Flow(args) => flow::run(args, &ui),

@@ -4,17 +4,20 @@
 //! directed cycle. The flow amount is free: the optimum is the cheapest set of arc-disjoint source→sink paths,
 //! however many (none, when no path has a negative cost). [`TrackletGraphBuilder`] builds the network of
 //! Zhang, Li and Nevatia (CVPR 2008) over tracklets; [`solve`] finds the optimum exactly in the manner of
-//! muSSP (Wang et al., NeurIPS 2019); [`dimacs`] reads and writes the DIMACS-like text that other solvers
+//! muSSP (Wang et al., NeurIPS 2019); [`margins`] says how much the optimum worsens without each of its
+//! arcs; [`dimacs`] reads and writes the DIMACS-like text that other solvers
 //! read, so that the solver can be held against them on the same graphs; [`random`] makes seeded random
 //! tracklet graphs for the referee and the benchmark.
 //!
 //! No function here does I/O: the parser takes file contents, the writer returns a string.
 
 pub mod dimacs;
+mod margin;
 pub mod random;
 mod solve;
 mod tracklet;
 
+pub use margin::margins;
 pub use solve::{solve, Solution, SolveStats};
 pub use tracklet::{link_cost, TrackletCosts, TrackletGraph, TrackletGraphBuilder, TrackletId};
 

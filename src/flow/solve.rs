@@ -44,6 +44,13 @@ pub struct Solution {
     pub paths: Vec<Vec<u32>>,
     /// Whether each arc carries flow, by arc index.
     pub arc_flow: Vec<bool>,
+    /// Whether the solver kept each arc (not clipped, both ends on some source → sink path), by arc index:
+    /// an optimum never needs the others, even with some arc forbidden.
+    pub arc_usable: Vec<bool>,
+    /// Node potentials under which every residual arc of the kept arcs (along an arc without flow, against
+    /// one with flow) has a non-negative reduced cost `cost + π(from) − π(to)`: the certificate of
+    /// optimality, and what lets [`super::margins`] run Dijkstra on the final residual graph.
+    pub potentials: Vec<f64>,
     pub stats: SolveStats,
 }
 
@@ -108,16 +115,19 @@ pub fn solve(graph: &Graph) -> Solution {
         .sum();
     let paths = solver.paths();
     stats.paths = paths.len();
+    let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
         cost,
         paths,
+        arc_usable: (0..arcs.len()).map(usable).collect(),
         arc_flow: solver.flow,
+        potentials,
         stats,
     }
 }
 
 /// The arcs that clipping removes (condition in the module documentation).
-fn clipped_arcs(graph: &Graph) -> Vec<bool> {
+pub(super) fn clipped_arcs(graph: &Graph) -> Vec<bool> {
     let n = graph.node_count();
     let (s, t) = (graph.source(), graph.sink());
     let mut in_degree = vec![0u32; n];
@@ -233,6 +243,16 @@ impl Solver<'_> {
             c
         } else {
             -c
+        }
+    }
+
+    /// A node's potential: its own when tight; when loose, its base plus what the sink's distances added
+    /// since it was made loose.
+    fn potential(&self, v: usize) -> f64 {
+        if self.tight[v] {
+            self.pi[v]
+        } else {
+            self.pi[v] + self.offset - self.offset0[v]
         }
     }
 
@@ -366,6 +386,7 @@ impl Solver<'_> {
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
     fn dijkstra(&mut self, stats: &mut SolveStats) {
         let t = self.t as usize;
+        let mut last_key = None;
         loop {
             while self.heap.peek().is_some_and(|e| !self.entry_valid(e)) {
                 self.heap.pop();
@@ -375,7 +396,14 @@ impl Solver<'_> {
             }
             let sink_key = self.sink_heap.peek().map(|e| e.key - self.pi[t] + self.offset0[t]);
             let take_sink = match (self.heap.peek(), sink_key) {
-                (None, None) => return,
+                (None, None) => {
+                    // The sink is out of reach: every loose node left is unreachable, and raising their
+                    // potentials by the largest distance settled keeps every reduced cost non-negative.
+                    if let Some(key) = last_key {
+                        self.offset = key;
+                    }
+                    return;
+                }
                 (None, Some(_)) => true,
                 (Some(_), None) => false,
                 (Some(e), Some(k)) => k.total_cmp(&e.key).then(self.t.cmp(&e.node)) == Ordering::Less,
@@ -387,6 +415,7 @@ impl Solver<'_> {
                 let e = self.heap.pop().expect("peeked");
                 (e.node, e.arc, e.key)
             };
+            last_key = Some(key);
             let u = self.from(r);
             self.pi[v as usize] = self.pi[u as usize] + self.cost(r);
             self.tight[v as usize] = true;

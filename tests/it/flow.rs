@@ -121,6 +121,53 @@ fn assert_close(a: f64, b: f64, what: &str) {
     );
 }
 
+/// Every residual arc of the kept arcs has a non-negative reduced cost under the solution's potentials.
+#[track_caller]
+fn check_reduced_costs(graph: &Graph, solution: &Solution) {
+    let pi = &solution.potentials;
+    for (i, a) in graph.arcs().iter().enumerate() {
+        if !solution.arc_usable[i] {
+            continue;
+        }
+        let (from, to, cost) = if solution.arc_flow[i] {
+            (a.head, a.tail, -a.cost)
+        } else {
+            (a.tail, a.head, a.cost)
+        };
+        let reduced = cost + pi[from as usize] - pi[to as usize];
+        assert!(
+            reduced >= -1e-9,
+            "arc {i} {a:?} (flow {}): reduced cost {reduced}",
+            solution.arc_flow[i]
+        );
+    }
+}
+
+/// Each arc with flow (but those of the source and the sink, which `margins` does not take): its margin
+/// equals the optimum of the graph without it minus the optimum.
+#[track_caller]
+fn check_margins(graph: &Graph) {
+    let solution = flow::solve(graph);
+    check_reduced_costs(graph, &solution);
+    let inner = |a: &Arc| a.tail != graph.source() && a.head != graph.sink();
+    let used: Vec<u32> = (0..graph.arcs().len() as u32)
+        .filter(|&i| solution.arc_flow[i as usize] && inner(&graph.arcs()[i as usize]))
+        .collect();
+    let margins = flow::margins(graph, &solution, &used);
+    assert_eq!(margins.len(), used.len());
+    for (&i, &margin) in used.iter().zip(&margins) {
+        let mut arcs = graph.arcs().to_vec();
+        arcs.remove(i as usize);
+        let without = Graph::new(graph.node_count(), graph.source(), graph.sink(), arcs).expect("still a DAG");
+        let resolved = flow::solve(&without).cost;
+        assert_close(
+            margin,
+            resolved - solution.cost,
+            &format!("margin of arc {i} {:?}", graph.arcs()[i as usize]),
+        );
+    }
+}
+
 // --- random graphs -----------------------------------------------------------------------------------------
 
 /// A random DAG on `n` nodes: ranks in a random order (so node ids are not topological), the source of rank 0,
@@ -229,6 +276,22 @@ proptest! {
         let solution = flow::solve(graph);
         check_solution(graph, &solution);
         assert_close(solution.cost, reference(graph).0, "solver vs reference");
+    }
+
+    #[test]
+    fn potentials_certify_the_optimum(graph in dag(8, 18, -5.0..5.0f64)) {
+        let solution = flow::solve(&graph);
+        check_reduced_costs(&graph, &solution);
+    }
+
+    #[test]
+    fn margins_equal_the_rise_of_a_resolve_without_the_arc(network in tracklet_network(12, 40)) {
+        check_margins(network.graph());
+    }
+
+    #[test]
+    fn margins_on_any_dag_equal_a_resolve(graph in dag(8, 18, integer_cost())) {
+        check_margins(&graph);
     }
 
     #[test]

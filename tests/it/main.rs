@@ -1,5 +1,6 @@
 //! The integration tests, one binary with a module per area (link time stays low).
 
+mod associate;
 mod bad_input;
 mod cli;
 mod eval;

@@ -1,0 +1,126 @@
+//! `argus associate`: scored tracklets and links (`scores.mcap`) into global trajectories
+//! (`trajectories.mcap`) by the exact min-cost flow.
+
+use crate::cli::ingest::{report_diagnostics, write_all};
+use crate::cli::input::read_config;
+use crate::cli::{Outcome, Ui};
+use anyhow::Context;
+use argus::associate::{self, AssociateParams};
+use argus::config;
+use argus::log::provenance::{sha256_hex, Input};
+use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::score::{LinkScore, TrackletScore};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+The network: source → each tracklet (entry_cost), the tracklet's own arc (detection_cost), tracklet → sink \
+(exit_cost), one arc per candidate link (cost); capacity 1 each. The optimum is the cheapest set of \
+source-to-sink paths, however many (the number of trajectories is part of the optimum); tracklets on no path \
+are left out as false alarms. Each used link's margin is how much the optimum's cost rises, in nats, when \
+that link is forbidden.
+
+Reads /score/tracklets (argus.TrackletScore) and /score/links (argus.LinkScore). Writes /trajectories \
+(argus.Trajectory, at each trajectory's start, sorted by id), /associate/stats (argus.AssociationStats, at \
+time 0) and /viz/trajectories (foxglove.SceneUpdate: each trajectory as a line through its tracklets' ground \
+points, with its id, at its end). The solve time goes to stderr, never into the file.")]
+pub struct Args {
+    /// Scores file (what `argus score` writes).
+    scores: PathBuf,
+    /// Output trajectories file.
+    #[arg(short, long, value_name = "FILE")]
+    out: PathBuf,
+    /// TOML file of parameters (the flags' names with underscores); flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// How long a finished trajectory stays drawn on /viz/trajectories, seconds [default: 30].
+    #[arg(long, value_name = "S")]
+    viz_lifetime_s: Option<f64>,
+}
+
+/// The scores of a file: its tracklets and candidate links, as read.
+pub(crate) struct Scores {
+    pub tracklets: Vec<TrackletScore>,
+    pub links: Vec<LinkScore>,
+}
+
+/// Reads /score/tracklets and /score/links; `digest` also returns the file's SHA-256 (computed meanwhile).
+pub(crate) fn read_scores(path: &Path, digest: bool) -> anyhow::Result<(Scores, Option<String>)> {
+    let reader = LogReader::open(path)?;
+    let (sha256, read) = rayon::join(
+        || digest.then(|| sha256_hex(reader.bytes())),
+        || -> anyhow::Result<Scores> {
+            Ok(Scores {
+                tracklets: records(&reader, "/score/tracklets")?,
+                links: records(&reader, "/score/links")?,
+            })
+        },
+    );
+    let scores = read?;
+    if scores.tracklets.is_empty() && !scores.links.is_empty() {
+        anyhow::bail!(
+            "{}: topic /score/tracklets has no argus.TrackletScore records but /score/links has {}; expected the \
+             tracklets the links join",
+            path.display(),
+            scores.links.len()
+        );
+    }
+    Ok((scores, sha256))
+}
+
+pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
+    let file = read_config(args.config.as_deref())?;
+    let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s };
+    let params: AssociateParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
+    params.validate().map_err(|e| anyhow::anyhow!("associate: {e}"))?;
+    let mut provenance = Provenance::new("associate", &params);
+    if let Some((name, text)) = &file {
+        provenance.add_input(Path::new(name), text.as_bytes());
+    }
+    let (scores, sha256) = read_scores(&args.scores, true)?;
+    provenance.inputs.push(Input {
+        name: file_name(&args.scores),
+        sha256: sha256.expect("asked for the digest"),
+    });
+
+    let start = Instant::now();
+    let out = associate::associate(&scores.tracklets, &scores.links, &params)
+        .with_context(|| format!("associate: {}", args.scores.display()))?;
+    let associate_s = start.elapsed().as_secs_f64();
+
+    let mut w = LogWriter::create(&args.out)?;
+    write_all(
+        &mut w,
+        "/trajectories",
+        out.trajectories.iter().map(|t| (t.start_ns, t)),
+    )?;
+    write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
+    write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
+    let path = w.finish(&provenance)?;
+    report_diagnostics(&provenance, ui);
+    let s = &out.stats;
+    ui.note(&format!(
+        "wrote {}: {} trajectories of {} of {} tracklets, {} of {} candidate links used, cost {:.3}; network \
+         built and solved with margins in {:.3} s ({} Dijkstra runs)",
+        path.display(),
+        s.trajectories,
+        s.tracklets_used,
+        s.tracklets,
+        s.links_used,
+        s.candidate_links,
+        s.total_cost,
+        associate_s,
+        s.solver_dijkstra_runs,
+    ));
+    Ok(Outcome::Success)
+}
+
+fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
+    Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
