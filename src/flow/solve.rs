@@ -24,13 +24,17 @@
 //!    epoch stamp per node). The sink, whose in-arcs are as many as the tracklets, keeps its candidates in a
 //!    heap of its own, keyed by potential of the tail + arc cost, which does not change while the tail stays
 //!    tight (muSSP's sink heap).
+//! 5. **A monotone heap and compressed rows.** The keys of loose nodes never go below the last key taken, over
+//!    all runs, so they sit in a radix heap (O(1) push, cheap pops) instead of a binary heap; the arcs kept
+//!    are laid out by tail (ends, cost and state side by side) and indexed by head, built in three passes.
 //!
 //! The k-th path's cost is non-decreasing in k, so the solver stops at the first path that would not lower the
 //! total cost (cost ≥ −1e−12 · Σ|arc cost| along it, the rounding allowance), or when no path is left.
-//! Deterministic: heaps order by (key, node, arc), the DAG pass takes the lowest arc index among equal
-//! distances, and paths are read from the flow by arc index.
+//! Deterministic: the same graph gives the same sequence of operations (the radix heap takes equal keys
+//! last in, first out; the sink heap orders by key, then arc index), the DAG pass takes the lowest arc index
+//! among equal distances, and paths are read from the flow by arc index.
 
-use super::{Adjacency, Arc, Graph};
+use super::Graph;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -73,127 +77,216 @@ pub struct SolveStats {
 
 const NONE: u32 = u32::MAX;
 
+/// An arc's state in the solver: free (residual along it), carrying flow (residual against it), or dead
+/// (an end on no source → sink path: never residual).
+const FREE: u8 = 0;
+const FLOW: u8 = 1;
+const DEAD: u8 = 2;
+
 /// Solves the network exactly; see the module documentation for the method.
 pub fn solve(graph: &Graph) -> Solution {
-    let arcs = graph.arcs();
+    let net = Network::new(graph);
     let n = graph.node_count();
     let (s, t) = (graph.source(), graph.sink());
-    let clipped = clipped_arcs(graph);
-    let alive = alive_nodes(graph, &clipped);
-    let usable = |i: usize| !clipped[i] && alive[arcs[i].tail as usize] && alive[arcs[i].head as usize];
     let mut stats = SolveStats {
-        clipped_arcs: clipped.iter().filter(|&&c| c).count(),
-        pruned_nodes: alive.iter().filter(|&&a| !a).count(),
+        clipped_arcs: net.clipped_count,
+        pruned_nodes: net.alive.iter().filter(|&&a| !a).count(),
         ..SolveStats::default()
     };
     let mut solver = Solver {
-        arcs,
-        out: Adjacency::new(n, arcs, |a| a.tail, usable),
-        inc: Adjacency::new(n, arcs, |a| a.head, usable),
-        flow: vec![false; arcs.len()],
         pi: vec![0.0; n],
         offset0: vec![0.0; n],
         tight: vec![false; n],
         epoch: vec![0; n],
         parent: vec![NONE; n],
         tree: Tree::new(n),
-        heap: BinaryHeap::new(),
+        heap: RadixHeap::new(),
         sink_heap: BinaryHeap::new(),
         offset: 0.0,
         s,
         t,
+        net,
     };
-    if alive[t as usize] {
-        solver.initialise(graph, &alive);
+    if solver.net.alive[t as usize] {
+        solver.initialise(graph);
         solver.run(&mut stats);
     }
-    let cost = arcs
+    let net = &solver.net;
+    let mut arc_flow = vec![false; graph.arcs().len()];
+    for (slot, &state) in net.state.iter().enumerate() {
+        arc_flow[net.arc[slot] as usize] = state == FLOW;
+    }
+    let cost = graph
+        .arcs()
         .iter()
-        .zip(&solver.flow)
+        .zip(&arc_flow)
         .filter(|(_, &f)| f)
         .map(|(a, _)| a.cost)
         .sum();
     let paths = solver.paths();
     stats.paths = paths.len();
+    let mut arc_usable = vec![false; graph.arcs().len()];
+    for (slot, &state) in net.state.iter().enumerate() {
+        arc_usable[net.arc[slot] as usize] = state != DEAD;
+    }
     let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
         cost,
         paths,
-        arc_usable: (0..arcs.len()).map(usable).collect(),
-        arc_flow: solver.flow,
+        arc_flow,
+        arc_usable,
         potentials,
         stats,
     }
 }
 
-/// The arcs that clipping removes (condition in the module documentation).
-pub(super) fn clipped_arcs(graph: &Graph) -> Vec<bool> {
-    let n = graph.node_count();
-    let (s, t) = (graph.source(), graph.sink());
-    let mut in_degree = vec![0u32; n];
-    let mut out_degree = vec![0u32; n];
-    let mut exit = vec![f64::INFINITY; n];
-    let mut entry = vec![f64::INFINITY; n];
-    for a in graph.arcs() {
-        in_degree[a.head as usize] += 1;
-        out_degree[a.tail as usize] += 1;
-        if a.head == t {
-            exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
+/// The arcs the solver keeps in compressed rows: *slots* grouped by tail (arc index order within a node),
+/// each with its ends, cost and state; and the slots grouped by head.
+struct Network {
+    out_start: Vec<u32>,
+    tail: Vec<u32>,
+    head: Vec<u32>,
+    cost: Vec<f64>,
+    state: Vec<u8>,
+    /// The arc index of each slot.
+    arc: Vec<u32>,
+    in_start: Vec<u32>,
+    in_slot: Vec<u32>,
+    alive: Vec<bool>,
+    clipped_count: usize,
+}
+
+impl Network {
+    fn new(graph: &Graph) -> Self {
+        let n = graph.node_count();
+        let arcs = graph.arcs();
+        let (s, t) = (graph.source(), graph.sink());
+        // Degrees and the cheapest exit and entry of each node decide clipping.
+        let mut in_degree = vec![0u32; n];
+        let mut out_degree = vec![0u32; n];
+        let mut exit = vec![f64::INFINITY; n];
+        let mut entry = vec![f64::INFINITY; n];
+        for a in arcs {
+            out_degree[a.tail as usize] += 1;
+            in_degree[a.head as usize] += 1;
+            if a.head == t {
+                exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
+            }
+            if a.tail == s {
+                entry[a.head as usize] = entry[a.head as usize].min(a.cost);
+            }
         }
-        if a.tail == s {
-            entry[a.head as usize] = entry[a.head as usize].min(a.cost);
-        }
-    }
-    graph
-        .arcs()
-        .iter()
-        .map(|a| {
+        let clipped = |a: &super::Arc| {
             let (u, v) = (a.tail as usize, a.head as usize);
             a.tail != s
                 && a.head != t
                 && in_degree[u] == 1
                 && out_degree[v] == 1
-                && exit[u].is_finite()
-                && entry[v].is_finite()
                 && a.cost > exit[u] + entry[v]
-        })
-        .collect()
-}
+        };
+        let mut keep = vec![false; arcs.len()];
+        let mut out_start = vec![0u32; n + 1];
+        let mut in_start = vec![0u32; n + 1];
+        let mut clipped_count = 0;
+        for (i, a) in arcs.iter().enumerate() {
+            if clipped(a) {
+                clipped_count += 1;
+            } else {
+                keep[i] = true;
+                out_start[a.tail as usize + 1] += 1;
+                in_start[a.head as usize + 1] += 1;
+            }
+        }
+        for v in 0..n {
+            out_start[v + 1] += out_start[v];
+            in_start[v + 1] += in_start[v];
+        }
+        let m = out_start[n] as usize;
+        let mut tail = vec![0u32; m];
+        let mut head = vec![0u32; m];
+        let mut cost = vec![0.0; m];
+        let mut arc = vec![0u32; m];
+        let mut out_fill = out_start.clone();
+        for (i, a) in arcs.iter().enumerate().filter(|(i, _)| keep[*i]) {
+            let slot = out_fill[a.tail as usize] as usize;
+            out_fill[a.tail as usize] += 1;
+            (tail[slot], head[slot], cost[slot], arc[slot]) = (a.tail, a.head, a.cost, i as u32);
+        }
+        drop(out_fill);
+        let mut in_slot = vec![0u32; m];
+        let mut in_fill = in_start.clone();
+        for slot in 0..m {
+            let h = head[slot] as usize;
+            in_slot[in_fill[h] as usize] = slot as u32;
+            in_fill[h] += 1;
+        }
+        let mut net = Network {
+            out_start,
+            tail,
+            head,
+            cost,
+            state: vec![FREE; m],
+            arc,
+            in_start,
+            in_slot,
+            alive: Vec::new(),
+            clipped_count,
+        };
+        net.alive = net.alive_nodes(s, t);
+        for slot in 0..m {
+            if !(net.alive[net.tail[slot] as usize] && net.alive[net.head[slot] as usize]) {
+                net.state[slot] = DEAD;
+            }
+        }
+        net
+    }
 
-/// Nodes on some source → sink path of unclipped arcs.
-fn alive_nodes(graph: &Graph, clipped: &[bool]) -> Vec<bool> {
-    let n = graph.node_count();
-    let arcs = graph.arcs();
-    let reach = |start: u32, key: fn(&Arc) -> u32, other: fn(&Arc) -> u32| {
-        let adjacency = Adjacency::new(n, arcs, key, |i| !clipped[i]);
-        let mut seen = vec![false; n];
-        let mut stack = vec![start];
-        seen[start as usize] = true;
+    #[inline]
+    fn out(&self, v: u32) -> std::ops::Range<usize> {
+        self.out_start[v as usize] as usize..self.out_start[v as usize + 1] as usize
+    }
+
+    #[inline]
+    fn inc(&self, v: u32) -> &[u32] {
+        &self.in_slot[self.in_start[v as usize] as usize..self.in_start[v as usize + 1] as usize]
+    }
+
+    /// Nodes on some source → sink path of kept arcs.
+    fn alive_nodes(&self, s: u32, t: u32) -> Vec<bool> {
+        let n = self.out_start.len() - 1;
+        let mut from_source = vec![false; n];
+        let mut stack = vec![s];
+        from_source[s as usize] = true;
         while let Some(v) = stack.pop() {
-            for &i in adjacency.of(v) {
-                let w = other(&arcs[i as usize]);
-                if !seen[w as usize] {
-                    seen[w as usize] = true;
+            for slot in self.out(v) {
+                let w = self.head[slot];
+                if !from_source[w as usize] {
+                    from_source[w as usize] = true;
                     stack.push(w);
                 }
             }
         }
-        seen
-    };
-    let from_source = reach(graph.source(), |a| a.tail, |a| a.head);
-    let to_sink = reach(graph.sink(), |a| a.head, |a| a.tail);
-    from_source.iter().zip(&to_sink).map(|(a, b)| *a && *b).collect()
+        let mut to_sink = vec![false; n];
+        stack.push(t);
+        to_sink[t as usize] = true;
+        while let Some(v) = stack.pop() {
+            for &slot in self.inc(v) {
+                let w = self.tail[slot as usize];
+                if !to_sink[w as usize] {
+                    to_sink[w as usize] = true;
+                    stack.push(w);
+                }
+            }
+        }
+        from_source.iter().zip(&to_sink).map(|(a, b)| *a && *b).collect()
+    }
 }
 
-/// A residual arc: `arc << 1` along the arc (it carries no flow), `arc << 1 | 1` against it (it does).
+/// A residual arc: `slot << 1` along the slot's arc (it carries no flow), `slot << 1 | 1` against it (it does).
 type Residual = u32;
 
-struct Solver<'a> {
-    arcs: &'a [Arc],
-    /// Usable arcs by tail and by head.
-    out: Adjacency,
-    inc: Adjacency,
-    flow: Vec<bool>,
+struct Solver {
+    net: Network,
     /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
     pi: Vec<f64>,
     /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
@@ -205,7 +298,7 @@ struct Solver<'a> {
     parent: Vec<Residual>,
     tree: Tree,
     /// Candidates for loose nodes other than the sink.
-    heap: BinaryHeap<Entry>,
+    heap: RadixHeap,
     /// Candidates for the sink.
     sink_heap: BinaryHeap<SinkEntry>,
     /// The sum of the sink's reduced distances over the Dijkstra runs so far: what every loose node not yet
@@ -215,30 +308,30 @@ struct Solver<'a> {
     t: u32,
 }
 
-impl Solver<'_> {
+impl Solver {
     #[inline]
     fn from(&self, r: Residual) -> u32 {
-        let a = &self.arcs[(r >> 1) as usize];
+        let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            a.tail
+            self.net.tail[slot]
         } else {
-            a.head
+            self.net.head[slot]
         }
     }
 
     #[inline]
     fn to(&self, r: Residual) -> u32 {
-        let a = &self.arcs[(r >> 1) as usize];
+        let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            a.head
+            self.net.head[slot]
         } else {
-            a.tail
+            self.net.tail[slot]
         }
     }
 
     #[inline]
     fn cost(&self, r: Residual) -> f64 {
-        let c = self.arcs[(r >> 1) as usize].cost;
+        let c = self.net.cost[(r >> 1) as usize];
         if r & 1 == 0 {
             c
         } else {
@@ -257,31 +350,36 @@ impl Solver<'_> {
     }
 
     /// Potentials = shortest distances from the source in topological order; every alive node tight.
-    fn initialise(&mut self, graph: &Graph, alive: &[bool]) {
+    fn initialise(&mut self, graph: &Graph) {
         let s = self.s;
         self.tight[s as usize] = true;
         for &v in graph.topological_order() {
-            if v == s || !alive[v as usize] {
+            if v == s || !self.net.alive[v as usize] {
                 continue;
             }
-            let (mut best, mut best_arc) = (f64::INFINITY, NONE);
-            for &i in self.inc.of(v) {
-                let a = &self.arcs[i as usize];
-                let d = self.pi[a.tail as usize] + a.cost;
+            let (mut best, mut best_slot) = (f64::INFINITY, NONE);
+            for &slot in self.net.inc(v) {
+                let slot_index = slot as usize;
+                if self.net.state[slot_index] == DEAD {
+                    continue;
+                }
+                let d = self.pi[self.net.tail[slot_index] as usize] + self.net.cost[slot_index];
+                // The lowest arc index among equal distances (slots by head are in arc order).
                 if d < best {
-                    (best, best_arc) = (d, i);
+                    (best, best_slot) = (d, slot);
                 }
             }
-            debug_assert!(best_arc != NONE, "an alive node has an in-arc from an alive node");
+            debug_assert!(best_slot != NONE, "an alive node has an in-arc from an alive node");
             self.pi[v as usize] = best;
-            self.parent[v as usize] = best_arc << 1;
+            self.parent[v as usize] = best_slot << 1;
             self.tight[v as usize] = true;
-            self.tree.attach(v, self.arcs[best_arc as usize].tail);
+            self.tree.attach(v, self.net.tail[best_slot as usize]);
         }
-        for k in 0..self.inc.of(self.t).len() {
-            let i = self.inc.of(self.t)[k];
-            let u = self.arcs[i as usize].tail;
-            self.push_sink(u, i);
+        for k in 0..self.net.inc(self.t).len() {
+            let slot = self.net.inc(self.t)[k];
+            if self.net.state[slot as usize] == FREE {
+                self.push_sink(slot);
+            }
         }
     }
 
@@ -305,7 +403,7 @@ impl Solver<'_> {
                 break;
             }
             for &r in &path {
-                self.flow[(r >> 1) as usize] = r & 1 == 0;
+                self.net.state[(r >> 1) as usize] = if r & 1 == 0 { FLOW } else { FREE };
             }
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
@@ -331,56 +429,61 @@ impl Solver<'_> {
 
     /// Pushes the residual arcs from tight nodes into the loose node `v`.
     fn seed(&mut self, v: u32) {
-        for k in 0..self.inc.of(v).len() {
-            let i = self.inc.of(v)[k];
-            if !self.flow[i as usize] && self.tight[self.arcs[i as usize].tail as usize] {
-                self.push(i << 1);
+        for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
+            let slot = self.net.in_slot[k as usize];
+            if self.net.state[slot as usize] == FREE && self.tight[self.net.tail[slot as usize] as usize] {
+                self.push(slot << 1);
             }
         }
-        for k in 0..self.out.of(v).len() {
-            let i = self.out.of(v)[k];
-            if self.flow[i as usize] && self.tight[self.arcs[i as usize].head as usize] {
-                self.push(i << 1 | 1);
+        for slot in self.net.out(v) {
+            if self.net.state[slot] == FLOW && self.tight[self.net.head[slot] as usize] {
+                self.push((slot as u32) << 1 | 1);
             }
         }
     }
 
     /// A candidate along residual arc `r` from a tight node to a loose node other than the sink. Its key is the
     /// head's reduced distance plus the shared offset, which does not change while both ends keep their state.
+    #[inline]
     fn push(&mut self, r: Residual) {
         let (u, v) = (self.from(r) as usize, self.to(r) as usize);
         let key = self.pi[u] + self.cost(r) - self.pi[v] + self.offset0[v];
-        self.heap.push(Entry {
+        self.heap.push(
             key,
-            node: v as u32,
-            arc: r,
-            node_epoch: self.epoch[v],
+            Entry {
+                arc: r,
+                node_epoch: self.epoch[v],
+                tail_epoch: self.epoch[u],
+            },
+        );
+    }
+
+    /// A candidate for the sink along the free slot `slot` from a tight node.
+    #[inline]
+    fn push_sink(&mut self, slot: u32) {
+        let u = self.net.tail[slot as usize] as usize;
+        self.sink_heap.push(SinkEntry {
+            key: self.pi[u] + self.net.cost[slot as usize],
+            slot,
             tail_epoch: self.epoch[u],
         });
     }
 
-    /// A candidate for the sink along arc `arc` from the tight node `u`.
-    fn push_sink(&mut self, u: u32, arc: u32) {
-        self.sink_heap.push(SinkEntry {
-            key: self.pi[u as usize] + self.arcs[arc as usize].cost,
-            arc,
-            tail_epoch: self.epoch[u as usize],
-        });
-    }
-
+    #[inline]
     fn entry_valid(&self, e: &Entry) -> bool {
         let u = self.from(e.arc) as usize;
-        let v = e.node as usize;
+        let v = self.to(e.arc) as usize;
         !self.tight[v]
             && self.epoch[v] == e.node_epoch
             && self.tight[u]
             && self.epoch[u] == e.tail_epoch
-            && self.flow[(e.arc >> 1) as usize] == (e.arc & 1 == 1)
+            && self.net.state[(e.arc >> 1) as usize] == (e.arc & 1) as u8
     }
 
+    #[inline]
     fn sink_entry_valid(&self, e: &SinkEntry) -> bool {
-        let u = self.arcs[e.arc as usize].tail as usize;
-        self.tight[u] && self.epoch[u] == e.tail_epoch && !self.flow[e.arc as usize]
+        let u = self.net.tail[e.slot as usize] as usize;
+        self.tight[u] && self.epoch[u] == e.tail_epoch && self.net.state[e.slot as usize] == FREE
     }
 
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
@@ -388,14 +491,13 @@ impl Solver<'_> {
         let t = self.t as usize;
         let mut last_key = None;
         loop {
-            while self.heap.peek().is_some_and(|e| !self.entry_valid(e)) {
-                self.heap.pop();
-            }
             while self.sink_heap.peek().is_some_and(|e| !self.sink_entry_valid(e)) {
                 self.sink_heap.pop();
             }
             let sink_key = self.sink_heap.peek().map(|e| e.key - self.pi[t] + self.offset0[t]);
-            let take_sink = match (self.heap.peek(), sink_key) {
+            // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
+            // stale one is popped and dropped, which only raises the minimum).
+            let take_sink = match (self.heap.min_key(), sink_key) {
                 (None, None) => {
                     // The sink is out of reach: every loose node left is unreachable, and raising their
                     // potentials by the largest distance settled keeps every reduced cost non-negative.
@@ -406,17 +508,21 @@ impl Solver<'_> {
                 }
                 (None, Some(_)) => true,
                 (Some(_), None) => false,
-                (Some(e), Some(k)) => k.total_cmp(&e.key).then(self.t.cmp(&e.node)) == Ordering::Less,
+                (Some(k), Some(sink)) => order_bits(sink) <= k,
             };
-            let (v, r, key) = if take_sink {
+            let (r, key) = if take_sink {
                 let e = self.sink_heap.pop().expect("peeked");
-                (self.t, e.arc << 1, sink_key.expect("peeked"))
+                (e.slot << 1, sink_key.expect("peeked"))
             } else {
-                let e = self.heap.pop().expect("peeked");
-                (e.node, e.arc, e.key)
+                let (key, e) = self.heap.pop().expect("the heap has a minimum");
+                if !self.entry_valid(&e) {
+                    continue;
+                }
+                (e.arc, key)
             };
             last_key = Some(key);
             let u = self.from(r);
+            let v = self.to(r);
             self.pi[v as usize] = self.pi[u as usize] + self.cost(r);
             self.tight[v as usize] = true;
             self.epoch[v as usize] += 1;
@@ -428,23 +534,21 @@ impl Solver<'_> {
                 self.offset = key;
                 return;
             }
-            for k in 0..self.out.of(v).len() {
-                let i = self.out.of(v)[k];
-                let w = self.arcs[i as usize].head;
-                if self.flow[i as usize] {
+            for slot in self.net.out(v) {
+                if self.net.state[slot] != FREE {
                     continue;
                 }
+                let w = self.net.head[slot];
                 if w == self.t {
-                    self.push_sink(v, i);
+                    self.push_sink(slot as u32);
                 } else if !self.tight[w as usize] {
-                    self.push(i << 1);
+                    self.push((slot as u32) << 1);
                 }
             }
-            for k in 0..self.inc.of(v).len() {
-                let i = self.inc.of(v)[k];
-                let w = self.arcs[i as usize].tail;
-                if self.flow[i as usize] && !self.tight[w as usize] {
-                    self.push(i << 1 | 1);
+            for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
+                let slot = self.net.in_slot[k as usize];
+                if self.net.state[slot as usize] == FLOW && !self.tight[self.net.tail[slot as usize] as usize] {
+                    self.push(slot << 1 | 1);
                 }
             }
         }
@@ -452,22 +556,23 @@ impl Solver<'_> {
 
     /// The flow as paths, each out-arc of the source with flow starting one, out-arcs taken in index order.
     fn paths(&self) -> Vec<Vec<u32>> {
-        let mut next = vec![0u32; self.tight.len()];
+        let net = &self.net;
+        let mut next: Vec<u32> = net.out_start[..net.out_start.len() - 1].to_vec();
         let mut paths = Vec::new();
-        for &first in self.out.of(self.s) {
-            if !self.flow[first as usize] {
+        for first in net.out(self.s) {
+            if net.state[first] != FLOW {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = self.arcs[first as usize].head;
+            let mut v = net.head[first];
             path.push(v);
             while v != self.t {
-                let out = self.out.of(v);
-                let k = (next[v as usize] as usize..out.len())
-                    .find(|&k| self.flow[out[k] as usize])
+                let end = net.out_start[v as usize + 1] as usize;
+                let slot = (next[v as usize] as usize..end)
+                    .find(|&slot| net.state[slot] == FLOW)
                     .expect("flow is conserved at every node but the source and the sink");
-                next[v as usize] = k as u32 + 1;
-                v = self.arcs[out[k] as usize].head;
+                next[v as usize] = slot as u32 + 1;
+                v = net.head[slot];
                 path.push(v);
             }
             paths.push(path);
@@ -476,52 +581,121 @@ impl Solver<'_> {
     }
 }
 
-/// A candidate for a loose node: reach `node` along `arc`, at reduced distance `key − offset`.
+/// A candidate for a loose node: reach the head of residual arc `arc` from its tail.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
-    key: f64,
-    node: u32,
     arc: Residual,
     node_epoch: u32,
     tail_epoch: u32,
 }
 
-/// A candidate for the sink along `arc`: potential of its tail + the arc's cost.
+/// `x` as an unsigned integer with the same order (negative numbers below positive ones).
+#[inline]
+fn order_bits(x: f64) -> u64 {
+    let bits = x.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+/// The inverse of [`order_bits`].
+#[inline]
+fn from_order_bits(bits: u64) -> f64 {
+    f64::from_bits(if bits >> 63 == 1 { bits & !(1 << 63) } else { !bits })
+}
+
+/// A monotone priority queue (radix heap) over the keys' order bits: every key pushed is at least the last
+/// key popped, which Dijkstra guarantees — within a run a node's key is at least its tail's, and a run's
+/// seeds are at least the offset, the sink's key of the run before, which is at least every key popped
+/// then (the sink is taken before any strictly farther node). Rounding may put a key a few ulps below;
+/// such a key is raised to the last key popped. Bucket 0 holds keys equal to the last one popped, bucket
+/// b > 0 keys whose highest bit differing from it is bit b − 1; a pop empties the lowest bucket into lower
+/// ones around its minimum, so each entry moves at most 64 times and usually once or twice. Push and a
+/// look at the minimum take O(1).
+struct RadixHeap {
+    last: u64,
+    buckets: Vec<Vec<(u64, Entry)>>,
+    /// The smallest key in each bucket (u64::MAX when empty).
+    mins: [u64; 65],
+    /// Bit b set when bucket b is not empty.
+    occupied: u128,
+    spare: Vec<(u64, Entry)>,
+}
+
+impl RadixHeap {
+    fn new() -> Self {
+        RadixHeap {
+            last: 0,
+            buckets: (0..65).map(|_| Vec::new()).collect(),
+            mins: [u64::MAX; 65],
+            occupied: 0,
+            spare: Vec::new(),
+        }
+    }
+
+    #[inline]
+    fn bucket(&self, key: u64) -> usize {
+        (64 - (key ^ self.last).leading_zeros()) as usize
+    }
+
+    #[inline]
+    fn push(&mut self, key: f64, entry: Entry) {
+        let key = order_bits(key).max(self.last);
+        let b = self.bucket(key);
+        self.buckets[b].push((key, entry));
+        self.mins[b] = self.mins[b].min(key);
+        self.occupied |= 1 << b;
+    }
+
+    /// The smallest key's order bits.
+    #[inline]
+    fn min_key(&self) -> Option<u64> {
+        (self.occupied != 0).then(|| self.mins[self.occupied.trailing_zeros() as usize])
+    }
+
+    /// Removes an entry of the smallest key.
+    fn pop(&mut self) -> Option<(f64, Entry)> {
+        if self.occupied == 0 {
+            return None;
+        }
+        let b = self.occupied.trailing_zeros() as usize;
+        if b != 0 {
+            self.last = self.mins[b];
+            std::mem::swap(&mut self.spare, &mut self.buckets[b]);
+            self.mins[b] = u64::MAX;
+            self.occupied &= !(1 << b);
+            for k in 0..self.spare.len() {
+                let (key, entry) = self.spare[k];
+                let to = self.bucket(key);
+                self.buckets[to].push((key, entry));
+                self.mins[to] = self.mins[to].min(key);
+                self.occupied |= 1 << to;
+            }
+            self.spare.clear();
+        }
+        let (key, entry) = self.buckets[0].pop().expect("bucket 0 holds the minimum");
+        if self.buckets[0].is_empty() {
+            self.occupied &= !1;
+            self.mins[0] = u64::MAX;
+        }
+        Some((from_order_bits(key), entry))
+    }
+}
+
+/// A candidate for the sink along slot `slot`: potential of its tail + the arc's cost.
 #[derive(Clone, Copy, Debug)]
 struct SinkEntry {
     key: f64,
-    arc: u32,
+    slot: u32,
     tail_epoch: u32,
 }
 
-// Min-heaps: the smallest key first, then the smallest node, then the smallest arc.
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .key
-            .total_cmp(&self.key)
-            .then(other.node.cmp(&self.node))
-            .then(other.arc.cmp(&self.arc))
-    }
-}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for Entry {}
-
+// A min-heap: the smallest key first, then the smallest slot (the lowest arc index).
 impl Ord for SinkEntry {
     fn cmp(&self, other: &Self) -> Ordering {
-        other.key.total_cmp(&self.key).then(other.arc.cmp(&self.arc))
+        other.key.total_cmp(&self.key).then(other.slot.cmp(&self.slot))
     }
 }
 
