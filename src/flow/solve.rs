@@ -94,12 +94,7 @@ pub fn solve(graph: &Graph) -> Solution {
         ..SolveStats::default()
     };
     let mut solver = Solver {
-        pi: vec![0.0; n],
-        offset0: vec![0.0; n],
-        tight: vec![false; n],
-        epoch: vec![0; n],
-        parent: vec![NONE; n],
-        tree: Tree::new(n),
+        nodes: vec![Node::default(); n],
         heap: RadixHeap::new(),
         sink_heap: BinaryHeap::new(),
         offset: 0.0,
@@ -113,8 +108,8 @@ pub fn solve(graph: &Graph) -> Solution {
     }
     let net = &solver.net;
     let mut arc_flow = vec![false; graph.arcs().len()];
-    for (slot, &state) in net.state.iter().enumerate() {
-        arc_flow[net.arc[slot] as usize] = state == FLOW;
+    for (slot, s) in net.slots.iter().enumerate() {
+        arc_flow[net.arc[slot] as usize] = s.state == FLOW;
     }
     let cost = graph
         .arcs()
@@ -126,8 +121,8 @@ pub fn solve(graph: &Graph) -> Solution {
     let paths = solver.paths();
     stats.paths = paths.len();
     let mut arc_usable = vec![false; graph.arcs().len()];
-    for (slot, &state) in net.state.iter().enumerate() {
-        arc_usable[net.arc[slot] as usize] = state != DEAD;
+    for (slot, s) in net.slots.iter().enumerate() {
+        arc_usable[net.arc[slot] as usize] = s.state != DEAD;
     }
     let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
@@ -141,13 +136,10 @@ pub fn solve(graph: &Graph) -> Solution {
 }
 
 /// The arcs the solver keeps in compressed rows: *slots* grouped by tail (arc index order within a node),
-/// each with its ends, cost and state; and the slots grouped by head.
+/// each with its ends, cost and state side by side; and the slots grouped by head.
 struct Network {
     out_start: Vec<u32>,
-    tail: Vec<u32>,
-    head: Vec<u32>,
-    cost: Vec<f64>,
-    state: Vec<u8>,
+    slots: Vec<Slot>,
     /// The arc index of each slot.
     arc: Vec<u32>,
     in_start: Vec<u32>,
@@ -178,11 +170,7 @@ impl Network {
         }
         let clipped = |a: &super::Arc| {
             let (u, v) = (a.tail as usize, a.head as usize);
-            a.tail != s
-                && a.head != t
-                && in_degree[u] == 1
-                && out_degree[v] == 1
-                && a.cost > exit[u] + entry[v]
+            a.tail != s && a.head != t && in_degree[u] == 1 && out_degree[v] == 1 && a.cost > exit[u] + entry[v]
         };
         let mut keep = vec![false; arcs.len()];
         let mut out_start = vec![0u32; n + 1];
@@ -202,40 +190,48 @@ impl Network {
             in_start[v + 1] += in_start[v];
         }
         let m = out_start[n] as usize;
-        let mut tail = vec![0u32; m];
-        let mut head = vec![0u32; m];
-        let mut cost = vec![0.0; m];
+        let empty = Slot {
+            tail: 0,
+            head: 0,
+            cost: 0.0,
+            state: FREE,
+        };
+        let mut slots = vec![empty; m];
         let mut arc = vec![0u32; m];
         let mut out_fill = out_start.clone();
         for (i, a) in arcs.iter().enumerate().filter(|(i, _)| keep[*i]) {
             let slot = out_fill[a.tail as usize] as usize;
             out_fill[a.tail as usize] += 1;
-            (tail[slot], head[slot], cost[slot], arc[slot]) = (a.tail, a.head, a.cost, i as u32);
+            slots[slot] = Slot {
+                tail: a.tail,
+                head: a.head,
+                cost: a.cost,
+                state: FREE,
+            };
+            arc[slot] = i as u32;
         }
         drop(out_fill);
         let mut in_slot = vec![0u32; m];
         let mut in_fill = in_start.clone();
-        for slot in 0..m {
-            let h = head[slot] as usize;
-            in_slot[in_fill[h] as usize] = slot as u32;
+        for (k, slot) in slots.iter().enumerate() {
+            let h = slot.head as usize;
+            in_slot[in_fill[h] as usize] = k as u32;
             in_fill[h] += 1;
         }
         let mut net = Network {
             out_start,
-            tail,
-            head,
-            cost,
-            state: vec![FREE; m],
+            slots,
             arc,
             in_start,
             in_slot,
             alive: Vec::new(),
             clipped_count,
         };
-        net.alive = net.alive_nodes(s, t);
-        for slot in 0..m {
-            if !(net.alive[net.tail[slot] as usize] && net.alive[net.head[slot] as usize]) {
-                net.state[slot] = DEAD;
+        net.alive = net.alive_nodes(graph.topological_order(), s, t);
+        let alive = &net.alive;
+        for slot in &mut net.slots {
+            if !(alive[slot.tail as usize] && alive[slot.head as usize]) {
+                slot.state = DEAD;
             }
         }
         net
@@ -251,34 +247,73 @@ impl Network {
         &self.in_slot[self.in_start[v as usize] as usize..self.in_start[v as usize + 1] as usize]
     }
 
-    /// Nodes on some source → sink path of kept arcs.
-    fn alive_nodes(&self, s: u32, t: u32) -> Vec<bool> {
+    /// Nodes on some source → sink path of kept arcs: reached from the source (a pass in topological order)
+    /// and reaching the sink (a pass in reverse topological order), both over the rows by tail.
+    fn alive_nodes(&self, order: &[u32], s: u32, t: u32) -> Vec<bool> {
         let n = self.out_start.len() - 1;
         let mut from_source = vec![false; n];
-        let mut stack = vec![s];
         from_source[s as usize] = true;
-        while let Some(v) = stack.pop() {
-            for slot in self.out(v) {
-                let w = self.head[slot];
-                if !from_source[w as usize] {
-                    from_source[w as usize] = true;
-                    stack.push(w);
+        for &u in order {
+            if from_source[u as usize] {
+                for slot in self.out(u) {
+                    from_source[self.slots[slot].head as usize] = true;
                 }
             }
         }
-        let mut to_sink = vec![false; n];
-        stack.push(t);
-        to_sink[t as usize] = true;
-        while let Some(v) = stack.pop() {
-            for &slot in self.inc(v) {
-                let w = self.tail[slot as usize];
-                if !to_sink[w as usize] {
-                    to_sink[w as usize] = true;
-                    stack.push(w);
-                }
+        let mut alive = vec![false; n];
+        alive[t as usize] = from_source[t as usize];
+        for &u in order.iter().rev() {
+            if from_source[u as usize] && u != t {
+                alive[u as usize] = self.out(u).any(|slot| alive[self.slots[slot].head as usize]);
             }
         }
-        from_source.iter().zip(&to_sink).map(|(a, b)| *a && *b).collect()
+        alive
+    }
+}
+
+/// One kept arc.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    tail: u32,
+    head: u32,
+    cost: f64,
+    /// FREE, FLOW or DEAD.
+    state: u8,
+}
+
+/// Everything the solver keeps about a node, side by side (a node's visit touches one cache line).
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
+    pi: f64,
+    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
+    offset0: f64,
+    /// Bumped whenever the node turns tight or loose; heap entries carry the stamps they were made with.
+    epoch: u32,
+    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
+    parent: Residual,
+    /// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in
+    /// O(1) and listed in O(its size).
+    tree_parent: u32,
+    first_child: u32,
+    next: u32,
+    prev: u32,
+    tight: bool,
+}
+
+impl Default for Node {
+    fn default() -> Self {
+        Node {
+            pi: 0.0,
+            offset0: 0.0,
+            epoch: 0,
+            parent: NONE,
+            tree_parent: NONE,
+            first_child: NONE,
+            next: NONE,
+            prev: NONE,
+            tight: false,
+        }
     }
 }
 
@@ -287,16 +322,7 @@ type Residual = u32;
 
 struct Solver {
     net: Network,
-    /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
-    pi: Vec<f64>,
-    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
-    offset0: Vec<f64>,
-    tight: Vec<bool>,
-    /// Bumped whenever a node turns tight or loose; heap entries carry the stamps they were made with.
-    epoch: Vec<u32>,
-    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
-    parent: Vec<Residual>,
-    tree: Tree,
+    nodes: Vec<Node>,
     /// Candidates for loose nodes other than the sink.
     heap: RadixHeap,
     /// Candidates for the sink.
@@ -313,9 +339,9 @@ impl Solver {
     fn from(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.tail[slot]
+            self.net.slots[slot].tail
         } else {
-            self.net.head[slot]
+            self.net.slots[slot].head
         }
     }
 
@@ -323,15 +349,15 @@ impl Solver {
     fn to(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.head[slot]
+            self.net.slots[slot].head
         } else {
-            self.net.tail[slot]
+            self.net.slots[slot].tail
         }
     }
 
     #[inline]
     fn cost(&self, r: Residual) -> f64 {
-        let c = self.net.cost[(r >> 1) as usize];
+        let c = self.net.slots[(r >> 1) as usize].cost;
         if r & 1 == 0 {
             c
         } else {
@@ -342,17 +368,17 @@ impl Solver {
     /// A node's potential: its own when tight; when loose, its base plus what the sink's distances added
     /// since it was made loose.
     fn potential(&self, v: usize) -> f64 {
-        if self.tight[v] {
-            self.pi[v]
+        if self.nodes[v].tight {
+            self.nodes[v].pi
         } else {
-            self.pi[v] + self.offset - self.offset0[v]
+            self.nodes[v].pi + self.offset - self.nodes[v].offset0
         }
     }
 
     /// Potentials = shortest distances from the source in topological order; every alive node tight.
     fn initialise(&mut self, graph: &Graph) {
         let s = self.s;
-        self.tight[s as usize] = true;
+        self.nodes[s as usize].tight = true;
         for &v in graph.topological_order() {
             if v == s || !self.net.alive[v as usize] {
                 continue;
@@ -360,24 +386,24 @@ impl Solver {
             let (mut best, mut best_slot) = (f64::INFINITY, NONE);
             for &slot in self.net.inc(v) {
                 let slot_index = slot as usize;
-                if self.net.state[slot_index] == DEAD {
+                if self.net.slots[slot_index].state == DEAD {
                     continue;
                 }
-                let d = self.pi[self.net.tail[slot_index] as usize] + self.net.cost[slot_index];
+                let d = self.nodes[self.net.slots[slot_index].tail as usize].pi + self.net.slots[slot_index].cost;
                 // The lowest arc index among equal distances (slots by head are in arc order).
                 if d < best {
                     (best, best_slot) = (d, slot);
                 }
             }
             debug_assert!(best_slot != NONE, "an alive node has an in-arc from an alive node");
-            self.pi[v as usize] = best;
-            self.parent[v as usize] = best_slot << 1;
-            self.tight[v as usize] = true;
-            self.tree.attach(v, self.net.tail[best_slot as usize]);
+            self.nodes[v as usize].pi = best;
+            self.nodes[v as usize].parent = best_slot << 1;
+            self.nodes[v as usize].tight = true;
+            self.attach(v, self.net.slots[best_slot as usize].tail);
         }
         for k in 0..self.net.inc(self.t).len() {
             let slot = self.net.inc(self.t)[k];
-            if self.net.state[slot as usize] == FREE {
+            if self.net.slots[slot as usize].state == FREE {
                 self.push_sink(slot);
             }
         }
@@ -387,13 +413,13 @@ impl Solver {
         let (s, t) = (self.s, self.t);
         let mut path: Vec<Residual> = Vec::new();
         let mut affected: Vec<u32> = Vec::new();
-        while self.tight[t as usize] {
+        while self.nodes[t as usize].tight {
             // The tree path to the sink is the cheapest augmenting path; its reduced cost is 0, its cost π(t).
             path.clear();
             let (mut cost, mut magnitude) = (0.0, 0.0);
             let mut v = t;
             while v != s {
-                let r = self.parent[v as usize];
+                let r = self.nodes[v as usize].parent;
                 path.push(r);
                 cost += self.cost(r);
                 magnitude += self.cost(r).abs();
@@ -403,19 +429,19 @@ impl Solver {
                 break;
             }
             for &r in &path {
-                self.net.state[(r >> 1) as usize] = if r & 1 == 0 { FLOW } else { FREE };
+                self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
             }
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
-            self.tree.subtree(first, &mut affected);
+            self.subtree(first, &mut affected);
             for &v in &affected {
                 let v = v as usize;
-                self.tight[v] = false;
-                self.epoch[v] += 1;
-                self.offset0[v] = self.offset;
-                self.parent[v] = NONE;
+                self.nodes[v].tight = false;
+                self.nodes[v].epoch += 1;
+                self.nodes[v].offset0 = self.offset;
+                self.nodes[v].parent = NONE;
             }
-            self.tree.clear(&affected);
+            self.clear_tree(&affected);
             stats.reset_nodes += affected.len() as u64;
             for &v in &affected {
                 if v != t {
@@ -431,12 +457,14 @@ impl Solver {
     fn seed(&mut self, v: u32) {
         for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
             let slot = self.net.in_slot[k as usize];
-            if self.net.state[slot as usize] == FREE && self.tight[self.net.tail[slot as usize] as usize] {
+            if self.net.slots[slot as usize].state == FREE
+                && self.nodes[self.net.slots[slot as usize].tail as usize].tight
+            {
                 self.push(slot << 1);
             }
         }
         for slot in self.net.out(v) {
-            if self.net.state[slot] == FLOW && self.tight[self.net.head[slot] as usize] {
+            if self.net.slots[slot].state == FLOW && self.nodes[self.net.slots[slot].head as usize].tight {
                 self.push((slot as u32) << 1 | 1);
             }
         }
@@ -447,13 +475,13 @@ impl Solver {
     #[inline]
     fn push(&mut self, r: Residual) {
         let (u, v) = (self.from(r) as usize, self.to(r) as usize);
-        let key = self.pi[u] + self.cost(r) - self.pi[v] + self.offset0[v];
+        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0;
         self.heap.push(
             key,
             Entry {
                 arc: r,
-                node_epoch: self.epoch[v],
-                tail_epoch: self.epoch[u],
+                node_epoch: self.nodes[v].epoch,
+                tail_epoch: self.nodes[u].epoch,
             },
         );
     }
@@ -461,11 +489,11 @@ impl Solver {
     /// A candidate for the sink along the free slot `slot` from a tight node.
     #[inline]
     fn push_sink(&mut self, slot: u32) {
-        let u = self.net.tail[slot as usize] as usize;
+        let u = self.net.slots[slot as usize].tail as usize;
         self.sink_heap.push(SinkEntry {
-            key: self.pi[u] + self.net.cost[slot as usize],
+            key: self.nodes[u].pi + self.net.slots[slot as usize].cost,
             slot,
-            tail_epoch: self.epoch[u],
+            tail_epoch: self.nodes[u].epoch,
         });
     }
 
@@ -473,17 +501,17 @@ impl Solver {
     fn entry_valid(&self, e: &Entry) -> bool {
         let u = self.from(e.arc) as usize;
         let v = self.to(e.arc) as usize;
-        !self.tight[v]
-            && self.epoch[v] == e.node_epoch
-            && self.tight[u]
-            && self.epoch[u] == e.tail_epoch
-            && self.net.state[(e.arc >> 1) as usize] == (e.arc & 1) as u8
+        !self.nodes[v].tight
+            && self.nodes[v].epoch == e.node_epoch
+            && self.nodes[u].tight
+            && self.nodes[u].epoch == e.tail_epoch
+            && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
     }
 
     #[inline]
     fn sink_entry_valid(&self, e: &SinkEntry) -> bool {
-        let u = self.net.tail[e.slot as usize] as usize;
-        self.tight[u] && self.epoch[u] == e.tail_epoch && self.net.state[e.slot as usize] == FREE
+        let u = self.net.slots[e.slot as usize].tail as usize;
+        self.nodes[u].tight && self.nodes[u].epoch == e.tail_epoch && self.net.slots[e.slot as usize].state == FREE
     }
 
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
@@ -494,7 +522,10 @@ impl Solver {
             while self.sink_heap.peek().is_some_and(|e| !self.sink_entry_valid(e)) {
                 self.sink_heap.pop();
             }
-            let sink_key = self.sink_heap.peek().map(|e| e.key - self.pi[t] + self.offset0[t]);
+            let sink_key = self
+                .sink_heap
+                .peek()
+                .map(|e| e.key - self.nodes[t].pi + self.nodes[t].offset0);
             // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
             // stale one is popped and dropped, which only raises the minimum).
             let take_sink = match (self.heap.min_key(), sink_key) {
@@ -523,11 +554,11 @@ impl Solver {
             last_key = Some(key);
             let u = self.from(r);
             let v = self.to(r);
-            self.pi[v as usize] = self.pi[u as usize] + self.cost(r);
-            self.tight[v as usize] = true;
-            self.epoch[v as usize] += 1;
-            self.parent[v as usize] = r;
-            self.tree.attach(v, u);
+            self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
+            self.nodes[v as usize].tight = true;
+            self.nodes[v as usize].epoch += 1;
+            self.nodes[v as usize].parent = r;
+            self.attach(v, u);
             stats.settled_nodes += 1;
             if v == self.t {
                 // Loose nodes left unsettled add the sink's reduced distance to their potentials.
@@ -535,19 +566,21 @@ impl Solver {
                 return;
             }
             for slot in self.net.out(v) {
-                if self.net.state[slot] != FREE {
+                if self.net.slots[slot].state != FREE {
                     continue;
                 }
-                let w = self.net.head[slot];
+                let w = self.net.slots[slot].head;
                 if w == self.t {
                     self.push_sink(slot as u32);
-                } else if !self.tight[w as usize] {
+                } else if !self.nodes[w as usize].tight {
                     self.push((slot as u32) << 1);
                 }
             }
             for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
                 let slot = self.net.in_slot[k as usize];
-                if self.net.state[slot as usize] == FLOW && !self.tight[self.net.tail[slot as usize] as usize] {
+                if self.net.slots[slot as usize].state == FLOW
+                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight
+                {
                     self.push(slot << 1 | 1);
                 }
             }
@@ -560,19 +593,19 @@ impl Solver {
         let mut next: Vec<u32> = net.out_start[..net.out_start.len() - 1].to_vec();
         let mut paths = Vec::new();
         for first in net.out(self.s) {
-            if net.state[first] != FLOW {
+            if net.slots[first].state != FLOW {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = net.head[first];
+            let mut v = net.slots[first].head;
             path.push(v);
             while v != self.t {
                 let end = net.out_start[v as usize + 1] as usize;
                 let slot = (next[v as usize] as usize..end)
-                    .find(|&slot| net.state[slot] == FLOW)
+                    .find(|&slot| net.slots[slot].state == FLOW)
                     .expect("flow is conserved at every node but the source and the sink");
                 next[v as usize] = slot as u32 + 1;
-                v = net.head[slot];
+                v = net.slots[slot].head;
                 path.push(v);
             }
             paths.push(path);
@@ -713,70 +746,57 @@ impl PartialEq for SinkEntry {
 
 impl Eq for SinkEntry {}
 
-/// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in O(1)
-/// and listed in O(its size).
-struct Tree {
-    parent: Vec<u32>,
-    first_child: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-}
-
-impl Tree {
-    fn new(n: usize) -> Self {
-        Tree {
-            parent: vec![NONE; n],
-            first_child: vec![NONE; n],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
-        }
-    }
-
+impl Solver {
+    /// Hangs `child` under `parent` in the shortest-path tree.
     fn attach(&mut self, child: u32, parent: u32) {
-        let (c, p) = (child as usize, parent as usize);
-        let head = self.first_child[p];
-        self.next[c] = head;
-        self.prev[c] = NONE;
+        let head = self.nodes[parent as usize].first_child;
+        let c = &mut self.nodes[child as usize];
+        c.next = head;
+        c.prev = NONE;
+        c.tree_parent = parent;
         if head != NONE {
-            self.prev[head as usize] = child;
+            self.nodes[head as usize].prev = child;
         }
-        self.first_child[p] = child;
-        self.parent[c] = parent;
+        self.nodes[parent as usize].first_child = child;
     }
 
     /// Cuts `root` from its parent and lists `root` and every node below it into `out`.
     fn subtree(&mut self, root: u32, out: &mut Vec<u32>) {
-        let r = root as usize;
-        let (prev, next) = (self.prev[r], self.next[r]);
+        let Node {
+            prev,
+            next,
+            tree_parent,
+            ..
+        } = self.nodes[root as usize];
         if prev == NONE {
-            self.first_child[self.parent[r] as usize] = next;
+            self.nodes[tree_parent as usize].first_child = next;
         } else {
-            self.next[prev as usize] = next;
+            self.nodes[prev as usize].next = next;
         }
         if next != NONE {
-            self.prev[next as usize] = prev;
+            self.nodes[next as usize].prev = prev;
         }
         out.clear();
         out.push(root);
         let mut k = 0;
         while k < out.len() {
-            let mut c = self.first_child[out[k] as usize];
+            let mut c = self.nodes[out[k] as usize].first_child;
             while c != NONE {
                 out.push(c);
-                c = self.next[c as usize];
+                c = self.nodes[c as usize].next;
             }
             k += 1;
         }
     }
 
-    /// Forgets the links of nodes cut out by [`Tree::subtree`].
-    fn clear(&mut self, nodes: &[u32]) {
+    /// Forgets the tree links of nodes cut out by [`Solver::subtree`].
+    fn clear_tree(&mut self, nodes: &[u32]) {
         for &v in nodes {
-            let v = v as usize;
-            self.parent[v] = NONE;
-            self.first_child[v] = NONE;
-            self.next[v] = NONE;
-            self.prev[v] = NONE;
+            let node = &mut self.nodes[v as usize];
+            node.tree_parent = NONE;
+            node.first_child = NONE;
+            node.next = NONE;
+            node.prev = NONE;
         }
     }
 }
