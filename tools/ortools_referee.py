@@ -11,18 +11,25 @@ and sets supply K at the source and -K at the sink. Every real flow amount k <= 
 take the bypass at no cost), so the optimum is the minimum over k of the min-cost k-flow: exactly the free-amount
 optimum. The number of paths is K minus the flow on the bypass.
 
-Costs: OR-tools takes integers, so costs are scaled by 10^7 and rounded; the referee checks that every cost is a
-multiple of 10^-7 to within 10^-3 of a scaled unit (the muSSP sample has 7 decimals, the random networks 6), so that
-OR-tools solves exactly the same problem. Pass: |argus cost - OR-tools cost| <= 1e-6. The numbers of paths are
-printed side by side; they may differ only between optima of equal cost.
+Costs: OR-tools takes integers, so costs are scaled by 10^7 and rounded. The muSSP sample (7 decimals) and the
+random networks (6) are on that grid, so OR-tools solves exactly the same problem; pass: |argus cost - OR-tools
+cost| <= 1e-6. Association graphs exported from scores files (`argus flow export SCORES`, costs -ln p) are not:
+there OR-tools solves the rounded problem, its solution is costed with the real costs, and argus must be no worse
+than that solution (its cost <= OR-tools' real cost + 1e-9) and within the rounding of it (each arc is off by at
+most 0.5e-7, so |difference| <= 1e-7 per arc with flow + 1e-6). The numbers of paths are printed side by side;
+they may differ only between optima of equal cost.
 
 Usage:
-  ortools_referee.py --argus PATH [--data DIR]       one line per graph, then `ortools-referee: N passed, M failed`;
-                                                     exits non-zero on a mismatch
+  ortools_referee.py --argus PATH [--data DIR] [--graphs DIR]
+                                                     one line per graph, then `ortools-referee: N passed, M failed`;
+                                                     exits non-zero on a mismatch. --graphs: also every *.txt in
+                                                     DIR (default: the association graphs the tests export into
+                                                     target/tmp/argus-outputs/flow-graphs)
   ortools_referee.py --self-test                     the modelling on hand-made graphs with known optima
   ortools_referee.py --bench --argus PATH [--runs R] [--arcs 100000,1000000]
                                                      times the solve alone of both sides on the muSSP sample and
-                                                     on random networks of about the given numbers of arcs,
+                                                     on random networks of about the given numbers of arcs
+                                                     (10^5, 10^6, 10^7 by default; fewer runs on the larger),
                                                      interleaved (one OR-tools solve, then one argus process
                                                      that solves R times); medians, the ratio, and the slope of
                                                      argus's time against the number of arcs
@@ -93,12 +100,28 @@ def parse_dimacs(path: Path) -> Graph:
     return Graph(nodes, np.array(tails, np.int64), np.array(heads, np.int64), np.array(costs, np.float64))
 
 
-def scaled_costs(g: Graph) -> np.ndarray:
+def scaled_costs(g: Graph, exact: bool = True) -> np.ndarray:
+    """Costs times 10^7, rounded; with `exact`, refuses costs off the 10^-7 grid (rounding would change the
+    problem)."""
     scaled = np.rint(g.costs * SCALE)
     worst = float(np.max(np.abs(scaled - g.costs * SCALE))) if len(g.costs) else 0.0
-    if worst > 1e-3:  # more than float rounding: the cost is not on the 10^-7 grid
+    if exact and worst > 1e-3:  # more than float rounding: the cost is not on the 10^-7 grid
         raise ValueError(f"a cost is not a multiple of 1e-7 (off by {worst / SCALE:g}): scaling would change the problem")
     return scaled.astype(np.int64)
+
+
+def on_grid(g: Graph) -> bool:
+    scaled = np.rint(g.costs * SCALE)
+    return not len(g.costs) or float(np.max(np.abs(scaled - g.costs * SCALE))) <= 1e-3
+
+
+def ortools_real_cost(g: Graph, costs: np.ndarray) -> tuple[float, int, int]:
+    """OR-tools on the rounded costs: (its solution's cost under the real costs, paths, arcs with flow)."""
+    smcf, k, bypass = ortools_model(g, costs)
+    if smcf.solve() != smcf.OPTIMAL:
+        raise RuntimeError("OR-tools did not find an optimum")
+    flows = np.array([smcf.flow(i) for i in range(len(g.tails))], np.int64)
+    return float(np.dot(flows, g.costs)), k - smcf.flow(bypass), int(flows.sum())
 
 
 def ortools_model(g: Graph, costs: np.ndarray):
@@ -151,13 +174,17 @@ def mussp_sample(data: Path) -> Path | None:
     return None
 
 
-def referee(argus: str, data: Path) -> int:
+def referee(argus: str, data: Path, exported: Path) -> int:
     passed = failed = 0
     with tempfile.TemporaryDirectory(prefix="ortools-referee-") as tmp:
         graphs: list[tuple[str, Path]] = []
         sample = mussp_sample(data)
         if sample:
             graphs.append(("mussp-sample", sample))
+        if exported.is_dir():
+            graphs += [(f"exported {p.name}", p) for p in sorted(exported.glob("*.txt"))]
+        else:
+            print(f"note  no exported association graphs in {exported} (the tests write them)")
         for tracklets, links, window, seed in RANDOM_GRAPHS:
             name = f"random-{tracklets}x{links}w{window}s{seed}"
             path = Path(tmp) / f"{name}.txt"
@@ -166,7 +193,14 @@ def referee(argus: str, data: Path) -> int:
         for name, path in graphs:
             try:
                 g = parse_dimacs(path)
-                want, want_paths, _ = ortools_solve(g, scaled_costs(g))
+                exact = on_grid(g)
+                if exact:
+                    want, want_paths, _ = ortools_solve(g, scaled_costs(g))
+                    good = lambda got: abs(got - want) <= TOLERANCE  # noqa: E731
+                else:
+                    want, want_paths, flow_arcs = ortools_real_cost(g, scaled_costs(g, exact=False))
+                    slack = 1e-7 * flow_arcs + TOLERANCE
+                    good = lambda got: got <= want + 1e-9 and abs(got - want) <= slack  # noqa: E731
                 ours = argus_solve(argus, path)
                 got, got_paths = float(ours["cost"]), int(ours["paths"])
             except (ValueError, RuntimeError, subprocess.CalledProcessError) as e:
@@ -174,8 +208,8 @@ def referee(argus: str, data: Path) -> int:
                 failed += 1
                 continue
             line = (f"{name}  nodes={g.nodes} arcs={len(g.tails)}  argus cost={got:.7f} paths={got_paths}  "
-                    f"ortools cost={want:.7f} paths={want_paths}")
-            if math.isfinite(got) and abs(got - want) <= TOLERANCE:
+                    f"ortools cost={want:.7f} paths={want_paths}{'' if exact else ' (rounded costs, costed exactly)'}")
+            if math.isfinite(got) and good(got):
                 print(f"ok    {line}")
                 passed += 1
             else:
@@ -227,30 +261,36 @@ def bench(argus: str, data: Path, runs: int, arc_sizes: list[int]) -> int:
         for name, path in graphs:
             g = parse_dimacs(path)
             costs = scaled_costs(g)
-            ortools_solve(g, costs)  # warm-up
+            # Fewer runs where one takes seconds: at least 3, about 2e6 arcs' worth per graph beyond that.
+            graph_runs = max(3, min(runs, int(2e6 * runs / max(len(g.tails), 1) / 10)))
+            repeat = 3 if len(g.tails) < 3_000_000 else 1
+            if len(g.tails) < 3_000_000:
+                ortools_solve(g, costs)  # warm-up
             ours_t, theirs_t = [], []
             ours = None
-            for _ in range(runs):
+            for _ in range(graph_runs):
                 want, want_paths, seconds = ortools_solve(g, costs)
                 theirs_t.append(seconds)
-                ours = argus_solve(argus, path, runs=3)
+                ours = argus_solve(argus, path, runs=repeat)
                 ours_t.append(float(ours["solve_s"]))
             if abs(float(ours["cost"]) - want) > TOLERANCE:
                 print(f"bench: {name}: argus cost {ours['cost']} != OR-tools {want}", file=sys.stderr)
                 return 1
             rows.append((name, g.nodes, len(g.tails), int(ours["paths"]), statistics.median(ours_t), min(ours_t),
-                         statistics.median(theirs_t), min(theirs_t)))
+                         statistics.median(theirs_t), min(theirs_t), graph_runs))
     print(f"{'graph':<28}{'nodes':>10}{'arcs':>11}{'paths':>8}{'argus s':>11}{'(min)':>10}{'ortools s':>11}"
-          f"{'(min)':>10}{'ratio':>8}")
-    for name, nodes, arcs, paths, ours_med, ours_min, theirs_med, theirs_min in rows:
+          f"{'(min)':>10}{'ratio':>8}{'runs':>6}")
+    for name, nodes, arcs, paths, ours_med, ours_min, theirs_med, theirs_min, graph_runs in rows:
         print(f"{name:<28}{nodes:>10}{arcs:>11}{paths:>8}{ours_med:>11.4f}{ours_min:>10.4f}{theirs_med:>11.4f}"
-              f"{theirs_min:>10.4f}{theirs_med / ours_med:>7.1f}x")
+              f"{theirs_min:>10.4f}{theirs_med / ours_med:>7.1f}x{graph_runs:>6}")
     randoms = [r for r in rows if r[0].startswith("random")]
     for a, b in zip(randoms, randoms[1:]):
         slope = math.log(b[4] / a[4]) / math.log(b[2] / a[2])
-        print(f"argus time vs arcs, {a[2]} -> {b[2]}: slope {slope:.2f} (1 = linear)")
-    print(f"(medians of {runs} interleaved runs; argus: solve_s of `argus flow solve --repeat 3`, the median of its "
-          f"3 solves; OR-tools: smcf.solve() alone)")
+        theirs = math.log(b[6] / a[6]) / math.log(b[2] / a[2])
+        print(f"time vs arcs (log-log), {a[2]} -> {b[2]}: argus slope {slope:.2f}, OR-tools slope {theirs:.2f} "
+              f"(1 = linear)")
+    print("(medians of the interleaved runs; argus: solve_s of `argus flow solve --repeat 3` (--repeat 1 from 3e6 "
+          "arcs), the median of its solves; OR-tools: smcf.solve() alone)")
     return 0
 
 
@@ -261,7 +301,9 @@ def main() -> int:
     parser.add_argument("--self-test", action="store_true")
     parser.add_argument("--bench", action="store_true")
     parser.add_argument("--runs", type=int, default=15, help="interleaved runs per graph (--bench)")
-    parser.add_argument("--arcs", default="100000,1000000",
+    parser.add_argument("--graphs", type=Path, default=ROOT / "target" / "tmp" / "argus-outputs" / "flow-graphs",
+                        help="a folder of exported association graphs (*.txt) to check as well")
+    parser.add_argument("--arcs", default="100000,1000000,10000000",
                         help="approximate arc counts of the random networks, comma-separated (--bench)")
     args = parser.parse_args()
     if args.self_test:
@@ -270,7 +312,7 @@ def main() -> int:
         parser.error("--argus is required")
     if args.bench:
         return bench(args.argus, args.data, args.runs, [int(a) for a in args.arcs.split(",") if a])
-    return referee(args.argus, args.data)
+    return referee(args.argus, args.data, args.graphs)
 
 
 if __name__ == "__main__":

@@ -159,36 +159,47 @@ fn an_expensive_tracklet_is_left_out_and_a_link_dearer_than_exit_plus_entry_is_n
     assert_close(out.stats.total_cost, -10.7, "the same optimum");
 }
 
-/// Each used link's margin equals the optimum of the network without that link minus the optimum.
-#[test]
-fn margins_equal_resolving_without_each_link() {
+/// A seeded random network in tracklet form as scores (tracklet i starts at i seconds), every cost times
+/// `scale`.
+fn random_scores(tracklets: usize, seed: u64, scale: f64) -> (Vec<TrackletScore>, Vec<LinkScore>) {
     let network = flow::random::tracklet_graph(flow::random::RandomParams {
-        tracklets: 300,
+        tracklets,
         links_per_tracklet: 4,
         window: 12,
-        seed: 3,
+        seed,
     });
-    // As scores: tracklet i starts at i seconds; arcs are (entry, own, exit) per tracklet, then the links.
+    // Arcs are (entry, own, exit) per tracklet, then the links.
     let arcs = network.graph().arcs();
     let n = network.tracklet_count();
-    let tracklets: Vec<TrackletScore> = (0..n)
+    let scores: Vec<TrackletScore> = (0..n)
         .map(|i| {
             let mut t = tracklet(&format!("c/{i}"), "c", i as u64, i as u64 + 1, i as f64);
-            (t.entry_cost, t.detection_cost, t.exit_cost) =
-                (arcs[3 * i].cost, arcs[3 * i + 1].cost, arcs[3 * i + 2].cost);
+            (t.entry_cost, t.detection_cost, t.exit_cost) = (
+                scale * arcs[3 * i].cost,
+                scale * arcs[3 * i + 1].cost,
+                scale * arcs[3 * i + 2].cost,
+            );
             t
         })
         .collect();
-    let links: Vec<LinkScore> = arcs[3 * n..]
+    let links = arcs[3 * n..]
         .iter()
         .map(|a| {
             let (from, to) = (
                 network.tracklet_of(a.tail).unwrap(),
                 network.tracklet_of(a.head).unwrap(),
             );
-            link(&tracklets[from as usize], &tracklets[to as usize], a.cost)
+            link(&scores[from as usize], &scores[to as usize], scale * a.cost)
         })
         .collect();
+    (scores, links)
+}
+
+/// Each used link's margin equals the optimum of the network without that link minus the optimum.
+#[test]
+fn margins_equal_resolving_without_each_link() {
+    let (tracklets, links) = random_scores(300, 3, 1.0);
+    let network = associate::network(&tracklets, &links).unwrap();
     let out = associate::associate(&tracklets, &links, &AssociateParams::default()).unwrap();
     let optimum = flow::solve(network.graph()).cost;
     assert_close(out.stats.total_cost, optimum, "associate vs the solver");
@@ -331,4 +342,35 @@ fn a_link_to_an_unknown_tracklet_fails_naming_file_topic_and_ids_and_writes_noth
         1,
         "no temporary file left"
     );
+}
+
+/// Association graphs for tools/ortools_referee.py (which solves every graph in `flow-graphs/` with OR-tools
+/// after the tests): written by `argus flow export SCORES`, with costs on no decimal grid (times π/3), as the
+/// −ln p costs of real scores are.
+#[test]
+fn association_graphs_are_exported_for_the_ortools_referee() {
+    let dir = scratch();
+    let graphs = kept_outputs().join("flow-graphs");
+    std::fs::create_dir_all(&graphs).unwrap();
+    let cases = [
+        ("four", four()),
+        ("random-300", random_scores(300, 5, std::f64::consts::FRAC_PI_3)),
+        ("random-3000", random_scores(3000, 6, std::f64::consts::FRAC_PI_3)),
+    ];
+    for (name, (tracklets, links)) in cases {
+        let scores = dir.path().join(format!("{name}.mcap"));
+        write_scores(&scores, &tracklets, &links);
+        let graph = graphs.join(format!("association-{name}.txt"));
+        ok(&argus([
+            "-q".as_ref(),
+            "flow".as_ref(),
+            "export".as_ref(),
+            scores.as_os_str(),
+            "-o".as_ref(),
+            graph.as_os_str(),
+        ]));
+        let parsed = flow::dimacs::parse("g", &std::fs::read_to_string(&graph).unwrap()).unwrap();
+        let expected = associate::associate(&tracklets, &links, &AssociateParams::default()).unwrap();
+        assert_close(flow::solve(&parsed).cost, expected.stats.total_cost, name);
+    }
 }
