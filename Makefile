@@ -12,6 +12,8 @@ OUT := out
 ## demo: generate the built-in scenes (smoke, plaza, town), ingest them, replay the plaza with the mutual-information
 ## controller, describe and validate the results.
 DEMO := $(OUT)/smoke.mcap $(OUT)/plaza-scene.mcap $(OUT)/plaza-replay.mcap $(OUT)/town-scene.mcap $(OUT)/town-tracklets.mcap
+# Association: the town's scored tracklets into trajectories (its network also exported for other solvers).
+DEMO += $(OUT)/town-trajectories.mcap
 demo: $(DEMO)
 	$(ARGUS_RELEASE) info $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
@@ -37,6 +39,11 @@ $(OUT)/town-scene.mcap: $(OUT)/town/truth.json
 
 $(OUT)/town-tracklets.mcap: $(OUT)/town-scene.mcap | build-release
 	$(ARGUS_RELEASE) tracklets $< -o $@
+
+$(OUT)/town-trajectories.mcap: $(OUT)/town-scores.mcap | build-release
+	$(ARGUS_RELEASE) associate $< -o $@
+	$(ARGUS_RELEASE) flow export $< -o $(OUT)/town-graph.txt
+	$(ARGUS_RELEASE) flow solve $(OUT)/town-graph.txt
 
 .PHONY: build-release
 build-release:
@@ -131,3 +138,16 @@ fuzz:
 	  echo "fuzz $$t ($(FUZZ_SECONDS) s)"; \
 	  $(CARGO) fuzz run --sanitizer none --release $$t -- -max_total_time=$(FUZZ_SECONDS) || exit 1; \
 	done
+
+## bench-flow: the flow solver beside OR-tools' SimpleMinCostFlow alone, in one run: the muSSP sample and random
+## networks in tracklet form of about 1e5, 1e6 and 1e7 arcs (ratios and log-log slopes).
+.PHONY: bench-flow
+bench-flow: build-release
+	bash tools/setup.sh
+	$(PYTHON) tools/ortools_referee.py --bench --argus $(ARGUS_RELEASE)
+
+## bench-associate: argus associate's stages on the demo's town scores (paper scale: 4 cameras, 24 minutes),
+## seconds and milliseconds per frame.
+.PHONY: bench-associate
+bench-associate: $(OUT)/town-scores.mcap | build-release
+	$(ARGUS_RELEASE) bench associate $(OUT)/town-scores.mcap --fps 6

@@ -21,6 +21,28 @@ pub struct Args {
 enum What {
     /// Write N small records (about 200 bytes of JSON each) to an MCAP file, then read and decode them.
     Log(LogArgs),
+    /// Time `argus associate`'s stages on a scores file: reading, the network and its exact solve with the
+    /// links' margins, writing; per run and per frame of the recording.
+    Associate(AssociateArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct AssociateArgs {
+    /// Scores file (what `argus score` writes).
+    scores: PathBuf,
+    /// Frame rate of the recording, frames per second: ms per frame = time / (span of the tracklets × fps)
+    /// [default: 6, the town scene's].
+    #[arg(long, value_name = "HZ", default_value_t = 6.0)]
+    fps: f64,
+    /// Runs; the figures are medians.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    runs: u32,
+    /// Where to write the trajectories of each run (overwritten).
+    #[arg(long, short, default_value = "target/bench-associate.mcap")]
+    out: PathBuf,
+    /// Print the figures as one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -39,6 +61,7 @@ struct LogArgs {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.what {
         What::Log(a) => bench_log(a, ui),
+        What::Associate(a) => bench_associate(a),
     }
 }
 
@@ -134,6 +157,96 @@ fn bench_log(args: LogArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             let rate = args.records as f64 / seconds;
             println!("  {name:<26} {rate:>10.0} records/s {:>8.1} MB/s", mb / seconds);
         }
+    }
+    Ok(Outcome::Success)
+}
+
+fn bench_associate(args: AssociateArgs) -> anyhow::Result<Outcome> {
+    use argus::associate::{associate, AssociateParams};
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let params = AssociateParams::default();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut read, mut solve, mut write) = (Vec::new(), Vec::new(), Vec::new());
+    let mut last = None;
+    for _ in 0..args.runs {
+        let start = Instant::now();
+        let (scores, _) = crate::cli::associate::read_scores(&args.scores, false)?;
+        read.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        let out = associate(&scores.tracklets, &scores.links, &params)
+            .with_context(|| format!("associate: {}", args.scores.display()))?;
+        solve.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        let mut w = LogWriter::create(&args.out)?;
+        crate::cli::ingest::write_all(
+            &mut w,
+            "/trajectories",
+            out.trajectories.iter().map(|t| (t.start_ns, t)),
+        )?;
+        crate::cli::ingest::write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
+        crate::cli::ingest::write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
+        w.finish(&Provenance::new("bench associate", &params))?;
+        write.push(start.elapsed().as_secs_f64());
+        last = Some((scores, out));
+    }
+    let (scores, out) = last.expect("at least one run");
+    let span_s = match (
+        scores.tracklets.iter().map(|t| t.start_ns).min(),
+        scores.tracklets.iter().map(|t| t.end_ns).max(),
+    ) {
+        (Some(a), Some(b)) => (b - a) as f64 / 1e9,
+        _ => 0.0,
+    };
+    let frames = (span_s * args.fps).max(1.0);
+    let (read_s, solve_s, write_s) = (median(read), median(solve), median(write));
+    let total_s = read_s + solve_s + write_s;
+    let figures = json!({
+        "tracklets": out.stats.tracklets,
+        "candidate_links": out.stats.candidate_links,
+        "trajectories": out.stats.trajectories,
+        "links_used": out.stats.links_used,
+        "span_s": span_s,
+        "frames": frames,
+        "read_s": read_s,
+        "associate_s": solve_s,
+        "write_s": write_s,
+        "total_s": total_s,
+        "associate_ms_per_frame": 1e3 * solve_s / frames,
+        "total_ms_per_frame": 1e3 * total_s / frames,
+        "runs": args.runs,
+    });
+    if args.json {
+        println!("{figures}");
+    } else {
+        println!(
+            "{}: {} tracklets, {} candidate links -> {} trajectories ({} links used), {:.0} s at {} fps = {:.0} frames",
+            args.scores.display(),
+            out.stats.tracklets,
+            out.stats.candidate_links,
+            out.stats.trajectories,
+            out.stats.links_used,
+            span_s,
+            args.fps,
+            frames
+        );
+        println!("  read scores           {:>9.4} s", read_s);
+        println!(
+            "  network, solve, margins {:>7.4} s  ({:.4} ms per frame)",
+            solve_s,
+            1e3 * solve_s / frames
+        );
+        println!("  write trajectories    {:>9.4} s", write_s);
+        println!(
+            "  total                 {:>9.4} s  ({:.4} ms per frame; medians of {} runs)",
+            total_s,
+            1e3 * total_s / frames,
+            args.runs
+        );
     }
     Ok(Outcome::Success)
 }

@@ -21,9 +21,10 @@
 //!    next Dijkstra run, which stops as soon as the sink is settled. Loose nodes that are not settled take the
 //!    sink's distance as their potential increase, through one shared offset instead of a pass over them; heap
 //!    entries are keyed so that the offset cancels, and stay valid across runs (stale ones are skipped by an
-//!    epoch stamp per node). The sink, whose in-arcs are as many as the tracklets, keeps its candidates in a
-//!    heap of its own, keyed by potential of the tail + arc cost, which does not change while the tail stays
-//!    tight (muSSP's sink heap).
+//!    epoch stamp per node). The sink, whose in-arcs are as many as the tracklets, keeps its candidates apart
+//!    (muSSP's sink heap), as a tournament tree over its in-arcs keyed by potential of the tail + arc cost,
+//!    which does not change while the tail stays tight: a reset or a settling updates the tail's leaves, and
+//!    nothing stale is ever popped.
 //! 5. **A monotone heap and compressed rows.** The keys of loose nodes never go below the last key taken, over
 //!    all runs, so they sit in a radix heap (O(1) push, cheap pops) instead of a binary heap; the arcs kept
 //!    are laid out by tail (ends, cost and state side by side) and indexed by head, built in three passes.
@@ -35,8 +36,6 @@
 //! among equal distances, and paths are read from the flow by arc index.
 
 use super::Graph;
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 /// The optimum: the chosen source → sink paths, their total cost, the flow per arc and how the solve went.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,7 +95,7 @@ pub fn solve(graph: &Graph) -> Solution {
     let mut solver = Solver {
         nodes: vec![Node::default(); n],
         heap: RadixHeap::new(),
-        sink_heap: BinaryHeap::new(),
+        sink: SinkTree::default(),
         offset: 0.0,
         s,
         t,
@@ -326,7 +325,7 @@ struct Solver {
     /// Candidates for loose nodes other than the sink.
     heap: RadixHeap,
     /// Candidates for the sink.
-    sink_heap: BinaryHeap<SinkEntry>,
+    sink: SinkTree,
     /// The sum of the sink's reduced distances over the Dijkstra runs so far: what every loose node not yet
     /// settled has added to its potential.
     offset: f64,
@@ -401,12 +400,20 @@ impl Solver {
             self.nodes[v as usize].tight = true;
             self.attach(v, self.net.slots[best_slot as usize].tail);
         }
-        for k in 0..self.net.inc(self.t).len() {
-            let slot = self.net.inc(self.t)[k];
-            if self.net.slots[slot as usize].state == FREE {
-                self.push_sink(slot);
-            }
-        }
+        let leaves: Vec<f64> = self
+            .net
+            .inc(self.t)
+            .iter()
+            .map(|&slot| {
+                let a = &self.net.slots[slot as usize];
+                if a.state == FREE {
+                    self.nodes[a.tail as usize].pi + a.cost
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        self.sink = SinkTree::new(&leaves, self.net.inc(self.t), self.net.slots.len());
     }
 
     fn run(&mut self, stats: &mut SolveStats) {
@@ -431,10 +438,17 @@ impl Solver {
             for &r in &path {
                 self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
             }
+            // The arc into the sink now carries flow (its tail is reset below, unless it is the source).
+            self.sink.set((path[0] >> 1) as usize, f64::INFINITY);
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
             self.subtree(first, &mut affected);
             for &v in &affected {
+                for slot in self.net.out(v) {
+                    if self.net.slots[slot].head == t {
+                        self.sink.set(slot, f64::INFINITY);
+                    }
+                }
                 let v = v as usize;
                 self.nodes[v].tight = false;
                 self.nodes[v].epoch += 1;
@@ -486,17 +500,6 @@ impl Solver {
         );
     }
 
-    /// A candidate for the sink along the free slot `slot` from a tight node.
-    #[inline]
-    fn push_sink(&mut self, slot: u32) {
-        let u = self.net.slots[slot as usize].tail as usize;
-        self.sink_heap.push(SinkEntry {
-            key: self.nodes[u].pi + self.net.slots[slot as usize].cost,
-            slot,
-            tail_epoch: self.nodes[u].epoch,
-        });
-    }
-
     #[inline]
     fn entry_valid(&self, e: &Entry) -> bool {
         let u = self.from(e.arc) as usize;
@@ -508,24 +511,13 @@ impl Solver {
             && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
     }
 
-    #[inline]
-    fn sink_entry_valid(&self, e: &SinkEntry) -> bool {
-        let u = self.net.slots[e.slot as usize].tail as usize;
-        self.nodes[u].tight && self.nodes[u].epoch == e.tail_epoch && self.net.slots[e.slot as usize].state == FREE
-    }
-
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
     fn dijkstra(&mut self, stats: &mut SolveStats) {
         let t = self.t as usize;
         let mut last_key = None;
         loop {
-            while self.sink_heap.peek().is_some_and(|e| !self.sink_entry_valid(e)) {
-                self.sink_heap.pop();
-            }
-            let sink_key = self
-                .sink_heap
-                .peek()
-                .map(|e| e.key - self.nodes[t].pi + self.nodes[t].offset0);
+            let best_exit = self.sink.min();
+            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0);
             // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
             // stale one is popped and dropped, which only raises the minimum).
             let take_sink = match (self.heap.min_key(), sink_key) {
@@ -542,8 +534,8 @@ impl Solver {
                 (Some(k), Some(sink)) => order_bits(sink) <= k,
             };
             let (r, key) = if take_sink {
-                let e = self.sink_heap.pop().expect("peeked");
-                (e.slot << 1, sink_key.expect("peeked"))
+                let (_, slot) = best_exit.expect("looked at");
+                (slot << 1, sink_key.expect("looked at"))
             } else {
                 let (key, e) = self.heap.pop().expect("the heap has a minimum");
                 if !self.entry_valid(&e) {
@@ -571,7 +563,8 @@ impl Solver {
                 }
                 let w = self.net.slots[slot].head;
                 if w == self.t {
-                    self.push_sink(slot as u32);
+                    let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
+                    self.sink.set(slot, key);
                 } else if !self.nodes[w as usize].tight {
                     self.push((slot as u32) << 1);
                 }
@@ -717,34 +710,75 @@ impl RadixHeap {
     }
 }
 
-/// A candidate for the sink along slot `slot`: potential of its tail + the arc's cost.
-#[derive(Clone, Copy, Debug)]
-struct SinkEntry {
-    key: f64,
-    slot: u32,
-    tail_epoch: u32,
+/// The sink's candidates, one per in-arc of the sink (muSSP's sink heap, as a tournament tree): a leaf holds
+/// potential of the tail + the arc's cost while the tail is tight and the arc free, +∞ otherwise. A node's
+/// settling or reset updates its leaves, walking up only while the minimum changes; the minimum is at the
+/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leaf of
+/// the lower arc index (leaves are in the order of the sink's in-arcs).
+#[derive(Default)]
+struct SinkTree {
+    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, leaf index).
+    nodes: Vec<(f64, u32)>,
+    size: usize,
+    /// The slot of each leaf, and the leaf of each slot into the sink (`NONE` for the others).
+    leaf_slot: Vec<u32>,
+    slot_leaf: Vec<u32>,
 }
 
-// A min-heap: the smallest key first, then the smallest slot (the lowest arc index).
-impl Ord for SinkEntry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.key.total_cmp(&self.key).then(other.slot.cmp(&self.slot))
+impl SinkTree {
+    fn new(keys: &[f64], slots: &[u32], slot_count: usize) -> Self {
+        let size = keys.len().next_power_of_two().max(1);
+        let mut nodes = vec![(f64::INFINITY, NONE); 2 * size];
+        for (leaf, &key) in keys.iter().enumerate() {
+            nodes[size + leaf] = (key, leaf as u32);
+        }
+        for i in (1..size).rev() {
+            nodes[i] = Self::better(nodes[2 * i], nodes[2 * i + 1]);
+        }
+        let mut slot_leaf = vec![NONE; slot_count];
+        for (leaf, &slot) in slots.iter().enumerate() {
+            slot_leaf[slot as usize] = leaf as u32;
+        }
+        SinkTree {
+            nodes,
+            size,
+            leaf_slot: slots.to_vec(),
+            slot_leaf,
+        }
+    }
+
+    #[inline]
+    fn better(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
+        if b.0 < a.0 {
+            b
+        } else {
+            a
+        }
+    }
+
+    /// Sets the leaf of `slot` (an arc into the sink).
+    #[inline]
+    fn set(&mut self, slot: usize, key: f64) {
+        let leaf = self.slot_leaf[slot] as usize;
+        let mut i = self.size + leaf;
+        self.nodes[i] = (key, leaf as u32);
+        while i > 1 {
+            i /= 2;
+            let best = Self::better(self.nodes[2 * i], self.nodes[2 * i + 1]);
+            if best.0.to_bits() == self.nodes[i].0.to_bits() && best.1 == self.nodes[i].1 {
+                break;
+            }
+            self.nodes[i] = best;
+        }
+    }
+
+    /// The smallest finite key and its slot.
+    #[inline]
+    fn min(&self) -> Option<(f64, u32)> {
+        let (key, leaf) = *self.nodes.get(1)?;
+        key.is_finite().then(|| (key, self.leaf_slot[leaf as usize]))
     }
 }
-
-impl PartialOrd for SinkEntry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl PartialEq for SinkEntry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for SinkEntry {}
 
 impl Solver {
     /// Hangs `child` under `parent` in the shortest-path tree.
