@@ -9,6 +9,7 @@ mod info;
 mod ingest;
 mod input;
 mod replay;
+mod score;
 mod synth;
 mod synth_plaza;
 mod synth_town;
@@ -88,6 +89,10 @@ pub enum Command {
     /// assignment, links only where unambiguous).
     #[command(after_help = EXIT_CODES)]
     Tracklets(tracklets::Args),
+    /// Learn the similarity models of a scene (transit times, confusion, size, colour) and score candidate
+    /// links between tracklets as log-likelihood ratios.
+    #[command(after_help = EXIT_CODES)]
+    Score(score::Args),
 }
 
 /// How a command ended when it did not fail with an error.
@@ -113,6 +118,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Flow(args) => flow::run(args, &ui),
         Command::Replay(args) => replay::run(args, &ui),
         Command::Tracklets(args) => tracklets::run(args, &ui),
+        Command::Score(args) => score::run(args, &ui),
     }
 }
 

@@ -1,13 +1,408 @@
-//! The score stage: learns the similarity models of a cross-camera scene and scores candidate links
-//! between tracklets as log-likelihood ratios, for the flow network of `argus associate`.
+//! The score stage: learns the similarity models of a cross-camera scene and scores candidate links between
+//! tracklets, for the flow network of `argus associate`.
+//!
+//! 1. *Training set.* Tracklets are matched to GPS probe vehicles by ground position ([`probes`]): a
+//!    tracklet whose ground path stays within `probe_match_distance_m` of one probe's fixes, and clearly
+//!    closer to it than to any other, is that vehicle's. These labelled tracklets are the training data; the
+//!    scene's identities give only the probe vehicles' true classes (for the confusion matrices).
+//! 2. *Models* ([`models`]): transit times per (exit area → enter area) pair from the GPS transit events,
+//!    for consecutive cameras and for pairs that skip cameras; each camera's class confusion (from the
+//!    configuration or the training tracklets); each camera's size bias and noise; each camera's colour
+//!    normalisation ([`colour`]); P_entry and P_exit by where tracklets begin and end.
+//! 3. *Candidates* ([`candidates`]), never all pairs: per area pair, the tracklets of the next camera that
+//!    start within the transit window of one that ends in the exit area (binary search in start order);
+//!    tracklets of two cameras seen at the same time close together (cameras whose ground coverage
+//!    overlaps); fragments of one camera that start soon after and near where another ended.
+//! 4. *Factors* ([`factors`]): each a log-likelihood ratio ln p(· | same) / p(· | different), summed, and
+//!    P_link = σ(LLR + logit prior), the prior learned per link kind. `--similarity paper` gives the paper's
+//!    product of same-target similarities instead.
+//!
+//! Everything that reaches the output is sorted; the parallel parts (per camera, per tracklet) are collected
+//! in index order, so the output does not depend on the number of threads.
 
+mod candidates;
+mod colour;
+mod factors;
+mod models;
+mod probes;
 pub mod record;
+pub mod truth;
+mod viz;
 
-pub use record::{LinkKind, LinkScore, LinkTerms, TrackletScore};
+pub use record::{
+    ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, LinkKind, LinkModel, LinkScore,
+    LinkTerms, ModelSource, ScoreSummary, SizeModel, TrackletScore, TransitModel,
+};
 
 use crate::log::record::RecordKind;
+use crate::log::Diagnostic;
+use crate::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
+use crate::scene::Camera;
+use crate::tracklets::Tracklet;
+use crate::viz::SceneUpdate;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Every record type of this module (the crate's registry calls it).
 pub fn record_kinds() -> Vec<RecordKind> {
-    vec![RecordKind::of::<TrackletScore>(), RecordKind::of::<LinkScore>()]
+    vec![
+        RecordKind::of::<TrackletScore>(),
+        RecordKind::of::<LinkScore>(),
+        RecordKind::of::<TransitModel>(),
+        RecordKind::of::<ClassModel>(),
+        RecordKind::of::<SizeModel>(),
+        RecordKind::of::<ColourModel>(),
+        RecordKind::of::<LinkModel>(),
+        RecordKind::of::<EndModel>(),
+        RecordKind::of::<ScoreSummary>(),
+    ]
+}
+
+/// How link similarities are formed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Similarity {
+    /// Each factor a log-likelihood ratio (same target against different targets); P_link from their sum
+    /// and the learned prior.
+    #[default]
+    Ratio,
+    /// The paper's: the product of each factor's same-target similarity, each in (0, 1] (a Gaussian
+    /// normalised to its peak, the Bhattacharyya coefficient, Σ_k P(o_A|k) P(o_B|k) P(k)); P_link is the
+    /// product. Terms are the logarithms of the factors, not ratios.
+    Paper,
+}
+
+/// A camera's class confusion given in the configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ConfusionConfig {
+    /// Class labels, the order of rows and columns.
+    pub classes: Vec<String>,
+    /// Rows the true class, columns the detected class: counts or probabilities (rows are normalised).
+    pub rows: Vec<Vec<f64>>,
+}
+
+/// Parameters of the score stage (units in the names).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScoreParams {
+    pub similarity: Similarity,
+    pub colour_normalisation: ColourNormalisation,
+    /// Half width of a transit window in standard deviations (k of mean ± k·σ).
+    pub window_sigmas: f64,
+    /// Added to each side of a transit window and, in quadrature, to the transit's standard deviation,
+    /// seconds: the difference between a tracklet's first (last) detection and the GPS area crossing.
+    pub window_slack_s: f64,
+    /// Largest number of area links a network candidate may span (2: one camera skipped).
+    pub max_hops: u32,
+    /// Fewest probe transits for an area pair to get a transit model (and candidates).
+    pub min_transit_samples: u64,
+    /// Transits further than this many scaled median absolute deviations from the median are outliers.
+    pub transit_outlier_mads: f64,
+    /// Longest gap between two fragments of one camera for a rejoin candidate, seconds.
+    pub rejoin_max_gap_s: f64,
+    /// Largest distance between a fragment's start and where the earlier one would be, metres.
+    pub rejoin_max_distance_m: f64,
+    /// Largest mean ground distance of two cameras' simultaneous tracklets for an overlap candidate, metres.
+    pub overlap_max_distance_m: f64,
+    /// A tracklet is a probe vehicle's when its ground path's mean distance to the probe's fixes is at most
+    /// this, metres, ...
+    pub probe_match_distance_m: f64,
+    /// ... and every other probe's is larger by at least this, metres.
+    pub probe_match_margin_m: f64,
+    /// Pseudo-count added to each cell of an estimated confusion matrix and to each class of the prior.
+    pub confusion_pseudo_count: f64,
+    /// Beta prior of the miss rate β: pseudo-counts of missed and of detected frames.
+    pub miss_prior_missed: f64,
+    pub miss_prior_detected: f64,
+    /// A box within this many pixels of the image edge is on the border, px.
+    pub border_margin_px: f64,
+    /// Share of the same-target density of each continuous factor given to the different-target one, in
+    /// (0, 1): a term is never below ln of it, so one measurement gone wrong cannot veto a link alone.
+    pub outlier_probability: f64,
+    /// Every factor's term is clamped to ± this, nats (no single factor decides a link alone).
+    pub max_term_nats: f64,
+    /// How long a drawn candidate link stays on /viz/score, seconds.
+    pub viz_lifetime_s: f64,
+    /// Per camera, a confusion matrix to use instead of the estimated one.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub confusion: BTreeMap<String, ConfusionConfig>,
+}
+
+impl Default for ScoreParams {
+    fn default() -> Self {
+        ScoreParams {
+            similarity: Similarity::Ratio,
+            colour_normalisation: ColourNormalisation::Transfer,
+            window_sigmas: 3.0,
+            window_slack_s: 2.0,
+            max_hops: 2,
+            min_transit_samples: 5,
+            transit_outlier_mads: 5.0,
+            rejoin_max_gap_s: 3.0,
+            rejoin_max_distance_m: 15.0,
+            overlap_max_distance_m: 3.0,
+            probe_match_distance_m: 4.0,
+            probe_match_margin_m: 3.0,
+            confusion_pseudo_count: 0.5,
+            miss_prior_missed: 1.0,
+            miss_prior_detected: 1.0,
+            border_margin_px: 4.0,
+            outlier_probability: 0.05,
+            max_term_nats: 10.0,
+            viz_lifetime_s: 10.0,
+            confusion: BTreeMap::new(),
+        }
+    }
+}
+
+impl ScoreParams {
+    /// Checks what the stage cannot work with; the message names the parameter and its unit.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("window_sigmas", self.window_sigmas),
+            ("transit_outlier_mads", self.transit_outlier_mads),
+            ("rejoin_max_distance_m (m)", self.rejoin_max_distance_m),
+            ("overlap_max_distance_m (m)", self.overlap_max_distance_m),
+            ("probe_match_distance_m (m)", self.probe_match_distance_m),
+            ("miss_prior_missed", self.miss_prior_missed),
+            ("miss_prior_detected", self.miss_prior_detected),
+            ("max_term_nats (nats)", self.max_term_nats),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be a positive number, got {v}"));
+            }
+        }
+        for (name, v) in [
+            ("window_slack_s (s)", self.window_slack_s),
+            ("rejoin_max_gap_s (s)", self.rejoin_max_gap_s),
+            ("probe_match_margin_m (m)", self.probe_match_margin_m),
+            ("confusion_pseudo_count", self.confusion_pseudo_count),
+            ("border_margin_px (px)", self.border_margin_px),
+            ("viz_lifetime_s (s)", self.viz_lifetime_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be a number ≥ 0, got {v}"));
+            }
+        }
+        if !(self.outlier_probability > 0.0 && self.outlier_probability < 1.0) {
+            return Err(format!(
+                "outlier_probability must lie in (0, 1), got {}",
+                self.outlier_probability
+            ));
+        }
+        if self.max_hops == 0 {
+            return Err("max_hops must be at least 1 (area links a network candidate may span)".into());
+        }
+        for (camera, c) in &self.confusion {
+            let n = c.classes.len();
+            if n == 0 || c.rows.len() != n || c.rows.iter().any(|r| r.len() != n) {
+                return Err(format!(
+                    "confusion.{camera}: expected {n} rows of {n} values (one per class of `classes`)"
+                ));
+            }
+            for (i, row) in c.rows.iter().enumerate() {
+                if row.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || row.iter().sum::<f64>() <= 0.0 {
+                    return Err(format!(
+                        "confusion.{camera}.rows[{i}]: expected values ≥ 0 with a positive sum, got {row:?}"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the stage reads. Scenes without areas, GPS or identities give empty slices.
+pub struct ScoreInput<'a> {
+    pub cameras: &'a [Camera],
+    /// Any order.
+    pub tracklets: &'a [Tracklet],
+    pub areas: &'a [ImageArea],
+    pub area_links: &'a [AreaLink],
+    pub transits: &'a [TransitEvent],
+    pub gps: &'a [GpsFix],
+    /// Read only for the probe vehicles' true classes.
+    pub identities: &'a [CrossCameraIdentity],
+}
+
+/// Why the stage cannot run on its input.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ScoreError {
+    #[error("invalid parameters: {0}")]
+    Params(String),
+    #[error("tracklet {index} ({tracklet_id}): camera_id {camera_id:?} is not a camera of the scene; expected one of {known}")]
+    UnknownCamera {
+        index: usize,
+        tracklet_id: String,
+        camera_id: String,
+        known: String,
+    },
+    #[error("tracklet {index}: tracklet_id {tracklet_id:?} appears twice; expected unique ids")]
+    DuplicateTracklet { index: usize, tracklet_id: String },
+    #[error("the scene has {links} area links but no transit events; expected GPS transit events to learn transit times from")]
+    NoTransits { links: usize },
+}
+
+/// The learned models, as written on `/score/models/...`.
+#[derive(Clone, Debug, Default)]
+pub struct Models {
+    pub transits: Vec<TransitModel>,
+    pub classes: Vec<ClassModel>,
+    pub sizes: Vec<SizeModel>,
+    pub colours: Vec<ColourModel>,
+    pub links: Vec<LinkModel>,
+    pub ends: Vec<EndModel>,
+}
+
+/// What the stage makes.
+#[derive(Clone, Debug, Default)]
+pub struct ScoreOutput {
+    /// Sorted by (start_ns, tracklet_id).
+    pub tracklets: Vec<TrackletScore>,
+    /// Sorted by (from_tracklet_id, to_tracklet_id).
+    pub links: Vec<LinkScore>,
+    pub models: Models,
+    pub summary: ScoreSummary,
+    /// The training labels: tracklet id → probe vehicle id.
+    pub training: BTreeMap<String, u64>,
+    /// Candidate links between cameras drawn on the ground, in time order.
+    pub viz: Vec<(u64, SceneUpdate)>,
+    /// Sorted by code.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Diagnostics gathered by code; the first detail of a code is kept.
+#[derive(Default)]
+pub(crate) struct Diagnostics(BTreeMap<&'static str, (u64, String)>);
+
+impl Diagnostics {
+    pub(crate) fn add(&mut self, code: &'static str, count: u64, detail: impl Into<String>) {
+        if count > 0 {
+            self.0.entry(code).or_insert((0, detail.into())).0 += count;
+        }
+    }
+
+    fn into_sorted(self) -> Vec<Diagnostic> {
+        self.0
+            .into_iter()
+            .map(|(code, (count, detail))| Diagnostic {
+                code: code.to_string(),
+                count,
+                detail,
+            })
+            .collect()
+    }
+}
+
+/// Runs the stage: checks the input, learns the models, finds and scores the candidates.
+pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput, ScoreError> {
+    params.validate().map_err(ScoreError::Params)?;
+    let camera_index: BTreeMap<&str, usize> = input
+        .cameras
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.camera_id.as_str(), i))
+        .collect();
+    let mut seen = std::collections::HashSet::new();
+    for (index, t) in input.tracklets.iter().enumerate() {
+        if !camera_index.contains_key(t.camera_id.as_str()) {
+            let known: Vec<&str> = camera_index.keys().copied().collect();
+            return Err(ScoreError::UnknownCamera {
+                index,
+                tracklet_id: t.tracklet_id.clone(),
+                camera_id: t.camera_id.clone(),
+                known: known.join(", "),
+            });
+        }
+        if !seen.insert(t.tracklet_id.as_str()) {
+            return Err(ScoreError::DuplicateTracklet {
+                index,
+                tracklet_id: t.tracklet_id.clone(),
+            });
+        }
+    }
+    if !input.area_links.is_empty() && input.transits.is_empty() {
+        return Err(ScoreError::NoTransits {
+            links: input.area_links.len(),
+        });
+    }
+    let mut diagnostics = Diagnostics::default();
+    // Tracklets in (start, id) order: the index every later step uses.
+    let mut tracklets: Vec<&Tracklet> = input.tracklets.iter().collect();
+    tracklets.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+
+    let training = probes::match_probes(&tracklets, input.gps, params, &mut diagnostics);
+    let geometry = models::Geometry::new(input, params);
+    let transits = models::learn_transits(input, &geometry, params, &mut diagnostics);
+    let colours = colour::learn(&tracklets, &training, input.cameras, params, &mut diagnostics);
+    let classes = models::learn_classes(&tracklets, &training, input, params, &mut diagnostics);
+    let sizes = models::learn_sizes(&tracklets, &training, input.cameras);
+    let ends = models::learn_ends(&tracklets, &training, &geometry, params);
+
+    let found = candidates::find(&tracklets, &transits, &geometry, params);
+    let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
+    let links = factors::learn_links(&found, &training, &context, &mut diagnostics);
+    let scored = factors::score_links(&found, &tracklets, &context, &links, &transits, params);
+
+    let tracklet_scores = models::tracklet_scores(&tracklets, &ends, &geometry, params);
+    let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
+    for l in &scored {
+        *links_by_kind.entry(kind_name(l.kind).to_string()).or_default() += 1;
+    }
+    let training_vehicles: std::collections::BTreeSet<u64> = training.values().copied().collect();
+    let summary = ScoreSummary {
+        similarity: match params.similarity {
+            Similarity::Ratio => "ratio".into(),
+            Similarity::Paper => "paper".into(),
+        },
+        colour_normalisation: params.colour_normalisation,
+        tracklets: tracklets.len() as u64,
+        links_by_kind,
+        links: scored.len() as u64,
+        links_per_tracklet: if tracklets.is_empty() {
+            0.0
+        } else {
+            scored.len() as f64 / tracklets.len() as f64
+        },
+        training_tracklets: training.len() as u64,
+        training_vehicles: training_vehicles.len() as u64,
+        transit_models: transits.len() as u64,
+    };
+    let viz = viz::link_scene(&scored, &tracklets, params.viz_lifetime_s);
+    let training = training
+        .iter()
+        .map(|(&i, &v)| (tracklets[i].tracklet_id.clone(), v))
+        .collect();
+    Ok(ScoreOutput {
+        tracklets: tracklet_scores,
+        links: scored,
+        models: Models {
+            transits,
+            classes: classes.records(),
+            sizes: sizes.records(input.cameras),
+            colours: colours.records(),
+            links: links.records(),
+            ends: ends.records(),
+        },
+        summary,
+        training,
+        viz,
+        diagnostics: diagnostics.into_sorted(),
+    })
+}
+
+/// The snake_case name of a link kind, as in the records.
+pub fn kind_name(kind: LinkKind) -> &'static str {
+    match kind {
+        LinkKind::Network => "network",
+        LinkKind::Overlap => "overlap",
+        LinkKind::Rejoin => "rejoin",
+    }
+}
+
+/// ln(p / (1 − p)).
+pub(crate) fn logit(p: f64) -> f64 {
+    (p / (1.0 - p)).ln()
 }

@@ -198,3 +198,340 @@ impl Record for LinkScore {
         ]
     }
 }
+
+/// The transit time of one (exit area → enter area) pair, learned from the GPS transit events: from leaving
+/// the geographic area of `from`'s exit area to entering that of `to`'s enter area.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TransitModel {
+    pub from_camera_id: String,
+    pub from_area_id: String,
+    pub to_camera_id: String,
+    pub to_area_id: String,
+    /// Area links between them: 1 for consecutive cameras, 2 when one camera is skipped, ...
+    pub hops: u32,
+    /// Mean and standard deviation of the transit time, seconds, over `count` probe transits.
+    pub mean_s: f64,
+    pub sd_s: f64,
+    pub count: u64,
+    /// Transits left out as outliers (further than `transit_outlier_mads` scaled MADs from the median).
+    pub outliers: u64,
+    /// The candidate window on to.start − from.end, seconds: mean ± k·sd, widened by the slack.
+    pub window_s: [f64; 2],
+}
+
+/// Where a model's numbers come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelSource {
+    /// Given in the configuration.
+    Config,
+    /// Estimated from the training tracklets (those matched to GPS probe vehicles).
+    Training,
+}
+
+/// One camera's class confusion: P(detected class | true class), and the prior of the true classes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ClassModel {
+    pub camera_id: String,
+    pub source: ModelSource,
+    /// Class labels, sorted; the order of the matrix's rows and columns and of the prior.
+    pub classes: Vec<String>,
+    /// Rows the true class, columns the detected class; each row sums to 1.
+    pub confusion: Vec<Vec<f64>>,
+    /// P(true class), summing to 1 (the same for every camera).
+    pub prior: Vec<f64>,
+    /// Training tracklets that went into the matrix (0 from the configuration).
+    pub training_tracklets: u64,
+}
+
+/// One camera's size model: its measured log-sizes are the target's plus a bias plus noise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SizeModel {
+    pub camera_id: String,
+    /// Mean of ln(measured size) − ln(the vehicle's size over all its cameras), per axis (length, width,
+    /// height): the camera's calibration bias.
+    pub bias_log: [f64; 3],
+    /// Standard deviation of one detection's log-size per axis (a tracklet's median of n detections has
+    /// variance (π/2)·sd²/n).
+    pub sd_log: [f64; 3],
+    /// Standard deviation of ln(size) across targets, per axis: how different two random targets are.
+    pub population_sd_log: [f64; 3],
+    /// Training vehicles seen by this camera and at least one other.
+    pub vehicles: u64,
+}
+
+/// How a camera's histograms are normalised before they are compared.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ColourNormalisation {
+    /// The histograms as detected.
+    None,
+    /// The paper's: value and saturation scaled to the network's mean, hue rotated so that the camera's
+    /// grey (low-saturation) pixels, mostly asphalt, have the network's hue.
+    Brightness,
+    /// A per-camera linear transfer of each 8-bin group (non-negative, columns summing to 1) fitted so that
+    /// the camera's histograms of probe vehicles match those vehicles' mean over all cameras.
+    #[default]
+    Transfer,
+}
+
+/// One camera's colour normalisation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ColourModel {
+    pub camera_id: String,
+    /// The method used for this camera (`transfer` falls back to `brightness` for a camera with too few
+    /// probe vehicles).
+    pub method: ColourNormalisation,
+    /// The brightness method's value gain, saturation scale and hue rotation, degrees.
+    pub value_gain: f64,
+    pub saturation_scale: f64,
+    pub hue_shift_deg: f64,
+    /// The transfer method's matrices, hue, saturation and value in turn, each 8 × 8 row-major (output bin
+    /// by input bin); empty for the other methods.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub transfer: Vec<f64>,
+    /// Probe vehicles seen by this camera and at least one other.
+    pub vehicles: u64,
+}
+
+/// A Gaussian fitted to a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Gaussian {
+    pub mean: f64,
+    pub sd: f64,
+    pub count: u64,
+}
+
+/// What the training links of one kind taught: the prior that a candidate is right and the same/different
+/// distributions of the link-level factors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LinkModel {
+    pub kind: LinkKind,
+    /// P(same target | candidate of this kind): right candidates over candidates from training tracklets
+    /// (Beta(1, 1)-smoothed).
+    pub prior: f64,
+    /// Candidates from a training tracklet, and how many of them join the same vehicle.
+    pub training_links: u64,
+    pub right_links: u64,
+    /// z = −ln(1 − BC) of the normalised histograms: its distribution over right links and over wrong ones
+    /// (both ends training tracklets of different vehicles); absent without enough of either.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour_same: Option<Gaussian>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour_different: Option<Gaussian>,
+    /// Location: the standard deviation of the right links' ground distance, metres, at gap 0, and its
+    /// growth with the gap, metres per second (σ² = sd² + (growth · gap)²); rejoins and overlaps only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub location_sd_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub location_sd_growth_mps: Option<f64>,
+    /// Rejoins: the mean gap of right links, seconds; the time factor takes the gap as exponential with
+    /// this mean (truncated to the candidate window) against uniform over the window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap_mean_s: Option<f64>,
+    /// Overlaps: the mean time offset between the two cameras' views of the same target, seconds (positive
+    /// when `to` sees the target later).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_offset_s: Option<f64>,
+}
+
+/// Where a tracklet begins or ends in its camera's image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EndKind {
+    /// In an enter (exit) area that an area link joins to another camera.
+    LinkedArea,
+    /// In an enter (exit) area no area link joins: where targets come into (leave) the network.
+    OpenArea,
+    /// On the image border, outside the areas.
+    Border,
+    /// Inside the image: a fragment's cut, a false alarm, an occlusion.
+    Inside,
+}
+
+/// P_entry or P_exit of the tracklets that begin (end) in one kind of place, learned from the training
+/// tracklets: the share that are the first (last) of their vehicle's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EndModel {
+    /// `entry` or `exit`.
+    pub end: String,
+    pub kind: EndKind,
+    /// Beta(1, 1)-smoothed share, in (0, 1].
+    pub probability: f64,
+    pub firsts_or_lasts: u64,
+    pub count: u64,
+}
+
+/// What the score stage did, one record.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScoreSummary {
+    /// `ratio` (log-likelihood ratios) or `paper` (the paper's product of same-target densities).
+    pub similarity: String,
+    pub colour_normalisation: ColourNormalisation,
+    pub tracklets: u64,
+    /// Candidate links by kind (`network`, `overlap`, `rejoin`) and in all.
+    pub links_by_kind: std::collections::BTreeMap<String, u64>,
+    pub links: u64,
+    /// Candidate links per tracklet.
+    pub links_per_tracklet: f64,
+    /// Tracklets matched to a GPS probe vehicle (the training set), and the vehicles they belong to.
+    pub training_tracklets: u64,
+    pub training_vehicles: u64,
+    /// Area pairs with a learned transit time.
+    pub transit_models: u64,
+}
+
+impl Record for TransitModel {
+    const SCHEMA_NAME: &'static str = "argus.TransitModel";
+    fn examples() -> Vec<Self> {
+        vec![TransitModel {
+            from_camera_id: "cam_1".into(),
+            from_area_id: "exit".into(),
+            to_camera_id: "cam_2".into(),
+            to_area_id: "enter".into(),
+            hops: 1,
+            mean_s: 445.2,
+            sd_s: 29.1,
+            count: 48,
+            outliers: 1,
+            window_s: [355.9, 534.5],
+        }]
+    }
+}
+
+impl Record for ClassModel {
+    const SCHEMA_NAME: &'static str = "argus.ClassModel";
+    fn examples() -> Vec<Self> {
+        vec![ClassModel {
+            camera_id: "cam_1".into(),
+            source: ModelSource::Training,
+            classes: vec!["sedan".into(), "suv".into()],
+            confusion: vec![vec![0.95, 0.05], vec![0.1, 0.9]],
+            prior: vec![0.75, 0.25],
+            training_tracklets: 120,
+        }]
+    }
+}
+
+impl Record for SizeModel {
+    const SCHEMA_NAME: &'static str = "argus.SizeModel";
+    fn examples() -> Vec<Self> {
+        vec![SizeModel {
+            camera_id: "cam_3".into(),
+            bias_log: [0.12, 0.11, 0.13],
+            sd_log: [0.05, 0.05, 0.06],
+            population_sd_log: [0.2, 0.09, 0.12],
+            vehicles: 41,
+        }]
+    }
+}
+
+impl Record for ColourModel {
+    const SCHEMA_NAME: &'static str = "argus.ColourModel";
+    fn examples() -> Vec<Self> {
+        let identity: Vec<f64> = (0..3 * 64).map(|i| f64::from(u8::from(i % 64 % 9 == 0))).collect();
+        vec![
+            ColourModel {
+                camera_id: "cam_1".into(),
+                method: ColourNormalisation::Transfer,
+                value_gain: 1.12,
+                saturation_scale: 0.97,
+                hue_shift_deg: -4.0,
+                transfer: identity,
+                vehicles: 52,
+            },
+            ColourModel {
+                camera_id: "cam_2".into(),
+                method: ColourNormalisation::Brightness,
+                value_gain: 0.9,
+                saturation_scale: 1.05,
+                hue_shift_deg: 6.0,
+                transfer: Vec::new(),
+                vehicles: 3,
+            },
+        ]
+    }
+}
+
+impl Record for LinkModel {
+    const SCHEMA_NAME: &'static str = "argus.LinkModel";
+    fn examples() -> Vec<Self> {
+        let g = |mean, sd, count| Some(Gaussian { mean, sd, count });
+        vec![
+            LinkModel {
+                kind: LinkKind::Network,
+                prior: 0.31,
+                training_links: 400,
+                right_links: 124,
+                colour_same: g(4.1, 0.6, 124),
+                colour_different: g(2.0, 0.8, 90),
+                location_sd_m: None,
+                location_sd_growth_mps: None,
+                gap_mean_s: None,
+                time_offset_s: None,
+            },
+            LinkModel {
+                kind: LinkKind::Overlap,
+                prior: 0.5,
+                training_links: 0,
+                right_links: 0,
+                colour_same: None,
+                colour_different: None,
+                location_sd_m: Some(0.4),
+                location_sd_growth_mps: Some(0.0),
+                gap_mean_s: None,
+                time_offset_s: Some(0.02),
+            },
+            LinkModel {
+                kind: LinkKind::Rejoin,
+                prior: 0.7,
+                training_links: 520,
+                right_links: 400,
+                colour_same: g(6.3, 1.1, 400),
+                colour_different: g(2.9, 1.0, 2000),
+                location_sd_m: Some(1.2),
+                location_sd_growth_mps: Some(1.5),
+                gap_mean_s: Some(0.4),
+                time_offset_s: None,
+            },
+        ]
+    }
+}
+
+impl Record for EndModel {
+    const SCHEMA_NAME: &'static str = "argus.EndModel";
+    fn examples() -> Vec<Self> {
+        vec![EndModel {
+            end: "entry".into(),
+            kind: EndKind::LinkedArea,
+            probability: 0.24,
+            firsts_or_lasts: 23,
+            count: 97,
+        }]
+    }
+}
+
+impl Record for ScoreSummary {
+    const SCHEMA_NAME: &'static str = "argus.ScoreSummary";
+    fn examples() -> Vec<Self> {
+        vec![ScoreSummary {
+            similarity: "ratio".into(),
+            colour_normalisation: ColourNormalisation::Transfer,
+            tracklets: 2411,
+            links_by_kind: [("network".to_string(), 3120), ("rejoin".to_string(), 410)].into(),
+            links: 3530,
+            links_per_tracklet: 1.46,
+            training_tracklets: 702,
+            training_vehicles: 210,
+            transit_models: 5,
+        }]
+    }
+}

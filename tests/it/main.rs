@@ -13,6 +13,7 @@ mod parsers;
 mod plaza;
 mod replay;
 mod schemas;
+mod score;
 mod support;
 mod town;
 mod tracklets;

@@ -1,0 +1,315 @@
+//! Candidate links, found without looking at all pairs.
+//!
+//! - *Network*: for a tracklet ending in a linked exit area, per learned transit model from that area, the
+//!   tracklets starting in the model's enter area within the window (binary search in each area's start
+//!   order). Models exist for pairs up to `max_hops` links apart, so links that skip cameras are among them.
+//! - *Overlap*: for cameras whose ground coverage (their tracklets' ground points, widened by
+//!   `overlap_max_distance_m`) overlaps, the other camera's tracklets that start while this one is seen and
+//!   stay within `overlap_max_distance_m` of it on average over the common time.
+//! - *Rejoin*: the same camera's tracklets that start within `rejoin_max_gap_s` after this one ends, within
+//!   `rejoin_max_distance_m` of where it would be by then at its last velocity.
+//!
+//! Each is searched per from-tracklet in parallel and collected in tracklet order; a pair found twice keeps
+//! its first kind (network, overlap, rejoin).
+
+use super::models::Geometry;
+use super::record::{EndKind, LinkKind, TransitModel};
+use super::ScoreParams;
+use crate::tracklets::Tracklet;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+
+/// One candidate: indices into the stage's sorted tracklets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    pub from: usize,
+    pub to: usize,
+    pub kind: LinkKind,
+    /// to.start − from.end, seconds.
+    pub gap_s: f64,
+    /// Network links: the index of the transit model.
+    pub transit: Option<usize>,
+    /// Overlaps: mean ground distance over the common time; rejoins: distance from the predicted position;
+    /// metres.
+    pub distance_m: Option<f64>,
+    /// Overlaps: the time by which `to` sees the target later than `from`, from their positions along
+    /// `from`'s direction of motion, seconds.
+    pub offset_s: Option<f64>,
+}
+
+/// Detections sampled for an overlap's mean distance.
+const OVERLAP_SAMPLES: usize = 10;
+/// A velocity is taken over at least this much of the tracklet's end, nanoseconds.
+const VELOCITY_SPAN_NS: u64 = 1_000_000_000;
+
+/// Every candidate of the sorted tracklets.
+pub fn find(
+    tracklets: &[&Tracklet],
+    transits: &[TransitModel],
+    geometry: &Geometry<'_>,
+    params: &ScoreParams,
+) -> Vec<Candidate> {
+    // (camera, enter area) → tracklets starting there, and camera → its tracklets, both in start order.
+    let mut by_enter: BTreeMap<(&str, &str), Vec<usize>> = BTreeMap::new();
+    let mut by_camera: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (i, t) in tracklets.iter().enumerate() {
+        by_camera.entry(t.camera_id.as_str()).or_default().push(i);
+        if let Some(a) = t.enter_area_id.as_deref() {
+            by_enter.entry((t.camera_id.as_str(), a)).or_default().push(i);
+        }
+    }
+    let mut models_from: BTreeMap<(&str, &str), Vec<usize>> = BTreeMap::new();
+    for (k, m) in transits.iter().enumerate() {
+        models_from
+            .entry((m.from_camera_id.as_str(), m.from_area_id.as_str()))
+            .or_default()
+            .push(k);
+    }
+    let overlapping = overlapping_cameras(tracklets, &by_camera, params.overlap_max_distance_m);
+    let per_tracklet: Vec<Vec<Candidate>> = (0..tracklets.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut out = Vec::new();
+            network(i, tracklets, transits, &models_from, &by_enter, geometry, &mut out);
+            if let Some(others) = overlapping.get(tracklets[i].camera_id.as_str()) {
+                for other in others {
+                    overlap(i, tracklets, &by_camera[other], params, &mut out);
+                }
+            }
+            rejoin(
+                i,
+                tracklets,
+                &by_camera[tracklets[i].camera_id.as_str()],
+                params,
+                &mut out,
+            );
+            out.sort_by_key(|c| c.to);
+            out.dedup_by_key(|c| c.to);
+            out
+        })
+        .collect();
+    per_tracklet.into_iter().flatten().collect()
+}
+
+fn network(
+    i: usize,
+    tracklets: &[&Tracklet],
+    transits: &[TransitModel],
+    models_from: &BTreeMap<(&str, &str), Vec<usize>>,
+    by_enter: &BTreeMap<(&str, &str), Vec<usize>>,
+    geometry: &Geometry<'_>,
+    out: &mut Vec<Candidate>,
+) {
+    let a = tracklets[i];
+    let Some(exit) = a.exit_area_id.as_deref() else { return };
+    if geometry.end_kind(a, false) != EndKind::LinkedArea {
+        return;
+    }
+    for &k in models_from.get(&(a.camera_id.as_str(), exit)).into_iter().flatten() {
+        let m = &transits[k];
+        let Some(starts) = by_enter.get(&(m.to_camera_id.as_str(), m.to_area_id.as_str())) else {
+            continue;
+        };
+        let lo = offset_ns(a.end_ns, m.window_s[0]).max(a.start_ns.saturating_add(1));
+        let hi = offset_ns(a.end_ns, m.window_s[1]);
+        let first = starts.partition_point(|&j| tracklets[j].start_ns < lo);
+        for &j in &starts[first..] {
+            let b = tracklets[j];
+            if b.start_ns > hi {
+                break;
+            }
+            if geometry.end_kind(b, true) != EndKind::LinkedArea {
+                continue;
+            }
+            out.push(Candidate {
+                from: i,
+                to: j,
+                kind: LinkKind::Network,
+                gap_s: gap_s(a, b),
+                transit: Some(k),
+                distance_m: None,
+                offset_s: None,
+            });
+        }
+    }
+}
+
+fn offset_ns(t_ns: u64, offset_s: f64) -> u64 {
+    let v = t_ns as f64 + offset_s * 1e9;
+    if v <= 0.0 {
+        0
+    } else if v >= u64::MAX as f64 {
+        u64::MAX
+    } else {
+        v as u64
+    }
+}
+
+pub(crate) fn gap_s(a: &Tracklet, b: &Tracklet) -> f64 {
+    (b.start_ns as f64 - a.end_ns as f64) * 1e-9
+}
+
+/// Camera → the other cameras whose ground coverage overlaps its own, both sorted.
+fn overlapping_cameras<'a>(
+    tracklets: &[&'a Tracklet],
+    by_camera: &BTreeMap<&'a str, Vec<usize>>,
+    pad_m: f64,
+) -> BTreeMap<&'a str, Vec<&'a str>> {
+    let boxes: Vec<(&str, [f64; 4])> = by_camera
+        .iter()
+        .filter_map(|(c, idx)| {
+            let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            for p in idx
+                .iter()
+                .flat_map(|&i| tracklets[i].path.iter())
+                .filter_map(|p| p.point_in_world_m)
+            {
+                b = [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])];
+            }
+            b[0].is_finite()
+                .then_some((*c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m]))
+        })
+        .collect();
+    let mut out: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for (x, (cx, bx)) in boxes.iter().enumerate() {
+        for (cy, by) in &boxes[x + 1..] {
+            if bx[0] <= by[2] && by[0] <= bx[2] && bx[1] <= by[3] && by[1] <= bx[3] {
+                out.entry(cx).or_default().push(cy);
+                out.entry(cy).or_default().push(cx);
+            }
+        }
+    }
+    out
+}
+
+/// The tracklet's ground position at `t_ns` (linear between its detections), inside its span only.
+pub(crate) fn position_at(t: &Tracklet, t_ns: u64) -> Option<[f64; 2]> {
+    let k = t.path.partition_point(|p| p.t_ns <= t_ns);
+    let before = t.path[..k]
+        .iter()
+        .rev()
+        .find_map(|p| p.point_in_world_m.map(|w| (p.t_ns, w)))?;
+    if before.0 == t_ns {
+        return Some(before.1);
+    }
+    let after = t.path[k..]
+        .iter()
+        .find_map(|p| p.point_in_world_m.map(|w| (p.t_ns, w)))?;
+    let u = (t_ns - before.0) as f64 / (after.0 - before.0) as f64;
+    Some([
+        before.1[0] + u * (after.1[0] - before.1[0]),
+        before.1[1] + u * (after.1[1] - before.1[1]),
+    ])
+}
+
+fn overlap(i: usize, tracklets: &[&Tracklet], others: &[usize], params: &ScoreParams, out: &mut Vec<Candidate>) {
+    let a = tracklets[i];
+    let first = others.partition_point(|&j| (tracklets[j].start_ns, j) <= (a.start_ns, i));
+    let velocity = mean_velocity(a);
+    for &j in &others[first..] {
+        let b = tracklets[j];
+        if b.start_ns > a.end_ns {
+            break;
+        }
+        let until = a.end_ns.min(b.end_ns);
+        let common: Vec<u64> = a
+            .path
+            .iter()
+            .filter(|p| p.t_ns >= b.start_ns && p.t_ns <= until && p.point_in_world_m.is_some())
+            .map(|p| p.t_ns)
+            .collect();
+        let step = common.len().div_ceil(OVERLAP_SAMPLES).max(1);
+        let mut distances = Vec::new();
+        let mut offsets = Vec::new();
+        for &t in common.iter().step_by(step) {
+            let (Some(pa), Some(pb)) = (position_at(a, t), position_at(b, t)) else {
+                continue;
+            };
+            let d = [pb[0] - pa[0], pb[1] - pa[1]];
+            distances.push(d[0].hypot(d[1]));
+            if let Some(v) = velocity {
+                // B ahead along A's motion: B sees the target's position A will reach later, so B's clock
+                // (or view) runs behind by that time.
+                offsets.push(-(d[0] * v[0] + d[1] * v[1]) / (v[0] * v[0] + v[1] * v[1]));
+            }
+        }
+        if distances.is_empty() {
+            continue;
+        }
+        let mean = distances.iter().sum::<f64>() / distances.len() as f64;
+        if mean <= params.overlap_max_distance_m {
+            out.push(Candidate {
+                from: i,
+                to: j,
+                kind: LinkKind::Overlap,
+                gap_s: gap_s(a, b),
+                transit: None,
+                distance_m: Some(mean),
+                offset_s: (!offsets.is_empty()).then(|| offsets.iter().sum::<f64>() / offsets.len() as f64),
+            });
+        }
+    }
+}
+
+/// The tracklet's mean ground velocity, m/s, when it moves at least half a metre per second.
+fn mean_velocity(t: &Tracklet) -> Option<[f64; 2]> {
+    let (s, e) = (t.start_point_in_world_m?, t.end_point_in_world_m?);
+    let dt = (t.end_ns - t.start_ns) as f64 * 1e-9;
+    let v = [(e[0] - s[0]) / dt, (e[1] - s[1]) / dt];
+    (dt > 0.0 && v[0].hypot(v[1]) >= 0.5).then_some(v)
+}
+
+/// The velocity over the tracklet's last second (or all of it), m/s.
+pub(crate) fn end_velocity(t: &Tracklet) -> Option<[f64; 2]> {
+    let points: Vec<(u64, [f64; 2])> = t
+        .path
+        .iter()
+        .filter_map(|p| p.point_in_world_m.map(|w| (p.t_ns, w)))
+        .collect();
+    let &(t1, p1) = points.last()?;
+    let &(t0, p0) = points
+        .iter()
+        .rev()
+        .find(|(t, _)| t1 - t >= VELOCITY_SPAN_NS)
+        .or(points.first())?;
+    let dt = (t1 - t0) as f64 * 1e-9;
+    (dt > 0.0).then(|| [(p1[0] - p0[0]) / dt, (p1[1] - p0[1]) / dt])
+}
+
+/// Where `a` would be `gap_s` after its end, at its end velocity (its end point when it has no velocity).
+pub(crate) fn predicted_position(a: &Tracklet, gap_s: f64) -> Option<[f64; 2]> {
+    let e = a.end_point_in_world_m?;
+    Some(match end_velocity(a) {
+        Some(v) => [e[0] + v[0] * gap_s, e[1] + v[1] * gap_s],
+        None => e,
+    })
+}
+
+fn rejoin(i: usize, tracklets: &[&Tracklet], same_camera: &[usize], params: &ScoreParams, out: &mut Vec<Candidate>) {
+    let a = tracklets[i];
+    let limit = offset_ns(a.end_ns, params.rejoin_max_gap_s);
+    let first = same_camera.partition_point(|&j| tracklets[j].start_ns <= a.end_ns);
+    for &j in &same_camera[first..] {
+        let b = tracklets[j];
+        if b.start_ns > limit {
+            break;
+        }
+        let gap = gap_s(a, b);
+        let distance_m = match (predicted_position(a, gap), b.start_point_in_world_m) {
+            (Some(p), Some(q)) => Some((p[0] - q[0]).hypot(p[1] - q[1])),
+            _ => None,
+        };
+        if distance_m.is_some_and(|d| d > params.rejoin_max_distance_m) {
+            continue;
+        }
+        out.push(Candidate {
+            from: i,
+            to: j,
+            kind: LinkKind::Rejoin,
+            gap_s: gap,
+            transit: None,
+            distance_m,
+            offset_s: None,
+        });
+    }
+}

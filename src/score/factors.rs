@@ -1,0 +1,473 @@
+//! The factors of a candidate link, each a log-likelihood ratio ln p(· | same) / p(· | different), and
+//! what the training links teach about them.
+//!
+//! - *Time*: for network links, the gap is Gaussian around the area pair's transit time (σ² = sd² + slack²)
+//!   for the same vehicle, uniform over the candidate window for a different one:
+//!   ln W − ½ ln(2πσ²) − ½ z². For rejoins, the gap is exponential with the right links' mean, truncated
+//!   to [0, G], against uniform on [0, G] (G = `rejoin_max_gap_s`).
+//! - *Location* (overlaps, rejoins): the 2-D offset between where the two tracklets put the target is
+//!   Gaussian (σ learned from right links, growing with the gap for rejoins) for the same target, uniform
+//!   over the candidate disc of radius R for a different one: ln(R² / 2σ²) − d² / 2σ².
+//! - *Size*: per axis, d = ln s_B − ln s_A is N(b_B − b_A, v_A + v_B) for the same vehicle (camera biases;
+//!   v = (π/2)·σ²/n, the variance of a median of n detections with the camera's noise σ) and has the population's spread added, 2σ_pop², for different ones.
+//! - *Class*: Σ_k P(o_A|k) P(o_B|k) P(k) against P(o_A) P(o_B), each P(o|k) the tracklet's vote shares
+//!   through its camera's confusion matrix.
+//! - *Colour*: z = −ln(1 − BC) of the normalised histograms, Gaussian for right training links and for pairs of
+//!   training tracklets of different vehicles (in one camera for rejoins, in two otherwise).
+//!
+//! The continuous factors (time, location, size, colour) are made robust: the same-target density keeps
+//! a share ε of the different-target one, so a term is never below ln ε.
+//!
+//! P_link = σ(Σ terms + logit prior), the prior being the share of right links among the training
+//! candidates of the kind. Every term is clamped to ±`max_term_nats`.
+//!
+//! With `Similarity::Paper` each factor is instead the paper's same-target similarity in (0, 1] (the
+//! Gaussians normalised to their peak, BC itself, Σ_k P(o_A|k) P(o_B|k) P(k)), the terms are their
+//! logarithms and P_link their product: no alternative hypothesis, so factors that are always high (class
+//! on a road of sedans) pull every link alike, and the prior of a kind never enters.
+
+use super::candidates::Candidate;
+use super::colour::{bhattacharyya_coefficient, ColourModels, BINS};
+use super::models::{gaussian, median_variance, ClassModels, SizeModels};
+use super::record::{Gaussian, LinkKind, LinkModel, LinkScore, LinkTerms, TransitModel};
+use super::{Diagnostics, ScoreParams, Similarity};
+use crate::scene::Camera;
+use crate::tracklets::Tracklet;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+/// Fewest samples for a same or different distribution, or a location fit.
+const MIN_SAMPLES: usize = 5;
+/// Pairs of different vehicles sampled per training tracklet for the colour's different distribution.
+const DIFFERENT_PER_TRACKLET: usize = 8;
+/// Fewest samples for a colour distribution (its tails decide the term).
+const MIN_COLOUR_SAMPLES: usize = 20;
+/// Smallest standard deviation of the colour statistic z (of −ln(1 − BC)): a small training sample of
+/// near-identical histograms must not make the factor sharper than the data can show.
+const MIN_COLOUR_SD: f64 = 0.5;
+/// Smallest mean gap of the rejoin time factor, seconds (a frame at 30 fps).
+const MIN_GAP_MEAN_S: f64 = 0.033;
+/// Location defaults without training links: σ at gap 0 (m) and its growth (m/s), per kind.
+const REJOIN_DEFAULT: (f64, f64) = (1.0, 2.0);
+const OVERLAP_DEFAULT: (f64, f64) = (0.5, 0.0);
+
+/// What the factors need of each tracklet, computed once.
+pub struct Context<'a> {
+    camera: Vec<usize>,
+    histogram: Vec<Option<[f64; BINS]>>,
+    /// P(o | k) for every true class k.
+    class_obs: Vec<Option<Vec<f64>>>,
+    log_size: Vec<Option<[f64; 3]>>,
+    detections: Vec<u64>,
+    sizes: &'a SizeModels,
+    prior: Vec<f64>,
+    params: &'a ScoreParams,
+}
+
+impl<'a> Context<'a> {
+    pub fn new(
+        tracklets: &'a [&'a Tracklet],
+        colours: &ColourModels,
+        classes: &ClassModels,
+        sizes: &'a SizeModels,
+        cameras: &[Camera],
+        params: &'a ScoreParams,
+    ) -> Self {
+        let index: BTreeMap<&str, usize> = cameras
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (c.camera_id.as_str(), i))
+            .collect();
+        let camera: Vec<usize> = tracklets.iter().map(|t| index[t.camera_id.as_str()]).collect();
+        let histogram = tracklets
+            .par_iter()
+            .map(|t| colours.normalise(&t.camera_id, &t.mean_hsv_histogram))
+            .collect();
+        let class_obs = tracklets
+            .iter()
+            .zip(&camera)
+            .map(|(t, &c)| {
+                let votes: Vec<(usize, f64)> = t
+                    .class_votes
+                    .iter()
+                    .filter_map(|(label, n)| classes.index(label).map(|j| (j, *n as f64)))
+                    .collect();
+                let total: f64 = votes.iter().map(|v| v.1).sum();
+                (total > 0.0).then(|| {
+                    classes.confusion[c]
+                        .iter()
+                        .map(|row| votes.iter().map(|&(j, n)| n / total * row[j]).sum())
+                        .collect()
+                })
+            })
+            .collect();
+        let log_size = tracklets
+            .iter()
+            .map(|t| t.size_m.filter(|s| s.iter().all(|x| *x > 0.0)).map(|s| s.map(f64::ln)))
+            .collect();
+        Context {
+            detections: tracklets.iter().map(|t| t.detection_count).collect(),
+            camera,
+            histogram,
+            class_obs,
+            log_size,
+            sizes,
+            prior: classes.prior.clone(),
+            params,
+        }
+    }
+
+    fn clamp(&self, x: f64) -> f64 {
+        x.clamp(-self.params.max_term_nats, self.params.max_term_nats)
+    }
+
+    /// A continuous factor's ratio made robust: the same-target density is a mixture that gives a share ε
+    /// (`outlier_probability`) to the different-target one, so ln((1 − ε)·e^raw + ε) ≥ ln ε: one
+    /// measurement gone wrong (a box cut by the border, a stop in traffic) cannot veto a link alone.
+    /// Unchanged in paper mode.
+    fn robust(&self, raw: f64) -> f64 {
+        match self.params.similarity {
+            Similarity::Ratio => {
+                let e = self.params.outlier_probability;
+                self.clamp(if raw > 30.0 {
+                    raw + (1.0 - e).ln()
+                } else {
+                    ((1.0 - e) * raw.exp() + e).ln()
+                })
+            }
+            Similarity::Paper => self.clamp(raw),
+        }
+    }
+
+    /// z = −ln(1 − BC) of the two normalised histograms.
+    fn colour_z(&self, i: usize, j: usize) -> Option<f64> {
+        let (Some(p), Some(q)) = (&self.histogram[i], &self.histogram[j]) else {
+            return None;
+        };
+        let bc = bhattacharyya_coefficient(p, q).min(1.0 - 1e-6);
+        Some(-(1.0 - bc).ln())
+    }
+
+    fn bc(&self, i: usize, j: usize) -> Option<f64> {
+        let (Some(p), Some(q)) = (&self.histogram[i], &self.histogram[j]) else {
+            return None;
+        };
+        Some(bhattacharyya_coefficient(p, q).max(1e-6))
+    }
+
+    fn class(&self, i: usize, j: usize) -> Option<f64> {
+        let (Some(a), Some(b)) = (&self.class_obs[i], &self.class_obs[j]) else {
+            return None;
+        };
+        let same: f64 = a.iter().zip(b).zip(&self.prior).map(|((x, y), p)| x * y * p).sum();
+        match self.params.similarity {
+            Similarity::Ratio => {
+                let pa: f64 = a.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
+                let pb: f64 = b.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
+                Some(self.clamp((same / (pa * pb)).ln()))
+            }
+            Similarity::Paper => Some(self.clamp(same.max(1e-300).ln())),
+        }
+    }
+
+    fn size(&self, i: usize, j: usize) -> Option<f64> {
+        let (Some(a), Some(b)) = (self.log_size[i], self.log_size[j]) else {
+            return None;
+        };
+        let (ca, cb) = (&self.sizes.cameras[self.camera[i]], &self.sizes.cameras[self.camera[j]]);
+        let mut total = 0.0;
+        for axis in 0..3 {
+            let d = b[axis] - a[axis] - (cb.0[axis] - ca.0[axis]);
+            let var_same =
+                median_variance(ca.1[axis], self.detections[i]) + median_variance(cb.1[axis], self.detections[j]);
+            total += match self.params.similarity {
+                Similarity::Ratio => {
+                    let var_diff = var_same + 2.0 * self.sizes.population_sd_log[axis].powi(2);
+                    log_normal(d, var_same) - log_normal(d, var_diff)
+                }
+                Similarity::Paper => -0.5 * d * d / var_same,
+            };
+        }
+        Some(self.robust(total))
+    }
+}
+
+/// ln N(d; 0, var).
+fn log_normal(d: f64, var: f64) -> f64 {
+    -0.5 * (2.0 * PI * var).ln() - 0.5 * d * d / var
+}
+
+/// What the training links of each kind taught, by kind.
+pub struct LinkModels(BTreeMap<LinkKind, LinkModel>);
+
+impl LinkModels {
+    pub fn records(&self) -> Vec<LinkModel> {
+        self.0.values().cloned().collect()
+    }
+
+    fn get(&self, kind: LinkKind) -> &LinkModel {
+        &self.0[&kind]
+    }
+}
+
+/// Learns, per link kind, the prior, the colour distributions and the location spread from the candidates
+/// whose from-tracklet is in the training set.
+pub fn learn_links(
+    found: &[Candidate],
+    training: &BTreeMap<usize, u64>,
+    context: &Context<'_>,
+    diagnostics: &mut Diagnostics,
+) -> LinkModels {
+    let mut out = BTreeMap::new();
+    let mut pooled_same = Vec::new();
+    for kind in [LinkKind::Network, LinkKind::Overlap, LinkKind::Rejoin] {
+        let mut links = 0u64;
+        let mut right = 0u64;
+        let (mut same_z, mut diff_z) = (Vec::new(), Vec::new());
+        let mut located: Vec<(f64, f64)> = Vec::new();
+        let mut offsets = Vec::new();
+        let mut gaps = Vec::new();
+        for c in found.iter().filter(|c| c.kind == kind) {
+            let Some(&va) = training.get(&c.from) else { continue };
+            links += 1;
+            let vb = training.get(&c.to).copied();
+            if vb == Some(va) {
+                right += 1;
+                same_z.extend(context.colour_z(c.from, c.to));
+                if let Some(d) = c.distance_m {
+                    located.push((d, c.gap_s.max(0.0)));
+                }
+                gaps.push(c.gap_s.max(0.0));
+                offsets.extend(c.offset_s);
+            }
+        }
+        // Different targets: pairs of training tracklets of different vehicles, in one camera for rejoins and
+        // in two for the other kinds: each tracklet with the next few such (a fixed, deterministic sample).
+        let same_camera = kind == LinkKind::Rejoin;
+        let labelled: Vec<(usize, u64)> = training.iter().map(|(&i, &v)| (i, v)).collect();
+        for (k, &(i, vi)) in labelled.iter().enumerate() {
+            let mut taken = 0;
+            for &(j, vj) in &labelled[k + 1..] {
+                if taken == DIFFERENT_PER_TRACKLET {
+                    break;
+                }
+                if vi != vj && (context.camera[i] == context.camera[j]) == same_camera {
+                    if let Some(z) = context.colour_z(i, j) {
+                        diff_z.push(z);
+                        taken += 1;
+                    }
+                }
+            }
+        }
+        let fit = |z: &[f64]| -> Option<Gaussian> {
+            (z.len() >= MIN_COLOUR_SAMPLES).then(|| {
+                let (mean, sd) = gaussian(z);
+                Gaussian {
+                    mean,
+                    sd: sd.max(MIN_COLOUR_SD),
+                    count: z.len() as u64,
+                }
+            })
+        };
+        let (colour_same, colour_different) = (fit(&same_z), fit(&diff_z));
+        pooled_same.extend(same_z.iter().copied());
+        if links > 0 && (colour_same.is_none() || colour_different.is_none()) {
+            diagnostics.add(
+                "colour_model_untrained",
+                1,
+                format!(
+                    "{} links: {} right training links and {} pairs of different vehicles with histograms, fewer than {MIN_COLOUR_SAMPLES}; colour distribution pooled or left out",
+                    super::kind_name(kind),
+                    same_z.len(),
+                    diff_z.len()
+                ),
+            );
+        }
+        let (location_sd_m, location_sd_growth_mps, gap_mean_s, time_offset_s) = match kind {
+            LinkKind::Network => (None, None, None, None),
+            LinkKind::Rejoin => {
+                let (sd, growth) = fit_location(&located, true).unwrap_or(REJOIN_DEFAULT);
+                let gap = (gaps.len() >= MIN_SAMPLES).then(|| gaussian(&gaps).0.max(MIN_GAP_MEAN_S));
+                (Some(sd), Some(growth), gap, None)
+            }
+            LinkKind::Overlap => {
+                let (sd, growth) = fit_location(&located, false).unwrap_or(OVERLAP_DEFAULT);
+                let offset = (offsets.len() >= MIN_SAMPLES).then(|| gaussian(&offsets).0);
+                (Some(sd), Some(growth), None, offset)
+            }
+        };
+        out.insert(
+            kind,
+            LinkModel {
+                kind,
+                prior: (right as f64 + 1.0) / (links as f64 + 2.0),
+                training_links: links,
+                right_links: right,
+                colour_same,
+                colour_different,
+                location_sd_m,
+                location_sd_growth_mps,
+                gap_mean_s,
+                time_offset_s,
+            },
+        );
+    }
+    // A kind with too few right links of its own takes the same-target colour distribution of all kinds'
+    // right links (cross-camera ones are less alike than fragments of one camera: a conservative stand-in).
+    let pooled = (pooled_same.len() >= MIN_COLOUR_SAMPLES).then(|| {
+        let (mean, sd) = gaussian(&pooled_same);
+        Gaussian {
+            mean,
+            sd: sd.max(MIN_COLOUR_SD),
+            count: pooled_same.len() as u64,
+        }
+    });
+    for m in out.values_mut() {
+        if m.colour_same.is_none() && m.colour_different.is_some() {
+            m.colour_same = pooled;
+        }
+    }
+    LinkModels(out)
+}
+
+/// σ² = a + b·gap² fitted to E[d²/2] (a 2-D Gaussian offset has E[d²] = 2σ²) by least squares, with
+/// a ≥ (0.25 m)² and b ≥ 0; without growth, a alone. `None` without enough samples.
+fn fit_location(samples: &[(f64, f64)], growth: bool) -> Option<(f64, f64)> {
+    if samples.len() < MIN_SAMPLES {
+        return None;
+    }
+    let y: Vec<f64> = samples.iter().map(|(d, _)| d * d / 2.0).collect();
+    let x: Vec<f64> = samples.iter().map(|(_, g)| g * g).collect();
+    let n = y.len() as f64;
+    let (mut a, mut b) = (y.iter().sum::<f64>() / n, 0.0);
+    if growth {
+        let mx = x.iter().sum::<f64>() / n;
+        let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
+        if sxx > 0.0 {
+            let sxy: f64 = x.iter().zip(&y).map(|(u, v)| (u - mx) * (v - a)).sum();
+            b = (sxy / sxx).max(0.0);
+            a -= b * mx;
+        }
+    }
+    let a = a.max(0.0625);
+    Some((a.sqrt(), b.sqrt()))
+}
+
+/// Scores every candidate; sorted by (from id, to id).
+pub fn score_links(
+    found: &[Candidate],
+    tracklets: &[&Tracklet],
+    context: &Context<'_>,
+    links: &LinkModels,
+    transits: &[TransitModel],
+    params: &ScoreParams,
+) -> Vec<LinkScore> {
+    let mut out: Vec<LinkScore> = found
+        .par_iter()
+        .map(|c| score_one(c, tracklets, context, links.get(c.kind), transits, params))
+        .collect();
+    out.sort_by(|a, b| (&a.from_tracklet_id, &a.to_tracklet_id).cmp(&(&b.from_tracklet_id, &b.to_tracklet_id)));
+    out
+}
+
+fn score_one(
+    c: &Candidate,
+    tracklets: &[&Tracklet],
+    context: &Context<'_>,
+    model: &LinkModel,
+    transits: &[TransitModel],
+    params: &ScoreParams,
+) -> LinkScore {
+    let (a, b) = (tracklets[c.from], tracklets[c.to]);
+    let ratio = params.similarity == Similarity::Ratio;
+    let time = match (c.transit, model.gap_mean_s) {
+        (Some(k), _) => Some(transit_term(c, &transits[k], context, params)),
+        (None, Some(mean)) if c.kind == LinkKind::Rejoin => {
+            // Exponential gap with the learned mean, truncated to [0, G], against uniform on [0, G].
+            let g_max = params.rejoin_max_gap_s.max(1e-3);
+            let gap = c.gap_s.clamp(0.0, g_max);
+            Some(context.robust(if ratio {
+                (g_max / mean).ln() - gap / mean - (-(-g_max / mean).exp()).ln_1p()
+            } else {
+                -gap / mean
+            }))
+        }
+        _ => None,
+    };
+    let location = c.distance_m.and_then(|d| {
+        let (sd, growth) = (model.location_sd_m?, model.location_sd_growth_mps.unwrap_or(0.0));
+        let var = sd * sd + (growth * c.gap_s.max(0.0)).powi(2);
+        let radius = match c.kind {
+            LinkKind::Overlap => params.overlap_max_distance_m,
+            _ => params.rejoin_max_distance_m,
+        };
+        Some(context.robust(if ratio {
+            (radius * radius / (2.0 * var)).ln() - d * d / (2.0 * var)
+        } else {
+            -d * d / (2.0 * var)
+        }))
+    });
+    let colour = if ratio {
+        match (
+            &model.colour_same,
+            &model.colour_different,
+            context.colour_z(c.from, c.to),
+        ) {
+            (Some(s), Some(d), Some(z)) => {
+                Some(context.robust(log_normal(z - s.mean, s.sd * s.sd) - log_normal(z - d.mean, d.sd * d.sd)))
+            }
+            _ => None,
+        }
+    } else {
+        context.bc(c.from, c.to).map(|bc| context.clamp(bc.ln()))
+    };
+    let terms = LinkTerms {
+        time,
+        location,
+        size: context.size(c.from, c.to),
+        class: context.class(c.from, c.to),
+        colour,
+    };
+    let log_likelihood_ratio = terms.sum();
+    // cost = −ln P_link, computed as softplus(−x) for P_link = σ(x): exact where P_link rounds to 1.
+    let cost = if ratio {
+        softplus(-(log_likelihood_ratio + super::logit(model.prior)))
+    } else {
+        -log_likelihood_ratio
+    }
+    .max(0.0);
+    let p_link = (-cost).exp().max(f64::MIN_POSITIVE);
+    LinkScore {
+        from_tracklet_id: a.tracklet_id.clone(),
+        to_tracklet_id: b.tracklet_id.clone(),
+        from_camera_id: a.camera_id.clone(),
+        to_camera_id: b.camera_id.clone(),
+        kind: c.kind,
+        gap_s: c.gap_s,
+        terms,
+        log_likelihood_ratio,
+        p_link,
+        cost,
+    }
+}
+
+/// The time factor of a network link: the gap under N(mean, sd² + slack²) against uniform over the window.
+fn transit_term(c: &Candidate, m: &TransitModel, context: &Context<'_>, params: &ScoreParams) -> f64 {
+    let var = m.sd_s.powi(2) + params.window_slack_s.powi(2);
+    let z2 = (c.gap_s - m.mean_s).powi(2) / var.max(1e-9);
+    let width = (m.window_s[1] - m.window_s[0]).max(1e-9);
+    context.robust(match params.similarity {
+        Similarity::Ratio => width.ln() - 0.5 * (2.0 * PI * var).ln() - 0.5 * z2,
+        Similarity::Paper => -0.5 * z2,
+    })
+}
+
+/// ln(1 + eˣ) without overflow.
+fn softplus(x: f64) -> f64 {
+    if x > 30.0 {
+        x + (-x).exp().ln_1p()
+    } else {
+        x.exp().ln_1p()
+    }
+}

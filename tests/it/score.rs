@@ -1,0 +1,522 @@
+//! `argus score`: the models it learns from a generated town (transit times against the drawn ones), the
+//! recall of its candidates against the generator's identities, the separation of true and false links by
+//! the log-likelihood ratio (held out: links of vehicles that are not GPS probes, the training set), the two
+//! colour normalisations compared, byte-identical output whatever the thread count, and clean failures.
+
+use crate::support::{argus, kept_outputs, ok, records, scratch, stderr};
+use argus::log::LogReader;
+use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
+use argus::scene::{Camera, Detection};
+use argus::score::{
+    self, truth, ColourNormalisation, LinkKind, LinkScore, ScoreInput, ScoreParams, TrackletScore, TransitModel,
+};
+use argus::tracklets::Tracklet;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Minutes of the generated town the scoring tests run on (the default town's transits, over 24 minutes,
+/// have their own test).
+const TOWN_MIN: &str = "12";
+
+struct Scene {
+    cameras: Vec<Camera>,
+    areas: Vec<ImageArea>,
+    links: Vec<AreaLink>,
+    transits: Vec<TransitEvent>,
+    gps: Vec<GpsFix>,
+    identities: Vec<CrossCameraIdentity>,
+    detections: Vec<Detection>,
+}
+
+impl Scene {
+    fn read(path: &Path) -> Scene {
+        let r = LogReader::open(path).unwrap();
+        Scene {
+            cameras: records(&r, "/scene/cameras"),
+            areas: records(&r, "/scene/areas"),
+            links: records(&r, "/scene/area_links"),
+            transits: records(&r, "/scene/transits"),
+            gps: records(&r, "/scene/gps"),
+            identities: records(&r, "/scene/identities"),
+            detections: records(&r, "/scene/detections"),
+        }
+    }
+
+    fn input<'a>(&'a self, tracklets: &'a [Tracklet]) -> ScoreInput<'a> {
+        ScoreInput {
+            cameras: &self.cameras,
+            tracklets,
+            areas: &self.areas,
+            area_links: &self.links,
+            transits: &self.transits,
+            gps: &self.gps,
+            identities: &self.identities,
+        }
+    }
+}
+
+/// The generated town, its tracklets and scores (made once per test run by the binary; `ARGUS_SCORE_TOWN`
+/// names a folder holding `town-scene.mcap` and `town-tracklets.mcap` to use instead, for iterating).
+struct Town {
+    _dir: Option<tempfile::TempDir>,
+    scene_path: PathBuf,
+    tracklets_path: PathBuf,
+    scores_path: PathBuf,
+    scene: Scene,
+    tracklets: Vec<Tracklet>,
+    /// Tracklet id → true global id.
+    labels: BTreeMap<String, u64>,
+    /// The GPS probe vehicles: the training set's vehicles, left out of every held-out measurement.
+    probes: BTreeSet<u64>,
+}
+
+fn town() -> &'static Town {
+    static TOWN: OnceLock<Town> = OnceLock::new();
+    TOWN.get_or_init(|| {
+        let (dir, base) = match std::env::var_os("ARGUS_SCORE_TOWN") {
+            Some(d) => (None, PathBuf::from(d)),
+            None => {
+                let d = scratch();
+                let base = d.path().to_path_buf();
+                ok(&argus(
+                    [
+                        "-q",
+                        "synth",
+                        "town",
+                        "--seed",
+                        "1",
+                        "--duration-min",
+                        TOWN_MIN,
+                        "--out-dir",
+                    ]
+                    .iter()
+                    .map(|s| s.as_ref())
+                    .chain([base.join("town").as_os_str()]),
+                ));
+                ok(&argus([
+                    "-q".as_ref(),
+                    "ingest".as_ref(),
+                    "nocross".as_ref(),
+                    "--dir".as_ref(),
+                    base.join("town").as_os_str(),
+                    "-o".as_ref(),
+                    base.join("town-scene.mcap").as_os_str(),
+                ]));
+                ok(&argus([
+                    "-q".as_ref(),
+                    "tracklets".as_ref(),
+                    base.join("town-scene.mcap").as_os_str(),
+                    "-o".as_ref(),
+                    base.join("town-tracklets.mcap").as_os_str(),
+                ]));
+                (Some(d), base)
+            }
+        };
+        let scene_path = base.join("town-scene.mcap");
+        let tracklets_path = base.join("town-tracklets.mcap");
+        let scores_path = kept_outputs().join("score-town.mcap");
+        ok(&run_score(&tracklets_path, &scene_path, &scores_path, &[], None));
+        let scene = Scene::read(&scene_path);
+        let tracklets: Vec<Tracklet> = records(&LogReader::open(&tracklets_path).unwrap(), "/tracklets");
+        let labels = truth::label_tracklets(&tracklets, &scene.detections, &scene.identities);
+        let probes = scene.gps.iter().map(|f| f.vehicle_id).collect();
+        Town {
+            _dir: dir,
+            scene_path,
+            tracklets_path,
+            scores_path,
+            scene,
+            tracklets,
+            labels,
+            probes,
+        }
+    })
+}
+
+fn run_score(
+    tracklets: &Path,
+    scene: &Path,
+    out: &Path,
+    extra: &[&str],
+    threads: Option<&str>,
+) -> std::process::Output {
+    let mut args: Vec<std::ffi::OsString> = vec![
+        "-q".into(),
+        "score".into(),
+        tracklets.into(),
+        "--scene".into(),
+        scene.into(),
+        "-o".into(),
+        out.into(),
+    ];
+    args.extend(extra.iter().map(|s| s.into()));
+    match threads {
+        None => argus(args),
+        Some(n) => {
+            let o = std::process::Command::new(crate::support::ARGUS)
+                .args(&args)
+                .env("RAYON_NUM_THREADS", n)
+                .output()
+                .expect("running argus");
+            o
+        }
+    }
+}
+
+/// Held-out links: true (both ends the same non-probe vehicle) and false (both ends labelled, different
+/// vehicles, neither a probe), by kind.
+fn held_out<'a>(town: &Town, links: &'a [LinkScore], kind: LinkKind) -> (Vec<&'a LinkScore>, Vec<&'a LinkScore>) {
+    let mut right = Vec::new();
+    let mut wrong = Vec::new();
+    for l in links.iter().filter(|l| l.kind == kind) {
+        let (Some(a), Some(b)) = (town.labels.get(&l.from_tracklet_id), town.labels.get(&l.to_tracklet_id)) else {
+            continue;
+        };
+        if town.probes.contains(a) || town.probes.contains(b) {
+            continue;
+        }
+        if a == b {
+            right.push(l);
+        } else {
+            wrong.push(l);
+        }
+    }
+    (right, wrong)
+}
+
+fn mean(xs: &[f64]) -> f64 {
+    xs.iter().sum::<f64>() / xs.len().max(1) as f64
+}
+
+fn links_of(path: &Path) -> Vec<LinkScore> {
+    records(&LogReader::open(path).unwrap(), "/score/links")
+}
+
+/// The default town's transit times (24 minutes, GPS only: the scene is ingested without detections and
+/// scored without tracklets) are the drawn ones within sampling error: a mean within 4·σ/√n of the drawn
+/// mean and a standard deviation within 4·σ/√(2(n−1)), each plus 0.5 s for the GPS interpolation (as in
+/// the town test). Pairs that skip a camera get a model too, with a mean near the sum of the hops'.
+#[test]
+fn transit_times_learned_from_gps_are_the_drawn_ones() {
+    let dir = scratch();
+    let raw = dir.path().join("town");
+    ok(&argus([
+        "-q".as_ref(),
+        "synth".as_ref(),
+        "town".as_ref(),
+        "--seed".as_ref(),
+        "1".as_ref(),
+        "--out-dir".as_ref(),
+        raw.as_os_str(),
+    ]));
+    let header = std::fs::read_to_string(raw.join("detections.csv"))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    let no_detections = dir.path().join("no-detections.csv");
+    std::fs::write(&no_detections, header + "\n").unwrap();
+    let scene_path = dir.path().join("scene.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "ingest".as_ref(),
+        "nocross".as_ref(),
+        "--dir".as_ref(),
+        raw.as_os_str(),
+        "--detections".as_ref(),
+        no_detections.as_os_str(),
+        "-o".as_ref(),
+        scene_path.as_os_str(),
+    ]));
+    let scene = Scene::read(&scene_path);
+    let out = score::score(&scene.input(&[]), &ScoreParams::default()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(raw.join("truth.json")).unwrap()).unwrap();
+    let mut report = Vec::new();
+    let model = |from: &str, to: &str| -> &TransitModel {
+        out.models
+            .transits
+            .iter()
+            .find(|m| m.from_camera_id == from && m.to_camera_id == to)
+            .unwrap_or_else(|| panic!("no transit model {from} → {to}: {:?}", out.models.transits))
+    };
+    for drawn in truth["truth"]["links"].as_array().unwrap() {
+        let (from, to) = (
+            drawn["from_camera_id"].as_str().unwrap(),
+            drawn["to_camera_id"].as_str().unwrap(),
+        );
+        let (mu, sigma) = (
+            drawn["transit_mean_s"].as_f64().unwrap(),
+            drawn["transit_sd_s"].as_f64().unwrap(),
+        );
+        let m = model(from, to);
+        let n = m.count as f64;
+        report.push(format!(
+            "{from}→{to}: n {n}, mean {:.1} s (drawn {mu}), sd {:.2} s (drawn {sigma})",
+            m.mean_s, m.sd_s
+        ));
+        assert!(n >= 20.0 && m.hops == 1, "{}", report.join("\n"));
+        assert!(
+            (m.mean_s - mu).abs() <= 4.0 * sigma / n.sqrt() + 0.5,
+            "{}",
+            report.join("\n")
+        );
+        assert!(
+            (m.sd_s - sigma).abs() <= 4.0 * sigma / (2.0 * (n - 1.0)).sqrt() + 0.5,
+            "{}",
+            report.join("\n")
+        );
+    }
+    // cam_1 → cam_3 skips cam_2: its mean is the two transits plus the drive through cam_2's view.
+    let skip = model("cam_1", "cam_3");
+    let (a, b) = (model("cam_1", "cam_2"), model("cam_2", "cam_3"));
+    report.push(format!(
+        "cam_1→cam_3 (skips cam_2): n {}, mean {:.1} s, sd {:.2} s",
+        skip.count, skip.mean_s, skip.sd_s
+    ));
+    assert_eq!(skip.hops, 2);
+    let through_view_s = skip.mean_s - a.mean_s - b.mean_s;
+    assert!(
+        (3.0..15.0).contains(&through_view_s),
+        "80 m of view at 8–14 m/s: {through_view_s} s\n{}",
+        report.join("\n")
+    );
+    eprintln!("{}", report.join("\n"));
+}
+
+/// Share of true consecutive links (per target, its tracklets in start order) among the candidates, and
+/// candidates per tracklet. Measured on the 12-minute town (seed 1): recall 0.99 with about 10 candidates
+/// per tracklet (the 446 ± 30 s pair's window is ±92 s wide at 500 vehicles per hour); the bounds leave room
+/// for other seeds, not for a search that loses links or looks at all pairs.
+#[test]
+fn candidates_recall_the_true_links_without_all_pairs() {
+    let town = town();
+    let links = links_of(&town.scores_path);
+    let truth_links = truth::true_links(&town.tracklets, &town.labels);
+    let (found, total) = truth::candidate_recall(&links, &truth_links);
+    let recall = found as f64 / total as f64;
+    let per_tracklet = links.len() as f64 / town.tracklets.len() as f64;
+    let cameras: BTreeSet<(&str, &str)> = links
+        .iter()
+        .map(|l| (l.from_camera_id.as_str(), l.to_camera_id.as_str()))
+        .collect();
+    eprintln!("candidate recall {found}/{total} = {recall:.4}; {per_tracklet:.2} candidates per tracklet; camera pairs {cameras:?}");
+    assert!(total > 300, "{total} true links");
+    assert!(recall >= 0.97, "recall {recall}");
+    assert!(per_tracklet <= 15.0, "{per_tracklet} candidates per tracklet");
+    // Skipping links are among them (cam_1 → cam_3), and fragments are rejoined within a camera.
+    assert!(
+        cameras.contains(&("cam_1", "cam_3")) && cameras.contains(&("cam_2", "cam_2")),
+        "{cameras:?}"
+    );
+    for l in &links {
+        assert!(
+            l.p_link > 0.0 && l.p_link <= 1.0 && (l.cost + l.p_link.ln()).abs() < 1e-9,
+            "{l:?}"
+        );
+        assert!((l.log_likelihood_ratio - l.terms.sum()).abs() < 1e-9, "{l:?}");
+    }
+    let scores: Vec<TrackletScore> = records(&LogReader::open(&town.scores_path).unwrap(), "/score/tracklets");
+    assert_eq!(scores.len(), town.tracklets.len());
+    for t in &scores {
+        assert!(
+            t.p_entry > 0.0 && t.p_entry <= 1.0 && t.p_exit > 0.0 && t.p_exit <= 1.0,
+            "{t:?}"
+        );
+        assert!(t.miss_rate > 0.0 && t.miss_rate < 1.0, "{t:?}");
+    }
+}
+
+/// True links score higher than false ones, held out (neither end a GPS probe vehicle, so no training
+/// tracklet is involved). Measured on the 12-minute town: network links AUC 0.99 and the mean LLR of true
+/// links about 10 nats above the false ones'; rejoins AUC 0.87 (fragments of one camera are close in time,
+/// place, size and class by construction, so colour does most of the work). The bounds are a few points
+/// below what is measured.
+#[test]
+fn true_links_score_higher_than_false_ones() {
+    let town = town();
+    let links = links_of(&town.scores_path);
+    let mut report = Vec::new();
+    for (kind, min_auc, min_margin) in [(LinkKind::Network, 0.95, 5.0), (LinkKind::Rejoin, 0.8, 3.0)] {
+        let (right, wrong) = held_out(town, &links, kind);
+        let llr = |v: &[&LinkScore]| v.iter().map(|l| l.log_likelihood_ratio).collect::<Vec<_>>();
+        let (r, w) = (llr(&right), llr(&wrong));
+        let auc = truth::auc(&r, &w);
+        let margin = mean(&r) - mean(&w);
+        report.push(format!(
+            "{kind:?}: {} true, {} false; mean LLR {:.2} vs {:.2}; AUC {auc:.4}",
+            r.len(),
+            w.len(),
+            mean(&r),
+            mean(&w)
+        ));
+        type Term = fn(&argus::score::LinkTerms) -> Option<f64>;
+        let terms: [(&str, Term); 5] = [
+            ("time", |t| t.time),
+            ("location", |t| t.location),
+            ("size", |t| t.size),
+            ("class", |t| t.class),
+            ("colour", |t| t.colour),
+        ];
+        for (name, f) in terms {
+            let a: Vec<f64> = right.iter().filter_map(|l| f(&l.terms)).collect();
+            let b: Vec<f64> = wrong.iter().filter_map(|l| f(&l.terms)).collect();
+            if !a.is_empty() {
+                report.push(format!(
+                    "  {name}: mean {:.2} vs {:.2}, AUC {:.4}",
+                    mean(&a),
+                    mean(&b),
+                    truth::auc(&a, &b)
+                ));
+            }
+        }
+        assert!(r.len() >= 100 && w.len() >= 100, "{}", report.join("\n"));
+        assert!(auc >= min_auc && margin >= min_margin, "{}", report.join("\n"));
+    }
+    eprintln!("{}", report.join("\n"));
+}
+
+/// The colour factor's AUC on held-out true against false network links, for no normalisation, the
+/// paper's brightness equalisation and the learned histogram transfer (printed; the transfer must not be
+/// worse than brightness, which must not be worse than nothing, by more than 0.01).
+#[test]
+fn colour_normalisations_compared() {
+    let town = town();
+    let mut report = Vec::new();
+    let mut aucs = Vec::new();
+    for method in [
+        ColourNormalisation::None,
+        ColourNormalisation::Brightness,
+        ColourNormalisation::Transfer,
+    ] {
+        let params = ScoreParams {
+            colour_normalisation: method,
+            ..ScoreParams::default()
+        };
+        let out = score::score(&town.scene.input(&town.tracklets), &params).unwrap();
+        let (right, wrong) = held_out(town, &out.links, LinkKind::Network);
+        let colour = |v: &[&LinkScore]| v.iter().filter_map(|l| l.terms.colour).collect::<Vec<_>>();
+        let (a, b) = (colour(&right), colour(&wrong));
+        let auc = truth::auc(&a, &b);
+        report.push(format!(
+            "{method:?}: colour AUC {auc:.4}, mean term {:.2} (true) vs {:.2} (false), {} / {} links",
+            mean(&a),
+            mean(&b),
+            a.len(),
+            b.len()
+        ));
+        aucs.push(auc);
+    }
+    eprintln!("{}", report.join("\n"));
+    assert!(
+        aucs[1] >= aucs[0] - 0.01 && aucs[2] >= aucs[1] - 0.01,
+        "{}",
+        report.join("\n")
+    );
+}
+
+/// The same inputs give the same bytes with one thread and with two.
+#[test]
+fn same_bytes_whatever_the_thread_count() {
+    let town = town();
+    let dir = scratch();
+    let (one, two) = (dir.path().join("one.mcap"), dir.path().join("two.mcap"));
+    ok(&run_score(&town.tracklets_path, &town.scene_path, &one, &[], Some("1")));
+    ok(&run_score(&town.tracklets_path, &town.scene_path, &two, &[], Some("2")));
+    assert!(
+        std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(),
+        "outputs differ between 1 and 2 threads"
+    );
+}
+
+/// `--similarity paper`: every term is the logarithm of a similarity in (0, 1], P_link their product.
+#[test]
+fn paper_similarity_is_a_product_of_similarities() {
+    let town = town();
+    let out_path = kept_outputs().join("score-town-paper.mcap");
+    ok(&run_score(
+        &town.tracklets_path,
+        &town.scene_path,
+        &out_path,
+        &["--similarity", "paper"],
+        None,
+    ));
+    let links = links_of(&out_path);
+    assert!(!links.is_empty());
+    for l in &links {
+        let t = &l.terms;
+        for v in [t.time, t.location, t.size, t.class, t.colour].into_iter().flatten() {
+            assert!(v <= 1e-12, "{l:?}");
+        }
+        assert!(
+            (l.p_link - l.log_likelihood_ratio.exp()).abs() <= 1e-12 * l.p_link.max(1e-300) + 1e-300,
+            "{l:?}"
+        );
+    }
+    let (right, wrong) = held_out(town, &links, LinkKind::Network);
+    let llr = |v: &[&LinkScore]| v.iter().map(|l| l.log_likelihood_ratio).collect::<Vec<_>>();
+    eprintln!(
+        "paper similarity, network links: AUC {:.4}",
+        truth::auc(&llr(&right), &llr(&wrong))
+    );
+}
+
+/// Bad inputs fail with one line naming the file, topic and what was expected, and leave no output.
+#[test]
+fn bad_inputs_fail_cleanly_without_output() {
+    let town = town();
+    let dir = scratch();
+    let out = dir.path().join("scores.mcap");
+    let fails = |o: std::process::Output, expected: &[&str]| {
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        for x in expected {
+            assert!(e.contains(x), "{x:?} not in {e}");
+        }
+        assert!(!out.exists(), "an output was left behind");
+    };
+    // The scene given as the tracklets: no /tracklets topic.
+    fails(
+        run_score(&town.scene_path, &town.scene_path, &out, &[], None),
+        &["town-scene.mcap", "topic /tracklets is missing", "argus tracklets"],
+    );
+    // The tracklets given as the scene: no cameras.
+    fails(
+        run_score(&town.tracklets_path, &town.tracklets_path, &out, &[], None),
+        &["topic /scene/cameras is missing"],
+    );
+    // A tracklet of a camera the scene does not have.
+    let mut tracklets = town.tracklets[..3].to_vec();
+    tracklets[1].camera_id = "cam_9".into();
+    let bad = dir.path().join("bad-tracklets.mcap");
+    let mut w = argus::log::LogWriter::create(&bad).unwrap();
+    let mut ch = w.channel::<Tracklet>("/tracklets").unwrap();
+    for t in &tracklets {
+        w.write(&mut ch, t.start_ns, t).unwrap();
+    }
+    w.finish(&argus::log::Provenance::new("test", &serde_json::json!({})))
+        .unwrap();
+    fails(
+        run_score(&bad, &town.scene_path, &out, &[], None),
+        &[
+            "bad-tracklets.mcap",
+            "topic /tracklets",
+            "tracklet 1",
+            "camera_id \"cam_9\"",
+            "expected one of cam_1, cam_2, cam_3, cam_4",
+        ],
+    );
+    // A parameter out of range.
+    fails(
+        run_score(
+            &town.tracklets_path,
+            &town.scene_path,
+            &out,
+            &["--window-sigmas", "0"],
+            None,
+        ),
+        &["window_sigmas", "positive"],
+    );
+}
