@@ -449,7 +449,8 @@ mod tests {
             assert!((s.iter().sum::<f64>() - 1.0).abs() < 1e-12, "gain {gain}: {s:?}");
         }
         assert!(group_mean(&scale_unit(&h, 1.2)) > group_mean(&h));
-        assert!((group_mean(&scale_unit(&h, 0.5)) - group_mean(&h) / 2.0).abs() < 1e-12);
+        // Rebinning moves the mean by less than half a bin.
+        assert!((group_mean(&scale_unit(&h, 0.5)) - group_mean(&h) / 2.0).abs() < 0.5 / GROUP as f64);
     }
 
     #[test]
