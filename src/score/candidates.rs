@@ -32,6 +32,8 @@ pub struct Candidate {
     /// Overlaps: mean ground distance over the common time; rejoins: distance from the predicted position;
     /// metres.
     pub distance_m: Option<f64>,
+    /// Rejoins: whether `from` had a velocity to predict with (else the prediction is its end point).
+    pub velocity_known: bool,
     /// Overlaps: the time by which `to` sees the target later than `from`, from their positions along
     /// `from`'s direction of motion, seconds.
     pub offset_s: Option<f64>,
@@ -128,6 +130,7 @@ fn network(
                 gap_s: gap_s(a, b),
                 transit: Some(k),
                 distance_m: None,
+                velocity_known: false,
                 offset_s: None,
             });
         }
@@ -245,6 +248,7 @@ fn overlap(i: usize, tracklets: &[&Tracklet], others: &[usize], params: &ScorePa
                 gap_s: gap_s(a, b),
                 transit: None,
                 distance_m: Some(mean),
+                velocity_known: velocity.is_some(),
                 offset_s: (!offsets.is_empty()).then(|| offsets.iter().sum::<f64>() / offsets.len() as f64),
             });
         }
@@ -289,6 +293,7 @@ fn rejoin(i: usize, tracklets: &[&Tracklet], same_camera: &[usize], params: &Sco
     let a = tracklets[i];
     let limit = offset_ns(a.end_ns, params.rejoin_max_gap_s);
     let first = same_camera.partition_point(|&j| tracklets[j].start_ns <= a.end_ns);
+    let velocity_known = end_velocity(a).is_some();
     for &j in &same_camera[first..] {
         let b = tracklets[j];
         if b.start_ns > limit {
@@ -309,6 +314,7 @@ fn rejoin(i: usize, tracklets: &[&Tracklet], same_camera: &[usize], params: &Sco
             gap_s: gap,
             transit: None,
             distance_m,
+            velocity_known,
             offset_s: None,
         });
     }

@@ -7,7 +7,9 @@
 //!   to [0, G], against uniform on [0, G] (G = `rejoin_max_gap_s`).
 //! - *Location* (overlaps, rejoins): the 2-D offset between where the two tracklets put the target is
 //!   Gaussian (σ learned from right links, growing with the gap for rejoins) for the same target, uniform
-//!   over the candidate disc of radius R for a different one: ln(R² / 2σ²) − d² / 2σ².
+//!   over the candidate disc of radius R for a different one: ln(R² / 2σ²) − d² / 2σ². A fragment too
+//!   short for a velocity predicts its end point, with the spread of all tracklets' velocities times the
+//!   gap added to σ.
 //! - *Size*: per axis, d = ln s_B − ln s_A is N(b_B − b_A, v_A + v_B) for the same vehicle (camera biases;
 //!   v = (π/2)·σ²/n, the variance of a median of n detections with the camera's noise σ) and has the population's spread added, 2σ_pop², for different ones.
 //! - *Class*: Σ_k P(o_A|k) P(o_B|k) P(k) against P(o_A) P(o_B), each P(o|k) the tracklet's vote shares
@@ -26,7 +28,7 @@
 //! logarithms and P_link their product: no alternative hypothesis, so factors that are always high (class
 //! on a road of sedans) pull every link alike, and the prior of a kind never enters.
 
-use super::candidates::Candidate;
+use super::candidates::{end_velocity, Candidate};
 use super::colour::{bhattacharyya_coefficient, ColourModels, BINS};
 use super::models::{gaussian, median_variance, ClassModels, SizeModels};
 use super::record::{Gaussian, LinkKind, LinkModel, LinkScore, LinkTerms, TransitModel};
@@ -60,6 +62,8 @@ pub struct Context<'a> {
     class_obs: Vec<Option<Vec<f64>>>,
     log_size: Vec<Option<[f64; 3]>>,
     detections: Vec<u64>,
+    /// RMS per axis of the tracklets' end velocities, m/s.
+    velocity_sd_mps: Option<f64>,
     sizes: &'a SizeModels,
     prior: Vec<f64>,
     params: &'a ScoreParams,
@@ -106,7 +110,15 @@ impl<'a> Context<'a> {
             .iter()
             .map(|t| t.size_m.filter(|s| s.iter().all(|x| *x > 0.0)).map(|s| s.map(f64::ln)))
             .collect();
+        let speeds2: Vec<f64> = tracklets
+            .iter()
+            .filter_map(|t| end_velocity(t))
+            .map(|v| (v[0] * v[0] + v[1] * v[1]) / 2.0)
+            .collect();
+        let velocity_sd_mps =
+            (!speeds2.is_empty()).then(|| (speeds2.iter().sum::<f64>() / speeds2.len() as f64).sqrt());
         Context {
+            velocity_sd_mps,
             detections: tracklets.iter().map(|t| t.detection_count).collect(),
             camera,
             histogram,
@@ -235,7 +247,7 @@ pub fn learn_links(
             if vb == Some(va) {
                 right += 1;
                 same_z.extend(context.colour_z(c.from, c.to));
-                if let Some(d) = c.distance_m {
+                if let (Some(d), true) = (c.distance_m, c.velocity_known || kind == LinkKind::Overlap) {
                     located.push((d, c.gap_s.max(0.0)));
                 }
                 gaps.push(c.gap_s.max(0.0));
@@ -284,17 +296,17 @@ pub fn learn_links(
                 ),
             );
         }
-        let (location_sd_m, location_sd_growth_mps, gap_mean_s, time_offset_s) = match kind {
-            LinkKind::Network => (None, None, None, None),
+        let (location_sd_m, location_sd_growth_mps, unknown_velocity_sd_mps, gap_mean_s, time_offset_s) = match kind {
+            LinkKind::Network => (None, None, None, None, None),
             LinkKind::Rejoin => {
                 let (sd, growth) = fit_location(&located, true).unwrap_or(REJOIN_DEFAULT);
                 let gap = (gaps.len() >= MIN_SAMPLES).then(|| gaussian(&gaps).0.max(MIN_GAP_MEAN_S));
-                (Some(sd), Some(growth), gap, None)
+                (Some(sd), Some(growth), context.velocity_sd_mps, gap, None)
             }
             LinkKind::Overlap => {
                 let (sd, growth) = fit_location(&located, false).unwrap_or(OVERLAP_DEFAULT);
                 let offset = (offsets.len() >= MIN_SAMPLES).then(|| gaussian(&offsets).0);
-                (Some(sd), Some(growth), None, offset)
+                (Some(sd), Some(growth), None, None, offset)
             }
         };
         out.insert(
@@ -308,6 +320,7 @@ pub fn learn_links(
                 colour_different,
                 location_sd_m,
                 location_sd_growth_mps,
+                unknown_velocity_sd_mps,
                 gap_mean_s,
                 time_offset_s,
             },
@@ -397,7 +410,11 @@ fn score_one(
     };
     let location = c.distance_m.and_then(|d| {
         let (sd, growth) = (model.location_sd_m?, model.location_sd_growth_mps.unwrap_or(0.0));
-        let var = sd * sd + (growth * c.gap_s.max(0.0)).powi(2);
+        let gap = c.gap_s.max(0.0);
+        let mut var = sd * sd + (growth * gap).powi(2);
+        if c.kind == LinkKind::Rejoin && !c.velocity_known {
+            var += (model.unknown_velocity_sd_mps.unwrap_or(0.0) * gap).powi(2);
+        }
         let radius = match c.kind {
             LinkKind::Overlap => params.overlap_max_distance_m,
             _ => params.rejoin_max_distance_m,

@@ -331,6 +331,10 @@ pub struct LinkModel {
     pub location_sd_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub location_sd_growth_mps: Option<f64>,
+    /// Rejoins from a tracklet too short for a velocity: the spread of velocities, m/s per axis (RMS over
+    /// the tracklets that have one), added as σ² += (sd · gap)².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unknown_velocity_sd_mps: Option<f64>,
     /// Rejoins: the mean gap of right links, seconds; the time factor takes the gap as exponential with
     /// this mean (truncated to the candidate window) against uniform over the window.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -475,6 +479,7 @@ impl Record for LinkModel {
                 colour_different: g(2.0, 0.8, 90),
                 location_sd_m: None,
                 location_sd_growth_mps: None,
+                unknown_velocity_sd_mps: None,
                 gap_mean_s: None,
                 time_offset_s: None,
             },
@@ -487,6 +492,7 @@ impl Record for LinkModel {
                 colour_different: None,
                 location_sd_m: Some(0.4),
                 location_sd_growth_mps: Some(0.0),
+                unknown_velocity_sd_mps: None,
                 gap_mean_s: None,
                 time_offset_s: Some(0.02),
             },
@@ -499,6 +505,7 @@ impl Record for LinkModel {
                 colour_different: g(2.9, 1.0, 2000),
                 location_sd_m: Some(1.2),
                 location_sd_growth_mps: Some(1.5),
+                unknown_velocity_sd_mps: Some(7.5),
                 gap_mean_s: Some(0.4),
                 time_offset_s: None,
             },
