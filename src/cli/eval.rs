@@ -25,6 +25,9 @@ pub struct Args {
 enum Command {
     /// MOTChallenge files: `--gt GT --res RES` per sequence; metrics per sequence and OVERALL.
     Mot(MotArgs),
+    /// An active-camera replay (`argus replay` output): relative size increase, acquisition delay, share
+    /// of target-frames observed, tracks lost, mean entropy.
+    Replay(super::eval_replay::Args),
 }
 
 #[derive(Debug, clap::Args)]
@@ -62,6 +65,7 @@ struct MotArgs {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.command {
         Command::Mot(args) => run_mot(args, ui),
+        Command::Replay(args) => super::eval_replay::run(args, ui),
     }
 }
 

@@ -4,6 +4,7 @@ mod bench;
 mod cat;
 mod diff;
 mod eval;
+mod eval_replay;
 mod flow;
 mod info;
 mod ingest;

@@ -16,7 +16,8 @@ use std::path::PathBuf;
 #[command(after_help = "\
 Channels written: /replay/frames (argus.ReplayFrame: the decision's terms and bound), /replay/cameras \
 (argus.ReplayCamera: per camera its setting, view, visibilities and terms), /replay/tracks \
-(argus.ReplayTrack: state and covariance), /viz/replay (views and tracks with 2-sigma ellipses), /viz/scene \
+(argus.ReplayTrack: state and covariance), /replay/targets (argus.ReplayTarget: per ground-truth target and \
+frame who could see it, who observed it and how large; what `argus eval replay` reads), /viz/replay (views and tracks with 2-sigma ellipses), /viz/scene \
 (ground truth), /viz/existence_grid (existence probability per cell). Every parameter can also be set in \
 --config (keys as in the provenance: camera.zoom_max, detector.height_at_half_px, exploration.cell_size_m, \
 weights.targets, ...).")]
@@ -30,8 +31,9 @@ pub struct Args {
     /// TOML file of parameters; flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Controller: `mi` maximises expected information, `wide` keeps zoom 1, `random` draws settings
-    /// [default: mi].
+    /// Controller: `mi` maximises expected information (all cameras share every target's filter),
+    /// `mi-single` gives each camera its own filters and one target, `mi-zoomout` counts targets only plus a
+    /// constant reward for zoom 1, `wide` keeps zoom 1, `random` draws settings [default: mi].
     #[arg(long, value_enum)]
     strategy: Option<Strategy>,
     /// Target information: `exact` expectation over which cameras detect, or the `paper`'s eqs. (8)-(9)
@@ -51,6 +53,11 @@ pub struct Args {
     /// Largest zoom factor, 1 = the full frame [default: 12].
     #[arg(long, value_name = "Z")]
     zoom_max: Option<f64>,
+    /// JSON file with the scene's occluders: the plaza's `truth.json` (its `occluder`), or an object
+    /// `{"occluders": [{"shape": "box", "centre_m": [x, y], "size_m": [sx, sy], "height_m": h}, ...]}`;
+    /// replaces `occluders` of --config [default: none].
+    #[arg(long, value_name = "FILE")]
+    occluders: Option<PathBuf>,
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -65,12 +72,21 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(z) = args.zoom_max {
         flags["camera"] = serde_json::json!({ "zoom_max": z });
     }
+    let mut occluder_input = None;
+    if let Some(path) = &args.occluders {
+        let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        flags["occluders"] = occluders_from_json(path, &text)?;
+        occluder_input = Some((path.clone(), text));
+    }
     let params: ReplayParams = config::resolve(config_text.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params
         .validate()
         .map_err(|e| anyhow::anyhow!("replay: parameter {e}"))?;
 
     let mut provenance = Provenance::new("replay", &params);
+    if let Some((path, text)) = &occluder_input {
+        provenance.add_input(path, text);
+    }
     let bytes = std::fs::read(&args.scene).with_context(|| format!("reading {}", args.scene.display()))?;
     provenance.add_input(&args.scene, &bytes);
     let reader = LogReader::from_bytes(&args.scene, bytes)?;
@@ -99,6 +115,10 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut tracks = w.channel("/replay/tracks")?;
     for r in &out.tracks {
         w.write(&mut tracks, r.t_ns, r)?;
+    }
+    let mut targets = w.channel("/replay/targets")?;
+    for r in &out.targets {
+        w.write(&mut targets, r.t_ns, r)?;
     }
     let mut scene = w.channel("/viz/replay")?;
     for (t, u) in viz::replay_scene(&cameras, &out) {
@@ -134,4 +154,28 @@ fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<
         .into_iter()
         .map(|s| s.record)
         .collect())
+}
+
+/// The occluders of a JSON file: `truth.json`'s `occluder` (null: none) or an `occluders` array, as the
+/// `occluders` parameter (its keys checked when the parameters are decoded).
+fn occluders_from_json(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<serde_json::Value> {
+    let doc: serde_json::Value =
+        serde_json::from_slice(bytes).with_context(|| format!("{}: not JSON", path.display()))?;
+    let strip = |o: &serde_json::Value| {
+        let mut o = o.clone();
+        if let Some(map) = o.as_object_mut() {
+            // The plaza's walking aid, not part of the solid.
+            map.remove("navigation_radius_m");
+        }
+        o
+    };
+    match (doc.get("occluders"), doc.get("occluder")) {
+        (Some(serde_json::Value::Array(list)), _) => Ok(serde_json::Value::Array(list.iter().map(strip).collect())),
+        (_, Some(serde_json::Value::Null)) => Ok(serde_json::json!([])),
+        (_, Some(o @ serde_json::Value::Object(_))) => Ok(serde_json::json!([strip(o)])),
+        _ => anyhow::bail!(
+            "{}: expected an `occluders` array or an `occluder` object (as the plaza's truth.json has)",
+            path.display()
+        ),
+    }
 }

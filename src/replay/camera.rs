@@ -8,10 +8,11 @@
 //! apparent size up by z.
 
 use crate::geometry::{ground_point_within, CameraModel, Projection};
-use crate::kalman::chi_square_cdf;
-use crate::replay::params::{CameraParams, DetectorParams};
+use crate::kalman::{chi_square_cdf, Linearisation, Measurement};
+use crate::replay::params::{CameraParams, DetectorParams, TargetModel};
 use crate::scene::Camera;
-use nalgebra::{Matrix2, Matrix2x4, Matrix4, Point3, Vector4};
+use crate::synth::plaza::Occluder;
+use nalgebra::{Matrix2, Matrix2x4, Matrix4, Point3, SMatrix, SVector, Vector2, Vector4};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -53,14 +54,15 @@ pub struct PtzCamera {
     pub settings: Vec<Setting>,
 }
 
-/// The zoom levels 1 … z_max, geometrically spaced (`zoom_steps` of them; one step gives zoom 1 only).
+/// The zoom levels z_min … z_max, geometrically spaced (`zoom_steps` of them; one step gives z_min only).
 pub fn zoom_levels(params: &CameraParams) -> Vec<f64> {
     let n = params.zoom_steps.max(1);
+    let z0 = params.zoom_min;
     if n == 1 {
-        return vec![1.0];
+        return vec![z0];
     }
     (0..n)
-        .map(|i| params.zoom_max.powf(i as f64 / (n - 1) as f64))
+        .map(|i| z0 * (params.zoom_max / z0).powf(i as f64 / (n - 1) as f64))
         .collect()
 }
 
@@ -166,6 +168,121 @@ impl PtzCamera {
         })
     }
 
+    /// The settings a camera may take after `current` under the slew limits (every setting when there are
+    /// none; always including `current` itself), as indices in ascending order.
+    pub fn reachable(&self, current: usize, params: &CameraParams) -> Vec<usize> {
+        let c = self.settings[current];
+        let within = |limit: Option<f64>, a: f64, b: f64| limit.is_none_or(|l| (a - b).abs() <= l + 1e-9);
+        (0..self.settings.len())
+            .filter(|&i| {
+                let s = self.settings[i];
+                i == current
+                    || (within(params.max_pan_step_px, s.pan_px, c.pan_px)
+                        && within(params.max_tilt_step_px, s.tilt_px, c.tilt_px)
+                        && params
+                            .max_zoom_ratio_step
+                            .is_none_or(|r| (s.zoom / c.zoom).max(c.zoom / s.zoom) <= r + 1e-9))
+            })
+            .collect()
+    }
+
+    /// The camera centre, when the model has one.
+    pub fn centre(&self) -> Option<Point3<f64>> {
+        self.model.position_in_world()
+    }
+
+    /// How a target at the ground state `x` would be observed at zoom 1: its box (or foot pixel), the
+    /// Jacobian, and the observation's centre (for the visibility); `None` where a point does not project.
+    pub fn observation(&self, x: &Vector4<f64>, target: &TargetGeometry) -> Option<Observed> {
+        match target.model {
+            TargetModel::Point => {
+                let p = Point3::new(x[0], x[1], 0.0);
+                let z = self.model.project(p)?;
+                let j = self.model.jacobian(p)?;
+                let head = self.model.project(Point3::new(x[0], x[1], target.height_m))?;
+                let h = Matrix2x4::new(j[(0, 0)], j[(0, 1)], 0.0, 0.0, j[(1, 0)], j[(1, 1)], 0.0, 0.0);
+                Some(Observed {
+                    values: vec![z[0], z[1]],
+                    h: h.as_slice().to_vec(),
+                    centre_px: z,
+                    centre_h: h,
+                    height_px: ((z[0] - head[0]).powi(2) + (z[1] - head[1]).powi(2)).sqrt(),
+                    box_px: None,
+                })
+            }
+            TargetModel::Box => {
+                let [fx, fy] = target.footprint_m;
+                let mut lo = [(f64::INFINITY, Vector2::zeros()); 2];
+                let mut hi = [(f64::NEG_INFINITY, Vector2::zeros()); 2];
+                for k in 0..8 {
+                    let vertex = Point3::new(
+                        x[0] + if k & 1 == 0 { -fx } else { fx } / 2.0,
+                        x[1] + if k & 2 == 0 { -fy } else { fy } / 2.0,
+                        if k & 4 == 0 { 0.0 } else { target.height_m },
+                    );
+                    let z = self.model.project(vertex)?;
+                    let j = self.model.jacobian(vertex)?;
+                    for axis in 0..2 {
+                        let d = Vector2::new(j[(axis, 0)], j[(axis, 1)]);
+                        if z[axis] < lo[axis].0 {
+                            lo[axis] = (z[axis], d);
+                        }
+                        if z[axis] > hi[axis].0 {
+                            hi[axis] = (z[axis], d);
+                        }
+                    }
+                }
+                // Rows: left (min u), top (min v), right (max u), bottom (max v); ∂/∂(x, y), none on velocity.
+                let rows = [lo[0], lo[1], hi[0], hi[1]];
+                let h = SMatrix::<f64, 4, 4>::from_fn(|r, c| if c < 2 { rows[r].1[c] } else { 0.0 });
+                let centre_h = Matrix2x4::from_fn(|r, c| 0.5 * (h[(r, c)] + h[(r + 2, c)]));
+                let b = [rows[0].0, rows[1].0, rows[2].0, rows[3].0];
+                Some(Observed {
+                    values: b.to_vec(),
+                    h: h.as_slice().to_vec(),
+                    centre_px: [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0],
+                    centre_h,
+                    height_px: b[3] - b[1],
+                    box_px: Some(b),
+                })
+            }
+        }
+    }
+
+    /// The share of a target's position Gaussian (mean `xy`, 2 × 2 covariance `p`) from which the camera
+    /// sees the target's middle (half its height) past every occluder: a 3 × 3 Gauss–Hermite rule on the
+    /// Gaussian's principal axes (nodes 0, ±√3 σ; weights 2/3, 1/6), exact for the Gaussian's moments up to
+    /// degree 5. 1 without occluders or without a camera centre.
+    pub fn unoccluded_share(&self, xy: [f64; 2], p: &Matrix2<f64>, height_m: f64, occluders: &[Occluder]) -> f64 {
+        let Some(eye) = self.centre().filter(|_| !occluders.is_empty()) else {
+            return 1.0;
+        };
+        let eig = nalgebra::SymmetricEigen::new(*p);
+        let axes: Vec<Vector2<f64>> = (0..2)
+            .map(|i| eig.eigenvectors.column(i) * eig.eigenvalues[i].max(0.0).sqrt())
+            .collect();
+        const NODES: [(f64, f64); 3] = [
+            (-1.732_050_807_568_877_2, 1.0 / 6.0),
+            (0.0, 2.0 / 3.0),
+            (1.732_050_807_568_877_2, 1.0 / 6.0),
+        ];
+        let mut share = 0.0;
+        for (a, wa) in NODES {
+            for (b, wb) in NODES {
+                let q = Vector2::from(xy) + axes[0] * a + axes[1] * b;
+                if !blocked(eye, [q[0], q[1]], height_m, occluders) {
+                    share += wa * wb;
+                }
+            }
+        }
+        share
+    }
+
+    /// Whether an occluder hides the middle of a target standing at `xy`.
+    pub fn occluded(&self, xy: [f64; 2], height_m: f64, occluders: &[Occluder]) -> bool {
+        self.centre().is_some_and(|eye| blocked(eye, xy, height_m, occluders))
+    }
+
     /// The apparent height in pixels of a person of `height_m` standing at a ground point, seen at zoom
     /// `zoom`: z × the full-frame distance between the projected foot and head. `None` where either point
     /// does not project.
@@ -173,6 +290,111 @@ impl PtzCamera {
         let foot = self.model.project(Point3::new(x, y, 0.0))?;
         let head = self.model.project(Point3::new(x, y, height_m))?;
         Some(zoom * ((foot[0] - head[0]).powi(2) + (foot[1] - head[1]).powi(2)).sqrt())
+    }
+}
+
+fn blocked(eye: Point3<f64>, xy: [f64; 2], height_m: f64, occluders: &[Occluder]) -> bool {
+    let target = Point3::new(xy[0], xy[1], height_m / 2.0);
+    occluders.iter().any(|o| o.blocks(eye, target))
+}
+
+/// What a target is, for its observation: point or box, its footprint and height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetGeometry {
+    pub model: TargetModel,
+    pub footprint_m: [f64; 2],
+    pub height_m: f64,
+}
+
+impl TargetGeometry {
+    pub fn from_params(d: &DetectorParams) -> Self {
+        TargetGeometry {
+            model: d.target_model,
+            footprint_m: d.target_footprint_m,
+            height_m: d.target_height_m,
+        }
+    }
+
+    /// The observation's dimension: 2 (foot pixel) or 4 (box).
+    pub fn dimension(&self) -> usize {
+        match self.model {
+            TargetModel::Point => 2,
+            TargetModel::Box => 4,
+        }
+    }
+}
+
+/// A target's observation at zoom 1 (full-frame pixels), linearised at a ground state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observed {
+    /// The observation: [u, v] (point) or [left, top, right, bottom] (box).
+    pub values: Vec<f64>,
+    /// ∂values/∂(x, y, vx, vy), column-major (`values.len()` rows, 4 columns).
+    pub h: Vec<f64>,
+    /// The observation's centre (the foot pixel, or the box's centre): what must fall in the view.
+    pub centre_px: [f64; 2],
+    /// ∂centre/∂(x, y, vx, vy).
+    pub centre_h: Matrix2x4<f64>,
+    /// The apparent height at zoom 1, px.
+    pub height_px: f64,
+    /// The box [left, top, right, bottom], for box targets.
+    pub box_px: Option<[f64; 4]>,
+}
+
+impl Observed {
+    /// Hᵀ R⁻¹ H with R = (σ/z)² I: (z/σ)² Hᵀ H.
+    pub fn information_matrix(&self, pixel_noise_px: f64, zoom: f64) -> Matrix4<f64> {
+        let m = self.values.len();
+        let h = nalgebra::DMatrix::from_column_slice(m, 4, &self.h);
+        let j = h.transpose() * h * (zoom / pixel_noise_px).powi(2);
+        let j = Matrix4::from_fn(|r, c| j[(r, c)]);
+        (j + j.transpose()) * 0.5
+    }
+
+    /// The centre's predicted covariance H_c P H_cᵀ + R_c in full-frame px², R_c the centre's share of
+    /// the pixel noise ((σ/z)² per axis for a foot pixel, half that for a box's centre, the mean of two
+    /// edges).
+    pub fn centre_spread(&self, p: &Matrix4<f64>, pixel_noise_px: f64, zoom: f64) -> Matrix2<f64> {
+        let edge_share = if self.values.len() == 4 { 0.5 } else { 1.0 };
+        self.centre_h * p * self.centre_h.transpose()
+            + Matrix2::identity() * ((pixel_noise_px / zoom).powi(2) * edge_share)
+    }
+}
+
+/// A camera's observation of a target under a setting, as the EKF's measurement model (M = 2 for point
+/// targets, 4 for boxes): h(x) from [`PtzCamera::observation`], R = (σ/z)² I.
+pub struct ObservationModel<'a> {
+    pub camera: &'a PtzCamera,
+    pub target: TargetGeometry,
+    pub zoom: f64,
+    pub pixel_noise_px: f64,
+}
+
+impl<const M: usize> Measurement<4, M> for ObservationModel<'_> {
+    fn linearise(&self, x: &SVector<f64, 4>) -> Option<Linearisation<4, M>> {
+        let o = self.camera.observation(x, &self.target)?;
+        if o.values.len() != M {
+            return None;
+        }
+        let sd = self.pixel_noise_px / self.zoom;
+        Some(Linearisation {
+            z_hat: SVector::<f64, M>::from_column_slice(&o.values),
+            h: SMatrix::<f64, M, 4>::from_column_slice(&o.h),
+            r: SMatrix::<f64, M, M>::identity() * (sd * sd),
+        })
+    }
+}
+
+/// The intersection over union of two boxes [left, top, right, bottom].
+pub fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = w * h;
+    let union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
     }
 }
 

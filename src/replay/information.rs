@@ -4,7 +4,6 @@
 //! undetected target is there (eq. (10)), with the existence probability's prediction and update.
 
 use crate::kalman::{expected_information, KalmanError};
-use crate::replay::camera::FootMeasurement;
 use nalgebra::Matrix4;
 
 /// One camera's possible observation of a target: the probability `q` that it happens (the visibility
@@ -59,16 +58,20 @@ pub fn expected_target_information(
 /// dimension, summed over cameras. Against the exact expectation this (a) scales by n where ½ is right,
 /// (b) replaces the expectation over detection by the "probable observation" w·K, and (c) counts
 /// overlapping cameras twice.
-pub fn paper_target_information(prior_p: &Matrix4<f64>, sensors: &[(f64, FootMeasurement)]) -> f64 {
+///
+/// K H is computed from the information matrix J = Hᵀ R⁻¹ H alone: P⁺ = (I − K H) P⁻ = (I + P⁻ J)⁻¹ P⁻,
+/// so K H = I − (I + P⁻ J)⁻¹ (the matrix inversion lemma), which holds for any measurement dimension.
+pub fn paper_target_information(prior_p: &Matrix4<f64>, sensors: &[Sensor]) -> f64 {
     let n = 4.0;
     sensors
         .iter()
-        .filter(|(w, _)| *w > 0.0)
-        .map(|(w, m)| {
-            let s = m.h * prior_p * m.h.transpose() + m.r;
-            let Some(s_inv) = s.try_inverse() else { return 0.0 };
-            let k = prior_p * m.h.transpose() * s_inv;
-            let det = (Matrix4::identity() - k * m.h * *w).determinant();
+        .filter(|s| s.q > 0.0)
+        .map(|s| {
+            let Some(inv) = (Matrix4::identity() + prior_p * s.information).try_inverse() else {
+                return 0.0;
+            };
+            let kh = Matrix4::identity() - inv;
+            let det = (Matrix4::identity() - kh * s.q.min(1.0)).determinant();
             if det > 0.0 {
                 -(n / 2.0) * det.ln()
             } else {
@@ -91,10 +94,29 @@ pub fn combined_detection(p_detect: impl IntoIterator<Item = f64>) -> f64 {
 
 /// Eq. (10): the expected information of one cell, I = H(e) − E_d[H(e | d)], between its existence e
 /// (probability `p_exist`) and a detection d with probability `p_detect` when a target is there and none
-/// when not (no false alarms in the cell term). Computed as the equal H(d) − H(d | e) =
-/// h(p·p_d) − p·h(p_d), which has no division and no 0/0 at p_d = 1.
+/// when not. Computed as the equal H(d) − H(d | e) = h(p·p_d) − p·h(p_d), which has no division and no
+/// 0/0 at p_d = 1.
 pub fn cell_information(p_exist: f64, p_detect: f64) -> f64 {
-    (binary_entropy(p_exist * p_detect) - p_exist * binary_entropy(p_detect)).max(0.0)
+    cell_information_with_false_alarms(p_exist, p_detect, 0.0)
+}
+
+/// Eq. (10) with false alarms: a detection happens with probability `p_detect` when a target is there
+/// and `p_false` when not, so I = H(d) − H(d | e) = h(p·p_d + (1 − p)·p_f) − p·h(p_d) − (1 − p)·h(p_f).
+pub fn cell_information_with_false_alarms(p_exist: f64, p_detect: f64, p_false: f64) -> f64 {
+    let d = p_exist * p_detect + (1.0 - p_exist) * p_false;
+    (binary_entropy(d) - p_exist * binary_entropy(p_detect) - (1.0 - p_exist) * binary_entropy(p_false)).max(0.0)
+}
+
+/// The existence probability after a look that detected something with the given detection and
+/// false-alarm probabilities (Bayes): p ← p·p_d / (p·p_d + (1 − p)·p_f).
+pub fn existence_after_detection(p_exist: f64, p_detect: f64, p_false: f64) -> f64 {
+    let numerator = p_exist * p_detect;
+    let denominator = numerator + (1.0 - p_exist) * p_false;
+    if denominator <= 0.0 {
+        p_exist
+    } else {
+        numerator / denominator
+    }
 }
 
 /// The existence probability after `dt_s` unobserved: new targets arrive as a Poisson process of rate λ
@@ -106,11 +128,17 @@ pub fn existence_predict(p_exist: f64, rate_per_s: f64, dt_s: f64) -> f64 {
 /// The existence probability after a look that detected nothing new, through the detector model (Bayes):
 /// p ← p·(1 − p_d) / (1 − p·p_d).
 pub fn existence_after_miss(p_exist: f64, p_detect: f64) -> f64 {
-    let denominator = 1.0 - p_exist * p_detect;
+    existence_after_miss_with_false_alarms(p_exist, p_detect, 0.0)
+}
+
+/// The same with false alarms: p ← p·(1 − p_d) / (p·(1 − p_d) + (1 − p)·(1 − p_f)).
+pub fn existence_after_miss_with_false_alarms(p_exist: f64, p_detect: f64, p_false: f64) -> f64 {
+    let numerator = p_exist * (1.0 - p_detect);
+    let denominator = numerator + (1.0 - p_exist) * (1.0 - p_false);
     if denominator <= 0.0 {
         0.0
     } else {
-        p_exist * (1.0 - p_detect) / denominator
+        numerator / denominator
     }
 }
 
@@ -118,6 +146,7 @@ pub fn existence_after_miss(p_exist: f64, p_detect: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::kalman::log_det_ratio;
+    use crate::replay::camera::FootMeasurement;
     use nalgebra::{Matrix2, Matrix2x4};
 
     fn sensor(q: f64, scale: f64) -> Sensor {
@@ -165,7 +194,13 @@ mod tests {
             10,
         )
         .unwrap();
-        let paper = paper_target_information(&p, &[(1.0, m)]);
+        let paper = paper_target_information(
+            &p,
+            &[Sensor {
+                q: 1.0,
+                information: m.information_matrix(),
+            }],
+        );
         assert!((paper - 4.0 * exact).abs() < 1e-12, "{paper} {exact}");
     }
 
@@ -180,5 +215,22 @@ mod tests {
         assert!((cell_information(p, 1.0) - binary_entropy(p)).abs() < 1e-15);
         assert!((combined_detection([0.5, 0.5]) - 0.75).abs() < 1e-15);
         assert!((existence_predict(0.0, 1.0, 1.0) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn false_alarms_lower_the_information_and_the_bayes_updates_agree() {
+        let (p, pd, pf) = (0.3, 0.8, 0.1);
+        let with = cell_information_with_false_alarms(p, pd, pf);
+        assert!(with < cell_information(p, pd) && with > 0.0);
+        // I = H(e) − E_d[H(e | d)] through the two posteriors.
+        let d = p * pd + (1.0 - p) * pf;
+        let direct = binary_entropy(p)
+            - d * binary_entropy(existence_after_detection(p, pd, pf))
+            - (1.0 - d) * binary_entropy(existence_after_miss_with_false_alarms(p, pd, pf));
+        assert!((with - direct).abs() < 1e-15, "{with} {direct}");
+        assert_eq!(
+            existence_after_miss_with_false_alarms(p, pd, 0.0),
+            existence_after_miss(p, pd)
+        );
     }
 }

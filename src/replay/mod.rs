@@ -16,16 +16,18 @@
 //!
 //! Module map: [`params`] (configuration), [`camera`] (settings grid, views, visibility, detector),
 //! [`information`] (the information terms), [`search`] (exact and greedy search with the bound), [`sim`]
-//! (the closed loop), [`record`] (output records), [`viz`] (Foxglove views). No module here does I/O.
+//! (the closed loop), [`record`] (output records), [`metrics`] (`argus eval replay`), [`viz`] (Foxglove views). No module here does I/O.
 
 pub mod camera;
 pub mod information;
+pub mod metrics;
 pub mod params;
 pub mod record;
 pub mod search;
 pub mod sim;
 pub mod viz;
 
-pub use params::{Objective, ReplayParams, Search, Strategy};
-pub use record::{record_kinds, ReplayCamera, ReplayFrame, ReplayTrack, TrackStatus};
+pub use metrics::{replay_metrics, ReplayMetrics};
+pub use params::{AppearanceModel, Objective, OccluderParams, ReplayParams, Search, Strategy, TargetModel};
+pub use record::{record_kinds, ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus};
 pub use sim::{replay, ReplayError, ReplayInput, ReplayOutput};

@@ -13,6 +13,13 @@ pub enum Strategy {
     Wide,
     /// A setting drawn uniformly at random per camera and frame (seeded).
     Random,
+    /// The paper's contrast: every camera runs its own filters and its own exploration grid from its own
+    /// observations only (nothing shared), and its objective counts one target, the oldest it tracks.
+    MiSingle,
+    /// Targets' information only, plus a constant reward (`zoom_out_reward_nats`) for any zoom-1 setting,
+    /// so that a camera zooms out when what it expects to gain by zooming in is small (no exploration
+    /// grid in the objective).
+    MiZoomout,
 }
 
 /// How a target's expected information is computed.
@@ -53,6 +60,69 @@ pub struct ReplayParams {
     pub exploration: ExplorationParams,
     pub weights: Weights,
     pub limits: SearchLimits,
+    /// `mi-zoomout`'s constant reward for a zoom-1 setting, nats.
+    pub zoom_out_reward_nats: f64,
+    /// What stands in the scene and hides targets: in the controller's visibility and cell terms, and in
+    /// the simulated observations of cameras the scene has no image annotations for.
+    pub occluders: Vec<OccluderParams>,
+}
+
+/// A solid on the ground, from z = 0 to `height_m` (the plaza's occluder as `truth.json` writes it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OccluderParams {
+    /// `box` (axis-aligned, `size_m`) or `cylinder` (`radius_m`).
+    pub shape: OccluderShape,
+    /// Centre of the footprint, metres.
+    pub centre_m: [f64; 2],
+    /// A box's extent along x and y, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<[f64; 2]>,
+    /// A cylinder's radius, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+    pub height_m: f64,
+}
+
+/// The footprint of an occluder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OccluderShape {
+    Box,
+    Cylinder,
+}
+
+/// How a target is observed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetModel {
+    /// A 3-D box on the ground (`target_size_m`), observed as the 2-D bounding box of its projected
+    /// vertices (4 numbers: left, top, right, bottom).
+    Box,
+    /// A point on the ground, observed as its foot pixel.
+    Point,
+}
+
+/// Where new targets appear: the appearance rate λ of every cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AppearanceModel {
+    /// `appearance_rate_per_m2_s` everywhere.
+    Uniform,
+    /// `rate_regions` (the first region holding a cell's centre gives its rate; the uniform rate elsewhere).
+    Map,
+    /// Counted from where the ground truth's targets first appear, with the uniform rate as a prior of one
+    /// scene's duration: λ_k = (n_k + λ₀·A·T) / (A·T).
+    Learned,
+}
+
+/// A rectangle of the ground with its own appearance rate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateRegion {
+    /// [x_min, y_min, x_max, y_max], metres.
+    pub extent_m: [f64; 4],
+    pub rate_per_m2_s: f64,
 }
 
 /// The virtual PTZ cameras.
@@ -71,6 +141,18 @@ pub struct CameraParams {
     pub pixel_noise_px: f64,
     /// How far a view is drawn and cast on the ground, metres.
     pub max_range_m: f64,
+    /// Smallest zoom factor of the zoomed levels (1 = they start at the full frame; the wide view at zoom 1
+    /// is always a setting unless `zoom_min` > 1, when the grid has only the levels zoom_min … zoom_max).
+    pub zoom_min: f64,
+    /// Slew limit: the largest change of the crop centre along x per frame, full-frame px (none: free).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_pan_step_px: Option<f64>,
+    /// Slew limit: the largest change of the crop centre along y per frame, full-frame px.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_tilt_step_px: Option<f64>,
+    /// Slew limit: the largest zoom ratio between consecutive frames (≥ 1; 2 = at most double or half).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_zoom_ratio_step: Option<f64>,
 }
 
 /// The detector: probability of detection logistic in the apparent height.
@@ -81,8 +163,14 @@ pub struct DetectorParams {
     pub height_at_half_px: f64,
     /// Width of the logistic, px.
     pub height_scale_px: f64,
-    /// Height of a target (a person), metres.
+    /// Height of a target (a person), metres (the box's height for `box` targets).
     pub target_height_m: f64,
+    /// Point or box targets.
+    pub target_model: TargetModel,
+    /// A box target's extent along x and y, metres (its height is `target_height_m`).
+    pub target_footprint_m: [f64; 2],
+    /// False-alarm probability of one look at one grid cell (a detection where no target is), 0..1.
+    pub false_alarm_per_cell: f64,
 }
 
 /// The per-target filters.
@@ -112,6 +200,10 @@ pub struct ExplorationParams {
     /// The grid's extent [x_min, y_min, x_max, y_max] in metres (default: the ground truth's extent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extent_m: Option<[f64; 4]>,
+    /// Where the appearance rate of each cell comes from.
+    pub appearance: AppearanceModel,
+    /// The regions of `appearance = "map"`.
+    pub rate_regions: Vec<RateRegion>,
 }
 
 /// Weights of the two terms of the objective (both in nats).
@@ -148,6 +240,8 @@ impl Default for ReplayParams {
             exploration: ExplorationParams::default(),
             weights: Weights::default(),
             limits: SearchLimits::default(),
+            zoom_out_reward_nats: 1.0,
+            occluders: Vec::new(),
         }
     }
 }
@@ -161,6 +255,10 @@ impl Default for CameraParams {
             tilt_steps: 3,
             pixel_noise_px: 1.0,
             max_range_m: 50.0,
+            zoom_min: 1.0,
+            max_pan_step_px: None,
+            max_tilt_step_px: None,
+            max_zoom_ratio_step: None,
         }
     }
 }
@@ -171,6 +269,9 @@ impl Default for DetectorParams {
             height_at_half_px: 120.0,
             height_scale_px: 20.0,
             target_height_m: 1.8,
+            target_model: TargetModel::Box,
+            target_footprint_m: [0.5, 0.5],
+            false_alarm_per_cell: 0.0,
         }
     }
 }
@@ -193,6 +294,8 @@ impl Default for ExplorationParams {
             appearance_rate_per_m2_s: 0.002,
             initial_existence: 0.02,
             extent_m: None,
+            appearance: AppearanceModel::Uniform,
+            rate_regions: Vec::new(),
         }
     }
 }
@@ -219,10 +322,38 @@ impl ReplayParams {
     /// Checks what serde cannot: positive sizes and rates, a zoom of at least 1, finite weights.
     pub fn validate(&self) -> Result<(), String> {
         let c = &self.camera;
-        let checks: [(bool, &str); 11] = [
+        let d = &self.detector;
+        let positive = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
+        let checks: [(bool, &str); 17] = [
             (
                 c.zoom_max.is_finite() && c.zoom_max >= 1.0,
                 "camera.zoom_max must be at least 1",
+            ),
+            (
+                c.zoom_min.is_finite() && c.zoom_min >= 1.0 && c.zoom_min <= c.zoom_max,
+                "camera.zoom_min must be in [1, zoom_max]",
+            ),
+            (
+                positive(c.max_pan_step_px)
+                    && positive(c.max_tilt_step_px)
+                    && c.max_zoom_ratio_step.is_none_or(|r| r.is_finite() && r >= 1.0),
+                "camera.max_pan_step_px and max_tilt_step_px must be positive, max_zoom_ratio_step at least 1",
+            ),
+            (
+                d.target_footprint_m.iter().all(|v| v.is_finite() && *v > 0.0),
+                "detector.target_footprint_m must be positive",
+            ),
+            (
+                (0.0..1.0).contains(&d.false_alarm_per_cell),
+                "detector.false_alarm_per_cell must be in [0, 1)",
+            ),
+            (
+                self.zoom_out_reward_nats.is_finite() && self.zoom_out_reward_nats >= 0.0,
+                "zoom_out_reward_nats must be finite and not negative",
+            ),
+            (
+                self.occluders.iter().all(OccluderParams::is_valid),
+                "occluders: a box needs a positive size_m, a cylinder a positive radius_m, both a positive height_m",
             ),
             (c.zoom_steps >= 1, "camera.zoom_steps must be at least 1"),
             (
@@ -258,9 +389,15 @@ impl ReplayParams {
                     && self.exploration.cell_size_m > 0.0
                     && self.exploration.appearance_rate_per_m2_s.is_finite()
                     && self.exploration.appearance_rate_per_m2_s >= 0.0
-                    && (0.0..1.0).contains(&self.exploration.initial_existence),
+                    && (0.0..1.0).contains(&self.exploration.initial_existence)
+                    && self.exploration.rate_regions.iter().all(|r| {
+                        r.rate_per_m2_s.is_finite()
+                            && r.rate_per_m2_s >= 0.0
+                            && r.extent_m[0] < r.extent_m[2]
+                            && r.extent_m[1] < r.extent_m[3]
+                    }),
                 "exploration: cell_size_m must be positive, appearance_rate_per_m2_s not negative, \
-                 initial_existence in [0, 1)",
+                 initial_existence in [0, 1), rate_regions non-empty with rates not negative",
             ),
             (
                 self.weights.targets.is_finite() && self.weights.exploration.is_finite(),
@@ -270,6 +407,35 @@ impl ReplayParams {
         match checks.iter().find(|(ok, _)| !ok) {
             Some((_, message)) => Err((*message).to_string()),
             None => Ok(()),
+        }
+    }
+}
+
+impl OccluderParams {
+    fn is_valid(&self) -> bool {
+        let size_ok = match self.shape {
+            OccluderShape::Box => self.size_m.is_some_and(|s| s.iter().all(|v| v.is_finite() && *v > 0.0)),
+            OccluderShape::Cylinder => self.radius_m.is_some_and(|r| r.is_finite() && r > 0.0),
+        };
+        size_ok && self.height_m.is_finite() && self.height_m > 0.0 && self.centre_m.iter().all(|v| v.is_finite())
+    }
+
+    /// The solid, for its sight-line test.
+    pub fn occluder(&self) -> crate::synth::plaza::Occluder {
+        use crate::synth::plaza::{Footprint, Occluder};
+        let footprint = match self.shape {
+            OccluderShape::Box => Footprint::Box {
+                size_m: self.size_m.unwrap_or([0.0; 2]),
+            },
+            OccluderShape::Cylinder => Footprint::Cylinder {
+                radius_m: self.radius_m.unwrap_or(0.0),
+            },
+        };
+        Occluder {
+            footprint,
+            centre_m: self.centre_m,
+            height_m: self.height_m,
+            navigation_radius_m: Occluder::bounding_radius_m(&footprint),
         }
     }
 }

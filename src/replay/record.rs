@@ -103,6 +103,8 @@ pub enum TrackStatus {
     LostLeftScene,
     /// Its target left every camera's maximal field of view.
     LostLeftView,
+    /// An observation's box did not overlap the box expected from the prediction.
+    LostNoOverlap,
 }
 
 /// One track at one frame, after the frame's observations (`/replay/tracks`).
@@ -129,6 +131,34 @@ pub struct ReplayTrack {
     pub observed_by: Vec<String>,
     /// Frames since its last observation.
     pub frames_unobserved: u64,
+    /// `mi-single`: the camera whose own filter this is (absent: the filter all cameras share).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_id: Option<String>,
+}
+
+/// One ground-truth target at one frame, after the frame's observations (`/replay/targets`): what the
+/// metrics of `argus eval replay` need.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayTarget {
+    /// Data time, nanoseconds.
+    pub t_ns: u64,
+    pub frame: u64,
+    pub target_id: u64,
+    /// Its true position on the ground, metres.
+    pub point_in_world_m: [f64; 2],
+    /// Cameras whose maximal field of view (the full frame) shows it, not occluded, in camera order.
+    pub visible_in: Vec<String>,
+    /// Cameras that observed or detected it at this frame, in camera order.
+    pub observed_by: Vec<String>,
+    /// Whether a live track follows it after this frame.
+    pub tracked: bool,
+    /// Its largest apparent box area among the cameras that observed it, in the zoomed image, px².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub apparent_area_px2: Option<f64>,
+    /// The same box's area at zoom 1 (the full frame), px².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area_at_zoom_1_px2: Option<f64>,
 }
 
 /// The replay's record types, sorted by schema name.
@@ -136,6 +166,8 @@ pub fn record_kinds() -> Vec<RecordKind> {
     vec![
         RecordKind::of::<ReplayCamera>(),
         RecordKind::of::<ReplayFrame>(),
+        RecordKind::of::<crate::replay::metrics::ReplayMetrics>(),
+        RecordKind::of::<ReplayTarget>(),
         RecordKind::of::<ReplayTrack>(),
     ]
 }
@@ -242,6 +274,37 @@ impl Record for ReplayTrack {
             entropy_nats: 0.1,
             observed_by: vec!["cam_1".into()],
             frames_unobserved: 0,
+            camera_id: None,
         }]
+    }
+}
+
+impl Record for ReplayTarget {
+    const SCHEMA_NAME: &'static str = "argus.ReplayTarget";
+    fn examples() -> Vec<Self> {
+        vec![
+            ReplayTarget {
+                t_ns: 200_000_000,
+                frame: 1,
+                target_id: 7,
+                point_in_world_m: [1.5, -2.0],
+                visible_in: vec!["cam_1".into(), "cam_2".into()],
+                observed_by: vec!["cam_1".into()],
+                tracked: true,
+                apparent_area_px2: Some(72_000.0),
+                area_at_zoom_1_px2: Some(8_000.0),
+            },
+            ReplayTarget {
+                t_ns: 0,
+                frame: 0,
+                target_id: 8,
+                point_in_world_m: [4.0, 1.0],
+                visible_in: Vec::new(),
+                observed_by: Vec::new(),
+                tracked: false,
+                apparent_area_px2: None,
+                area_at_zoom_1_px2: None,
+            },
+        ]
     }
 }

@@ -11,8 +11,9 @@
 //! it against exhaustive search.
 
 use crate::kalman::KalmanError;
-use crate::replay::camera::FootMeasurement;
-use crate::replay::information::{cell_information, expected_target_information, paper_target_information, Sensor};
+use crate::replay::information::{
+    cell_information_with_false_alarms, expected_target_information, paper_target_information, Sensor,
+};
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
 use std::cmp::Ordering;
@@ -23,20 +24,20 @@ use std::collections::BinaryHeap;
 pub struct TargetLook {
     /// Index into [`Problem::targets`].
     pub target: usize,
-    /// Visibility w_c(a): the probability that the observation falls in the view.
+    /// Visibility w_c(a): the probability that the observation falls in the view (and is not occluded).
     pub w: f64,
-    /// The foot-point measurement linearised at the predicted mean.
-    pub measurement: FootMeasurement,
-    /// Its Hᵀ R⁻¹ H.
+    /// Hᵀ R⁻¹ H of the observation (foot pixel or box) linearised at the predicted mean.
     pub information: Matrix4<f64>,
 }
 
 /// What one camera under one setting would see: targets it might observe and cells it might detect a new
-/// target in (cell index, probability of detection if a target is there), both sorted by index.
+/// target in (cell index, probability of detection if a target is there), both sorted by index, and a
+/// constant reward for the setting itself (`mi-zoomout`'s reward for zooming out; 0 otherwise).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Look {
     pub targets: Vec<TargetLook>,
     pub cells: Vec<(usize, f64)>,
+    pub bonus_nats: f64,
 }
 
 /// One decision's input: the targets' predicted covariances, the cells' existence probabilities, and per
@@ -51,13 +52,17 @@ pub struct Problem {
     pub weight_targets: f64,
     pub weight_exploration: f64,
     pub exact_max_cameras: usize,
+    /// The detector's false-alarm probability per look at a cell (0: none).
+    pub false_alarm_per_cell: f64,
 }
 
-/// The two terms of the objective, nats (unweighted).
+/// The terms of the objective, nats (unweighted).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Terms {
     pub targets_nats: f64,
     pub exploration_nats: f64,
+    /// The settings' constant rewards (`mi-zoomout`).
+    pub bonus_nats: f64,
 }
 
 impl Terms {
@@ -65,14 +70,15 @@ impl Terms {
         Terms {
             targets_nats: self.targets_nats - other.targets_nats,
             exploration_nats: self.exploration_nats - other.exploration_nats,
+            bonus_nats: self.bonus_nats - other.bonus_nats,
         }
     }
 }
 
 impl Problem {
-    /// w_t · targets + w_e · exploration.
+    /// w_t · targets + w_e · exploration + rewards.
     pub fn total(&self, t: Terms) -> f64 {
-        self.weight_targets * t.targets_nats + self.weight_exploration * t.exploration_nats
+        self.weight_targets * t.targets_nats + self.weight_exploration * t.exploration_nats + t.bonus_nats
     }
 
     /// The number of joint settings, saturating.
@@ -93,13 +99,15 @@ impl Problem {
 }
 
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
-/// Π (1 − p_d,c) and its current term.
+/// Π (1 − p_d,c), Π (1 − p_f) and its current term, and the rewards.
 struct Accumulator<'a> {
     problem: &'a Problem,
     sensors: Vec<Vec<TargetLook>>,
     target_terms: Vec<f64>,
     miss: Vec<f64>,
+    quiet: Vec<f64>,
     cell_terms: Vec<f64>,
+    bonus: f64,
 }
 
 impl<'a> Accumulator<'a> {
@@ -109,39 +117,46 @@ impl<'a> Accumulator<'a> {
             sensors: vec![Vec::new(); problem.targets.len()],
             target_terms: vec![0.0; problem.targets.len()],
             miss: vec![1.0; problem.cells.len()],
+            quiet: vec![1.0; problem.cells.len()],
             cell_terms: vec![0.0; problem.cells.len()],
+            bonus: 0.0,
         }
     }
 
+    /// A cell's term with one more look of detection chance `pd` (the look may also raise a false alarm).
+    fn cell_term(&self, k: usize, pd: f64) -> f64 {
+        let pf = self.problem.false_alarm_per_cell;
+        let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
+        cell_information_with_false_alarms(self.problem.cells[k], 1.0 - miss, 1.0 - quiet)
+    }
+
     fn target_term(&self, target: usize, extra: Option<&TargetLook>) -> Result<f64, KalmanError> {
-        let looks = self.sensors[target].iter().chain(extra);
+        let sensors: Vec<Sensor> = self.sensors[target]
+            .iter()
+            .chain(extra)
+            .map(|l| Sensor {
+                q: l.w,
+                information: l.information,
+            })
+            .collect();
         let prior = &self.problem.targets[target];
         match self.problem.objective {
-            Objective::Exact => {
-                let sensors: Vec<Sensor> = looks
-                    .map(|l| Sensor {
-                        q: l.w,
-                        information: l.information,
-                    })
-                    .collect();
-                expected_target_information(prior, &sensors, self.problem.exact_max_cameras)
-            }
-            Objective::Paper => {
-                let sensors: Vec<(f64, FootMeasurement)> = looks.map(|l| (l.w, l.measurement)).collect();
-                Ok(paper_target_information(prior, &sensors))
-            }
+            Objective::Exact => expected_target_information(prior, &sensors, self.problem.exact_max_cameras),
+            Objective::Paper => Ok(paper_target_information(prior, &sensors)),
         }
     }
 
     /// Δ(look | S), split into its terms.
     fn gain(&self, look: &Look) -> Result<Terms, KalmanError> {
-        let mut g = Terms::default();
+        let mut g = Terms {
+            bonus_nats: look.bonus_nats,
+            ..Terms::default()
+        };
         for l in &look.targets {
             g.targets_nats += self.target_term(l.target, Some(l))? - self.target_terms[l.target];
         }
         for &(k, pd) in &look.cells {
-            let p = self.problem.cells[k];
-            g.exploration_nats += cell_information(p, 1.0 - self.miss[k] * (1.0 - pd)) - self.cell_terms[k];
+            g.exploration_nats += self.cell_term(k, pd) - self.cell_terms[k];
         }
         Ok(g)
     }
@@ -152,9 +167,11 @@ impl<'a> Accumulator<'a> {
             self.sensors[l.target].push(*l);
         }
         for &(k, pd) in &look.cells {
-            self.miss[k] *= 1.0 - pd;
-            self.cell_terms[k] = cell_information(self.problem.cells[k], 1.0 - self.miss[k]);
+            self.cell_terms[k] = self.cell_term(k, pd);
+            self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
+            self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
         }
+        self.bonus += look.bonus_nats;
         Ok(())
     }
 
@@ -162,6 +179,7 @@ impl<'a> Accumulator<'a> {
         Terms {
             targets_nats: self.target_terms.iter().sum(),
             exploration_nats: self.cell_terms.iter().sum(),
+            bonus_nats: self.bonus,
         }
     }
 }

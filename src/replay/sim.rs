@@ -3,21 +3,36 @@
 //! update, tracks start and end, and the exploration grid is updated through the detector model.
 //!
 //! The world the cameras see: a target is observable by a camera when the scene annotates it in that
-//! camera's image at that time (so the scene's occlusion and image borders apply) and its foot point lies
-//! in the chosen view. A tracked target so placed is observed: its true foot pixel plus Gaussian noise of
-//! σ/z full-frame px per axis. A target without a track is detected with the detector's probability in its
-//! apparent height (seeded draws); a detection starts a filter at the detected foot point's ground point.
-//! Targets are told apart by their ground-truth identity (no data association in the replay).
+//! camera's image at that time (so the scene's occlusion and image borders apply; for a camera without
+//! annotations: when it projects into the image and no configured occluder hides it) and the centre of its
+//! observation (foot pixel, or box centre) lies in the chosen view. A tracked target so placed is observed:
+//! its true observation (the foot pixel, or the bounding box of its projected 3-D box) plus Gaussian noise
+//! of σ/z full-frame px per number. A target without a track is detected with the detector's probability
+//! in its apparent height (seeded draws); a detection starts a filter at the detected foot point's ground
+//! point. Targets are told apart by their ground-truth identity (no data association in the replay).
+//! False alarms (a probability per look at a cell) raise the cell's existence probability through the
+//! detector model; they start no track.
+//!
+//! A track is lost after more than `max_frames_unobserved` frames without an observation, when its target
+//! leaves every camera's maximal field of view (or the scene), or when an observation's box does not
+//! overlap the box expected from the prediction (IoU 0).
 
 use crate::geometry::Projection;
-use crate::kalman::{self, combined_update, contribution, GroundCv, KalmanError, Linearisation, Measurement, State};
-use crate::replay::camera::{detection_probability, visibility, PtzCamera, Setting};
-use crate::replay::information::{combined_detection, existence_after_miss, existence_predict};
-use crate::replay::params::{ReplayParams, Search, Strategy};
-use crate::replay::record::{Alternative, ReplayCamera, ReplayFrame, ReplayTrack, TrackStatus, TrackVisibility};
-use crate::replay::search::{self, Look, Problem, SearchError, TargetLook};
+use crate::kalman::{self, combined_update, contribution, Contribution, GroundCv, KalmanError, State};
+use crate::replay::camera::{
+    detection_probability, iou, visibility, ObservationModel, PtzCamera, Setting, TargetGeometry,
+};
+use crate::replay::information::{
+    existence_after_detection, existence_after_miss_with_false_alarms, existence_predict,
+};
+use crate::replay::params::{AppearanceModel, ReplayParams, Search, Strategy, TargetModel};
+use crate::replay::record::{
+    Alternative, ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus, TrackVisibility,
+};
+use crate::replay::search::{self, Decision, Look, Problem, SearchError, TargetLook};
 use crate::scene::{BoxPx, Camera, GroundTruth, ImageTruth};
-use nalgebra::{Matrix4, SVector, Vector2, Vector4};
+use crate::synth::plaza::Occluder;
+use nalgebra::{Matrix4, SVector, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -58,8 +73,13 @@ pub struct ReplayOutput {
     pub frames: Vec<ReplayFrame>,
     pub cameras: Vec<ReplayCamera>,
     pub tracks: Vec<ReplayTrack>,
+    /// Every ground-truth target at every frame: whether a camera could see it, who observed it, how large.
+    pub targets: Vec<ReplayTarget>,
     pub grid: GridGeometry,
-    /// The existence probability of every cell after each frame's observations.
+    /// The appearance rate λ of every cell, per second.
+    pub cell_rates_per_s: Vec<f64>,
+    /// The existence probability of every cell after each frame's observations (for `mi-single`, the mean
+    /// of the cameras' own grids).
     pub existence: Vec<(u64, Vec<f64>)>,
     /// What was dropped and why: (code, count, first example), sorted by code.
     pub diagnostics: Vec<(String, u64, String)>,
@@ -88,22 +108,11 @@ struct Track {
     frames_unobserved: u64,
 }
 
-/// The foot-point measurement of one camera under one setting, as a Kalman measurement model.
-struct FootModel<'a> {
-    camera: &'a PtzCamera,
-    setting: Setting,
-    pixel_noise_px: f64,
-}
-
-impl Measurement<4, 2> for FootModel<'_> {
-    fn linearise(&self, x: &SVector<f64, 4>) -> Option<Linearisation<4, 2>> {
-        let m = self.camera.foot_measurement(x, &self.setting, self.pixel_noise_px)?;
-        Some(Linearisation {
-            z_hat: Vector2::from(m.z_hat),
-            h: m.h,
-            r: m.r,
-        })
-    }
+/// Cameras that share a scene model: all of them (every strategy but `mi-single`), or one each.
+struct Team {
+    cameras: Vec<usize>,
+    tracks: Vec<Track>,
+    existence: Vec<f64>,
 }
 
 #[derive(Default)]
@@ -141,6 +150,95 @@ fn grid_geometry(params: &ReplayParams, truth: &[GroundTruth]) -> GridGeometry {
     }
 }
 
+/// The appearance rate λ of every cell, per second: uniform, from the configured map, or learned from
+/// where the ground truth's targets first appear (see [`AppearanceModel`]).
+fn cell_rates(params: &ReplayParams, grid: &GridGeometry, truth: &[GroundTruth]) -> Vec<f64> {
+    let e = &params.exploration;
+    let area = grid.cell_size_m * grid.cell_size_m;
+    let n = grid.columns * grid.rows;
+    let uniform = e.appearance_rate_per_m2_s * area;
+    match e.appearance {
+        AppearanceModel::Uniform => vec![uniform; n],
+        AppearanceModel::Map => (0..n)
+            .map(|k| {
+                let [x, y] = grid.centre(k);
+                e.rate_regions
+                    .iter()
+                    .find(|r| x >= r.extent_m[0] && x <= r.extent_m[2] && y >= r.extent_m[1] && y <= r.extent_m[3])
+                    .map_or(uniform, |r| r.rate_per_m2_s * area)
+            })
+            .collect(),
+        AppearanceModel::Learned => {
+            let mut first: BTreeMap<u64, (u64, [f64; 2])> = BTreeMap::new();
+            let (mut t0, mut t1) = (u64::MAX, 0u64);
+            for g in truth {
+                t0 = t0.min(g.t_ns);
+                t1 = t1.max(g.t_ns);
+                let entry = first.entry(g.target_id).or_insert((g.t_ns, g.point_in_world_m));
+                if g.t_ns < entry.0 {
+                    *entry = (g.t_ns, g.point_in_world_m);
+                }
+            }
+            let duration_s = ((t1.saturating_sub(t0)) as f64 * 1e-9).max(1.0);
+            let mut counts = vec![0.0; n];
+            for (_, [x, y]) in first.values() {
+                let column = ((x - grid.origin_m[0]) / grid.cell_size_m).floor();
+                let row = ((y - grid.origin_m[1]) / grid.cell_size_m).floor();
+                if column >= 0.0 && row >= 0.0 && (column as usize) < grid.columns && (row as usize) < grid.rows {
+                    counts[row as usize * grid.columns + column as usize] += 1.0;
+                }
+            }
+            counts.iter().map(|c| (c + uniform * duration_s) / duration_s).collect()
+        }
+    }
+}
+
+/// Which setting each camera takes: the controller's search (on the settings the slew limits allow),
+/// or a fixed or random setting, with the decision's terms and bound.
+fn decide(
+    params: &ReplayParams,
+    problem: &Problem,
+    allowed: &[Vec<usize>],
+    rng: &mut ChaCha8Rng,
+) -> Result<Decision, SearchError> {
+    match params.strategy {
+        Strategy::Mi | Strategy::MiSingle | Strategy::MiZoomout => match params.search {
+            Search::Greedy => search::greedy(problem, 20),
+            Search::Exact => search::exact(problem, params.limits.exact_max_joint_settings),
+        },
+        Strategy::Wide => {
+            // The widest reachable setting (setting 0 when there are no slew limits).
+            let settings: Vec<usize> = allowed.iter().map(|_| 0).collect();
+            search::assess(problem, &settings)
+        }
+        Strategy::Random => {
+            let settings: Vec<usize> = allowed.iter().map(|a| rng.random_range(0..a.len())).collect();
+            search::assess(problem, &settings)
+        }
+    }
+}
+
+/// The observation of a target by a camera under a zoom, with the noise drawn: its true value plus
+/// N(0, (σ/z)²) per number.
+fn noisy(values: &[f64], sd: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    values
+        .iter()
+        .map(|v| v + sd * rng.sample::<f64, _>(StandardNormal))
+        .collect()
+}
+
+/// A measurement's information contribution for the filter, through the camera's Jacobian (EKF).
+fn observation_contribution(
+    model: &ObservationModel<'_>,
+    x: &SVector<f64, 4>,
+    z: &[f64],
+) -> Result<Contribution<4>, KalmanError> {
+    match model.target.model {
+        TargetModel::Point => contribution::<4, 2>(model, x, &SVector::<f64, 2>::from_column_slice(z)),
+        TargetModel::Box => contribution::<4, 4>(model, x, &SVector::<f64, 4>::from_column_slice(z)),
+    }
+}
+
 /// Runs the closed loop over the scene with the given parameters. Deterministic: the same input and
 /// parameters give the same output.
 pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOutput, ReplayError> {
@@ -166,6 +264,13 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         .enumerate()
         .map(|(i, c)| (c.camera_id.as_str(), i))
         .collect();
+    let occluders: Vec<Occluder> = params.occluders.iter().map(|o| o.occluder()).collect();
+    let geometry = TargetGeometry::from_params(&params.detector);
+    // The box of a target's body, for the overlap rule and the observed size whatever the target model.
+    let body = TargetGeometry {
+        model: TargetModel::Box,
+        ..geometry
+    };
 
     let mut truth_at: BTreeMap<u64, BTreeMap<u64, [f64; 2]>> = BTreeMap::new();
     for g in input.truth {
@@ -179,7 +284,8 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         .iter()
         .filter_map(|r| Some((r.t_ns, *camera_index.get(r.camera_id.as_str())?, r.target_id)))
         .collect();
-    // Cameras without any annotation: visibility falls back to "projects into the image" (no occlusion).
+    // Cameras without any annotation: visibility falls back to "projects into the image and no configured
+    // occluder hides it".
     let unannotated: Vec<bool> = (0..cameras.len())
         .map(|c| !annotated.iter().any(|&(_, c2, _)| c2 == c))
         .collect();
@@ -187,7 +293,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         diagnostics.add("camera_without_image_truth", || {
             format!(
                 "camera {} has no /scene/image_truth: its targets count as visible wherever they project into \
-                 the image (no occlusion)",
+                 the image and no configured occluder hides them",
                 cam.camera_id
             )
         });
@@ -198,16 +304,18 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
     // The grid and what each camera's settings would detect in it; these do not change over time.
     let grid = grid_geometry(params, input.truth);
     let cell_count = grid.columns * grid.rows;
-    let cell_rate_per_s = params.exploration.appearance_rate_per_m2_s * grid.cell_size_m * grid.cell_size_m;
+    let cell_rates_per_s = cell_rates(params, &grid, input.truth);
     let cell_looks: Vec<Vec<Vec<(usize, f64)>>> = cameras
         .iter()
         .map(|cam| {
             let seen: Vec<Option<([f64; 2], f64)>> = (0..cell_count)
                 .map(|k| {
                     let centre = grid.centre(k);
-                    let px = cam.project_ground(centre)?;
-                    let h = cam.apparent_height_px(centre, params.detector.target_height_m, 1.0)?;
-                    Some((px, h))
+                    if cam.occluded(centre, geometry.height_m, &occluders) {
+                        return None;
+                    }
+                    let o = cam.observation(&Vector4::new(centre[0], centre[1], 0.0, 0.0), &geometry)?;
+                    Some((o.centre_px, o.height_px))
                 })
                 .collect();
             cam.settings
@@ -230,17 +338,38 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
 
     let motion = GroundCv::new([params.tracking.process_noise_m2ps3; 2]);
     let sigma = params.camera.pixel_noise_px;
+    let pf = params.detector.false_alarm_per_cell;
     let mut rng_observe = ChaCha8Rng::seed_from_u64(params.seed);
     let mut rng_control = ChaCha8Rng::seed_from_u64(params.seed);
     rng_control.set_stream(1);
-    let mut existence = vec![params.exploration.initial_existence; cell_count];
-    let mut tracks: Vec<Track> = Vec::new();
+    let mut rng_false = ChaCha8Rng::seed_from_u64(params.seed);
+    rng_false.set_stream(2);
+    let single = params.strategy == Strategy::MiSingle;
+    let mut teams: Vec<Team> = if single {
+        (0..cameras.len()).map(|c| vec![c]).collect::<Vec<_>>()
+    } else {
+        vec![(0..cameras.len()).collect()]
+    }
+    .into_iter()
+    .map(|cams| Team {
+        cameras: cams,
+        tracks: Vec::new(),
+        existence: vec![params.exploration.initial_existence; cell_count],
+    })
+    .collect();
+    let (weight_exploration, zoom_out_reward) = match params.strategy {
+        Strategy::MiZoomout => (0.0, params.zoom_out_reward_nats),
+        _ => (params.weights.exploration, 0.0),
+    };
+    let mut current: Vec<usize> = vec![0; cameras.len()];
     let mut next_track_id = 1u64;
     let mut out = ReplayOutput {
         frames: Vec::new(),
         cameras: Vec::new(),
         tracks: Vec::new(),
+        targets: Vec::new(),
         grid,
+        cell_rates_per_s: cell_rates_per_s.clone(),
         existence: Vec::new(),
         diagnostics: Vec::new(),
     };
@@ -250,255 +379,354 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         let frame = frame_index as u64;
         let dt_s = previous_t.map_or(0.0, |p| (t - p) as f64 * 1e-9);
         previous_t = Some(t);
-        for track in &mut tracks {
-            track.state = kalman::predict(&motion, &track.state, dt_s).map_err(|source| ReplayError::Kalman {
-                frame,
-                t_ns: t,
-                source,
-            })?;
-        }
-        for p in &mut existence {
-            *p = existence_predict(*p, cell_rate_per_s, dt_s);
-        }
-
-        // What each camera would see under each setting.
-        let looks: Vec<Vec<Look>> = cameras
-            .iter()
-            .zip(&cell_looks)
-            .map(|(cam, cells)| {
-                let base: Vec<Option<_>> = tracks
-                    .iter()
-                    .map(|tr| {
-                        cam.foot_measurement(
-                            &tr.state.x,
-                            &Setting {
-                                zoom: 1.0,
-                                ..cam.settings[0]
-                            },
-                            sigma,
-                        )
-                    })
-                    .collect();
-                cam.settings
-                    .iter()
-                    .zip(cells)
-                    .map(|(s, cells)| {
-                        let view = cam.view(s);
-                        let targets = base
-                            .iter()
-                            .enumerate()
-                            .filter_map(|(i, b)| {
-                                let mut m = (*b)?;
-                                m.r /= s.zoom * s.zoom;
-                                let spread = m.h * tracks[i].state.p * m.h.transpose() + m.r;
-                                let w = visibility(&view, m.z_hat, &spread);
-                                (w > 1e-12).then(|| TargetLook {
-                                    target: i,
-                                    w,
-                                    measurement: m,
-                                    information: m.information_matrix(),
-                                })
-                            })
-                            .collect();
-                        Look {
-                            targets,
-                            cells: cells.clone(),
-                        }
-                    })
-                    .collect()
-            })
-            .collect();
-        let problem = Problem {
-            targets: tracks.iter().map(|tr| tr.state.p).collect(),
-            cells: existence.clone(),
-            looks,
-            objective: params.objective,
-            weight_targets: params.weights.targets,
-            weight_exploration: params.weights.exploration,
-            exact_max_cameras: params.limits.exact_max_cameras,
-        };
-        let search_error = |source| ReplayError::Search { frame, t_ns: t, source };
-        let decision = match params.strategy {
-            Strategy::Mi => match params.search {
-                Search::Greedy => search::greedy(&problem, 20),
-                Search::Exact => search::exact(&problem, params.limits.exact_max_joint_settings),
-            },
-            Strategy::Wide => search::assess(&problem, &vec![0; cameras.len()]),
-            Strategy::Random => {
-                let settings: Vec<usize> = cameras
-                    .iter()
-                    .map(|c| rng_control.random_range(0..c.settings.len()))
-                    .collect();
-                search::assess(&problem, &settings)
+        for team in &mut teams {
+            for track in &mut team.tracks {
+                track.state = kalman::predict(&motion, &track.state, dt_s).map_err(|source| ReplayError::Kalman {
+                    frame,
+                    t_ns: t,
+                    source,
+                })?;
+            }
+            for (p, rate) in team.existence.iter_mut().zip(&cell_rates_per_s) {
+                *p = existence_predict(*p, *rate, dt_s);
             }
         }
-        .map_err(search_error)?;
-        let chosen: Vec<Setting> = decision
-            .cameras
-            .iter()
-            .zip(&cameras)
-            .map(|(part, cam)| cam.settings[part.setting])
+
+        // Each team decides its cameras' settings.
+        let mut chosen_index = current.clone();
+        let mut parts: Vec<Option<(search::CameraPart, Look)>> = vec![None; cameras.len()];
+        let mut frame_record = ReplayFrame {
+            t_ns: t,
+            frame,
+            strategy: params.strategy,
+            objective: params.objective,
+            search: params.search,
+            targets_nats: 0.0,
+            exploration_nats: 0.0,
+            total_nats: 0.0,
+            bound_nats: 0.0,
+            evaluations: 0,
+            tracks: 0,
+            tracks_started: 0,
+            tracks_lost: 0,
+        };
+        let mut visibilities: Vec<Vec<TrackVisibility>> = vec![Vec::new(); cameras.len()];
+        for team in &teams {
+            // mi-single: the camera's objective counts its oldest track only.
+            let counted: Vec<bool> = (0..team.tracks.len()).map(|i| !single || i == 0).collect();
+            let allowed: Vec<Vec<usize>> = team
+                .cameras
+                .iter()
+                .map(|&c| cameras[c].reachable(current[c], &params.camera))
+                .collect();
+            let looks: Vec<Vec<Look>> = team
+                .cameras
+                .iter()
+                .zip(&allowed)
+                .map(|(&c, allowed)| {
+                    let cam = &cameras[c];
+                    let base: Vec<Option<_>> = team
+                        .tracks
+                        .iter()
+                        .zip(&counted)
+                        .map(|(tr, &counted)| {
+                            let o = cam.observation(&tr.state.x, &geometry).filter(|_| counted)?;
+                            let p_xy = tr.state.p.fixed_view::<2, 2>(0, 0).into_owned();
+                            let clear = cam.unoccluded_share(
+                                [tr.state.x[0], tr.state.x[1]],
+                                &p_xy,
+                                geometry.height_m,
+                                &occluders,
+                            );
+                            Some((o, clear))
+                        })
+                        .collect();
+                    allowed
+                        .iter()
+                        .map(|&a| {
+                            let s = &cam.settings[a];
+                            let view = cam.view(s);
+                            let targets = base
+                                .iter()
+                                .enumerate()
+                                .filter_map(|(i, b)| {
+                                    let (o, clear) = b.as_ref()?;
+                                    let spread = o.centre_spread(&team.tracks[i].state.p, sigma, s.zoom);
+                                    let w = visibility(&view, o.centre_px, &spread) * clear;
+                                    (w > 1e-12).then(|| TargetLook {
+                                        target: i,
+                                        w,
+                                        information: o.information_matrix(sigma, s.zoom),
+                                    })
+                                })
+                                .collect();
+                            Look {
+                                targets,
+                                cells: cell_looks[c][a].clone(),
+                                bonus_nats: if s.zoom <= 1.0 { zoom_out_reward } else { 0.0 },
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            let problem = Problem {
+                targets: team.tracks.iter().map(|tr| tr.state.p).collect(),
+                cells: team.existence.clone(),
+                looks,
+                objective: params.objective,
+                weight_targets: params.weights.targets,
+                weight_exploration,
+                exact_max_cameras: params.limits.exact_max_cameras,
+                false_alarm_per_cell: pf,
+            };
+            let decision = decide(params, &problem, &allowed, &mut rng_control)
+                .map_err(|source| ReplayError::Search { frame, t_ns: t, source })?;
+            frame_record.targets_nats += decision.terms.targets_nats;
+            frame_record.exploration_nats += decision.terms.exploration_nats;
+            frame_record.total_nats += decision.total_nats;
+            frame_record.bound_nats += decision.bound_nats;
+            frame_record.evaluations += decision.evaluations;
+            for (i, part) in decision.cameras.iter().enumerate() {
+                let c = team.cameras[i];
+                let mut part = *part;
+                let look = problem.looks[i][part.setting].clone();
+                visibilities[c] = look
+                    .targets
+                    .iter()
+                    .map(|l| TrackVisibility {
+                        track_id: team.tracks[l.target].track_id,
+                        w: l.w,
+                    })
+                    .collect();
+                part.setting = allowed[i][part.setting];
+                part.runner_up = part.runner_up.map(|(a, v)| (allowed[i][a], v));
+                chosen_index[c] = part.setting;
+                parts[c] = Some((part, look));
+            }
+        }
+        current = chosen_index.clone();
+        let chosen: Vec<Setting> = (0..cameras.len())
+            .map(|c| cameras[c].settings[chosen_index[c]])
             .collect();
 
-        // Observe the ground truth through the chosen views.
+        // Who can see whom: annotated in that image (or, without annotations, projecting into the image and
+        // not hidden by a configured occluder); and who is inside the chosen view.
         let now = &truth_at[&t];
-        let in_view = |c: usize, target: u64, point: [f64; 2]| {
-            (unannotated[c] || annotated.contains(&(t, c, target)))
-                && cameras[c]
-                    .project_ground(point)
-                    .is_some_and(|px| cameras[c].view(&chosen[c]).contains(px))
+        let truly =
+            |c: usize, point: [f64; 2]| cameras[c].observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &geometry);
+        let visible = |c: usize, target: u64, point: [f64; 2]| {
+            if unannotated[c] {
+                truly(c, point).is_some_and(|o| cameras[c].full_view().contains(o.centre_px))
+                    && !cameras[c].occluded(point, geometry.height_m, &occluders)
+            } else {
+                annotated.contains(&(t, c, target))
+            }
         };
-        let observe = |c: usize, point: [f64; 2], rng: &mut ChaCha8Rng| {
-            let px = cameras[c].project_ground(point).expect("in view, so it projects");
-            let sd = sigma / chosen[c].zoom;
-            let (nu, nv): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-            nalgebra::Vector2::new(px[0] + sd * nu, px[1] + sd * nv)
+        let in_view = |c: usize, target: u64, point: [f64; 2]| {
+            visible(c, target, point)
+                && truly(c, point).is_some_and(|o| cameras[c].view(&chosen[c]).contains(o.centre_px))
         };
         let mut observed_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];
         let mut started_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];
         let mut observed_by_track: BTreeMap<u64, Vec<String>> = BTreeMap::new();
         let mut statuses: BTreeMap<u64, TrackStatus> = BTreeMap::new();
-        let mut failed: Vec<u64> = Vec::new();
-        for track in &mut tracks {
-            let Some(&point) = now.get(&track.target_id) else {
-                track.frames_unobserved += 1;
-                continue;
-            };
-            let mut contributions = Vec::new();
-            for c in (0..cameras.len()).filter(|&c| in_view(c, track.target_id, point)) {
-                let z = observe(c, point, &mut rng_observe);
-                let model = FootModel {
-                    camera: &cameras[c],
-                    setting: chosen[c],
-                    pixel_noise_px: sigma,
+        // Per target: cameras that observed or detected it, and its largest apparent area (zoomed px²)
+        // with its area at zoom 1.
+        let mut seen_by: BTreeMap<u64, BTreeSet<usize>> = BTreeMap::new();
+        let mut largest: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
+        let mut note_seen = |target: u64, c: usize| {
+            seen_by.entry(target).or_default().insert(c);
+            let point = now[&target];
+            if let Some(b) = cameras[c]
+                .observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &body)
+                .and_then(|o| o.box_px)
+            {
+                let area = (b[2] - b[0]) * (b[3] - b[1]);
+                let zoomed = area * chosen[c].zoom * chosen[c].zoom;
+                let entry = largest.entry(target).or_insert((zoomed, area));
+                if zoomed > entry.0 {
+                    *entry = (zoomed, area);
+                }
+            }
+        };
+        let model = |c: usize| ObservationModel {
+            camera: &cameras[c],
+            target: geometry,
+            zoom: chosen[c].zoom,
+            pixel_noise_px: sigma,
+        };
+        for team in &mut teams {
+            let mut failed: Vec<u64> = Vec::new();
+            for track in &mut team.tracks {
+                let Some(&point) = now.get(&track.target_id) else {
+                    track.frames_unobserved += 1;
+                    continue;
                 };
-                match contribution(&model, &track.state.x, &z) {
-                    Ok(k) => {
-                        contributions.push(k);
-                        observed_by_camera[c].push(track.track_id);
-                        observed_by_track
-                            .entry(track.track_id)
-                            .or_default()
-                            .push(cameras[c].camera_id.clone());
+                let mut contributions = Vec::new();
+                for &c in team.cameras.iter().filter(|&&c| in_view(c, track.target_id, point)) {
+                    let Some(truth_obs) = truly(c, point) else { continue };
+                    let z = noisy(&truth_obs.values, sigma / chosen[c].zoom, &mut rng_observe);
+                    // The overlap rule: the box expected from the prediction against the observed one.
+                    let expected = cameras[c].observation(&track.state.x, &body).and_then(|o| o.box_px);
+                    let actual = truly(c, point).and_then(|_| {
+                        cameras[c]
+                            .observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &body)
+                            .and_then(|o| o.box_px)
+                    });
+                    if let (Some(e), Some(a)) = (expected, actual) {
+                        if iou(e, a) <= 0.0 {
+                            statuses.insert(track.track_id, TrackStatus::LostNoOverlap);
+                            continue;
+                        }
                     }
-                    Err(e) => diagnostics.add("observation_dropped", || {
-                        format!("track {} in {}: {e}", track.track_id, cameras[c].camera_id)
-                    }),
+                    match observation_contribution(&model(c), &track.state.x, &z) {
+                        Ok(k) => {
+                            contributions.push(k);
+                            observed_by_camera[c].push(track.track_id);
+                            observed_by_track
+                                .entry(track.track_id)
+                                .or_default()
+                                .push(cameras[c].camera_id.clone());
+                            note_seen(track.target_id, c);
+                        }
+                        Err(e) => diagnostics.add("observation_dropped", || {
+                            format!("track {} in {}: {e}", track.track_id, cameras[c].camera_id)
+                        }),
+                    }
+                }
+                if contributions.is_empty() {
+                    track.frames_unobserved += 1;
+                    continue;
+                }
+                match combined_update(&track.state, &contributions) {
+                    Ok(s) => {
+                        track.state = s;
+                        track.frames_unobserved = 0;
+                    }
+                    Err(e) => {
+                        diagnostics.add("track_update_failed", || format!("track {}: {e}", track.track_id));
+                        failed.push(track.track_id);
+                    }
                 }
             }
-            if contributions.is_empty() {
-                track.frames_unobserved += 1;
-                continue;
-            }
-            match combined_update(&track.state, &contributions) {
-                Ok(s) => {
-                    track.state = s;
-                    track.frames_unobserved = 0;
-                }
-                Err(e) => {
-                    diagnostics.add("track_update_failed", || format!("track {}: {e}", track.track_id));
-                    failed.push(track.track_id);
-                }
-            }
-        }
-        tracks.retain(|tr| !failed.contains(&tr.track_id));
+            team.tracks.retain(|tr| !failed.contains(&tr.track_id));
 
-        // Detect targets without a track.
-        let tracked: BTreeSet<u64> = tracks.iter().map(|tr| tr.target_id).collect();
-        for (&target_id, &point) in now.iter().filter(|(id, _)| !tracked.contains(id)) {
-            let mut detections = Vec::new();
-            for c in (0..cameras.len()).filter(|&c| in_view(c, target_id, point)) {
-                let h = cameras[c]
-                    .apparent_height_px(point, params.detector.target_height_m, chosen[c].zoom)
-                    .unwrap_or(0.0);
-                let u: f64 = rng_observe.random();
-                if u < detection_probability(h, &params.detector) {
-                    detections.push((c, observe(c, point, &mut rng_observe)));
+            // Detect targets without a track of this team.
+            let tracked: BTreeSet<u64> = team.tracks.iter().map(|tr| tr.target_id).collect();
+            for (&target_id, &point) in now.iter().filter(|(id, _)| !tracked.contains(id)) {
+                let mut detections = Vec::new();
+                for &c in team.cameras.iter().filter(|&&c| in_view(c, target_id, point)) {
+                    let Some(o) = truly(c, point) else { continue };
+                    let u: f64 = rng_observe.random();
+                    if u < detection_probability(o.height_px * chosen[c].zoom, &params.detector) {
+                        detections.push((c, o));
+                    }
                 }
-            }
-            let Some(&(first, z)) = detections.first() else {
-                continue;
-            };
-            let Some(ground) = cameras[first].model.ground_point([z[0], z[1]]) else {
-                diagnostics.add("detection_above_horizon", || {
-                    format!(
-                        "target {target_id} in {}: the detection's ray misses the ground",
-                        cameras[first].camera_id
-                    )
+                let Some((first, first_obs)) = detections.first().cloned() else {
+                    continue;
+                };
+                // The detected foot point: the foot pixel, or the bottom centre of the box.
+                let foot_px = match first_obs.box_px {
+                    Some(b) => [(b[0] + b[2]) / 2.0, b[3]],
+                    None => first_obs.centre_px,
+                };
+                let sd = sigma / chosen[first].zoom;
+                let noisy_foot = noisy(&foot_px, sd, &mut rng_observe);
+                let Some(ground) = cameras[first].model.ground_point([noisy_foot[0], noisy_foot[1]]) else {
+                    diagnostics.add("detection_above_horizon", || {
+                        format!(
+                            "target {target_id} in {}: the detection's ray misses the ground",
+                            cameras[first].camera_id
+                        )
+                    });
+                    continue;
+                };
+                let (sp, sv) = (
+                    params.tracking.initial_position_sd_m,
+                    params.tracking.initial_speed_sd_mps,
+                );
+                let prior = State::new(
+                    Vector4::new(ground[0], ground[1], 0.0, 0.0),
+                    Matrix4::from_diagonal(&Vector4::new(sp * sp, sp * sp, sv * sv, sv * sv)),
+                );
+                let contributions: Vec<_> = detections
+                    .iter()
+                    .filter_map(|(c, o)| {
+                        let z = noisy(&o.values, sigma / chosen[*c].zoom, &mut rng_observe);
+                        observation_contribution(&model(*c), &prior.x, &z).ok()
+                    })
+                    .collect();
+                let Ok(state) = combined_update(&prior, &contributions) else {
+                    diagnostics.add("track_start_failed", || {
+                        format!("target {target_id}: the first update failed")
+                    });
+                    continue;
+                };
+                let track_id = next_track_id;
+                next_track_id += 1;
+                for (c, _) in &detections {
+                    started_by_camera[*c].push(track_id);
+                    observed_by_track
+                        .entry(track_id)
+                        .or_default()
+                        .push(cameras[*c].camera_id.clone());
+                    note_seen(target_id, *c);
+                }
+                statuses.insert(track_id, TrackStatus::Started);
+                team.tracks.push(Track {
+                    track_id,
+                    target_id,
+                    state,
+                    frames_unobserved: 0,
                 });
-                continue;
-            };
-            let (sp, sv) = (
-                params.tracking.initial_position_sd_m,
-                params.tracking.initial_speed_sd_mps,
-            );
-            let prior = State::new(
-                Vector4::new(ground[0], ground[1], 0.0, 0.0),
-                Matrix4::from_diagonal(&Vector4::new(sp * sp, sp * sp, sv * sv, sv * sv)),
-            );
-            let contributions: Vec<_> = detections
-                .iter()
-                .filter_map(|&(c, z)| {
-                    let model = FootModel {
-                        camera: &cameras[c],
-                        setting: chosen[c],
-                        pixel_noise_px: sigma,
-                    };
-                    contribution(&model, &prior.x, &z).ok()
-                })
-                .collect();
-            let Ok(state) = combined_update(&prior, &contributions) else {
-                diagnostics.add("track_start_failed", || {
-                    format!("target {target_id}: the first update failed")
-                });
-                continue;
-            };
-            let track_id = next_track_id;
-            next_track_id += 1;
-            for &(c, _) in &detections {
-                started_by_camera[c].push(track_id);
-                observed_by_track
-                    .entry(track_id)
-                    .or_default()
-                    .push(cameras[c].camera_id.clone());
             }
-            statuses.insert(track_id, TrackStatus::Started);
-            tracks.push(Track {
-                track_id,
-                target_id,
-                state,
-                frames_unobserved: 0,
-            });
-        }
 
-        // End tracks.
-        for track in &tracks {
-            let status = match now.get(&track.target_id) {
-                None => TrackStatus::LostLeftScene,
-                Some(&point)
-                    if !cameras
-                        .iter()
-                        .any(|cam| cam.project_ground(point).is_some_and(|px| cam.full_view().contains(px))) =>
-                {
-                    TrackStatus::LostLeftView
-                }
-                Some(_) if track.frames_unobserved > params.tracking.max_frames_unobserved => {
-                    TrackStatus::LostUnobserved
-                }
-                Some(_) => *statuses.get(&track.track_id).unwrap_or(&TrackStatus::Tracked),
-            };
-            statuses.insert(track.track_id, status);
-        }
-
-        // The grid learns from every look that found nothing new.
-        let mut miss = vec![1.0; cell_count];
-        for (c, part) in decision.cameras.iter().enumerate() {
-            for &(k, pd) in &cell_looks[c][part.setting] {
-                miss[k] *= 1.0 - pd;
+            // End tracks.
+            for track in &team.tracks {
+                let status = match now.get(&track.target_id) {
+                    None => TrackStatus::LostLeftScene,
+                    Some(&point)
+                        if !cameras.iter().any(|cam| {
+                            cam.observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &geometry)
+                                .is_some_and(|o| cam.full_view().contains(o.centre_px))
+                        }) =>
+                    {
+                        TrackStatus::LostLeftView
+                    }
+                    Some(_) if statuses.get(&track.track_id) == Some(&TrackStatus::LostNoOverlap) => {
+                        TrackStatus::LostNoOverlap
+                    }
+                    Some(_) if track.frames_unobserved > params.tracking.max_frames_unobserved => {
+                        TrackStatus::LostUnobserved
+                    }
+                    Some(_) => *statuses.get(&track.track_id).unwrap_or(&TrackStatus::Tracked),
+                };
+                statuses.insert(track.track_id, status);
             }
-        }
-        for (p, m) in existence.iter_mut().zip(&miss) {
-            *p = existence_after_miss(*p, combined_detection([1.0 - m]));
+
+            // The grid learns from every look: nothing new found, or a false alarm.
+            let mut miss = vec![1.0; cell_count];
+            let mut looked = vec![0u32; cell_count];
+            for &c in &team.cameras {
+                for &(k, pd) in &cell_looks[c][chosen_index[c]] {
+                    miss[k] *= 1.0 - pd;
+                    looked[k] += 1;
+                }
+            }
+            for k in 0..cell_count {
+                if looked[k] == 0 {
+                    continue;
+                }
+                let quiet = (1.0 - pf).powi(looked[k] as i32);
+                let p_detect = 1.0 - miss[k] * quiet;
+                let p_false = 1.0 - quiet;
+                let alarm = pf > 0.0 && rng_false.random::<f64>() < p_false;
+                team.existence[k] = if alarm {
+                    existence_after_detection(team.existence[k], p_detect, p_false)
+                } else {
+                    existence_after_miss_with_false_alarms(team.existence[k], 1.0 - miss[k], p_false)
+                };
+            }
         }
 
         // Records.
@@ -507,27 +735,18 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
             .values()
             .filter(|s| !matches!(s, TrackStatus::Started | TrackStatus::Tracked))
             .count() as u64;
-        out.frames.push(ReplayFrame {
-            t_ns: t,
-            frame,
-            strategy: params.strategy,
-            objective: params.objective,
-            search: params.search,
-            // + 0.0 turns a sum of no terms (−0.0) into 0.
-            targets_nats: decision.terms.targets_nats + 0.0,
-            exploration_nats: decision.terms.exploration_nats + 0.0,
-            total_nats: decision.total_nats,
-            bound_nats: decision.bound_nats,
-            evaluations: decision.evaluations,
-            tracks: tracks.len() as u64 - lost,
-            tracks_started: started,
-            tracks_lost: lost,
-        });
-        for (c, part) in decision.cameras.iter().enumerate() {
+        let alive: u64 = teams.iter().map(|team| team.tracks.len() as u64).sum();
+        frame_record.targets_nats += 0.0;
+        frame_record.exploration_nats += 0.0;
+        frame_record.tracks = alive - lost;
+        frame_record.tracks_started = started;
+        frame_record.tracks_lost = lost;
+        out.frames.push(frame_record);
+        for (c, part) in parts.into_iter().enumerate() {
+            let (part, _) = part.expect("every camera is in a team");
             let cam = &cameras[c];
             let s = chosen[c];
             let view = cam.view(&s);
-            let look = &problem.looks[c][part.setting];
             out.cameras.push(ReplayCamera {
                 t_ns: t,
                 frame,
@@ -548,37 +767,69 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                     setting: cam.settings[a],
                     total_nats,
                 }),
-                visibility: look
-                    .targets
-                    .iter()
-                    .map(|l| TrackVisibility {
-                        track_id: tracks[l.target].track_id,
-                        w: l.w,
-                    })
-                    .collect(),
+                visibility: std::mem::take(&mut visibilities[c]),
                 observed_track_ids: observed_by_camera[c].clone(),
                 started_track_ids: started_by_camera[c].clone(),
             });
         }
-        for track in &tracks {
-            let p = &track.state.p;
-            let ln_det = p.determinant().max(f64::MIN_POSITIVE).ln();
-            out.tracks.push(ReplayTrack {
+        for team in &teams {
+            let owner = single.then(|| cameras[team.cameras[0]].camera_id.clone());
+            for track in &team.tracks {
+                let p = &track.state.p;
+                let ln_det = p.determinant().max(f64::MIN_POSITIVE).ln();
+                out.tracks.push(ReplayTrack {
+                    t_ns: t,
+                    frame,
+                    track_id: track.track_id,
+                    target_id: track.target_id,
+                    status: statuses[&track.track_id],
+                    point_in_world_m: [track.state.x[0], track.state.x[1]],
+                    velocity_mps: [track.state.x[2], track.state.x[3]],
+                    covariance: (0..16).map(|i| p[(i / 4, i % 4)]).collect(),
+                    entropy_nats: 0.5 * (4.0 * (std::f64::consts::TAU * std::f64::consts::E).ln() + ln_det),
+                    observed_by: observed_by_track.get(&track.track_id).cloned().unwrap_or_default(),
+                    frames_unobserved: track.frames_unobserved,
+                    camera_id: owner.clone(),
+                });
+            }
+        }
+        let this_frame = out.tracks.len() - teams.iter().map(|tm| tm.tracks.len()).sum::<usize>();
+        out.tracks[this_frame..].sort_by_key(|r| r.track_id);
+        for (&target_id, &point) in now {
+            let viewers: Vec<String> = (0..cameras.len())
+                .filter(|&c| visible(c, target_id, point))
+                .map(|c| cameras[c].camera_id.clone())
+                .collect();
+            let tracked = teams.iter().any(|team| {
+                team.tracks.iter().any(|tr| {
+                    tr.target_id == target_id
+                        && matches!(statuses[&tr.track_id], TrackStatus::Started | TrackStatus::Tracked)
+                })
+            });
+            let (apparent, at_zoom_1) = largest.get(&target_id).copied().unzip();
+            out.targets.push(ReplayTarget {
                 t_ns: t,
                 frame,
-                track_id: track.track_id,
-                target_id: track.target_id,
-                status: statuses[&track.track_id],
-                point_in_world_m: [track.state.x[0], track.state.x[1]],
-                velocity_mps: [track.state.x[2], track.state.x[3]],
-                covariance: (0..16).map(|i| p[(i / 4, i % 4)]).collect(),
-                entropy_nats: 0.5 * (4.0 * (std::f64::consts::TAU * std::f64::consts::E).ln() + ln_det),
-                observed_by: observed_by_track.get(&track.track_id).cloned().unwrap_or_default(),
-                frames_unobserved: track.frames_unobserved,
+                target_id,
+                point_in_world_m: point,
+                visible_in: viewers,
+                observed_by: seen_by
+                    .get(&target_id)
+                    .map(|cs| cs.iter().map(|&c| cameras[c].camera_id.clone()).collect())
+                    .unwrap_or_default(),
+                tracked,
+                apparent_area_px2: apparent,
+                area_at_zoom_1_px2: at_zoom_1,
             });
         }
-        out.existence.push((t, existence.clone()));
-        tracks.retain(|tr| matches!(statuses[&tr.track_id], TrackStatus::Started | TrackStatus::Tracked));
+        let mean: Vec<f64> = (0..cell_count)
+            .map(|k| teams.iter().map(|team| team.existence[k]).sum::<f64>() / teams.len() as f64)
+            .collect();
+        out.existence.push((t, mean));
+        for team in &mut teams {
+            team.tracks
+                .retain(|tr| matches!(statuses[&tr.track_id], TrackStatus::Started | TrackStatus::Tracked));
+        }
     }
     out.diagnostics = diagnostics
         .0

@@ -54,7 +54,6 @@ fn random_problem(rng: &mut ChaCha8Rng, cameras: usize, settings: usize, explora
                                 } else {
                                     rng.random_range(0.0..1.0)
                                 },
-                                measurement: m,
                                 information: m.information_matrix(),
                             });
                         }
@@ -77,6 +76,7 @@ fn random_problem(rng: &mut ChaCha8Rng, cameras: usize, settings: usize, explora
         weight_targets: 1.0,
         weight_exploration: 1.0,
         exact_max_cameras: 10,
+        false_alarm_per_cell: 0.0,
     }
 }
 
@@ -152,7 +152,7 @@ fn information_values_for_the_referee() {
             })
             .collect();
         let exact = expected_target_information(&p, &sensors, 10).unwrap();
-        let paper = paper_target_information(&p, &measurements);
+        let paper = paper_target_information(&p, &sensors);
         target_cases.push(json!({
             "prior_p": matrix_json(&p),
             "sensors": measurements.iter().map(|(q, m)| json!({
@@ -208,10 +208,19 @@ fn replay_to(out: &Path, extra: &[&str]) {
     ok(&argus(args));
 }
 
-/// The closed loop on the plaza fixture: the golden file, byte-identical on a rerun.
+fn plaza_occluders() -> std::path::PathBuf {
+    root().join("fixtures/golden/plaza-replay-occluders.json")
+}
+
+/// The closed loop on the plaza fixture (with the plaza's occluder, as `argus synth plaza` places it by
+/// default): the golden file, byte-identical on a rerun.
 #[test]
 fn plaza_replay_golden() {
-    check_rerun_identical("plaza-replay", |out| replay_to(out, &["--max-frames", "40"]));
+    let occluders = plaza_occluders();
+    let occluders = occluders.to_str().unwrap();
+    check_rerun_identical("plaza-replay", |out| {
+        replay_to(out, &["--max-frames", "40", "--occluders", occluders])
+    });
 }
 
 fn read<T: argus::log::Record + Send>(path: &Path, topic: &str) -> Vec<T> {
@@ -230,7 +239,7 @@ fn read<T: argus::log::Record + Send>(path: &Path, topic: &str) -> Vec<T> {
 fn strategies_behave() {
     let dir = scratch();
     let mut zooms = Vec::new();
-    for strategy in ["mi", "wide", "random"] {
+    for strategy in ["mi", "wide", "random", "mi-single", "mi-zoomout"] {
         let out = dir.path().join(format!("{strategy}.mcap"));
         replay_to(&out, &["--max-frames", "30", "--strategy", strategy]);
         let frames: Vec<ReplayFrame> = read(&out, "/replay/frames");
@@ -268,6 +277,171 @@ fn strategies_behave() {
     }
     assert!(zooms[0] > 1.0, "mi never zoomed in");
     assert_eq!(zooms[1], 1.0, "wide zoomed");
+    assert!(
+        zooms[3] > 1.0 && zooms[4] > 1.0,
+        "mi-single or mi-zoomout never zoomed in: {zooms:?}"
+    );
+}
+
+/// `mi-single`: every track belongs to one camera's own filter, and two cameras may follow the same target
+/// with separate tracks; `mi` shares one filter per target among all cameras.
+#[test]
+fn mi_single_keeps_one_filter_per_camera() {
+    let dir = scratch();
+    let single = dir.path().join("single.mcap");
+    let shared = dir.path().join("shared.mcap");
+    replay_to(&single, &["--max-frames", "20", "--strategy", "mi-single"]);
+    replay_to(&shared, &["--max-frames", "20"]);
+    let single: Vec<ReplayTrack> = read(&single, "/replay/tracks");
+    let shared: Vec<ReplayTrack> = read(&shared, "/replay/tracks");
+    assert!(single.iter().all(|t| t.camera_id.is_some()));
+    assert!(shared.iter().all(|t| t.camera_id.is_none()));
+    let per_target_cameras = |tracks: &[ReplayTrack]| {
+        let mut owners: std::collections::BTreeMap<(u64, u64), std::collections::BTreeSet<u64>> = Default::default();
+        for t in tracks {
+            owners.entry((t.frame, t.target_id)).or_default().insert(t.track_id);
+        }
+        owners.values().map(|s| s.len()).max().unwrap_or(0)
+    };
+    assert_eq!(per_target_cameras(&shared), 1, "mi: one filter per target");
+    assert_eq!(
+        per_target_cameras(&single),
+        2,
+        "mi-single: both cameras follow some target on their own"
+    );
+    // Each camera's own track of a target is observed by that camera only.
+    for t in &single {
+        assert!(t.observed_by.iter().all(|c| Some(c) == t.camera_id.as_ref()), "{t:?}");
+    }
+}
+
+/// Slew limits: no camera's crop centre moves further than the limit between frames, and zoom changes by
+/// at most the allowed ratio.
+#[test]
+fn slew_limits_hold() {
+    let dir = scratch();
+    let config = dir.path().join("slew.toml");
+    std::fs::write(
+        &config,
+        "[camera]\nmax_pan_step_px = 250.0\nmax_tilt_step_px = 200.0\nmax_zoom_ratio_step = 2.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("slew.mcap");
+    replay_to(&out, &["--max-frames", "30", "--config", config.to_str().unwrap()]);
+    let cameras: Vec<ReplayCamera> = read(&out, "/replay/cameras");
+    let mut moved = false;
+    for id in ["cam_1", "cam_2"] {
+        let mine: Vec<&ReplayCamera> = cameras.iter().filter(|c| c.camera_id == id).collect();
+        for w in mine.windows(2) {
+            let (a, b) = (&w[0].setting, &w[1].setting);
+            assert!(
+                (a.pan_px - b.pan_px).abs() <= 250.0 + 1e-6,
+                "{id} frame {}: {a:?} -> {b:?}",
+                w[1].frame
+            );
+            assert!(
+                (a.tilt_px - b.tilt_px).abs() <= 200.0 + 1e-6,
+                "{id} frame {}",
+                w[1].frame
+            );
+            assert!(
+                (a.zoom / b.zoom).max(b.zoom / a.zoom) <= 2.0 + 1e-9,
+                "{id} frame {}",
+                w[1].frame
+            );
+            moved |= a != b;
+        }
+    }
+    assert!(moved, "no camera ever moved");
+}
+
+/// The occluder is in the controller's visibility: a camera's w for a track behind the occluder (as seen
+/// from it) is below its w for the same view without occluders.
+#[test]
+fn occluders_lower_the_visibility() {
+    let dir = scratch();
+    let with = dir.path().join("with.mcap");
+    let without = dir.path().join("without.mcap");
+    let occluders = plaza_occluders();
+    replay_to(
+        &with,
+        &[
+            "--max-frames",
+            "40",
+            "--strategy",
+            "wide",
+            "--occluders",
+            occluders.to_str().unwrap(),
+        ],
+    );
+    replay_to(&without, &["--max-frames", "40", "--strategy", "wide"]);
+    let a: Vec<ReplayCamera> = read(&with, "/replay/cameras");
+    let b: Vec<ReplayCamera> = read(&without, "/replay/cameras");
+    let (mut lower, mut never_higher) = (0, true);
+    for (x, y) in a.iter().zip(&b) {
+        for vy in &y.visibility {
+            // A track the occluder hides entirely has no entry (w = 0).
+            let wx = x
+                .visibility
+                .iter()
+                .find(|v| v.track_id == vy.track_id)
+                .map_or(0.0, |v| v.w);
+            lower += usize::from(wx < vy.w - 1e-6);
+            never_higher &= wx <= vy.w + 1e-12;
+        }
+    }
+    assert!(never_higher, "an occluder raised a visibility");
+    assert!(lower > 0, "the occluder never lowered a visibility on the plaza");
+}
+
+/// `argus eval replay`: the metrics of `wide` (zoom 1 only: size increase exactly 1) and of `mi` (zooms
+/// in: larger), JSON and the report folder; a file that is not a replay fails with exit 2.
+#[test]
+fn eval_replay_metrics() {
+    let dir = scratch();
+    let mut metrics = Vec::new();
+    for strategy in ["wide", "mi"] {
+        let out = dir.path().join(format!("{strategy}.mcap"));
+        replay_to(&out, &["--max-frames", "40", "--strategy", strategy]);
+        let o = argus(["eval".as_ref(), "replay".as_ref(), out.as_os_str(), "--json".as_ref()]);
+        ok(&o);
+        let m: Value = serde_json::from_slice(&o.stdout).unwrap();
+        metrics.push(m);
+    }
+    assert_eq!(metrics[0]["relative_size_increase"], json!(1.0));
+    assert!(
+        metrics[1]["relative_size_increase"].as_f64().unwrap() > 4.0,
+        "{}",
+        metrics[1]
+    );
+    for m in &metrics {
+        let share = m["observed_share"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share), "{m}");
+        assert!(m["targets_acquired"].as_u64().unwrap() >= 1);
+        assert!(m["mean_acquisition_delay_frames"].as_f64().unwrap() >= 0.0);
+    }
+    let report = dir.path().join("report");
+    let mcap = dir.path().join("metrics.mcap");
+    let replay = dir.path().join("mi.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "eval".as_ref(),
+        "replay".as_ref(),
+        replay.as_os_str(),
+        "-o".as_ref(),
+        mcap.as_os_str(),
+        "--report".as_ref(),
+        report.as_os_str(),
+    ]));
+    for f in ["metrics.json", "metrics.md", "coverage.svg"] {
+        assert!(report.join(f).exists(), "{f}");
+    }
+    let records: Vec<argus::replay::ReplayMetrics> = read(&mcap, "/metrics/replay");
+    assert_eq!(records.len(), 1);
+    assert_eq!(serde_json::to_value(&records[0]).unwrap(), metrics[1]);
+    let o = argus(["eval".as_ref(), "replay".as_ref(), fixture_scene().as_os_str()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/replay/"), "{}", stderr(&o));
 }
 
 /// `--search exact` and `--objective paper` run on a coarse grid, and exact search is never below greedy.
