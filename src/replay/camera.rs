@@ -41,6 +41,18 @@ impl ViewRect {
     pub fn contains(&self, [u, v]: [f64; 2]) -> bool {
         u >= self.u0 && u <= self.u1 && v >= self.v0 && v <= self.v1
     }
+
+    /// The rectangle shrunk by `[du, dv]` on every side (where the centre of a box of half-extent
+    /// `[du, dv]` may lie for the box to fit); `None` when nothing is left.
+    pub fn shrunk(&self, [du, dv]: [f64; 2]) -> Option<ViewRect> {
+        let r = ViewRect {
+            u0: self.u0 + du,
+            v0: self.v0 + dv,
+            u1: self.u1 - du,
+            v1: self.v1 - dv,
+        };
+        (r.u0 <= r.u1 && r.v0 <= r.v1).then_some(r)
+    }
 }
 
 /// A camera of the replay: its calibration, full image size, and the settings it may take (setting 0 is
@@ -342,6 +354,27 @@ pub struct Observed {
 }
 
 impl Observed {
+    /// Half the box's width and height, px (0 for a foot pixel): how far its centre must keep from the
+    /// view's border for the whole box to be observed.
+    pub fn half_extent_px(&self) -> [f64; 2] {
+        self.box_px
+            .map_or([0.0, 0.0], |b| [(b[2] - b[0]) / 2.0, (b[3] - b[1]) / 2.0])
+    }
+
+    /// Whether the whole observation (the box, or the foot pixel) lies inside `view`.
+    pub fn fits(&self, view: &ViewRect) -> bool {
+        view.shrunk(self.half_extent_px())
+            .is_some_and(|r| r.contains(self.centre_px))
+    }
+
+    /// Visibility w of the observation in `view`: the probability that the whole box falls inside it, as
+    /// the probability that its centre falls in the view shrunk by the predicted half-extent (0 when the
+    /// box is larger than the view); see [`visibility`].
+    pub fn visibility_in(&self, view: &ViewRect, spread_px2: &Matrix2<f64>) -> f64 {
+        view.shrunk(self.half_extent_px())
+            .map_or(0.0, |r| visibility(&r, self.centre_px, spread_px2))
+    }
+
     /// Hᵀ R⁻¹ H with R = (σ/z)² I: (z/σ)² Hᵀ H.
     pub fn information_matrix(&self, pixel_noise_px: f64, zoom: f64) -> Matrix4<f64> {
         let m = self.values.len();

@@ -19,9 +19,7 @@
 
 use crate::geometry::Projection;
 use crate::kalman::{self, combined_update, contribution, Contribution, GroundCv, KalmanError, State};
-use crate::replay::camera::{
-    detection_probability, iou, visibility, ObservationModel, PtzCamera, Setting, TargetGeometry,
-};
+use crate::replay::camera::{detection_probability, iou, ObservationModel, PtzCamera, Setting, TargetGeometry};
 use crate::replay::information::{
     existence_after_detection, existence_after_miss_with_false_alarms, existence_predict,
 };
@@ -308,14 +306,14 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
     let cell_looks: Vec<Vec<Vec<(usize, f64)>>> = cameras
         .iter()
         .map(|cam| {
-            let seen: Vec<Option<([f64; 2], f64)>> = (0..cell_count)
+            let seen: Vec<Option<crate::replay::camera::Observed>> = (0..cell_count)
                 .map(|k| {
                     let centre = grid.centre(k);
                     if cam.occluded(centre, geometry.height_m, &occluders) {
                         return None;
                     }
                     let o = cam.observation(&Vector4::new(centre[0], centre[1], 0.0, 0.0), &geometry)?;
-                    Some((o.centre_px, o.height_px))
+                    Some(o)
                 })
                 .collect();
             cam.settings
@@ -324,10 +322,10 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                     let view = cam.view(s);
                     seen.iter()
                         .enumerate()
-                        .filter_map(|(k, v)| {
-                            let (px, h) = (*v)?;
-                            view.contains(px)
-                                .then(|| (k, detection_probability(h * s.zoom, &params.detector)))
+                        .filter_map(|(k, o)| {
+                            let o = o.as_ref()?;
+                            o.fits(&view)
+                                .then(|| (k, detection_probability(o.height_px * s.zoom, &params.detector)))
                         })
                         .filter(|&(_, pd)| pd > 0.0)
                         .collect()
@@ -452,7 +450,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                                 .filter_map(|(i, b)| {
                                     let (o, clear) = b.as_ref()?;
                                     let spread = o.centre_spread(&team.tracks[i].state.p, sigma, s.zoom);
-                                    let w = visibility(&view, o.centre_px, &spread) * clear;
+                                    let w = o.visibility_in(&view, &spread) * clear;
                                     (w > 1e-12).then(|| TargetLook {
                                         target: i,
                                         w,
@@ -523,8 +521,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
             }
         };
         let in_view = |c: usize, target: u64, point: [f64; 2]| {
-            visible(c, target, point)
-                && truly(c, point).is_some_and(|o| cameras[c].view(&chosen[c]).contains(o.centre_px))
+            visible(c, target, point) && truly(c, point).is_some_and(|o| o.fits(&cameras[c].view(&chosen[c])))
         };
         let mut observed_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];
         let mut started_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];

@@ -12,6 +12,7 @@ mod log;
 mod parsers;
 mod plaza;
 mod replay;
+mod replay_paper;
 mod schemas;
 mod support;
 mod town;
