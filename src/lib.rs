@@ -7,6 +7,7 @@
 // so their size on the error path costs nothing worth boxing them for.
 #![allow(clippy::result_large_err)]
 
+pub mod associate;
 pub mod bench;
 pub mod config;
 pub mod eval;
@@ -16,6 +17,7 @@ pub mod ingest;
 pub mod kalman;
 pub mod log;
 pub mod replay;
+pub mod report;
 pub mod scene;
 pub mod synth;
 pub mod tracklets;
@@ -34,7 +36,9 @@ pub fn record_kinds() -> Vec<RecordKind> {
         RecordKind::of::<scene::Detection>(),
         RecordKind::of::<bench::BenchRecord>(),
         RecordKind::of::<eval::MetricsRecord>(),
+        RecordKind::of::<eval::TrackletTruth>(),
     ];
+    kinds.extend(associate::record_kinds());
     kinds.extend(scene::traffic::record_kinds());
     kinds.extend(replay::record_kinds());
     kinds.extend(tracklets::record_kinds());

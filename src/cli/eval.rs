@@ -9,6 +9,7 @@ use argus::eval::record::Matching;
 use argus::eval::{self, Counts, MetricsRecord};
 use argus::ingest::mot::{self, MotParams};
 use argus::log::{LogWriter, Provenance};
+use argus::report::{BarChart, BarSeries};
 use argus::scene::BoxPx;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -21,10 +22,18 @@ pub struct Args {
     command: Command,
 }
 
+mod scene;
+
 #[derive(Debug, clap::Subcommand)]
 enum Command {
     /// MOTChallenge files: `--gt GT --res RES` per sequence; metrics per sequence and OVERALL.
     Mot(MotArgs),
+    /// Single-camera tracklets against the scene's per-camera ground truth: metrics per camera and OVERALL,
+    /// with IoU and with ground-plane matching.
+    Tracklets(scene::TrackletsArgs),
+    /// Global trajectories across cameras: cross-camera link recall, precision and F-measure per camera
+    /// pair, X-Frag, per-camera MT/PT/ML and Frag, multi-camera IDF1.
+    Trajectories(scene::TrajectoriesArgs),
     /// An active-camera replay (`argus replay` output): relative size increase, acquisition delay, share
     /// of target-frames observed, tracks lost, mean entropy.
     Replay(super::eval_replay::Args),
@@ -65,6 +74,8 @@ struct MotArgs {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.command {
         Command::Mot(args) => run_mot(args, ui),
+        Command::Tracklets(args) => scene::run_tracklets(args, ui),
+        Command::Trajectories(args) => scene::run_trajectories(args, ui),
         Command::Replay(args) => super::eval_replay::run(args, ui),
     }
 }
@@ -169,7 +180,12 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("wrote {}: {} metric records", path.display(), rows.len() * 3));
     }
     if let Some(dir) = &args.report {
-        write_report(dir, &rows)?;
+        let files = [
+            ("metrics.json".to_string(), json_text(&rows) + "\n"),
+            ("metrics.md".to_string(), markdown(&rows)),
+            ("metrics.svg".to_string(), bars_svg(&rows)),
+        ];
+        write_report(dir, &files)?;
         ui.note(&format!(
             "wrote {}: metrics.json, metrics.md, metrics.svg",
             dir.display()
@@ -386,80 +402,45 @@ fn markdown(rows: &[(String, Counts)]) -> String {
 
 /// Bars of the ratio metrics per sequence: MOTA, IDF1, recall and precision side by side.
 fn bars_svg(rows: &[(String, Counts)]) -> String {
-    const SERIES: [(&str, &str); 4] = [
-        ("MOTA", "#4e79a7"),
-        ("IDF1", "#f28e2b"),
-        ("Recall", "#59a14f"),
-        ("Precision", "#e15759"),
-    ];
-    let (left, top, plot_h, group_w, bar_w) = (60.0, 30.0, 200.0, 110.0, 22.0);
-    let width = left + group_w * rows.len() as f64 + 20.0;
-    let height = top + plot_h + 70.0;
-    let y = |v: f64| top + plot_h * (1.0 - v.clamp(0.0, 1.0));
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" \
-         font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    );
-    for k in 0..=4 {
-        let v = k as f64 / 4.0;
-        s += &format!(
-            "<line x1=\"{left}\" x2=\"{}\" y1=\"{y}\" y2=\"{y}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{}\" \
-             text-anchor=\"end\">{}%</text>\n",
-            width - 20.0,
-            left - 6.0,
-            y(v) + 4.0,
-            (v * 100.0) as u32,
-            y = y(v)
-        );
+    let metrics: Vec<eval::Metrics> = rows.iter().map(|(_, c)| c.metrics()).collect();
+    let series = |name: &str, f: fn(&eval::Metrics) -> f64| BarSeries {
+        name: name.into(),
+        values: metrics.iter().map(f).collect(),
+    };
+    BarChart {
+        title: "Tracking metrics per sequence".into(),
+        y_label: "ratio".into(),
+        groups: rows.iter().map(|(n, _)| n.clone()).collect(),
+        series: vec![
+            series("MOTA", |m| m.mota),
+            series("IDF1", |m| m.idf1),
+            series("Recall", |m| m.recall),
+            series("Precision", |m| m.precision),
+        ],
+        // MOTA may be negative; ratios otherwise lie in [0, 1].
+        y_range: Some((
+            metrics
+                .iter()
+                .map(|m| m.mota)
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::min),
+            1.0,
+        )),
     }
-    for (g, (name, c)) in rows.iter().enumerate() {
-        let m = c.metrics();
-        let x0 = left + group_w * g as f64 + 10.0;
-        for (k, ((label, colour), v)) in SERIES.iter().zip([m.mota, m.idf1, m.recall, m.precision]).enumerate() {
-            let v = if v.is_finite() { v } else { 0.0 };
-            s += &format!(
-                "<rect x=\"{}\" y=\"{}\" width=\"{bar_w}\" height=\"{}\" fill=\"{colour}\"><title>{name} {label} \
-                 {:.1}%</title></rect>\n",
-                x0 + bar_w * k as f64,
-                y(v),
-                top + plot_h - y(v),
-                100.0 * v
-            );
-        }
-        s += &format!(
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-            x0 + bar_w * 2.0,
-            top + plot_h + 16.0,
-            xml_escape(name)
-        );
-    }
-    for (k, (label, colour)) in SERIES.iter().enumerate() {
-        let x = left + 90.0 * k as f64;
-        s += &format!(
-            "<rect x=\"{x}\" y=\"{}\" width=\"10\" height=\"10\" fill=\"{colour}\"/><text x=\"{}\" y=\"{}\">{label}</text>\n",
-            height - 24.0,
-            x + 14.0,
-            height - 15.0
-        );
-    }
-    s += "</svg>\n";
-    s
+    .render()
 }
 
-fn xml_escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}
-
-fn write_report(dir: &Path, rows: &[(String, Counts)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report folder {}", dir.display()))?;
-    for (file, text) in [
-        ("metrics.json", json_text(rows) + "\n"),
-        ("metrics.md", markdown(rows)),
-        ("metrics.svg", bars_svg(rows)),
-    ] {
+/// Writes `(relative path, text)` files into `dir` (folders made as needed), each beside its target first
+/// and then renamed, so that no half-written file is left behind.
+fn write_report(dir: &Path, files: &[(String, String)]) -> anyhow::Result<()> {
+    for (file, text) in files {
         let path = dir.join(file);
-        // Written beside the target and renamed, so that no half-written file is left behind.
-        let tmp = dir.join(format!(".{file}.tmp"));
+        let parent = path.parent().unwrap_or(dir);
+        std::fs::create_dir_all(parent).with_context(|| format!("creating folder {}", parent.display()))?;
+        let name = path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let tmp = parent.join(format!(".{name}.tmp"));
         std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
     }
