@@ -6,6 +6,7 @@ use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::replay::{replay_metrics, ReplayCamera, ReplayFrame, ReplayMetrics, ReplayTarget, ReplayTrack};
+use argus::report::{Span, Timeline, TimelineRow};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -136,46 +137,59 @@ pub fn table(m: &ReplayMetrics) -> String {
     rows.iter().map(|(k, v)| format!("{k:<32} {v}\n")).collect()
 }
 
-/// Per target, one row of frames: grey where it was in some camera's maximal view, blue where observed.
-pub fn coverage_svg(targets: &[ReplayTarget]) -> String {
-    let frames = targets.iter().map(|t| t.frame + 1).max().unwrap_or(0);
-    let ids: Vec<u64> = {
-        let mut ids: Vec<u64> = targets.iter().map(|t| t.target_id).collect();
-        ids.sort_unstable();
-        ids.dedup();
-        ids
-    };
-    let (left, top, cell_w, row_h) = (80.0, 20.0, (600.0 / frames.max(1) as f64), 14.0);
-    let height = top + row_h * ids.len() as f64 + 30.0;
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0}\" height=\"{height:.0}\" \
-         font-family=\"sans-serif\" font-size=\"10\">\n",
-        left + 620.0
-    );
-    for (row, id) in ids.iter().enumerate() {
-        let y = top + row_h * row as f64;
-        s += &format!("<text x=\"4\" y=\"{:.1}\">target {id}</text>\n", y + 10.0);
-        for t in targets.iter().filter(|t| t.target_id == *id) {
-            let colour = if !t.observed_by.is_empty() {
-                "#3b7dd8"
-            } else if !t.visible_in.is_empty() {
-                "#bbbbbb"
-            } else {
-                continue;
-            };
-            s += &format!(
-                "<rect x=\"{:.2}\" y=\"{y:.1}\" width=\"{cell_w:.2}\" height=\"{:.1}\" fill=\"{colour}\"/>\n",
-                left + cell_w * t.frame as f64,
-                row_h - 2.0
-            );
+/// Frames where `flag` holds, as intervals [first, last + 1) of consecutive frames.
+fn intervals(frames: impl Iterator<Item = (u64, bool)>) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for (f, _) in frames.filter(|(_, on)| *on) {
+        match out.last_mut() {
+            Some(last) if last.1 == f as f64 => last.1 = f as f64 + 1.0,
+            _ => out.push((f as f64, f as f64 + 1.0)),
         }
     }
-    s += &format!(
-        "<text x=\"{left}\" y=\"{:.1}\">frames 0 to {} (grey: in a maximal view; blue: observed)</text>\n</svg>\n",
-        height - 8.0,
-        frames.saturating_sub(1)
-    );
-    s
+    out
+}
+
+/// Per target a row of frames: grey where it was in some camera's maximal view, coloured by camera where
+/// that camera observed it (argus::report's coverage timeline).
+pub fn coverage_svg(targets: &[ReplayTarget]) -> String {
+    let mut ids: Vec<u64> = targets.iter().map(|t| t.target_id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut cameras: Vec<&str> = targets
+        .iter()
+        .flat_map(|t| t.observed_by.iter().map(String::as_str))
+        .collect();
+    cameras.sort_unstable();
+    cameras.dedup();
+    let rows = ids
+        .iter()
+        .map(|&id| {
+            let mine: Vec<&ReplayTarget> = targets.iter().filter(|t| t.target_id == id).collect();
+            let spans = cameras
+                .iter()
+                .flat_map(|&c| {
+                    intervals(mine.iter().map(|t| (t.frame, t.observed_by.iter().any(|o| o == c))))
+                        .into_iter()
+                        .map(move |(start, end)| Span {
+                            start,
+                            end,
+                            key: c.to_string(),
+                        })
+                })
+                .collect();
+            TimelineRow {
+                label: format!("target {id}"),
+                present: intervals(mine.iter().map(|t| (t.frame, !t.visible_in.is_empty()))),
+                spans,
+            }
+        })
+        .collect();
+    Timeline {
+        title: "Targets in some camera's maximal view (grey) and observed, by camera".into(),
+        x_label: "frame".into(),
+        rows,
+    }
+    .render()
 }
 
 fn write_report(dir: &Path, m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyhow::Result<()> {

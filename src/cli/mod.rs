@@ -5,6 +5,7 @@ mod cat;
 mod diff;
 mod eval;
 mod eval_replay;
+mod experiment;
 mod flow;
 mod info;
 mod ingest;
@@ -82,6 +83,9 @@ pub enum Command {
     /// The min-cost-flow solver on DIMACS-like text: solve a graph, export graphs (for other solvers).
     #[command(after_help = EXIT_CODES)]
     Flow(flow::Args),
+    /// Experiments over many replays: `active` sweeps actors × seeds × strategies (the paper's Figure 5).
+    #[command(after_help = EXIT_CODES)]
+    Experiment(experiment::Args),
     /// Simulated PTZ cameras over a recorded scene, closed loop with a controller (mi, wide, random).
     #[command(after_help = EXIT_CODES)]
     Replay(replay::Args),
@@ -112,6 +116,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Bench(args) => bench::run(args, &ui),
         Command::Eval(args) => eval::run(args, &ui),
         Command::Flow(args) => flow::run(args, &ui),
+        Command::Experiment(args) => experiment::run(args, &ui),
         Command::Replay(args) => replay::run(args, &ui),
         Command::Tracklets(args) => tracklets::run(args, &ui),
     }

@@ -158,7 +158,7 @@ fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<
 
 /// The occluders of a JSON file: `truth.json`'s `occluder` (null: none) or an `occluders` array, as the
 /// `occluders` parameter (its keys checked when the parameters are decoded).
-fn occluders_from_json(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<serde_json::Value> {
+pub fn occluders_from_json(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<serde_json::Value> {
     let doc: serde_json::Value =
         serde_json::from_slice(bytes).with_context(|| format!("{}: not JSON", path.display()))?;
     let strip = |o: &serde_json::Value| {

@@ -19,6 +19,7 @@
 //! (the closed loop), [`record`] (output records), [`metrics`] (`argus eval replay`), [`viz`] (Foxglove views). No module here does I/O.
 
 pub mod camera;
+pub mod experiment;
 pub mod information;
 pub mod metrics;
 pub mod params;

@@ -508,3 +508,71 @@ fn unannotated_scenes_and_bad_parameters() {
     assert!(stderr(&o).contains("zoom_max"), "{}", stderr(&o));
     assert!(!failed.exists());
 }
+
+/// `argus experiment active` on the plaza fixture: one row per (actors, strategy) with the runs of every
+/// seed, the plots and the table written, `wide`'s size increase exactly 1 and `mi`'s above; the JSON
+/// is identical on a rerun; asking for more actors than the scene has fails with exit 2.
+#[test]
+fn experiment_active_sweeps_actors() {
+    let dir = scratch();
+    let run = |out: &Path| {
+        argus([
+            "-q".as_ref(),
+            "experiment".as_ref(),
+            "active".as_ref(),
+            fixture_scene().as_os_str(),
+            "--actors".as_ref(),
+            "1..3".as_ref(),
+            "--seeds".as_ref(),
+            "2".as_ref(),
+            "--strategy".as_ref(),
+            "mi,wide".as_ref(),
+            "--max-frames".as_ref(),
+            "30".as_ref(),
+            "--json".as_ref(),
+            "--out-dir".as_ref(),
+            out.as_os_str(),
+        ])
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = run(&a);
+    ok(&o);
+    ok(&run(&b));
+    let rows: Vec<Value> = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 6);
+    for r in &rows {
+        assert_eq!(r["runs"], json!(2), "{r}");
+        match r["strategy"].as_str().unwrap() {
+            "wide" => assert_eq!(r["relative_size_increase"], json!(1.0)),
+            _ => assert!(r["relative_size_increase"].as_f64().unwrap() > 1.0, "{r}"),
+        }
+    }
+    for f in [
+        "experiment.json",
+        "experiment.md",
+        "delay.svg",
+        "size.svg",
+        "observed.svg",
+    ] {
+        assert!(a.join(f).exists(), "{f}");
+    }
+    assert_eq!(
+        std::fs::read(a.join("experiment.json")).unwrap(),
+        std::fs::read(b.join("experiment.json")).unwrap()
+    );
+    let o = argus([
+        "experiment".as_ref(),
+        "active".as_ref(),
+        fixture_scene().as_os_str(),
+        "--actors".as_ref(),
+        "99".as_ref(),
+        "--out-dir".as_ref(),
+        dir.path().join("c").as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--actors asks for 99"), "{}", stderr(&o));
+}
