@@ -42,3 +42,111 @@ pub fn record(i: u64) -> BenchRecord {
         score: u(48),
     }
 }
+
+/// A decision problem of the replay's controller shaped like a real one, made deterministically from
+/// `seed`: targets and grid cells spread over a unit square; each camera a fixed viewpoint (its own
+/// measurement direction) whose settings are windows of side 1/z at zoom levels 1 … 12 (geometric) and
+/// random centres; a target's visibility the Gaussian mass of its position inside the window; its
+/// information z²·J_c; a cell's detection chance logistic in the zoomed apparent height.
+pub fn replay_problem(
+    cameras: usize,
+    settings: usize,
+    targets: usize,
+    cells: usize,
+    seed: u64,
+) -> crate::replay::search::Problem {
+    use crate::replay::camera::normal_cdf;
+    use crate::replay::search::{Look, Problem, TargetLook};
+    use nalgebra::{Matrix2x4, Matrix4, Vector4};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let side = (cells as f64).sqrt().ceil().max(1.0) as usize;
+    let cell_xy: Vec<[f64; 2]> = (0..cells)
+        .map(|k| {
+            [
+                ((k % side) as f64 + 0.5) / side as f64,
+                ((k / side) as f64 + 0.5) / side as f64,
+            ]
+        })
+        .collect();
+    let target_xy: Vec<[f64; 2]> = (0..targets).map(|_| [rng.random(), rng.random()]).collect();
+    let target_sd: Vec<f64> = (0..targets).map(|_| rng.random_range(0.005..0.05)).collect();
+    let priors: Vec<Matrix4<f64>> = target_sd
+        .iter()
+        .map(|&sd| {
+            let a = Matrix4::from_fn(|_, _| rng.random_range(-0.3..0.3)) * sd;
+            a * a.transpose() + Matrix4::from_diagonal(&Vector4::new(sd * sd, sd * sd, 0.04, 0.04))
+        })
+        .collect();
+    let zoom_levels = 12usize;
+    let looks = (0..cameras)
+        .map(|_| {
+            // This camera's measurement direction (px per metre) and the apparent height at zoom 1.
+            let h = Matrix2x4::new(
+                rng.random_range(500.0..1500.0),
+                rng.random_range(-300.0..300.0),
+                0.0,
+                0.0,
+                rng.random_range(-300.0..300.0),
+                rng.random_range(300.0..1000.0),
+                0.0,
+                0.0,
+            );
+            let base_j = h.transpose() * h;
+            let height_px = rng.random_range(30.0..90.0);
+            (0..settings)
+                .map(|a| {
+                    let zoom = 12f64.powf((a % zoom_levels) as f64 / (zoom_levels - 1) as f64);
+                    let half = 0.5 / zoom;
+                    let centre = if a % zoom_levels == 0 {
+                        [0.5, 0.5]
+                    } else {
+                        [rng.random_range(half..1.0 - half), rng.random_range(half..1.0 - half)]
+                    };
+                    let inside = |p: [f64; 2], sd: f64| {
+                        (0..2)
+                            .map(|i| {
+                                let d = p[i] - centre[i];
+                                normal_cdf((half - d) / sd) - normal_cdf((-half - d) / sd)
+                            })
+                            .product::<f64>()
+                    };
+                    let targets = target_xy
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, &p)| {
+                            let w = inside(p, target_sd[i]);
+                            (w > 1e-12).then(|| TargetLook {
+                                target: i,
+                                w,
+                                information: base_j * (zoom * zoom),
+                            })
+                        })
+                        .collect();
+                    let pd = 1.0 / (1.0 + (-(height_px * zoom - 120.0) / 20.0f64).exp());
+                    let cells = cell_xy
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, p)| (p[0] - centre[0]).abs() <= half && (p[1] - centre[1]).abs() <= half)
+                        .map(|(k, _)| (k, pd))
+                        .collect();
+                    Look {
+                        targets,
+                        cells,
+                        bonus_nats: 0.0,
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    Problem {
+        targets: priors,
+        cells: (0..cells).map(|_| rng.random_range(0.0..0.3)).collect(),
+        looks,
+        objective: crate::replay::Objective::Exact,
+        weight_targets: 1.0,
+        weight_exploration: 1.0,
+        exact_max_cameras: 10,
+        false_alarm_per_cell: 0.0,
+    }
+}

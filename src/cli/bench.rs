@@ -21,6 +21,26 @@ pub struct Args {
 enum What {
     /// Write N small records (about 200 bytes of JSON each) to an MCAP file, then read and decode them.
     Log(LogArgs),
+    /// Time per decision of the replay's controller: greedy on (cameras, settings, targets, cells) =
+    /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100); one core.
+    Replay(ReplayBenchArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct ReplayBenchArgs {
+    /// Decisions timed per case (the largest case runs at most 3).
+    #[arg(long, default_value_t = 20)]
+    repeat: u32,
+    /// Also write the exact case (the problem, argus's exact and greedy choices and times) as JSON for
+    /// tools/stonesoup_referee.py.
+    #[arg(long, value_name = "FILE")]
+    export: Option<PathBuf>,
+    /// Skip the largest case (32 cameras).
+    #[arg(long)]
+    small: bool,
+    /// Print the figures as one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -39,7 +59,108 @@ struct LogArgs {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.what {
         What::Log(a) => bench_log(a, ui),
+        What::Replay(a) => bench_replay(a),
     }
+}
+
+/// The decision's time in ms (median over `repeat` runs) and the decision.
+fn time_decision(
+    repeat: u32,
+    decide: impl Fn() -> anyhow::Result<argus::replay::search::Decision>,
+) -> anyhow::Result<(f64, argus::replay::search::Decision)> {
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..repeat.max(1) {
+        let start = Instant::now();
+        let d = decide()?;
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+        last = Some(d);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok((times[times.len() / 2], last.expect("at least one run")))
+}
+
+fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
+    use argus::bench::replay_problem;
+    use argus::replay::search;
+    // One core, as the targets are stated: the search itself is sequential.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let mut cases = vec![(2usize, 108usize, 5usize, 2500usize), (8, 144, 50, 10_000)];
+    if !args.small {
+        cases.push((32, 144, 200, 40_000));
+    }
+    let mut rows = Vec::new();
+    for (i, &(c, a, t, k)) in cases.iter().enumerate() {
+        let problem = replay_problem(c, a, t, k, 1 + i as u64);
+        let repeat = if c >= 32 { args.repeat.min(3) } else { args.repeat };
+        let (ms, d) = pool.install(|| time_decision(repeat, || Ok(search::greedy(&problem, 20)?)))?;
+        rows.push(json!({
+            "search": "greedy", "cameras": c, "settings": a, "targets": t, "cells": k,
+            "ms_per_decision": ms, "evaluations": d.evaluations,
+            "total_nats": d.total_nats, "bound_nats": d.bound_nats,
+        }));
+    }
+    let (c, a, t, k) = (3usize, 25usize, 3usize, 100usize);
+    let problem = replay_problem(c, a, t, k, 7);
+    let (exact_ms, exact) = pool.install(|| time_decision(args.repeat, || Ok(search::exact(&problem, u64::MAX)?)))?;
+    let (greedy_ms, greedy) = pool.install(|| time_decision(args.repeat, || Ok(search::greedy(&problem, 20)?)))?;
+    rows.push(json!({
+        "search": "exact", "cameras": c, "settings": a, "targets": t, "cells": k,
+        "ms_per_decision": exact_ms, "evaluations": exact.evaluations,
+        "total_nats": exact.total_nats, "bound_nats": exact.bound_nats,
+    }));
+    if let Some(path) = &args.export {
+        let matrix = |m: &nalgebra::Matrix4<f64>| {
+            (0..4)
+                .map(|r| (0..4).map(|c| m[(r, c)]).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        let doc = json!({
+            "targets": problem.targets.iter().map(matrix).collect::<Vec<_>>(),
+            "cells": problem.cells,
+            "weight_targets": problem.weight_targets,
+            "weight_exploration": problem.weight_exploration,
+            "false_alarm_per_cell": problem.false_alarm_per_cell,
+            "looks": problem.looks.iter().map(|settings| settings.iter().map(|l| json!({
+                "targets": l.targets.iter().map(|t| json!({"target": t.target, "w": t.w, "information": matrix(&t.information)})).collect::<Vec<_>>(),
+                "cells": l.cells,
+            })).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "argus": {
+                "exact_settings": exact.cameras.iter().map(|p| p.setting).collect::<Vec<_>>(),
+                "exact_total_nats": exact.total_nats,
+                "exact_ms": exact_ms,
+                "greedy_settings": greedy.cameras.iter().map(|p| p.setting).collect::<Vec<_>>(),
+                "greedy_total_nats": greedy.total_nats,
+                "greedy_ms": greedy_ms,
+            },
+        });
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::write(path, serde_json::to_string(&doc)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if args.json {
+        println!("{}", json!({ "cases": rows }));
+    } else {
+        println!(
+            "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14} {:>12}",
+            "search", "cameras", "settings", "targets", "cells", "ms/decision", "evaluations"
+        );
+        for r in &rows {
+            println!(
+                "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14.3} {:>12}",
+                r["search"].as_str().unwrap_or(""),
+                r["cameras"],
+                r["settings"],
+                r["targets"],
+                r["cells"],
+                r["ms_per_decision"].as_f64().unwrap_or(f64::NAN),
+                r["evaluations"]
+            );
+        }
+    }
+    Ok(Outcome::Success)
 }
 
 fn bench_log(args: LogArgs, ui: &Ui) -> anyhow::Result<Outcome> {
