@@ -34,6 +34,9 @@ enum Command {
     /// Global trajectories across cameras: cross-camera link recall, precision and F-measure per camera
     /// pair, X-Frag, per-camera MT/PT/ML and Frag, multi-camera IDF1.
     Trajectories(scene::TrajectoriesArgs),
+    /// An active-camera replay (`argus replay` output): relative size increase, acquisition delay, share
+    /// of target-frames observed, tracks lost, mean entropy.
+    Replay(super::eval_replay::Args),
 }
 
 #[derive(Debug, clap::Args)]
@@ -73,6 +76,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         Command::Mot(args) => run_mot(args, ui),
         Command::Tracklets(args) => scene::run_tracklets(args, ui),
         Command::Trajectories(args) => scene::run_trajectories(args, ui),
+        Command::Replay(args) => super::eval_replay::run(args, ui),
     }
 }
 

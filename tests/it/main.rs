@@ -13,6 +13,7 @@ mod log;
 mod parsers;
 mod plaza;
 mod replay;
+mod replay_paper;
 mod schemas;
 mod score;
 mod support;
