@@ -12,6 +12,7 @@ OUT := out
 ## demo: generate the built-in scenes (smoke, plaza, town), ingest them, replay the plaza with the mutual-information
 ## controller, describe and validate the results.
 DEMO := $(OUT)/smoke.mcap $(OUT)/plaza-scene.mcap $(OUT)/plaza-replay.mcap $(OUT)/town-scene.mcap $(OUT)/town-tracklets.mcap
+DEMO += $(OUT)/town-scores.mcap
 demo: $(DEMO)
 	$(ARGUS_RELEASE) info $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
@@ -37,6 +38,9 @@ $(OUT)/town-scene.mcap: $(OUT)/town/truth.json
 
 $(OUT)/town-tracklets.mcap: $(OUT)/town-scene.mcap | build-release
 	$(ARGUS_RELEASE) tracklets $< -o $@
+
+$(OUT)/town-scores.mcap: $(OUT)/town-tracklets.mcap $(OUT)/town-scene.mcap | build-release
+	$(ARGUS_RELEASE) score $< --scene $(OUT)/town-scene.mcap -o $@
 
 .PHONY: build-release
 build-release:
@@ -130,4 +134,34 @@ fuzz:
 	@for t in $(FUZZ_TARGETS); do \
 	  echo "fuzz $$t ($(FUZZ_SECONDS) s)"; \
 	  $(CARGO) fuzz run --sanitizer none --release $$t -- -max_total_time=$(FUZZ_SECONDS) || exit 1; \
+	done
+
+## bench-score: argus score timed whole (read, learn, score, write) with 1 and then 2 rayon threads in one run,
+## on the default town (4 cameras x 24 minutes, the demo's files; the paper's scale) and on the town of
+## bench-tracklets (100 cameras x 60 minutes, its tracklets made once and kept). Outputs must be byte-identical.
+.PHONY: bench-score
+BENCH_SCORE := target/bench-score
+bench-score: build-release $(OUT)/town-tracklets.mcap
+	@mkdir -p $(BENCH_SCORE) target/bench-tracklets
+	@test -f $(BENCH_TOWN).mcap || { \
+	  $(ARGUS_RELEASE) -q synth town --cameras 100 --duration-min 60 --out-dir $(BENCH_TOWN) && \
+	  $(ARGUS_RELEASE) -q ingest nocross --dir $(BENCH_TOWN) -o $(BENCH_TOWN).mcap; }
+	@test -f $(BENCH_SCORE)/tracklets-100x60.mcap || \
+	  $(ARGUS_RELEASE) -q tracklets $(BENCH_TOWN).mcap -o $(BENCH_SCORE)/tracklets-100x60.mcap
+	@for case in "4x24 $(OUT)/town-tracklets.mcap $(OUT)/town-scene.mcap 1440" \
+	             "100x60 $(BENCH_SCORE)/tracklets-100x60.mcap $(BENCH_TOWN).mcap 3600"; do \
+	  set -- $$case; \
+	  for t in 1 2; do \
+	    start=$$(date +%s.%N); \
+	    RAYON_NUM_THREADS=$$t $(ARGUS_RELEASE) -q score $$2 --scene $$3 -o $(BENCH_SCORE)/scores-$$1-$$t.mcap || exit 1; \
+	    end=$$(date +%s.%N); \
+	    eval "s$$t=$$(awk -v a=$$start -v b=$$end 'BEGIN { print b - a }')"; \
+	  done; \
+	  cmp -s $(BENCH_SCORE)/scores-$$1-1.mcap $(BENCH_SCORE)/scores-$$1-2.mcap || { echo "$$1: outputs differ"; exit 1; }; \
+	  n=$$($(ARGUS_RELEASE) info $$2 | awk '$$1 == "/tracklets" {print $$3}'); \
+	  l=$$($(ARGUS_RELEASE) info $(BENCH_SCORE)/scores-$$1-2.mcap | awk '$$1 == "/score/links" {print $$3}'); \
+	  awk -v c=$$1 -v n=$$n -v l=$$l -v a=$$s1 -v b=$$s2 -v d=$$4 'BEGIN { \
+	    printf "score, town %s (cameras x minutes): %d tracklets, %d candidate links\n", c, n, l; \
+	    printf "  1 thread:  %.2f s\n", a; \
+	    printf "  2 threads: %.2f s (%.2f ms per frame at 6 fps), speed-up %.2f\n", b, 1000 * b / (d * 6), a / b }'; \
 	done

@@ -376,12 +376,20 @@ pub fn score_links(
     transits: &[TransitModel],
     params: &ScoreParams,
 ) -> Vec<LinkScore> {
-    let mut out: Vec<LinkScore> = found
+    // Each tracklet's rank in id order: candidates are put in (from id, to id) order by integers, not by
+    // comparing millions of strings.
+    let mut by_id: Vec<usize> = (0..tracklets.len()).collect();
+    by_id.sort_by(|&a, &b| tracklets[a].tracklet_id.cmp(&tracklets[b].tracklet_id));
+    let mut rank = vec![0usize; tracklets.len()];
+    for (r, &i) in by_id.iter().enumerate() {
+        rank[i] = r;
+    }
+    let mut order: Vec<&Candidate> = found.iter().collect();
+    order.par_sort_unstable_by_key(|c| (rank[c.from], rank[c.to]));
+    order
         .par_iter()
         .map(|c| score_one(c, tracklets, context, links.get(c.kind), transits, params))
-        .collect();
-    out.sort_by(|a, b| (&a.from_tracklet_id, &a.to_tracklet_id).cmp(&(&b.from_tracklet_id, &b.to_tracklet_id)));
-    out
+        .collect()
 }
 
 fn score_one(

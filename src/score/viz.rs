@@ -1,5 +1,7 @@
-//! Candidate links between cameras on Foxglove's 3D panel: a line from the earlier tracklet's last ground
-//! point to the later one's first, coloured from red (P_link 0) to green (1), with P_link as a label.
+//! Candidate links between cameras on Foxglove's 3D panel: for each tracklet, its most likely incoming link
+//! from another camera, as a line from the earlier tracklet's last ground point to its first, coloured from
+//! red (P_link 0) to green (1), with P_link as a label. (Every candidate would be ten lines per tracklet:
+//! unreadable, and more bytes than the scores; `/score/links` has them all.)
 
 use super::record::LinkScore;
 use crate::tracklets::Tracklet;
@@ -11,13 +13,21 @@ use std::collections::BTreeMap;
 /// Height of the drawn links above the ground, metres (over the tracklets' paths).
 const LINK_Z_M: f64 = 0.3;
 
-/// One update per distinct start time of a link's later tracklet, in time order; only links between two
-/// cameras whose ends both have ground points. `tracklets` are the stage's sorted tracklets.
+/// One update per distinct start time of a link's later tracklet, in time order; per later tracklet its
+/// best link from another camera whose ends both have ground points (ties: the smaller from id).
+/// `tracklets` are the stage's sorted tracklets; `links` are sorted by (from id, to id).
 pub(super) fn link_scene(links: &[LinkScore], tracklets: &[&Tracklet], lifetime_s: f64) -> Vec<(u64, SceneUpdate)> {
     let by_id: BTreeMap<&str, &Tracklet> = tracklets.iter().map(|t| (t.tracklet_id.as_str(), *t)).collect();
     let lifetime = Duration::from_ns((lifetime_s * 1e9).round() as i64);
-    let mut drawn: Vec<(u64, SceneEntity)> = Vec::new();
+    let mut best: BTreeMap<&str, &LinkScore> = BTreeMap::new();
     for l in links.iter().filter(|l| l.from_camera_id != l.to_camera_id) {
+        let e = best.entry(l.to_tracklet_id.as_str()).or_insert(l);
+        if l.p_link > e.p_link {
+            *e = l;
+        }
+    }
+    let mut drawn: Vec<(u64, SceneEntity)> = Vec::new();
+    for l in best.into_values() {
         let (Some(a), Some(b)) = (
             by_id.get(l.from_tracklet_id.as_str()),
             by_id.get(l.to_tracklet_id.as_str()),

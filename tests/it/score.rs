@@ -306,9 +306,10 @@ fn candidates_recall_the_true_links_without_all_pairs() {
     assert!(total > 300, "{total} true links");
     assert!(recall >= 0.97, "recall {recall}");
     assert!(per_tracklet <= 15.0, "{per_tracklet} candidates per tracklet");
-    // Skipping links are among them (cam_1 → cam_3), and fragments are rejoined within a camera.
+    // Skipping links are among them (cam_2 → cam_4; cam_1 → cam_3's 638 s transit hardly fits in 12
+    // minutes), and fragments are rejoined within a camera.
     assert!(
-        cameras.contains(&("cam_1", "cam_3")) && cameras.contains(&("cam_2", "cam_2")),
+        cameras.contains(&("cam_2", "cam_4")) && cameras.contains(&("cam_2", "cam_2")),
         "{cameras:?}"
     );
     for l in &links {
@@ -519,4 +520,99 @@ fn bad_inputs_fail_cleanly_without_output() {
         ),
         &["window_sigmas", "positive"],
     );
+}
+
+/// A tracklet walking from `from` at `velocity` (m/s) for `frames` frames at 10 fps from `start_frame`.
+fn walker(camera: &str, id: &str, start_frame: u64, frames: u64, from: [f64; 2], velocity: [f64; 2]) -> Tracklet {
+    let path: Vec<argus::tracklets::TrackletPoint> = (0..frames)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            argus::tracklets::TrackletPoint {
+                t_ns: (start_frame + k) * 100_000_000,
+                frame: start_frame + k,
+                box_in_image: argus::scene::BoxPx {
+                    left_px: 500.0 + 10.0 * k as f64,
+                    top_px: 400.0,
+                    width_px: 40.0,
+                    height_px: 100.0,
+                },
+                point_in_world_m: Some([from[0] + velocity[0] * t, from[1] + velocity[1] * t]),
+            }
+        })
+        .collect();
+    Tracklet {
+        tracklet_id: id.into(),
+        camera_id: camera.into(),
+        start_ns: path[0].t_ns,
+        end_ns: path[path.len() - 1].t_ns,
+        first_frame: start_frame,
+        last_frame: start_frame + frames - 1,
+        enter_area_id: None,
+        exit_area_id: None,
+        start_point_in_world_m: path[0].point_in_world_m,
+        end_point_in_world_m: path[path.len() - 1].point_in_world_m,
+        class_votes: BTreeMap::from([("human".to_string(), frames)]),
+        size_m: Some([0.5, 0.5, 1.75]),
+        mean_hsv_histogram: Vec::new(),
+        detection_count: frames,
+        span_frames: frames,
+        miss_rate: 0.0,
+        path,
+    }
+}
+
+/// Overlapping cameras (no areas, no GPS): two views of one walker at the same time are an overlap
+/// candidate with a negative gap and a positive location term; a walker 10 m away is not a candidate; a
+/// fragment that continues the walker in the same camera is a rejoin (location models are the defaults here:
+/// there is no training set without GPS).
+#[test]
+fn overlapping_views_and_fragments_are_candidates() {
+    let camera = |id: &str| Camera {
+        camera_id: id.into(),
+        image_width_px: 1920,
+        image_height_px: 1080,
+        frame_rate_hz: 10.0,
+        model: None,
+    };
+    let cameras = [camera("C1"), camera("C2")];
+    let tracklets = [
+        walker("C1", "C1/a", 0, 50, [0.0, 0.0], [1.5, 0.0]),
+        walker("C2", "C2/a", 10, 50, [1.6, 0.2], [1.5, 0.0]),
+        walker("C2", "C2/far", 5, 50, [0.0, 10.0], [1.5, 0.0]),
+        // C1's walker again after a 0.5 s gap, where it would be by then.
+        walker("C1", "C1/a2", 54, 20, [8.1, 0.0], [1.5, 0.0]),
+    ];
+    let input = ScoreInput {
+        cameras: &cameras,
+        tracklets: &tracklets,
+        areas: &[],
+        area_links: &[],
+        transits: &[],
+        gps: &[],
+        identities: &[],
+    };
+    let out = score::score(&input, &ScoreParams::default()).unwrap();
+    let pairs: Vec<(&str, &str, LinkKind)> = out
+        .links
+        .iter()
+        .map(|l| (l.from_tracklet_id.as_str(), l.to_tracklet_id.as_str(), l.kind))
+        .collect();
+    assert_eq!(
+        pairs,
+        [
+            ("C1/a", "C1/a2", LinkKind::Rejoin),
+            ("C1/a", "C2/a", LinkKind::Overlap),
+            // C2 still sees the walker when C1 picks it up again.
+            ("C2/a", "C1/a2", LinkKind::Overlap),
+        ],
+        "{:#?}",
+        out.links
+    );
+    let overlap = &out.links[1];
+    assert!(
+        overlap.gap_s < 0.0 && overlap.terms.location.unwrap() > 0.0,
+        "{overlap:?}"
+    );
+    let rejoin = &out.links[0];
+    assert!(rejoin.terms.location.unwrap() > 0.0, "{rejoin:?}");
 }
