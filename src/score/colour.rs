@@ -7,10 +7,11 @@
 //!   scaled to the network's mean of camera means, and its hue is rotated so that the hue histogram of its
 //!   grey pixels (tracklets weighted by their mass in the two lowest saturation bins: asphalt, glass, grey
 //!   paint) matches the network's. Needs no labels.
-//! - *Transfer*: per camera and group, an 8 × 8 matrix with non-negative columns summing to 1, fitted to
-//!   the probe vehicles of the training set by least squares (ridge towards the identity) so that the
-//!   camera's histogram of a vehicle maps onto the vehicle's mean over all its cameras (after their own
-//!   transfer: three rounds). It learns what a gain and a shift cannot: bins that spread or merge.
+//! - *Transfer*: brightness first, then per camera and group an 8 × 8 matrix with non-negative columns
+//!   summing to 1, fitted to the probe vehicles of the training set by least squares (ridge towards the
+//!   identity) so that the camera's histogram of a vehicle maps onto the vehicle's mean over all its
+//!   cameras (after their own transfer: three rounds). It learns what a gain and a shift cannot: bins that
+//!   spread or merge.
 
 use super::record::{ColourModel, ColourNormalisation};
 use super::{Diagnostics, ScoreParams};
@@ -83,26 +84,30 @@ impl ColourModels {
 }
 
 fn apply(c: &CameraColour, h: &[f64; BINS]) -> [f64; BINS] {
-    let mut out = [0.0; BINS];
     match (c.method, &c.transfer) {
-        (ColourNormalisation::None, _) => out = *h,
+        (ColourNormalisation::None, _) => *h,
+        // The transfer refines the brightness normalisation: it is fitted to brightness-normalised
+        // histograms.
         (ColourNormalisation::Transfer, Some(m)) => {
+            let b = brightness(c, h);
+            let mut out = [0.0; BINS];
             for g in 0..3 {
-                let x = group(h, g);
-                let mut y = mat_vec(&m[g], &x);
+                let mut y = mat_vec(&m[g], &group(&b, g));
                 normalise_group(&mut y);
                 out[g * GROUP..(g + 1) * GROUP].copy_from_slice(&y);
             }
+            out
         }
-        _ => {
-            let hue = shift_hue(&group(h, 0), c.hue_shift_deg);
-            let sat = scale_unit(&group(h, 1), c.saturation_scale);
-            let val = scale_unit(&group(h, 2), c.value_gain);
-            out[..GROUP].copy_from_slice(&hue);
-            out[GROUP..2 * GROUP].copy_from_slice(&sat);
-            out[2 * GROUP..].copy_from_slice(&val);
-        }
+        _ => brightness(c, h),
     }
+}
+
+/// The brightness normalisation: hue rotated, saturation and value scaled.
+fn brightness(c: &CameraColour, h: &[f64; BINS]) -> [f64; BINS] {
+    let mut out = [0.0; BINS];
+    out[..GROUP].copy_from_slice(&shift_hue(&group(h, 0), c.hue_shift_deg));
+    out[GROUP..2 * GROUP].copy_from_slice(&scale_unit(&group(h, 1), c.saturation_scale));
+    out[2 * GROUP..].copy_from_slice(&scale_unit(&group(h, 2), c.value_gain));
     out
 }
 
@@ -299,6 +304,7 @@ fn learn_transfers(
         let (Some(h), Some(&c)) = (histogram(t), index.get(&t.camera_id)) else {
             continue;
         };
+        let h = brightness(&models[c], &h);
         let e = seen.entry(v).or_default().entry(c).or_insert(([0.0; BINS], 0));
         (0..BINS).for_each(|k| e.0[k] += h[k]);
         e.1 += 1;

@@ -332,15 +332,16 @@ fn candidates_recall_the_true_links_without_all_pairs() {
 
 /// True links score higher than false ones, held out (neither end a GPS probe vehicle, so no training
 /// tracklet is involved). Measured on the 12-minute town: network links AUC 0.99 and the mean LLR of true
-/// links about 10 nats above the false ones'; rejoins AUC 0.87 (fragments of one camera are close in time,
-/// place, size and class by construction, so colour does most of the work). The bounds are a few points
+/// links about 10 nats above the false ones'; rejoins AUC 0.90 (fragments of one camera are close in time,
+/// place, size and class by construction, so colour does most of the work, and people walking together
+/// stay ambiguous). The bounds are a few points
 /// below what is measured.
 #[test]
 fn true_links_score_higher_than_false_ones() {
     let town = town();
     let links = links_of(&town.scores_path);
     let mut report = Vec::new();
-    for (kind, min_auc, min_margin) in [(LinkKind::Network, 0.95, 5.0), (LinkKind::Rejoin, 0.8, 3.0)] {
+    for (kind, min_auc, min_margin) in [(LinkKind::Network, 0.95, 5.0), (LinkKind::Rejoin, 0.85, 3.0)] {
         let (right, wrong) = held_out(town, &links, kind);
         let llr = |v: &[&LinkScore]| v.iter().map(|l| l.log_likelihood_ratio).collect::<Vec<_>>();
         let (r, w) = (llr(&right), llr(&wrong));
@@ -380,8 +381,9 @@ fn true_links_score_higher_than_false_ones() {
 }
 
 /// The colour factor's AUC on held-out true against false network links, for no normalisation, the
-/// paper's brightness equalisation and the learned histogram transfer (printed; the transfer must not be
-/// worse than brightness, which must not be worse than nothing, by more than 0.01).
+/// paper's brightness equalisation and the learned histogram transfer (which refines brightness). Measured
+/// (seed 1): 0.913, 0.927, 0.933 on the 12-minute town; 0.893, 0.944, 0.958 on the default 24-minute one
+/// (more probes to learn the transfer from). The order is asserted (the scene is fixed, so are the numbers).
 #[test]
 fn colour_normalisations_compared() {
     let town = town();
@@ -411,11 +413,7 @@ fn colour_normalisations_compared() {
         aucs.push(auc);
     }
     eprintln!("{}", report.join("\n"));
-    assert!(
-        aucs[1] >= aucs[0] - 0.01 && aucs[2] >= aucs[1] - 0.01,
-        "{}",
-        report.join("\n")
-    );
+    assert!(aucs[2] > aucs[1] && aucs[1] > aucs[0], "{}", report.join("\n"));
 }
 
 /// The same inputs give the same bytes with one thread and with two.
