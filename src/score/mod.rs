@@ -17,6 +17,14 @@
 //!    P_link = σ(LLR + logit prior), the prior learned per link kind. `--similarity paper` gives the paper's
 //!    product of same-target similarities instead.
 //!
+//! Where this goes beyond the paper: factors are likelihood ratios against the different-target
+//! alternative (so that costs of different kinds of links compare), made robust (a share of the
+//! alternative in each same-target density bounds a term below by ln ε), with a learned prior per link
+//! kind; transit times of pairs that skip cameras are learned from the GPS directly; the colour transfer
+//! refines the paper's brightness normalisation; size noise scales with a tracklet's detections; P_entry
+//! and P_exit are learned from where training tracklets begin and end; same-camera rejoins let the
+//! association undo a conservative tracker's cuts.
+//!
 //! Everything that reaches the output is sorted; the parallel parts (per camera, per tracklet) are collected
 //! in index order, so the output does not depend on the number of threads.
 
