@@ -272,9 +272,9 @@ pub enum ColourNormalisation {
     /// The paper's: value and saturation scaled to the network's mean, hue rotated so that the camera's
     /// grey (low-saturation) pixels, mostly asphalt, have the network's hue.
     Brightness,
-    /// Brightness, then a per-camera linear transfer of each 8-bin group (non-negative, columns summing to
-    /// 1) fitted so that the camera's histograms of probe vehicles match those vehicles' mean over all
-    /// cameras.
+    /// Brightness, then a per-camera linear transfer of each 8-bin group (non-negative, each column
+    /// summing to one) fitted so that the camera's histograms of probe vehicles match those vehicles' mean
+    /// over all cameras.
     #[default]
     Transfer,
 }
