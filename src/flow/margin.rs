@@ -7,12 +7,15 @@
 //! residual graph, one of them through the residual arc v → u (cost −c(e)) and the others of cost ≥ 0 (the
 //! old flow is optimal). So the new optimum is the old one plus the cheapest residual cycle through v → u:
 //!
-//! margin(e) = −c(e) + min( d(u, v),  d(u, t) + d(s, v),  d(u, s) + d(t, v) )
+//! margin(e) = −c(e) + min( d°(u, v),  d°(u, s) + min(d(s, v), d(t, v)),  d°(u, t) + min(d(t, v), d(s, v)) )
 //!
-//! where d is the shortest distance in the residual graph without the bypass, and the second and third
-//! terms are the cycles through the bypass (t → s always; s → t against the bypass's flow, which is at least
-//! one path since e carries flow). A simple cycle passes the source and the sink at most once each, so one
-//! use of the bypass is all there is. In tracklet form the familiar alternatives are among these: ending the
+//! where d is the shortest distance in the residual graph without the bypass and d° the same for paths that
+//! do not pass through the source or the sink on the way: a cycle that reaches the source (or the sink)
+//! goes on from there, either directly or across the bypass to the other end (t → s always; s → t against
+//! the bypass's flow, which is at least one path since e carries flow). A simple cycle passes the source and
+//! the sink at most once each, so these are all the cases; a sum of two distances is a closed walk, never
+//! cheaper than the cheapest cycle in it. Not passing through the ends is also what keeps the search near
+//! the link: from the source, the whole shortest-path tree is at reduced distance 0. In tracklet form the familiar alternatives are among these: ending the
 //! trajectory at u and starting a new one at v (exit + entry − link), dropping the trajectory's tail, or
 //! rerouting through other links.
 //!
@@ -174,8 +177,8 @@ impl Search {
         distances
     }
 
-    /// min(d(u, v), d(u, t) + d(s, v), d(u, s) + d(t, v)): the cheapest way back from u to v once the arc
-    /// u → v is given up (see the module documentation).
+    /// The cheapest way back from u to v once the arc u → v is given up (see the module documentation): a
+    /// search from u that stops at the source and the sink instead of passing through them.
     #[allow(clippy::too_many_arguments)]
     fn cheapest_detour(
         &mut self,
@@ -188,8 +191,10 @@ impl Search {
         from_sink: &[f64],
     ) -> f64 {
         let pi = residual.pi;
-        // Each target with what is added after it: v directly, t then s ⇝ v, s then t ⇝ v.
-        let targets = [(v, 0.0), (t, from_source[v as usize]), (s, from_sink[v as usize])];
+        // Each target with what is added after it: v directly, or an end and from there (directly or across
+        // the bypass) to v.
+        let onwards = from_source[v as usize].min(from_sink[v as usize]);
+        let targets = [(v, 0.0), (t, onwards), (s, onwards)];
         let mut done = [false; 3];
         let mut best = f64::INFINITY;
         self.reset();
@@ -212,7 +217,9 @@ impl Search {
             if bound >= best {
                 break;
             }
-            self.settle_arcs(residual, x, key);
+            if x != s && x != t {
+                self.settle_arcs(residual, x, key);
+            }
         }
         self.reset();
         best

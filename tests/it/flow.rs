@@ -451,6 +451,24 @@ fn the_second_path_may_reroute_the_first() {
     assert_eq!(s.paths, vec![vec![0, 1, 3], vec![0, 2, 3]]);
 }
 
+/// Regression: an arc straight from the source to the sink, once it carries flow, is no longer the sink's
+/// candidate (the solver once took it again and again).
+#[test]
+fn an_arc_from_source_to_sink_is_used_once() {
+    let arc = |tail, head, cost| Arc { tail, head, cost };
+    let g = Graph::new(
+        3,
+        0,
+        2,
+        vec![arc(0, 2, -1.0), arc(0, 1, -2.0), arc(1, 2, -2.0), arc(0, 2, -0.5)],
+    )
+    .unwrap();
+    let s = flow::solve(&g);
+    check_solution(&g, &s);
+    assert_close(s.cost, -5.5, "all three paths");
+    assert_eq!(s.paths.len(), 3);
+}
+
 #[test]
 fn tracklet_costs_come_from_probabilities() {
     let c = TrackletCosts::from_probabilities(0.1, 0.2, 0.5).unwrap();
