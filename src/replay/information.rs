@@ -3,7 +3,7 @@
 //! detect, or the paper's eqs. (8)–(9) as written), and a cell's expected information about whether an
 //! undetected target is there (eq. (10)), with the existence probability's prediction and update.
 
-use crate::kalman::{expected_information, KalmanError};
+use crate::kalman::KalmanError;
 use nalgebra::Matrix4;
 
 /// One camera's possible observation of a target: the probability `q` that it happens (the visibility
@@ -28,29 +28,118 @@ pub fn expected_target_information(
     sensors: &[Sensor],
     exact_max_cameras: usize,
 ) -> Result<f64, KalmanError> {
-    let mut live: Vec<&Sensor> = sensors.iter().filter(|s| s.q > 0.0).collect();
+    Ok(expected_target_information_factored(
+        &prior_factor(prior_p)?,
+        sensors,
+        exact_max_cameras,
+    ))
+}
+
+/// The lower Cholesky factor L of a prior covariance, P⁻ = L Lᵀ (what [`expected_target_information_factored`]
+/// takes, so that a search factors each target's covariance once per decision).
+pub fn prior_factor(prior_p: &Matrix4<f64>) -> Result<Matrix4<f64>, KalmanError> {
+    nalgebra::Cholesky::new(*prior_p)
+        .map(|c| c.l())
+        .ok_or(KalmanError::NotPositiveDefinite {
+            what: "state covariance",
+        })
+}
+
+/// ½·ln|I + Lᵀ J L| = ½·ln(|P⁻|/|P⁺|) for P⁻ = L Lᵀ and the added information J (the determinant in closed
+/// form: the matrix is symmetric with eigenvalues ≥ 1, so its determinant is ≥ 1 and well conditioned).
+fn information_of(l: &Matrix4<f64>, j: &Matrix4<f64>) -> f64 {
+    let m = if *l == Matrix4::identity() {
+        Matrix4::identity() + j
+    } else {
+        Matrix4::identity() + l.transpose() * j * l
+    };
+    let det = spd_determinant(&m);
+    if det > 1.0 {
+        0.5 * det.ln()
+    } else {
+        0.0
+    }
+}
+
+/// The determinant of a symmetric positive definite 4 × 4 matrix as the product of its LDLᵀ pivots
+/// (no square roots, no pivoting: the pivots of such a matrix are positive); 0 when a pivot is not.
+// Rows i and j of the same array are read and written: index loops say it best.
+#[allow(clippy::needless_range_loop)]
+fn spd_determinant(m: &Matrix4<f64>) -> f64 {
+    let mut a = [[0.0f64; 4]; 4];
+    for (r, row) in a.iter_mut().enumerate() {
+        for (c, v) in row.iter_mut().enumerate() {
+            *v = 0.5 * (m[(r, c)] + m[(c, r)]);
+        }
+    }
+    let mut det = 1.0;
+    for k in 0..4 {
+        let pivot = a[k][k];
+        if pivot <= 0.0 {
+            return 0.0;
+        }
+        det *= pivot;
+        for i in k + 1..4 {
+            let f = a[i][k] / pivot;
+            for j in k + 1..=i {
+                a[i][j] -= f * a[j][k];
+            }
+        }
+    }
+    det
+}
+
+/// [`expected_target_information`] from the prior's Cholesky factor L ([`prior_factor`]).
+pub fn expected_target_information_factored(l: &Matrix4<f64>, sensors: &[Sensor], exact_max_cameras: usize) -> f64 {
+    let whitened: smallvec::SmallVec<[Sensor; 12]> = sensors
+        .iter()
+        .map(|s| Sensor {
+            q: s.q,
+            information: whiten(l, &s.information),
+        })
+        .collect();
+    expected_target_information_whitened(&whitened, exact_max_cameras)
+}
+
+/// Lᵀ J L: a sensor's information in the prior's whitened coordinates, where the prior is the identity.
+pub fn whiten(l: &Matrix4<f64>, j: &Matrix4<f64>) -> Matrix4<f64> {
+    let k = l.transpose() * j * l;
+    (k + k.transpose()) * 0.5
+}
+
+/// [`expected_target_information`] of sensors whose information is whitened ([`whiten`]): the prior is
+/// the identity, so each term is ½·ln|I + Σ K|.
+pub fn expected_target_information_whitened(sensors: &[Sensor], exact_max_cameras: usize) -> f64 {
+    let l = Matrix4::identity();
+    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
     // Most likely first; the sort is stable, so ties keep the cameras' order.
     live.sort_by(|a, b| b.q.total_cmp(&a.q));
     let (exact, folded) = live.split_at(live.len().min(exact_max_cameras));
-    let base: Matrix4<f64> = folded.iter().map(|s| s.information * s.q.min(1.0)).sum();
+    // Certain cameras (q = 1) are in every term with weight 1: fold them in exactly.
+    let certain = exact.iter().take_while(|s| s.q >= 1.0).count();
+    let (certain, uncertain) = exact.split_at(certain);
+    let base: Matrix4<f64> = folded
+        .iter()
+        .map(|s| s.information * s.q.min(1.0))
+        .chain(certain.iter().map(|s| s.information))
+        .sum();
     let mut total = 0.0;
-    for mask in 0u64..(1u64 << exact.len()) {
+    for mask in 0u64..(1u64 << uncertain.len()) {
         let mut weight = 1.0;
         let mut j = base;
-        for (i, s) in exact.iter().enumerate() {
-            let q = s.q.min(1.0);
+        for (i, s) in uncertain.iter().enumerate() {
             if mask & (1 << i) != 0 {
-                weight *= q;
+                weight *= s.q;
                 j += s.information;
             } else {
-                weight *= 1.0 - q;
+                weight *= 1.0 - s.q;
             }
         }
         if weight > 0.0 {
-            total += weight * expected_information(prior_p, &[j])?;
+            total += weight * information_of(&l, &j);
         }
     }
-    Ok(total)
+    total
 }
 
 /// The paper's eqs. (8)–(9) as written, for comparison: every camera from the same prior, each
@@ -215,6 +304,15 @@ mod tests {
         assert!((cell_information(p, 1.0) - binary_entropy(p)).abs() < 1e-15);
         assert!((combined_detection([0.5, 0.5]) - 0.75).abs() < 1e-15);
         assert!((existence_predict(0.0, 1.0, 1.0) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_ldl_determinant_is_the_determinant() {
+        let a = Matrix4::new(
+            2.0, 0.3, -0.1, 0.0, 0.3, 1.5, 0.2, 0.1, -0.1, 0.2, 1.0, -0.3, 0.0, 0.1, -0.3, 0.8,
+        );
+        let m = a * a.transpose() + Matrix4::identity();
+        assert!((spd_determinant(&m) - m.determinant()).abs() < 1e-12 * m.determinant());
     }
 
     #[test]

@@ -12,7 +12,8 @@
 
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    cell_information_with_false_alarms, expected_target_information, paper_target_information, Sensor,
+    cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information, prior_factor,
+    whiten, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -90,34 +91,125 @@ impl Problem {
 
     /// The terms of a set of looks `(camera, setting)` (a camera may appear more than once).
     pub fn evaluate(&self, looks: &[(usize, usize)]) -> Result<Terms, KalmanError> {
-        let mut acc = Accumulator::new(self);
+        let prep = Prepared::new(self)?;
+        let mut acc = Accumulator::new(self, &prep);
         for &(c, a) in looks {
-            acc.add(&self.looks[c][a])?;
+            acc.add(c, a);
         }
         Ok(acc.terms())
     }
 }
 
+/// What a decision computes once: each target's prior factor, and each look's gain on an empty set of
+/// looks — per target it may see, and summed over its cells — so that a gain needs fresh work only for
+/// the targets and cells that looks already chosen also cover.
+struct Prepared {
+    /// `[camera][setting][i]`: the look's i-th target's visibility and whitened information Lᵀ J L.
+    sensors: Vec<Vec<Vec<Sensor>>>,
+    /// `[camera][setting][i]`: the gain of the look's i-th target on its own.
+    lone_targets: Vec<Vec<Vec<f64>>>,
+    /// `[camera][setting]`: the look's cells' information on their own, summed.
+    lone_cells: Vec<Vec<f64>>,
+}
+
+impl Prepared {
+    fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
+        let factors = problem
+            .targets
+            .iter()
+            .map(prior_factor)
+            .collect::<Result<Vec<_>, _>>()?;
+        let sensors = problem
+            .looks
+            .iter()
+            .map(|settings| {
+                settings
+                    .iter()
+                    .map(|look| {
+                        look.targets
+                            .iter()
+                            .map(|l| Sensor {
+                                q: l.w,
+                                information: whiten(&factors[l.target], &l.information),
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut p = Prepared {
+            sensors,
+            lone_targets: Vec::new(),
+            lone_cells: Vec::new(),
+        };
+        let (targets, cells): (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>) = problem
+            .looks
+            .iter()
+            .enumerate()
+            .map(|(c, settings)| {
+                let targets = (0..settings.len())
+                    .map(|a| {
+                        p.sensors[c][a]
+                            .iter()
+                            .map(|s| target_term(problem, &[], Some(s)))
+                            .collect()
+                    })
+                    .collect();
+                let cells = settings
+                    .iter()
+                    .map(|look| look.cells.iter().map(|&(k, pd)| lone_cell(problem, k, pd)).sum())
+                    .collect();
+                (targets, cells)
+            })
+            .unzip();
+        p.lone_targets = targets;
+        p.lone_cells = cells;
+        Ok(p)
+    }
+}
+
+/// A target's term given its (whitened) looks so far and possibly one more. The paper's formula is
+/// invariant under the whitening too (|I − w K H| is a similarity invariant), so both objectives take the
+/// identity as the prior here.
+fn target_term(problem: &Problem, looks: &[Sensor], extra: Option<&Sensor>) -> f64 {
+    let sensors: smallvec::SmallVec<[Sensor; 12]> = looks.iter().chain(extra).copied().collect();
+    match problem.objective {
+        Objective::Exact => expected_target_information_whitened(&sensors, problem.exact_max_cameras),
+        Objective::Paper => paper_target_information(&Matrix4::identity(), &sensors),
+    }
+}
+
+/// A cell's information with one look of detection chance `pd` and no other.
+fn lone_cell(problem: &Problem, k: usize, pd: f64) -> f64 {
+    let pf = problem.false_alarm_per_cell;
+    cell_information_with_false_alarms(problem.cells[k], 1.0 - (1.0 - pd) * (1.0 - pf), pf)
+}
+
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
-/// Π (1 − p_d,c), Π (1 − p_f) and its current term, and the rewards.
+/// Π (1 − p_d,c), Π (1 − p_f), whether a look covers it, and its current term, and the rewards.
+#[derive(Clone)]
 struct Accumulator<'a> {
     problem: &'a Problem,
-    sensors: Vec<Vec<TargetLook>>,
+    prep: &'a Prepared,
+    sensors: Vec<Vec<Sensor>>,
     target_terms: Vec<f64>,
     miss: Vec<f64>,
     quiet: Vec<f64>,
+    covered: Vec<bool>,
     cell_terms: Vec<f64>,
     bonus: f64,
 }
 
 impl<'a> Accumulator<'a> {
-    fn new(problem: &'a Problem) -> Self {
+    fn new(problem: &'a Problem, prep: &'a Prepared) -> Self {
         Accumulator {
             problem,
+            prep,
             sensors: vec![Vec::new(); problem.targets.len()],
             target_terms: vec![0.0; problem.targets.len()],
             miss: vec![1.0; problem.cells.len()],
             quiet: vec![1.0; problem.cells.len()],
+            covered: vec![false; problem.cells.len()],
             cell_terms: vec![0.0; problem.cells.len()],
             bonus: 0.0,
         }
@@ -130,49 +222,45 @@ impl<'a> Accumulator<'a> {
         cell_information_with_false_alarms(self.problem.cells[k], 1.0 - miss, 1.0 - quiet)
     }
 
-    fn target_term(&self, target: usize, extra: Option<&TargetLook>) -> Result<f64, KalmanError> {
-        let sensors: Vec<Sensor> = self.sensors[target]
-            .iter()
-            .chain(extra)
-            .map(|l| Sensor {
-                q: l.w,
-                information: l.information,
-            })
-            .collect();
-        let prior = &self.problem.targets[target];
-        match self.problem.objective {
-            Objective::Exact => expected_target_information(prior, &sensors, self.problem.exact_max_cameras),
-            Objective::Paper => Ok(paper_target_information(prior, &sensors)),
-        }
-    }
-
-    /// Δ(look | S), split into its terms.
-    fn gain(&self, look: &Look) -> Result<Terms, KalmanError> {
+    /// Δ((c, a) | S), split into its terms: the look's gains on its own, corrected where S already sees
+    /// the same targets or cells.
+    fn gain(&self, c: usize, a: usize) -> Terms {
+        let look = &self.problem.looks[c][a];
         let mut g = Terms {
             bonus_nats: look.bonus_nats,
+            exploration_nats: self.prep.lone_cells[c][a],
             ..Terms::default()
         };
-        for l in &look.targets {
-            g.targets_nats += self.target_term(l.target, Some(l))? - self.target_terms[l.target];
+        for (i, l) in look.targets.iter().enumerate() {
+            g.targets_nats += if self.sensors[l.target].is_empty() {
+                self.prep.lone_targets[c][a][i]
+            } else {
+                target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
+                    - self.target_terms[l.target]
+            };
         }
         for &(k, pd) in &look.cells {
-            g.exploration_nats += self.cell_term(k, pd) - self.cell_terms[k];
+            if self.covered[k] {
+                g.exploration_nats += self.cell_term(k, pd) - self.cell_terms[k] - lone_cell(self.problem, k, pd);
+            }
         }
-        Ok(g)
+        g
     }
 
-    fn add(&mut self, look: &Look) -> Result<(), KalmanError> {
-        for l in &look.targets {
-            self.target_terms[l.target] = self.target_term(l.target, Some(l))?;
-            self.sensors[l.target].push(*l);
+    fn add(&mut self, c: usize, a: usize) {
+        let look = &self.problem.looks[c][a];
+        for (i, l) in look.targets.iter().enumerate() {
+            let s = self.prep.sensors[c][a][i];
+            self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
+            self.sensors[l.target].push(s);
         }
         for &(k, pd) in &look.cells {
             self.cell_terms[k] = self.cell_term(k, pd);
             self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
             self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
+            self.covered[k] = true;
         }
         self.bonus += look.bonus_nats;
-        Ok(())
     }
 
     fn terms(&self) -> Terms {
@@ -230,10 +318,14 @@ fn check(problem: &Problem) -> Result<(), SearchError> {
 /// The terms, the cameras' parts and the bound of a fixed joint setting.
 pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchError> {
     check(problem)?;
-    let chosen: Vec<(usize, usize)> = settings.iter().copied().enumerate().collect();
-    let mut full = Accumulator::new(problem);
-    for &(c, a) in &chosen {
-        full.add(&problem.looks[c][a])?;
+    let prep = Prepared::new(problem)?;
+    Ok(assess_prepared(problem, &prep, settings))
+}
+
+fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize]) -> Decision {
+    let mut full = Accumulator::new(problem, prep);
+    for (c, &a) in settings.iter().enumerate() {
+        full.add(c, a);
     }
     let terms = full.terms();
     let total_nats = problem.total(terms);
@@ -241,17 +333,17 @@ pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchE
     let mut cameras = Vec::with_capacity(settings.len());
     let mut bound_nats = total_nats;
     for (c, &a) in settings.iter().enumerate() {
-        let mut others = Accumulator::new(problem);
-        for &(c2, a2) in chosen.iter().filter(|(c2, _)| *c2 != c) {
-            others.add(&problem.looks[c2][a2])?;
+        let mut others = Accumulator::new(problem, prep);
+        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
+            others.add(c2, a2);
         }
         let marginal = terms.minus(others.terms());
         let mut best_extra = 0.0f64;
         let mut runner_up: Option<(usize, f64)> = None;
-        for (a2, look) in problem.looks[c].iter().enumerate() {
-            best_extra = best_extra.max(problem.total(full.gain(look)?));
+        for a2 in 0..problem.looks[c].len() {
+            best_extra = best_extra.max(problem.total(full.gain(c, a2)));
             if a2 != a {
-                let value = problem.total(others.terms()) + problem.total(others.gain(look)?);
+                let value = problem.total(others.terms()) + problem.total(others.gain(c, a2));
                 if runner_up.is_none_or(|(_, v)| value > v) {
                     runner_up = Some((a2, value));
                 }
@@ -266,49 +358,64 @@ pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchE
             runner_up,
         });
     }
-    Ok(Decision {
+    Decision {
         cameras,
         terms,
         total_nats,
         bound_nats,
         evaluations,
-    })
+    }
 }
 
-/// Exhaustive search over every joint setting; ties go to the first in lexicographic order of the
-/// settings' indices (camera 0 most significant).
+/// Exhaustive search over every joint setting, depth first: each camera's setting is added to the
+/// looks of the cameras before it, and the last camera's settings are scored by their gains on those;
+/// ties go to the first in lexicographic order of the settings' indices (camera 0 most significant).
 pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
     check(problem)?;
     let joint = problem.joint_settings();
     if joint > limit {
         return Err(SearchError::TooLarge { joint, limit });
     }
-    let n = problem.looks.len();
-    let mut current = vec![0usize; n];
+    let prep = Prepared::new(problem)?;
     let mut best: Option<(f64, Vec<usize>)> = None;
+    let mut current = vec![0usize; problem.looks.len()];
     let mut evaluations = 0u64;
-    loop {
-        let looks: Vec<(usize, usize)> = current.iter().copied().enumerate().collect();
-        let value = problem.total(problem.evaluate(&looks)?);
-        evaluations += 1;
-        if best.as_ref().is_none_or(|(v, _)| value > *v) {
-            best = Some((value, current.clone()));
-        }
-        // Mixed-radix increment, last camera fastest.
-        let mut i = n;
-        loop {
-            if i == 0 {
-                let (_, settings) = best.expect("at least one joint setting was evaluated");
-                let mut d = assess(problem, &settings)?;
-                d.evaluations += evaluations;
-                return Ok(d);
+    descend(
+        problem,
+        &Accumulator::new(problem, &prep),
+        0,
+        &mut current,
+        &mut best,
+        &mut evaluations,
+    );
+    let (_, settings) = best.expect("at least one joint setting was evaluated");
+    let mut d = assess_prepared(problem, &prep, &settings);
+    d.evaluations += evaluations;
+    Ok(d)
+}
+
+fn descend(
+    problem: &Problem,
+    acc: &Accumulator<'_>,
+    camera: usize,
+    current: &mut Vec<usize>,
+    best: &mut Option<(f64, Vec<usize>)>,
+    evaluations: &mut u64,
+) {
+    let last = camera + 1 == problem.looks.len();
+    let base = problem.total(acc.terms());
+    for a in 0..problem.looks[camera].len() {
+        current[camera] = a;
+        if last {
+            let value = base + problem.total(acc.gain(camera, a));
+            *evaluations += 1;
+            if best.as_ref().is_none_or(|(v, _)| value > *v) {
+                *best = Some((value, current.clone()));
             }
-            i -= 1;
-            current[i] += 1;
-            if current[i] < problem.looks[i].len() {
-                break;
-            }
-            current[i] = 0;
+        } else {
+            let mut next = acc.clone();
+            next.add(camera, a);
+            descend(problem, &next, camera + 1, current, best, evaluations);
         }
     }
 }
@@ -345,13 +452,14 @@ impl PartialOrd for Candidate {
 /// setting given the others — until no camera improves (at most `max_passes` passes).
 pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchError> {
     check(problem)?;
+    let prep = Prepared::new(problem)?;
     let n = problem.looks.len();
     let mut evaluations = 0u64;
-    let mut acc = Accumulator::new(problem);
+    let mut acc = Accumulator::new(problem, &prep);
     let mut heap = BinaryHeap::new();
     for (camera, looks) in problem.looks.iter().enumerate() {
-        for (setting, look) in looks.iter().enumerate() {
-            let gain = problem.total(acc.gain(look)?);
+        for setting in 0..looks.len() {
+            let gain = problem.total(acc.gain(camera, setting));
             evaluations += 1;
             heap.push(Candidate { gain, camera, setting });
         }
@@ -363,11 +471,11 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
         if settings[top.camera].is_some() {
             continue;
         }
-        let gain = problem.total(acc.gain(&problem.looks[top.camera][top.setting])?);
+        let gain = problem.total(acc.gain(top.camera, top.setting));
         evaluations += 1;
         let fresh = Candidate { gain, ..top };
         if heap.peek().is_none_or(|next| fresh >= *next) {
-            acc.add(&problem.looks[fresh.camera][fresh.setting])?;
+            acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
             assigned += 1;
         } else {
@@ -379,17 +487,17 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
     for _ in 0..max_passes {
         let mut changed = false;
         for c in 0..n {
-            let mut others = Accumulator::new(problem);
+            let mut others = Accumulator::new(problem, &prep);
             for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-                others.add(&problem.looks[c2][a2])?;
+                others.add(c2, a2);
             }
-            let mut best = (problem.total(others.gain(&problem.looks[c][settings[c]])?), settings[c]);
+            let mut best = (problem.total(others.gain(c, settings[c])), settings[c]);
             evaluations += 1;
-            for (a, look) in problem.looks[c].iter().enumerate() {
+            for a in 0..problem.looks[c].len() {
                 if a == settings[c] {
                     continue;
                 }
-                let g = problem.total(others.gain(look)?);
+                let g = problem.total(others.gain(c, a));
                 evaluations += 1;
                 // A strict improvement beyond rounding, so that ascent ends.
                 if g > best.0 + 1e-12 * best.0.abs().max(1.0) {
@@ -405,7 +513,7 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             break;
         }
     }
-    let mut d = assess(problem, &settings)?;
+    let mut d = assess_prepared(problem, &prep, &settings);
     d.evaluations += evaluations;
     Ok(d)
 }
