@@ -60,6 +60,8 @@ referee: cargo-test
 	$(PYTHON) tools/ortools_referee.py --argus $(ARGUS_DEBUG)
 	$(PYTHON) tools/mi_referee.py --self-test
 	$(PYTHON) tools/mi_referee.py
+	$(ARGUS_DEBUG) bench replay --exact-only --repeat 1 --export target/tmp/argus-outputs/stonesoup-case.json
+	$(PYTHON) tools/stonesoup_referee.py target/tmp/argus-outputs/stonesoup-case.json
 	$(PYTHON) tools/referee.py --argus $(ARGUS_DEBUG) target/tmp/argus-outputs fixtures/golden
 
 ## mi-referee: the controller's information values (target information, eq. (10)) against tools/mi_referee.py.
@@ -131,3 +133,25 @@ fuzz:
 	  echo "fuzz $$t ($(FUZZ_SECONDS) s)"; \
 	  $(CARGO) fuzz run --sanitizer none --release $$t -- -max_total_time=$(FUZZ_SECONDS) || exit 1; \
 	done
+
+## bench-replay: time per decision of the replay's controller (greedy on three sizes, exact on 3 × 25 × 3), one
+## core, and the exact case beside Stone Soup's brute-force and greedy sensor managers (figures for
+## docs/benchmarks.md).
+.PHONY: bench-replay
+bench-replay: build-release
+	$(ARGUS_RELEASE) bench replay --export target/bench-replay-case.json
+	$(PYTHON) tools/stonesoup_referee.py target/bench-replay-case.json
+
+## experiment-active: the paper's Figure 5 sweep (actors × seeds × strategies) on the plaza, PETS 2009 S2L1 (views
+## 1, 5, 7, boxes projected into the other views) and WILDTRACK; tables and SVG plots under out/experiment-*.
+.PHONY: experiment-active
+DATA ?= ../shared/data
+experiment-active: build-release
+	@mkdir -p $(OUT)
+	$(ARGUS_RELEASE) -q synth plaza --seed 3 --config fixtures/golden/plaza-replay-experiment.toml --out-dir $(OUT)/plaza-crowd
+	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(OUT)/plaza-crowd --config $(OUT)/plaza-crowd/wildtrack.toml -o $(OUT)/plaza-crowd.mcap
+	$(ARGUS_RELEASE) experiment active $(OUT)/plaza-crowd.mcap --occluders $(OUT)/plaza-crowd/truth.json --actors 1..8 --seeds 3 --out-dir $(OUT)/experiment-plaza
+	$(ARGUS_RELEASE) -q ingest cvml --annotations $(DATA)/pets2009/annotations/PETS2009-S2L1.xml --calibration $(DATA)/pets2009/calibration/View_001.xml --calibration $(DATA)/pets2009/calibration/View_005.xml --calibration $(DATA)/pets2009/calibration/View_007.xml --project-views -o $(OUT)/pets-s2l1.mcap
+	$(ARGUS_RELEASE) experiment active $(OUT)/pets-s2l1.mcap --actors 1,2,4,8 --seeds 2 --max-frames 200 --out-dir $(OUT)/experiment-pets
+	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(DATA)/wildtrack -o $(OUT)/wildtrack.mcap
+	$(ARGUS_RELEASE) experiment active $(OUT)/wildtrack.mcap --actors 1,2,4,8,16 --seeds 2 --out-dir $(OUT)/experiment-wildtrack

@@ -38,6 +38,9 @@ struct ReplayBenchArgs {
     /// Skip the largest case (32 cameras).
     #[arg(long)]
     small: bool,
+    /// Only the exact case (what the Stone Soup referee needs).
+    #[arg(long)]
+    exact_only: bool,
     /// Print the figures as one JSON object.
     #[arg(long)]
     json: bool,
@@ -86,7 +89,9 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
     // One core, as the targets are stated: the search itself is sequential.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let mut cases = vec![(2usize, 108usize, 5usize, 2500usize), (8, 144, 50, 10_000)];
-    if !args.small {
+    if args.exact_only {
+        cases.clear();
+    } else if !args.small {
         cases.push((32, 144, 200, 40_000));
     }
     let mut rows = Vec::new();
