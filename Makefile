@@ -13,6 +13,8 @@ OUT := out
 ## controller, describe and validate the results.
 DEMO := $(OUT)/smoke.mcap $(OUT)/plaza-scene.mcap $(OUT)/plaza-replay.mcap $(OUT)/town-scene.mcap $(OUT)/town-tracklets.mcap
 DEMO += $(OUT)/town-scores.mcap
+# Association: the town's scored tracklets into trajectories (its network also exported for other solvers).
+DEMO += $(OUT)/town-trajectories.mcap
 demo: $(DEMO)
 	$(ARGUS_RELEASE) info $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
@@ -42,6 +44,11 @@ $(OUT)/town-tracklets.mcap: $(OUT)/town-scene.mcap | build-release
 
 $(OUT)/town-scores.mcap: $(OUT)/town-tracklets.mcap $(OUT)/town-scene.mcap | build-release
 	$(ARGUS_RELEASE) score $< --scene $(OUT)/town-scene.mcap -o $@
+
+$(OUT)/town-trajectories.mcap: $(OUT)/town-scores.mcap | build-release
+	$(ARGUS_RELEASE) associate $< -o $@
+	$(ARGUS_RELEASE) flow export $< -o $(OUT)/town-graph.txt
+	$(ARGUS_RELEASE) flow solve $(OUT)/town-graph.txt
 
 .PHONY: build-release
 build-release:
@@ -166,3 +173,16 @@ bench-score: build-release $(OUT)/town-tracklets.mcap
 	    printf "  1 thread:  %.2f s\n", a; \
 	    printf "  2 threads: %.2f s (%.2f ms per frame at 6 fps), speed-up %.2f\n", b, 1000 * b / (d * 6), a / b }'; \
 	done
+
+## bench-flow: the flow solver beside OR-tools' SimpleMinCostFlow alone, in one run: the muSSP sample and random
+## networks in tracklet form of about 1e5, 1e6 and 1e7 arcs (ratios and log-log slopes).
+.PHONY: bench-flow
+bench-flow: build-release
+	bash tools/setup.sh
+	$(PYTHON) tools/ortools_referee.py --bench --argus $(ARGUS_RELEASE)
+
+## bench-associate: argus associate's stages on the demo's town scores (paper scale: 4 cameras, 24 minutes),
+## seconds and milliseconds per frame.
+.PHONY: bench-associate
+bench-associate: $(OUT)/town-scores.mcap | build-release
+	$(ARGUS_RELEASE) bench associate $(OUT)/town-scores.mcap --fps 6

@@ -21,18 +21,21 @@
 //!    next Dijkstra run, which stops as soon as the sink is settled. Loose nodes that are not settled take the
 //!    sink's distance as their potential increase, through one shared offset instead of a pass over them; heap
 //!    entries are keyed so that the offset cancels, and stay valid across runs (stale ones are skipped by an
-//!    epoch stamp per node). The sink, whose in-arcs are as many as the tracklets, keeps its candidates in a
-//!    heap of its own, keyed by potential of the tail + arc cost, which does not change while the tail stays
-//!    tight (muSSP's sink heap).
+//!    epoch stamp per node). The sink, whose in-arcs are as many as the tracklets, keeps its candidates apart
+//!    (muSSP's sink heap), as a tournament tree over its in-arcs keyed by potential of the tail + arc cost,
+//!    which does not change while the tail stays tight: a reset or a settling updates the tail's leaves, and
+//!    nothing stale is ever popped.
+//! 5. **A monotone heap and compressed rows.** The keys of loose nodes never go below the last key taken, over
+//!    all runs, so they sit in a radix heap (O(1) push, cheap pops) instead of a binary heap; the arcs kept
+//!    are laid out by tail (ends, cost and state side by side) and indexed by head, built in three passes.
 //!
 //! The k-th path's cost is non-decreasing in k, so the solver stops at the first path that would not lower the
 //! total cost (cost ≥ −1e−12 · Σ|arc cost| along it, the rounding allowance), or when no path is left.
-//! Deterministic: heaps order by (key, node, arc), the DAG pass takes the lowest arc index among equal
-//! distances, and paths are read from the flow by arc index.
+//! Deterministic: the same graph gives the same sequence of operations (the radix heap takes equal keys
+//! last in, first out; the sink heap orders by key, then arc index), the DAG pass takes the lowest arc index
+//! among equal distances, and paths are read from the flow by arc index.
 
-use super::{Adjacency, Arc, Graph};
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+use super::Graph;
 
 /// The optimum: the chosen source → sink paths, their total cost, the flow per arc and how the solve went.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,6 +47,13 @@ pub struct Solution {
     pub paths: Vec<Vec<u32>>,
     /// Whether each arc carries flow, by arc index.
     pub arc_flow: Vec<bool>,
+    /// Whether the solver kept each arc (not clipped, both ends on some source → sink path), by arc index:
+    /// an optimum never needs the others, even with some arc forbidden.
+    pub arc_usable: Vec<bool>,
+    /// Node potentials under which every residual arc of the kept arcs (along an arc without flow, against
+    /// one with flow) has a non-negative reduced cost `cost + π(from) − π(to)`: the certificate of
+    /// optimality, and what lets [`super::margins`] run Dijkstra on the final residual graph.
+    pub potentials: Vec<f64>,
     pub stats: SolveStats,
 }
 
@@ -66,138 +76,256 @@ pub struct SolveStats {
 
 const NONE: u32 = u32::MAX;
 
+/// An arc's state in the solver: free (residual along it), carrying flow (residual against it), or dead
+/// (an end on no source → sink path: never residual).
+const FREE: u8 = 0;
+const FLOW: u8 = 1;
+const DEAD: u8 = 2;
+
 /// Solves the network exactly; see the module documentation for the method.
 pub fn solve(graph: &Graph) -> Solution {
-    let arcs = graph.arcs();
+    let net = Network::new(graph);
     let n = graph.node_count();
     let (s, t) = (graph.source(), graph.sink());
-    let clipped = clipped_arcs(graph);
-    let alive = alive_nodes(graph, &clipped);
-    let usable = |i: usize| !clipped[i] && alive[arcs[i].tail as usize] && alive[arcs[i].head as usize];
     let mut stats = SolveStats {
-        clipped_arcs: clipped.iter().filter(|&&c| c).count(),
-        pruned_nodes: alive.iter().filter(|&&a| !a).count(),
+        clipped_arcs: net.clipped_count,
+        pruned_nodes: net.alive.iter().filter(|&&a| !a).count(),
         ..SolveStats::default()
     };
     let mut solver = Solver {
-        arcs,
-        out: Adjacency::new(n, arcs, |a| a.tail, usable),
-        inc: Adjacency::new(n, arcs, |a| a.head, usable),
-        flow: vec![false; arcs.len()],
-        pi: vec![0.0; n],
-        offset0: vec![0.0; n],
-        tight: vec![false; n],
-        epoch: vec![0; n],
-        parent: vec![NONE; n],
-        tree: Tree::new(n),
-        heap: BinaryHeap::new(),
-        sink_heap: BinaryHeap::new(),
+        nodes: vec![Node::default(); n],
+        heap: RadixHeap::new(),
+        sink: SinkTree::default(),
         offset: 0.0,
         s,
         t,
+        net,
     };
-    if alive[t as usize] {
-        solver.initialise(graph, &alive);
+    if solver.net.alive[t as usize] {
+        solver.initialise(graph);
         solver.run(&mut stats);
     }
-    let cost = arcs
+    let net = &solver.net;
+    let mut arc_flow = vec![false; graph.arcs().len()];
+    for (slot, s) in net.slots.iter().enumerate() {
+        arc_flow[net.arc[slot] as usize] = s.state == FLOW;
+    }
+    let cost = graph
+        .arcs()
         .iter()
-        .zip(&solver.flow)
+        .zip(&arc_flow)
         .filter(|(_, &f)| f)
         .map(|(a, _)| a.cost)
         .sum();
     let paths = solver.paths();
     stats.paths = paths.len();
+    let mut arc_usable = vec![false; graph.arcs().len()];
+    for (slot, s) in net.slots.iter().enumerate() {
+        arc_usable[net.arc[slot] as usize] = s.state != DEAD;
+    }
+    let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
         cost,
         paths,
-        arc_flow: solver.flow,
+        arc_flow,
+        arc_usable,
+        potentials,
         stats,
     }
 }
 
-/// The arcs that clipping removes (condition in the module documentation).
-fn clipped_arcs(graph: &Graph) -> Vec<bool> {
-    let n = graph.node_count();
-    let (s, t) = (graph.source(), graph.sink());
-    let mut in_degree = vec![0u32; n];
-    let mut out_degree = vec![0u32; n];
-    let mut exit = vec![f64::INFINITY; n];
-    let mut entry = vec![f64::INFINITY; n];
-    for a in graph.arcs() {
-        in_degree[a.head as usize] += 1;
-        out_degree[a.tail as usize] += 1;
-        if a.head == t {
-            exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
-        }
-        if a.tail == s {
-            entry[a.head as usize] = entry[a.head as usize].min(a.cost);
-        }
-    }
-    graph
-        .arcs()
-        .iter()
-        .map(|a| {
-            let (u, v) = (a.tail as usize, a.head as usize);
-            a.tail != s
-                && a.head != t
-                && in_degree[u] == 1
-                && out_degree[v] == 1
-                && exit[u].is_finite()
-                && entry[v].is_finite()
-                && a.cost > exit[u] + entry[v]
-        })
-        .collect()
+/// The arcs the solver keeps in compressed rows: *slots* grouped by tail (arc index order within a node),
+/// each with its ends, cost and state side by side; and the slots grouped by head.
+struct Network {
+    out_start: Vec<u32>,
+    slots: Vec<Slot>,
+    /// The arc index of each slot.
+    arc: Vec<u32>,
+    in_start: Vec<u32>,
+    in_slot: Vec<u32>,
+    alive: Vec<bool>,
+    clipped_count: usize,
 }
 
-/// Nodes on some source → sink path of unclipped arcs.
-fn alive_nodes(graph: &Graph, clipped: &[bool]) -> Vec<bool> {
-    let n = graph.node_count();
-    let arcs = graph.arcs();
-    let reach = |start: u32, key: fn(&Arc) -> u32, other: fn(&Arc) -> u32| {
-        let adjacency = Adjacency::new(n, arcs, key, |i| !clipped[i]);
-        let mut seen = vec![false; n];
-        let mut stack = vec![start];
-        seen[start as usize] = true;
-        while let Some(v) = stack.pop() {
-            for &i in adjacency.of(v) {
-                let w = other(&arcs[i as usize]);
-                if !seen[w as usize] {
-                    seen[w as usize] = true;
-                    stack.push(w);
+impl Network {
+    fn new(graph: &Graph) -> Self {
+        let n = graph.node_count();
+        let arcs = graph.arcs();
+        let (s, t) = (graph.source(), graph.sink());
+        // Degrees and the cheapest exit and entry of each node decide clipping.
+        let mut in_degree = vec![0u32; n];
+        let mut out_degree = vec![0u32; n];
+        let mut exit = vec![f64::INFINITY; n];
+        let mut entry = vec![f64::INFINITY; n];
+        for a in arcs {
+            out_degree[a.tail as usize] += 1;
+            in_degree[a.head as usize] += 1;
+            if a.head == t {
+                exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
+            }
+            if a.tail == s {
+                entry[a.head as usize] = entry[a.head as usize].min(a.cost);
+            }
+        }
+        let clipped = |a: &super::Arc| {
+            let (u, v) = (a.tail as usize, a.head as usize);
+            a.tail != s && a.head != t && in_degree[u] == 1 && out_degree[v] == 1 && a.cost > exit[u] + entry[v]
+        };
+        let mut keep = vec![false; arcs.len()];
+        let mut out_start = vec![0u32; n + 1];
+        let mut in_start = vec![0u32; n + 1];
+        let mut clipped_count = 0;
+        for (i, a) in arcs.iter().enumerate() {
+            if clipped(a) {
+                clipped_count += 1;
+            } else {
+                keep[i] = true;
+                out_start[a.tail as usize + 1] += 1;
+                in_start[a.head as usize + 1] += 1;
+            }
+        }
+        for v in 0..n {
+            out_start[v + 1] += out_start[v];
+            in_start[v + 1] += in_start[v];
+        }
+        let m = out_start[n] as usize;
+        let empty = Slot {
+            tail: 0,
+            head: 0,
+            cost: 0.0,
+            state: FREE,
+        };
+        let mut slots = vec![empty; m];
+        let mut arc = vec![0u32; m];
+        let mut out_fill = out_start.clone();
+        for (i, a) in arcs.iter().enumerate().filter(|(i, _)| keep[*i]) {
+            let slot = out_fill[a.tail as usize] as usize;
+            out_fill[a.tail as usize] += 1;
+            slots[slot] = Slot {
+                tail: a.tail,
+                head: a.head,
+                cost: a.cost,
+                state: FREE,
+            };
+            arc[slot] = i as u32;
+        }
+        drop(out_fill);
+        let mut in_slot = vec![0u32; m];
+        let mut in_fill = in_start.clone();
+        for (k, slot) in slots.iter().enumerate() {
+            let h = slot.head as usize;
+            in_slot[in_fill[h] as usize] = k as u32;
+            in_fill[h] += 1;
+        }
+        let mut net = Network {
+            out_start,
+            slots,
+            arc,
+            in_start,
+            in_slot,
+            alive: Vec::new(),
+            clipped_count,
+        };
+        net.alive = net.alive_nodes(graph.topological_order(), s, t);
+        let alive = &net.alive;
+        for slot in &mut net.slots {
+            if !(alive[slot.tail as usize] && alive[slot.head as usize]) {
+                slot.state = DEAD;
+            }
+        }
+        net
+    }
+
+    #[inline]
+    fn out(&self, v: u32) -> std::ops::Range<usize> {
+        self.out_start[v as usize] as usize..self.out_start[v as usize + 1] as usize
+    }
+
+    #[inline]
+    fn inc(&self, v: u32) -> &[u32] {
+        &self.in_slot[self.in_start[v as usize] as usize..self.in_start[v as usize + 1] as usize]
+    }
+
+    /// Nodes on some source → sink path of kept arcs: reached from the source (a pass in topological order)
+    /// and reaching the sink (a pass in reverse topological order), both over the rows by tail.
+    fn alive_nodes(&self, order: &[u32], s: u32, t: u32) -> Vec<bool> {
+        let n = self.out_start.len() - 1;
+        let mut from_source = vec![false; n];
+        from_source[s as usize] = true;
+        for &u in order {
+            if from_source[u as usize] {
+                for slot in self.out(u) {
+                    from_source[self.slots[slot].head as usize] = true;
                 }
             }
         }
-        seen
-    };
-    let from_source = reach(graph.source(), |a| a.tail, |a| a.head);
-    let to_sink = reach(graph.sink(), |a| a.head, |a| a.tail);
-    from_source.iter().zip(&to_sink).map(|(a, b)| *a && *b).collect()
+        let mut alive = vec![false; n];
+        alive[t as usize] = from_source[t as usize];
+        for &u in order.iter().rev() {
+            if from_source[u as usize] && u != t {
+                alive[u as usize] = self.out(u).any(|slot| alive[self.slots[slot].head as usize]);
+            }
+        }
+        alive
+    }
 }
 
-/// A residual arc: `arc << 1` along the arc (it carries no flow), `arc << 1 | 1` against it (it does).
+/// One kept arc.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    tail: u32,
+    head: u32,
+    cost: f64,
+    /// FREE, FLOW or DEAD.
+    state: u8,
+}
+
+/// Everything the solver keeps about a node, side by side (a node's visit touches one cache line).
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
+    pi: f64,
+    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
+    offset0: f64,
+    /// Bumped whenever the node turns tight or loose; heap entries carry the stamps they were made with.
+    epoch: u32,
+    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
+    parent: Residual,
+    /// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in
+    /// O(1) and listed in O(its size).
+    tree_parent: u32,
+    first_child: u32,
+    next: u32,
+    prev: u32,
+    tight: bool,
+}
+
+impl Default for Node {
+    fn default() -> Self {
+        Node {
+            pi: 0.0,
+            offset0: 0.0,
+            epoch: 0,
+            parent: NONE,
+            tree_parent: NONE,
+            first_child: NONE,
+            next: NONE,
+            prev: NONE,
+            tight: false,
+        }
+    }
+}
+
+/// A residual arc: `slot << 1` along the slot's arc (it carries no flow), `slot << 1 | 1` against it (it does).
 type Residual = u32;
 
-struct Solver<'a> {
-    arcs: &'a [Arc],
-    /// Usable arcs by tail and by head.
-    out: Adjacency,
-    inc: Adjacency,
-    flow: Vec<bool>,
-    /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
-    pi: Vec<f64>,
-    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
-    offset0: Vec<f64>,
-    tight: Vec<bool>,
-    /// Bumped whenever a node turns tight or loose; heap entries carry the stamps they were made with.
-    epoch: Vec<u32>,
-    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
-    parent: Vec<Residual>,
-    tree: Tree,
+struct Solver {
+    net: Network,
+    nodes: Vec<Node>,
     /// Candidates for loose nodes other than the sink.
-    heap: BinaryHeap<Entry>,
+    heap: RadixHeap,
     /// Candidates for the sink.
-    sink_heap: BinaryHeap<SinkEntry>,
+    sink: SinkTree,
     /// The sum of the sink's reduced distances over the Dijkstra runs so far: what every loose node not yet
     /// settled has added to its potential.
     offset: f64,
@@ -205,30 +333,30 @@ struct Solver<'a> {
     t: u32,
 }
 
-impl Solver<'_> {
+impl Solver {
     #[inline]
     fn from(&self, r: Residual) -> u32 {
-        let a = &self.arcs[(r >> 1) as usize];
+        let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            a.tail
+            self.net.slots[slot].tail
         } else {
-            a.head
+            self.net.slots[slot].head
         }
     }
 
     #[inline]
     fn to(&self, r: Residual) -> u32 {
-        let a = &self.arcs[(r >> 1) as usize];
+        let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            a.head
+            self.net.slots[slot].head
         } else {
-            a.tail
+            self.net.slots[slot].tail
         }
     }
 
     #[inline]
     fn cost(&self, r: Residual) -> f64 {
-        let c = self.arcs[(r >> 1) as usize].cost;
+        let c = self.net.slots[(r >> 1) as usize].cost;
         if r & 1 == 0 {
             c
         } else {
@@ -236,46 +364,69 @@ impl Solver<'_> {
         }
     }
 
+    /// A node's potential: its own when tight; when loose, its base plus what the sink's distances added
+    /// since it was made loose.
+    fn potential(&self, v: usize) -> f64 {
+        if self.nodes[v].tight {
+            self.nodes[v].pi
+        } else {
+            self.nodes[v].pi + self.offset - self.nodes[v].offset0
+        }
+    }
+
     /// Potentials = shortest distances from the source in topological order; every alive node tight.
-    fn initialise(&mut self, graph: &Graph, alive: &[bool]) {
+    fn initialise(&mut self, graph: &Graph) {
         let s = self.s;
-        self.tight[s as usize] = true;
+        self.nodes[s as usize].tight = true;
         for &v in graph.topological_order() {
-            if v == s || !alive[v as usize] {
+            if v == s || !self.net.alive[v as usize] {
                 continue;
             }
-            let (mut best, mut best_arc) = (f64::INFINITY, NONE);
-            for &i in self.inc.of(v) {
-                let a = &self.arcs[i as usize];
-                let d = self.pi[a.tail as usize] + a.cost;
+            let (mut best, mut best_slot) = (f64::INFINITY, NONE);
+            for &slot in self.net.inc(v) {
+                let slot_index = slot as usize;
+                if self.net.slots[slot_index].state == DEAD {
+                    continue;
+                }
+                let d = self.nodes[self.net.slots[slot_index].tail as usize].pi + self.net.slots[slot_index].cost;
+                // The lowest arc index among equal distances (slots by head are in arc order).
                 if d < best {
-                    (best, best_arc) = (d, i);
+                    (best, best_slot) = (d, slot);
                 }
             }
-            debug_assert!(best_arc != NONE, "an alive node has an in-arc from an alive node");
-            self.pi[v as usize] = best;
-            self.parent[v as usize] = best_arc << 1;
-            self.tight[v as usize] = true;
-            self.tree.attach(v, self.arcs[best_arc as usize].tail);
+            debug_assert!(best_slot != NONE, "an alive node has an in-arc from an alive node");
+            self.nodes[v as usize].pi = best;
+            self.nodes[v as usize].parent = best_slot << 1;
+            self.nodes[v as usize].tight = true;
+            self.attach(v, self.net.slots[best_slot as usize].tail);
         }
-        for k in 0..self.inc.of(self.t).len() {
-            let i = self.inc.of(self.t)[k];
-            let u = self.arcs[i as usize].tail;
-            self.push_sink(u, i);
-        }
+        let leaves: Vec<f64> = self
+            .net
+            .inc(self.t)
+            .iter()
+            .map(|&slot| {
+                let a = &self.net.slots[slot as usize];
+                if a.state == FREE {
+                    self.nodes[a.tail as usize].pi + a.cost
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        self.sink = SinkTree::new(&leaves, self.net.inc(self.t), self.net.slots.len());
     }
 
     fn run(&mut self, stats: &mut SolveStats) {
         let (s, t) = (self.s, self.t);
         let mut path: Vec<Residual> = Vec::new();
         let mut affected: Vec<u32> = Vec::new();
-        while self.tight[t as usize] {
+        while self.nodes[t as usize].tight {
             // The tree path to the sink is the cheapest augmenting path; its reduced cost is 0, its cost π(t).
             path.clear();
             let (mut cost, mut magnitude) = (0.0, 0.0);
             let mut v = t;
             while v != s {
-                let r = self.parent[v as usize];
+                let r = self.nodes[v as usize].parent;
                 path.push(r);
                 cost += self.cost(r);
                 magnitude += self.cost(r).abs();
@@ -285,19 +436,26 @@ impl Solver<'_> {
                 break;
             }
             for &r in &path {
-                self.flow[(r >> 1) as usize] = r & 1 == 0;
+                self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
             }
+            // The arc into the sink now carries flow (its tail is reset below, unless it is the source).
+            self.sink.set((path[0] >> 1) as usize, f64::INFINITY);
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
-            self.tree.subtree(first, &mut affected);
+            self.subtree(first, &mut affected);
             for &v in &affected {
+                for slot in self.net.out(v) {
+                    if self.net.slots[slot].head == t {
+                        self.sink.set(slot, f64::INFINITY);
+                    }
+                }
                 let v = v as usize;
-                self.tight[v] = false;
-                self.epoch[v] += 1;
-                self.offset0[v] = self.offset;
-                self.parent[v] = NONE;
+                self.nodes[v].tight = false;
+                self.nodes[v].epoch += 1;
+                self.nodes[v].offset0 = self.offset;
+                self.nodes[v].parent = NONE;
             }
-            self.tree.clear(&affected);
+            self.clear_tree(&affected);
             stats.reset_nodes += affected.len() as u64;
             for &v in &affected {
                 if v != t {
@@ -311,111 +469,112 @@ impl Solver<'_> {
 
     /// Pushes the residual arcs from tight nodes into the loose node `v`.
     fn seed(&mut self, v: u32) {
-        for k in 0..self.inc.of(v).len() {
-            let i = self.inc.of(v)[k];
-            if !self.flow[i as usize] && self.tight[self.arcs[i as usize].tail as usize] {
-                self.push(i << 1);
+        for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
+            let slot = self.net.in_slot[k as usize];
+            if self.net.slots[slot as usize].state == FREE
+                && self.nodes[self.net.slots[slot as usize].tail as usize].tight
+            {
+                self.push(slot << 1);
             }
         }
-        for k in 0..self.out.of(v).len() {
-            let i = self.out.of(v)[k];
-            if self.flow[i as usize] && self.tight[self.arcs[i as usize].head as usize] {
-                self.push(i << 1 | 1);
+        for slot in self.net.out(v) {
+            if self.net.slots[slot].state == FLOW && self.nodes[self.net.slots[slot].head as usize].tight {
+                self.push((slot as u32) << 1 | 1);
             }
         }
     }
 
     /// A candidate along residual arc `r` from a tight node to a loose node other than the sink. Its key is the
     /// head's reduced distance plus the shared offset, which does not change while both ends keep their state.
+    #[inline]
     fn push(&mut self, r: Residual) {
         let (u, v) = (self.from(r) as usize, self.to(r) as usize);
-        let key = self.pi[u] + self.cost(r) - self.pi[v] + self.offset0[v];
-        self.heap.push(Entry {
+        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0;
+        self.heap.push(
             key,
-            node: v as u32,
-            arc: r,
-            node_epoch: self.epoch[v],
-            tail_epoch: self.epoch[u],
-        });
+            Entry {
+                arc: r,
+                node_epoch: self.nodes[v].epoch,
+                tail_epoch: self.nodes[u].epoch,
+            },
+        );
     }
 
-    /// A candidate for the sink along arc `arc` from the tight node `u`.
-    fn push_sink(&mut self, u: u32, arc: u32) {
-        self.sink_heap.push(SinkEntry {
-            key: self.pi[u as usize] + self.arcs[arc as usize].cost,
-            arc,
-            tail_epoch: self.epoch[u as usize],
-        });
-    }
-
+    #[inline]
     fn entry_valid(&self, e: &Entry) -> bool {
         let u = self.from(e.arc) as usize;
-        let v = e.node as usize;
-        !self.tight[v]
-            && self.epoch[v] == e.node_epoch
-            && self.tight[u]
-            && self.epoch[u] == e.tail_epoch
-            && self.flow[(e.arc >> 1) as usize] == (e.arc & 1 == 1)
-    }
-
-    fn sink_entry_valid(&self, e: &SinkEntry) -> bool {
-        let u = self.arcs[e.arc as usize].tail as usize;
-        self.tight[u] && self.epoch[u] == e.tail_epoch && !self.flow[e.arc as usize]
+        let v = self.to(e.arc) as usize;
+        !self.nodes[v].tight
+            && self.nodes[v].epoch == e.node_epoch
+            && self.nodes[u].tight
+            && self.nodes[u].epoch == e.tail_epoch
+            && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
     }
 
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
     fn dijkstra(&mut self, stats: &mut SolveStats) {
         let t = self.t as usize;
+        let mut last_key = None;
         loop {
-            while self.heap.peek().is_some_and(|e| !self.entry_valid(e)) {
-                self.heap.pop();
-            }
-            while self.sink_heap.peek().is_some_and(|e| !self.sink_entry_valid(e)) {
-                self.sink_heap.pop();
-            }
-            let sink_key = self.sink_heap.peek().map(|e| e.key - self.pi[t] + self.offset0[t]);
-            let take_sink = match (self.heap.peek(), sink_key) {
-                (None, None) => return,
+            let best_exit = self.sink.min();
+            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0);
+            // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
+            // stale one is popped and dropped, which only raises the minimum).
+            let take_sink = match (self.heap.min_key(), sink_key) {
+                (None, None) => {
+                    // The sink is out of reach: every loose node left is unreachable, and raising their
+                    // potentials by the largest distance settled keeps every reduced cost non-negative.
+                    if let Some(key) = last_key {
+                        self.offset = key;
+                    }
+                    return;
+                }
                 (None, Some(_)) => true,
                 (Some(_), None) => false,
-                (Some(e), Some(k)) => k.total_cmp(&e.key).then(self.t.cmp(&e.node)) == Ordering::Less,
+                (Some(k), Some(sink)) => order_bits(sink) <= k,
             };
-            let (v, r, key) = if take_sink {
-                let e = self.sink_heap.pop().expect("peeked");
-                (self.t, e.arc << 1, sink_key.expect("peeked"))
+            let (r, key) = if take_sink {
+                let (_, slot) = best_exit.expect("looked at");
+                (slot << 1, sink_key.expect("looked at"))
             } else {
-                let e = self.heap.pop().expect("peeked");
-                (e.node, e.arc, e.key)
+                let (key, e) = self.heap.pop().expect("the heap has a minimum");
+                if !self.entry_valid(&e) {
+                    continue;
+                }
+                (e.arc, key)
             };
+            last_key = Some(key);
             let u = self.from(r);
-            self.pi[v as usize] = self.pi[u as usize] + self.cost(r);
-            self.tight[v as usize] = true;
-            self.epoch[v as usize] += 1;
-            self.parent[v as usize] = r;
-            self.tree.attach(v, u);
+            let v = self.to(r);
+            self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
+            self.nodes[v as usize].tight = true;
+            self.nodes[v as usize].epoch += 1;
+            self.nodes[v as usize].parent = r;
+            self.attach(v, u);
             stats.settled_nodes += 1;
             if v == self.t {
                 // Loose nodes left unsettled add the sink's reduced distance to their potentials.
                 self.offset = key;
                 return;
             }
-            for k in 0..self.out.of(v).len() {
-                let i = self.out.of(v)[k];
-                let w = self.arcs[i as usize].head;
-                if self.flow[i as usize] {
+            for slot in self.net.out(v) {
+                if self.net.slots[slot].state != FREE {
                     continue;
                 }
+                let w = self.net.slots[slot].head;
                 if w == self.t {
-                    self.push_sink(v, i);
-                } else if !self.tight[w as usize] {
-                    self.push(i << 1);
+                    let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
+                    self.sink.set(slot, key);
+                } else if !self.nodes[w as usize].tight {
+                    self.push((slot as u32) << 1);
                 }
             }
-            for k in 0..self.inc.of(v).len() {
-                let i = self.inc.of(v)[k];
-                let w = self.arcs[i as usize].tail;
-                if self.flow[i as usize] && !self.tight[w as usize] {
-                    self.push(i << 1 | 1);
+            for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
+                let slot = self.net.in_slot[k as usize];
+                if self.net.slots[slot as usize].state == FLOW
+                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight
+                {
+                    self.push(slot << 1 | 1);
                 }
             }
         }
@@ -423,22 +582,23 @@ impl Solver<'_> {
 
     /// The flow as paths, each out-arc of the source with flow starting one, out-arcs taken in index order.
     fn paths(&self) -> Vec<Vec<u32>> {
-        let mut next = vec![0u32; self.tight.len()];
+        let net = &self.net;
+        let mut next: Vec<u32> = net.out_start[..net.out_start.len() - 1].to_vec();
         let mut paths = Vec::new();
-        for &first in self.out.of(self.s) {
-            if !self.flow[first as usize] {
+        for first in net.out(self.s) {
+            if net.slots[first].state != FLOW {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = self.arcs[first as usize].head;
+            let mut v = net.slots[first].head;
             path.push(v);
             while v != self.t {
-                let out = self.out.of(v);
-                let k = (next[v as usize] as usize..out.len())
-                    .find(|&k| self.flow[out[k] as usize])
+                let end = net.out_start[v as usize + 1] as usize;
+                let slot = (next[v as usize] as usize..end)
+                    .find(|&slot| net.slots[slot].state == FLOW)
                     .expect("flow is conserved at every node but the source and the sink");
-                next[v as usize] = k as u32 + 1;
-                v = self.arcs[out[k] as usize].head;
+                next[v as usize] = slot as u32 + 1;
+                v = net.slots[slot].head;
                 path.push(v);
             }
             paths.push(path);
@@ -447,133 +607,230 @@ impl Solver<'_> {
     }
 }
 
-/// A candidate for a loose node: reach `node` along `arc`, at reduced distance `key − offset`.
+/// A candidate for a loose node: reach the head of residual arc `arc` from its tail.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
-    key: f64,
-    node: u32,
     arc: Residual,
     node_epoch: u32,
     tail_epoch: u32,
 }
 
-/// A candidate for the sink along `arc`: potential of its tail + the arc's cost.
-#[derive(Clone, Copy, Debug)]
-struct SinkEntry {
-    key: f64,
-    arc: u32,
-    tail_epoch: u32,
-}
-
-// Min-heaps: the smallest key first, then the smallest node, then the smallest arc.
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .key
-            .total_cmp(&self.key)
-            .then(other.node.cmp(&self.node))
-            .then(other.arc.cmp(&self.arc))
+/// `x` as an unsigned integer with the same order (negative numbers below positive ones).
+#[inline]
+fn order_bits(x: f64) -> u64 {
+    let bits = x.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
     }
 }
 
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
+/// The inverse of [`order_bits`].
+#[inline]
+fn from_order_bits(bits: u64) -> f64 {
+    f64::from_bits(if bits >> 63 == 1 { bits & !(1 << 63) } else { !bits })
 }
 
-impl PartialEq for Entry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
+/// A monotone priority queue (radix heap) over the keys' order bits: every key pushed is at least the last
+/// key popped, which Dijkstra guarantees — within a run a node's key is at least its tail's, and a run's
+/// seeds are at least the offset, the sink's key of the run before, which is at least every key popped
+/// then (the sink is taken before any strictly farther node). Rounding may put a key a few ulps below;
+/// such a key is raised to the last key popped. Bucket 0 holds keys equal to the last one popped, bucket
+/// b > 0 keys whose highest bit differing from it is bit b − 1; a pop empties the lowest bucket into lower
+/// ones around its minimum, so each entry moves at most 64 times and usually once or twice. Push and a
+/// look at the minimum take O(1).
+struct RadixHeap {
+    last: u64,
+    buckets: Vec<Vec<(u64, Entry)>>,
+    /// The smallest key in each bucket (u64::MAX when empty).
+    mins: [u64; 65],
+    /// Bit b set when bucket b is not empty.
+    occupied: u128,
+    spare: Vec<(u64, Entry)>,
 }
 
-impl Eq for Entry {}
-
-impl Ord for SinkEntry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.key.total_cmp(&self.key).then(other.arc.cmp(&self.arc))
-    }
-}
-
-impl PartialOrd for SinkEntry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl PartialEq for SinkEntry {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for SinkEntry {}
-
-/// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in O(1)
-/// and listed in O(its size).
-struct Tree {
-    parent: Vec<u32>,
-    first_child: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-}
-
-impl Tree {
-    fn new(n: usize) -> Self {
-        Tree {
-            parent: vec![NONE; n],
-            first_child: vec![NONE; n],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
+impl RadixHeap {
+    fn new() -> Self {
+        RadixHeap {
+            last: 0,
+            buckets: (0..65).map(|_| Vec::new()).collect(),
+            mins: [u64::MAX; 65],
+            occupied: 0,
+            spare: Vec::new(),
         }
     }
 
+    #[inline]
+    fn bucket(&self, key: u64) -> usize {
+        (64 - (key ^ self.last).leading_zeros()) as usize
+    }
+
+    #[inline]
+    fn push(&mut self, key: f64, entry: Entry) {
+        let key = order_bits(key).max(self.last);
+        let b = self.bucket(key);
+        self.buckets[b].push((key, entry));
+        self.mins[b] = self.mins[b].min(key);
+        self.occupied |= 1 << b;
+    }
+
+    /// The smallest key's order bits.
+    #[inline]
+    fn min_key(&self) -> Option<u64> {
+        (self.occupied != 0).then(|| self.mins[self.occupied.trailing_zeros() as usize])
+    }
+
+    /// Removes an entry of the smallest key.
+    fn pop(&mut self) -> Option<(f64, Entry)> {
+        if self.occupied == 0 {
+            return None;
+        }
+        let b = self.occupied.trailing_zeros() as usize;
+        if b != 0 {
+            self.last = self.mins[b];
+            std::mem::swap(&mut self.spare, &mut self.buckets[b]);
+            self.mins[b] = u64::MAX;
+            self.occupied &= !(1 << b);
+            for k in 0..self.spare.len() {
+                let (key, entry) = self.spare[k];
+                let to = self.bucket(key);
+                self.buckets[to].push((key, entry));
+                self.mins[to] = self.mins[to].min(key);
+                self.occupied |= 1 << to;
+            }
+            self.spare.clear();
+        }
+        let (key, entry) = self.buckets[0].pop().expect("bucket 0 holds the minimum");
+        if self.buckets[0].is_empty() {
+            self.occupied &= !1;
+            self.mins[0] = u64::MAX;
+        }
+        Some((from_order_bits(key), entry))
+    }
+}
+
+/// The sink's candidates, one per in-arc of the sink (muSSP's sink heap, as a tournament tree): a leaf holds
+/// potential of the tail + the arc's cost while the tail is tight and the arc free, +∞ otherwise. A node's
+/// settling or reset updates its leaves, walking up only while the minimum changes; the minimum is at the
+/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leaf of
+/// the lower arc index (leaves are in the order of the sink's in-arcs).
+#[derive(Default)]
+struct SinkTree {
+    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, leaf index).
+    nodes: Vec<(f64, u32)>,
+    size: usize,
+    /// The slot of each leaf, and the leaf of each slot into the sink (`NONE` for the others).
+    leaf_slot: Vec<u32>,
+    slot_leaf: Vec<u32>,
+}
+
+impl SinkTree {
+    fn new(keys: &[f64], slots: &[u32], slot_count: usize) -> Self {
+        let size = keys.len().next_power_of_two().max(1);
+        let mut nodes = vec![(f64::INFINITY, NONE); 2 * size];
+        for (leaf, &key) in keys.iter().enumerate() {
+            nodes[size + leaf] = (key, leaf as u32);
+        }
+        for i in (1..size).rev() {
+            nodes[i] = Self::better(nodes[2 * i], nodes[2 * i + 1]);
+        }
+        let mut slot_leaf = vec![NONE; slot_count];
+        for (leaf, &slot) in slots.iter().enumerate() {
+            slot_leaf[slot as usize] = leaf as u32;
+        }
+        SinkTree {
+            nodes,
+            size,
+            leaf_slot: slots.to_vec(),
+            slot_leaf,
+        }
+    }
+
+    #[inline]
+    fn better(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
+        if b.0 < a.0 {
+            b
+        } else {
+            a
+        }
+    }
+
+    /// Sets the leaf of `slot` (an arc into the sink).
+    #[inline]
+    fn set(&mut self, slot: usize, key: f64) {
+        let leaf = self.slot_leaf[slot] as usize;
+        let mut i = self.size + leaf;
+        self.nodes[i] = (key, leaf as u32);
+        while i > 1 {
+            i /= 2;
+            let best = Self::better(self.nodes[2 * i], self.nodes[2 * i + 1]);
+            if best.0.to_bits() == self.nodes[i].0.to_bits() && best.1 == self.nodes[i].1 {
+                break;
+            }
+            self.nodes[i] = best;
+        }
+    }
+
+    /// The smallest finite key and its slot.
+    #[inline]
+    fn min(&self) -> Option<(f64, u32)> {
+        let (key, leaf) = *self.nodes.get(1)?;
+        key.is_finite().then(|| (key, self.leaf_slot[leaf as usize]))
+    }
+}
+
+impl Solver {
+    /// Hangs `child` under `parent` in the shortest-path tree.
     fn attach(&mut self, child: u32, parent: u32) {
-        let (c, p) = (child as usize, parent as usize);
-        let head = self.first_child[p];
-        self.next[c] = head;
-        self.prev[c] = NONE;
+        let head = self.nodes[parent as usize].first_child;
+        let c = &mut self.nodes[child as usize];
+        c.next = head;
+        c.prev = NONE;
+        c.tree_parent = parent;
         if head != NONE {
-            self.prev[head as usize] = child;
+            self.nodes[head as usize].prev = child;
         }
-        self.first_child[p] = child;
-        self.parent[c] = parent;
+        self.nodes[parent as usize].first_child = child;
     }
 
     /// Cuts `root` from its parent and lists `root` and every node below it into `out`.
     fn subtree(&mut self, root: u32, out: &mut Vec<u32>) {
-        let r = root as usize;
-        let (prev, next) = (self.prev[r], self.next[r]);
+        let Node {
+            prev,
+            next,
+            tree_parent,
+            ..
+        } = self.nodes[root as usize];
         if prev == NONE {
-            self.first_child[self.parent[r] as usize] = next;
+            self.nodes[tree_parent as usize].first_child = next;
         } else {
-            self.next[prev as usize] = next;
+            self.nodes[prev as usize].next = next;
         }
         if next != NONE {
-            self.prev[next as usize] = prev;
+            self.nodes[next as usize].prev = prev;
         }
         out.clear();
         out.push(root);
         let mut k = 0;
         while k < out.len() {
-            let mut c = self.first_child[out[k] as usize];
+            let mut c = self.nodes[out[k] as usize].first_child;
             while c != NONE {
                 out.push(c);
-                c = self.next[c as usize];
+                c = self.nodes[c as usize].next;
             }
             k += 1;
         }
     }
 
-    /// Forgets the links of nodes cut out by [`Tree::subtree`].
-    fn clear(&mut self, nodes: &[u32]) {
+    /// Forgets the tree links of nodes cut out by [`Solver::subtree`].
+    fn clear_tree(&mut self, nodes: &[u32]) {
         for &v in nodes {
-            let v = v as usize;
-            self.parent[v] = NONE;
-            self.first_child[v] = NONE;
-            self.next[v] = NONE;
-            self.prev[v] = NONE;
+            let node = &mut self.nodes[v as usize];
+            node.tree_parent = NONE;
+            node.first_child = NONE;
+            node.next = NONE;
+            node.prev = NONE;
         }
     }
 }
