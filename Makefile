@@ -19,6 +19,7 @@ demo: $(DEMO)
 	$(ARGUS_RELEASE) info $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
 	$(ARGUS_RELEASE) eval tracklets $(OUT)/town-tracklets.mcap --scene $(OUT)/town-scene.mcap -o $(OUT)/town-tracklet-metrics.mcap --report $(OUT)/town-tracklet-report
+	$(ARGUS_RELEASE) eval trajectories $(OUT)/town-trajectories.mcap --tracklets $(OUT)/town-tracklets.mcap --scene $(OUT)/town-scene.mcap -o $(OUT)/town-trajectory-metrics.mcap --report $(OUT)/town-trajectory-report
 
 $(OUT)/smoke.mcap: | build-release
 	@mkdir -p $(OUT)
