@@ -90,13 +90,20 @@ clean-out:
 	rm -rf $(OUT)
 
 ## bench-ingest: town scenes of 20 cameras × 15 and × 30 minutes, CSV to MCAP; time and peak memory of each
-## (memory must not grow with the length of the recording).
+## (memory must not grow with the length of the recording), with 1 thread and with 2 (the second compresses);
+## both outputs must be byte-identical.
 bench-ingest: build-release
 	@for minutes in 15 30; do \
 	  $(ARGUS_RELEASE) -q synth town --cameras 20 --duration-min $$minutes --out-dir target/bench-town-$$minutes && \
-	  echo "town 20 cameras x $$minutes min: $$(($$(wc -l < target/bench-town-$$minutes/detections.csv) - 1)) detections, $$(($$(wc -l < target/bench-town-$$minutes/gps.csv) - 1)) GPS fixes" && \
-	  /usr/bin/time -f "  ingest nocross: %e s, peak memory %M KB" \
-	    $(ARGUS_RELEASE) -q ingest nocross --dir target/bench-town-$$minutes -o target/bench-town-$$minutes.mcap; \
+	  n=$$(($$(wc -l < target/bench-town-$$minutes/detections.csv) - 1)) && \
+	  echo "town 20 cameras x $$minutes min: $$n detections, $$(($$(wc -l < target/bench-town-$$minutes/gps.csv) - 1)) GPS fixes" && \
+	  for t in 1 2; do \
+	    RAYON_NUM_THREADS=$$t /usr/bin/time -f "%e %U %M" -o target/bench-town-$$minutes-$$t.time \
+	      $(ARGUS_RELEASE) -q ingest nocross --dir target/bench-town-$$minutes -o target/bench-town-$$minutes-$$t.mcap || exit 1; \
+	    awk -v n=$$n -v t=$$t '{ printf "  ingest nocross, %d thread(s): %.2f s (%.2f s CPU), %.0f detections/s, peak memory %d KB\n", t, $$1, $$2, n / $$1, $$3 }' \
+	      target/bench-town-$$minutes-$$t.time; \
+	  done; \
+	  cmp -s target/bench-town-$$minutes-1.mcap target/bench-town-$$minutes-2.mcap || { echo "outputs differ"; exit 1; }; \
 	done
 
 ## bench-tracklets: argus tracklets on a town of 100 cameras × 60 minutes (generated and ingested once, kept in
