@@ -119,7 +119,6 @@ impl WildtrackParams {
     }
 
     /// The ground position of a grid cell, metres.
-
     pub fn position_of(&self, position_id: i64) -> [f64; 2] {
         let columns = i64::from(self.grid_columns);
         [
