@@ -2,13 +2,13 @@
 //! (`trajectories.mcap`) by the exact min-cost flow.
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::read_config;
+use crate::cli::input::{file_name, read_config, records};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::{self, AssociateParams};
 use argus::config;
 use argus::log::provenance::{sha256_hex, Input};
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance};
 use argus::score::{LinkScore, TrackletScore};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -114,13 +114,4 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         s.solver_dijkstra_runs,
     ));
     Ok(Outcome::Success)
-}
-
-fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
-    Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
-}
-
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
 }

@@ -1,7 +1,7 @@
 //! Reading the commands' input files: configs and text inputs, with their digests for the provenance.
 
 use anyhow::Context;
-use argus::log::Provenance;
+use argus::log::{LogReader, Provenance, Record};
 use std::path::Path;
 
 /// Reads the optional config file, as (name for errors, text) for [`argus::config::resolve`].
@@ -38,8 +38,19 @@ fn to_input(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Input> {
         let offset = e.utf8_error().valid_up_to();
         anyhow::anyhow!("{}: not UTF-8 text (invalid byte at offset {offset})", path.display())
     })?;
-    let name = path
-        .file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-    Ok(Input { name, text })
+    Ok(Input {
+        name: file_name(path),
+        text,
+    })
+}
+
+/// The name an input goes by in provenance and messages: its file name, or the whole path when it has none.
+pub fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// Every record of `topic`, decoded chunk-parallel, in log-time order (empty when the topic is absent).
+pub fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
+    Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
 }

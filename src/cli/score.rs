@@ -2,11 +2,11 @@
 //! (`scores.mcap`).
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::read_config;
+use crate::cli::input::{file_name, read_config, records};
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::{sha256_hex, Input};
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
 use argus::score::{self, ScoreInput, ScoreParams};
@@ -224,13 +224,4 @@ fn require_topic(reader: &LogReader, path: &Path, topic: &str, expected: &str) -
             path.display()
         )
     }
-}
-
-fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
-    Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
-}
-
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
 }

@@ -1,11 +1,11 @@
 //! `argus tracklets`: a scene's detections into conservative single-camera tracklets (`tracklets.mcap`).
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::read_config;
+use crate::cli::input::{file_name, read_config, records};
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::{sha256_hex, Input};
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::ImageArea;
 use argus::scene::{Camera, Detection};
 use argus::tracklets::{self, TrackletInput, TrackletParams};
@@ -151,13 +151,4 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         sum(|s| s.ambiguous_links_refused),
     ));
     Ok(Outcome::Success)
-}
-
-fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
-    Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
-}
-
-fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
 }

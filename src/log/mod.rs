@@ -13,7 +13,7 @@ pub mod validate;
 pub mod writer;
 
 pub use error::LogError;
-pub use provenance::{Diagnostic, Provenance};
+pub use provenance::{Diagnostic, Diagnostics, Provenance};
 pub use reader::{ChannelInfo, ChannelStats, LogReader, RawMessage, Stamped};
 pub use record::{Record, RecordKind};
 pub use writer::{Channel, LogWriter};

@@ -72,6 +72,26 @@ impl Record for Provenance {
     }
 }
 
+/// Diagnostics gathered by code while a stage runs (in parallel parts, then merged): counts add up, the first
+/// detail given for a code is kept, a zero count is not recorded, and `into_sorted` lists them by code.
+#[derive(Clone, Debug, Default)]
+pub struct Diagnostics(BTreeMap<String, (u64, String)>);
+
+impl Diagnostics {
+    pub fn add(&mut self, code: &str, count: u64, detail: impl Into<String>) {
+        if count > 0 {
+            self.0.entry(code.to_string()).or_insert_with(|| (0, detail.into())).0 += count;
+        }
+    }
+
+    pub fn into_sorted(self) -> Vec<Diagnostic> {
+        self.0
+            .into_iter()
+            .map(|(code, (count, detail))| Diagnostic { code, count, detail })
+            .collect()
+    }
+}
+
 impl Provenance {
     /// A provenance for `stage` with `params` (any serialisable config) and no inputs yet.
     pub fn new<P: Serialize>(stage: &str, params: &P) -> Self {

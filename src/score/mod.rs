@@ -43,7 +43,7 @@ pub use record::{
 };
 
 use crate::log::record::RecordKind;
-use crate::log::Diagnostic;
+use crate::log::{Diagnostic, Diagnostics};
 use crate::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use crate::scene::Camera;
 use crate::tracklets::Tracklet;
@@ -279,29 +279,6 @@ pub struct ScoreOutput {
     pub viz: Vec<(u64, SceneUpdate)>,
     /// Sorted by code.
     pub diagnostics: Vec<Diagnostic>,
-}
-
-/// Diagnostics gathered by code; the first detail of a code is kept.
-#[derive(Default)]
-pub(crate) struct Diagnostics(BTreeMap<&'static str, (u64, String)>);
-
-impl Diagnostics {
-    pub(crate) fn add(&mut self, code: &'static str, count: u64, detail: impl Into<String>) {
-        if count > 0 {
-            self.0.entry(code).or_insert((0, detail.into())).0 += count;
-        }
-    }
-
-    fn into_sorted(self) -> Vec<Diagnostic> {
-        self.0
-            .into_iter()
-            .map(|(code, (count, detail))| Diagnostic {
-                code: code.to_string(),
-                count,
-                detail,
-            })
-            .collect()
-    }
 }
 
 /// Runs the stage: checks the input, learns the models, finds and scores the candidates.

@@ -38,14 +38,13 @@ pub use record::{Tracklet, TrackletPoint, TrackletSummary};
 pub use tracker::bhattacharyya_distance;
 
 use crate::log::record::RecordKind;
-use crate::log::Diagnostic;
+use crate::log::{Diagnostic, Diagnostics};
 use crate::scene::traffic::ImageArea;
 use crate::scene::{Camera, Detection};
 use crate::viz::SceneUpdate;
 use rayon::prelude::*;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 /// Every record type of this module (the crate's registry calls it).
 pub fn record_kinds() -> Vec<RecordKind> {
@@ -231,25 +230,4 @@ pub fn track(input: &TrackletInput<'_>, params: &TrackletParams) -> Result<Track
     out.viz = viz::tracklet_scene(&out.tracklets, params.viz_lifetime_s);
     out.diagnostics = diagnostics.into_sorted();
     Ok(out)
-}
-
-/// Diagnostics gathered by code; the first detail of a code is kept.
-#[derive(Default)]
-struct Diagnostics(BTreeMap<&'static str, (u64, String)>);
-
-impl Diagnostics {
-    fn add(&mut self, code: &'static str, count: u64, detail: String) {
-        self.0.entry(code).or_insert((0, detail)).0 += count;
-    }
-
-    fn into_sorted(self) -> Vec<Diagnostic> {
-        self.0
-            .into_iter()
-            .map(|(code, (count, detail))| Diagnostic {
-                code: code.to_string(),
-                count,
-                detail,
-            })
-            .collect()
-    }
 }
