@@ -21,7 +21,8 @@
 //! a share ε of the different-target one, so a term is never below ln ε.
 //!
 //! P_link = σ(Σ terms + logit prior), the prior being the share of right links among the training
-//! candidates of the kind. Every term is clamped to ±`max_term_nats`.
+//! candidates of the kind; for network links, of the candidates spanning as many hops (a skip is right
+//! only when the vehicle was not seen in the skipped camera), the kind's share when too few. Every term is clamped to ±`max_term_nats`.
 //!
 //! With `Similarity::Paper` each factor is instead the paper's same-target similarity in (0, 1] (the
 //! Gaussians normalised to their peak, BC itself, Σ_k P(o_A|k) P(o_B|k) P(k)), the terms are their
@@ -31,7 +32,7 @@
 use super::candidates::{end_velocity, Candidate};
 use super::colour::{bhattacharyya_coefficient, ColourModels, BINS};
 use super::models::{gaussian, median_variance, ClassModels, SizeModels};
-use super::record::{Gaussian, LinkKind, LinkModel, LinkScore, LinkTerms, TransitModel};
+use super::record::{Gaussian, HopPrior, LinkKind, LinkModel, LinkScore, LinkTerms, TransitModel};
 use super::{Diagnostics, ScoreParams, Similarity};
 use crate::scene::Camera;
 use crate::tracklets::Tracklet;
@@ -48,6 +49,8 @@ const MIN_COLOUR_SAMPLES: usize = 20;
 /// Smallest standard deviation of the colour statistic z (of −ln(1 − BC)): a small training sample of
 /// near-identical histograms must not make the factor sharper than the data can show.
 const MIN_COLOUR_SD: f64 = 0.5;
+/// Fewest training candidates of a number of hops for a prior of its own (else the kind's prior).
+const MIN_HOP_LINKS: u64 = 20;
 /// Smallest mean gap of the rejoin time factor, seconds (a frame at 30 fps).
 const MIN_GAP_MEAN_S: f64 = 0.033;
 /// Location defaults without training links: σ at gap 0 (m) and its growth (m/s), per kind.
@@ -224,14 +227,17 @@ impl LinkModels {
 }
 
 /// Learns, per link kind, the prior, the colour distributions and the location spread from the candidates
-/// whose from-tracklet is in the training set.
+/// whose from-tracklet is in the training set; for network links also the prior per number of hops.
 pub fn learn_links(
     found: &[Candidate],
+    tracklets: &[&Tracklet],
+    transits: &[TransitModel],
     training: &BTreeMap<usize, u64>,
     context: &Context<'_>,
     diagnostics: &mut Diagnostics,
 ) -> LinkModels {
     let mut out = BTreeMap::new();
+    let hop_priors = learn_hop_priors(found, tracklets, transits, training, context);
     let mut pooled_same = Vec::new();
     for kind in [LinkKind::Network, LinkKind::Overlap, LinkKind::Rejoin] {
         let mut links = 0u64;
@@ -323,8 +329,35 @@ pub fn learn_links(
                 unknown_velocity_sd_mps,
                 gap_mean_s,
                 time_offset_s,
+                hop_priors: Vec::new(),
             },
         );
+    }
+    if let Some(network) = out.get_mut(&LinkKind::Network) {
+        for (&hops, &(links, right)) in &hop_priors {
+            let from_kind = links < MIN_HOP_LINKS;
+            if from_kind {
+                diagnostics.add(
+                    "hop_prior_untrained",
+                    1,
+                    format!(
+                        "network links of {hops} hops: {links} training candidates, fewer than {MIN_HOP_LINKS}; the network prior {:.3} stands in",
+                        network.prior
+                    ),
+                );
+            }
+            network.hop_priors.push(HopPrior {
+                hops,
+                prior: if from_kind {
+                    network.prior
+                } else {
+                    (right as f64 + 1.0) / (links as f64 + 2.0)
+                },
+                training_links: links,
+                right_links: right,
+                from_kind,
+            });
+        }
     }
     // A kind with too few right links of its own takes the same-target colour distribution of all kinds'
     // right links (cross-camera ones are less alike than fragments of one camera: a conservative stand-in).
@@ -342,6 +375,45 @@ pub fn learn_links(
         }
     }
     LinkModels(out)
+}
+
+/// Network candidates from a training tracklet, by hops: (candidates, right ones). A candidate is right when
+/// both ends are the same vehicle and it was not seen in a third camera between them (the link is its next
+/// sighting): a vehicle seen in cam_1 and cam_3 was almost always seen in cam_2, so skips are rarely right.
+fn learn_hop_priors(
+    found: &[Candidate],
+    tracklets: &[&Tracklet],
+    transits: &[TransitModel],
+    training: &BTreeMap<usize, u64>,
+    context: &Context<'_>,
+) -> BTreeMap<u32, (u64, u64)> {
+    let mut by_vehicle: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for (&i, &v) in training {
+        by_vehicle.entry(v).or_default().push(i);
+    }
+    let mut out: BTreeMap<u32, (u64, u64)> = BTreeMap::new();
+    for c in found.iter().filter(|c| c.kind == LinkKind::Network) {
+        let (Some(&va), Some(k)) = (training.get(&c.from), c.transit) else {
+            continue;
+        };
+        let entry = out.entry(transits[k].hops).or_default();
+        entry.0 += 1;
+        if training.get(&c.to) != Some(&va) {
+            continue;
+        }
+        let (a, b) = (tracklets[c.from], tracklets[c.to]);
+        let seen_between = by_vehicle[&va].iter().any(|&t| {
+            let camera = context.camera[t];
+            camera != context.camera[c.from]
+                && camera != context.camera[c.to]
+                && tracklets[t].end_ns > a.end_ns
+                && tracklets[t].start_ns < b.start_ns
+        });
+        if !seen_between {
+            entry.1 += 1;
+        }
+    }
+    out
 }
 
 /// σ² = a + b·gap² fitted to E[d²/2] (a 2-D Gaussian offset has E[d²] = 2σ²) by least squares, with
@@ -456,8 +528,12 @@ fn score_one(
     };
     let log_likelihood_ratio = terms.sum();
     // cost = −ln P_link, computed as softplus(−x) for P_link = σ(x): exact where P_link rounds to 1.
+    let prior = c
+        .transit
+        .and_then(|k| model.hop_priors.iter().find(|h| h.hops == transits[k].hops))
+        .map_or(model.prior, |h| h.prior);
     let cost = if ratio {
-        softplus(-(log_likelihood_ratio + super::logit(model.prior)))
+        softplus(-(log_likelihood_ratio + super::logit(prior)))
     } else {
         -log_likelihood_ratio
     }

@@ -14,8 +14,9 @@
 //!    tracklets of two cameras seen at the same time close together (cameras whose ground coverage
 //!    overlaps); fragments of one camera that start soon after and near where another ended.
 //! 4. *Factors* ([`factors`]): each a log-likelihood ratio ln p(· | same) / p(· | different), summed, and
-//!    P_link = σ(LLR + logit prior), the prior learned per link kind. `--similarity paper` gives the paper's
-//!    product of same-target similarities instead.
+//!    P_link = σ(LLR + logit prior), the prior learned per link kind and, for network links, per number of
+//!    hops (a skip is right only when the vehicle was not seen in the skipped camera). `--similarity paper`
+//!    gives the paper's product of same-target similarities instead.
 //!
 //! Where this goes beyond the paper: factors are likelihood ratios against the different-target
 //! alternative (so that costs of different kinds of links compare), made robust (a share of the
@@ -38,8 +39,8 @@ pub mod truth;
 mod viz;
 
 pub use record::{
-    ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, LinkKind, LinkModel, LinkScore,
-    LinkTerms, ModelSource, ScoreSummary, SizeModel, TrackletScore, TransitModel,
+    ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
+    LinkScore, LinkTerms, ModelSource, ScoreSummary, SizeModel, TrackletScore, TransitModel,
 };
 
 use crate::log::record::RecordKind;
@@ -328,7 +329,7 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
 
     let found = candidates::find(&tracklets, &transits, &geometry, params);
     let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
-    let links = factors::learn_links(&found, &training, &context, &mut diagnostics);
+    let links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
     let scored = factors::score_links(&found, &tracklets, &context, &links, &transits, params);
 
     let tracklet_scores = models::tracklet_scores(&tracklets, &ends, &geometry, params);

@@ -344,6 +344,26 @@ pub struct LinkModel {
     /// when `to` sees the target later).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_offset_s: Option<f64>,
+    /// Network links: the prior per number of area links spanned (`hops`), in hops order. A candidate that
+    /// skips a camera is right only when the vehicle was not seen in another camera in between (its next
+    /// sighting), so the prior of skips is learned apart from that of direct links; P_link uses the prior
+    /// of the candidate's hops, the kind's `prior` when none is listed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hop_priors: Vec<HopPrior>,
+}
+
+/// The prior of network candidates spanning `hops` area links.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct HopPrior {
+    pub hops: u32,
+    /// The prior used: right over training candidates of these hops (Beta(1, 1)-smoothed), or the kind's
+    /// prior when `from_kind`.
+    pub prior: f64,
+    pub training_links: u64,
+    pub right_links: u64,
+    /// Too few training candidates of these hops: the kind's prior stands in.
+    pub from_kind: bool,
 }
 
 /// Where a tracklet begins or ends in its camera's image.
@@ -474,6 +494,22 @@ impl Record for LinkModel {
             LinkModel {
                 kind: LinkKind::Network,
                 prior: 0.31,
+                hop_priors: vec![
+                    HopPrior {
+                        hops: 1,
+                        prior: 0.38,
+                        training_links: 320,
+                        right_links: 121,
+                        from_kind: false,
+                    },
+                    HopPrior {
+                        hops: 2,
+                        prior: 0.02,
+                        training_links: 80,
+                        right_links: 1,
+                        from_kind: false,
+                    },
+                ],
                 training_links: 400,
                 right_links: 124,
                 colour_same: g(4.1, 0.6, 124),
@@ -496,6 +532,7 @@ impl Record for LinkModel {
                 unknown_velocity_sd_mps: None,
                 gap_mean_s: None,
                 time_offset_s: Some(0.02),
+                hop_priors: Vec::new(),
             },
             LinkModel {
                 kind: LinkKind::Rejoin,
@@ -509,6 +546,7 @@ impl Record for LinkModel {
                 unknown_velocity_sd_mps: Some(7.5),
                 gap_mean_s: Some(0.4),
                 time_offset_s: None,
+                hop_priors: Vec::new(),
             },
         ]
     }

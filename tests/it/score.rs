@@ -614,3 +614,31 @@ fn overlapping_views_and_fragments_are_candidates() {
     let rejoin = &out.links[0];
     assert!(rejoin.terms.location.unwrap() > 0.0, "{rejoin:?}");
 }
+
+/// The prior of network links is learned per number of hops: a vehicle seen in two cameras one apart was
+/// almost always seen in the one between, so a candidate that skips it is rarely its next sighting.
+/// Measured on the 12-minute town: 1 hop 0.058 (38 right of 668), 2 hops 0.006 (0 of 160); on the default
+/// 24-minute one 0.060 and 0.0007. The skip prior is asserted below a fifth of the direct one, both learned
+/// (not the kind's stand-in).
+#[test]
+fn skip_links_learn_a_smaller_prior_than_direct_ones() {
+    let town = town();
+    let models: Vec<argus::score::LinkModel> =
+        records(&LogReader::open(&town.scores_path).unwrap(), "/score/models/links");
+    let network = models
+        .iter()
+        .find(|m| m.kind == LinkKind::Network)
+        .expect("a network link model");
+    let hop = |h: u32| {
+        network
+            .hop_priors
+            .iter()
+            .find(|p| p.hops == h)
+            .unwrap_or_else(|| panic!("no {h}-hop prior"))
+    };
+    let (direct, skip) = (hop(1), hop(2));
+    eprintln!("hop priors: {:?}", network.hop_priors);
+    assert!(!direct.from_kind && !skip.from_kind, "{:?}", network.hop_priors);
+    assert!(skip.prior < direct.prior / 5.0, "{:?}", network.hop_priors);
+    assert!(direct.right_links >= 20, "{:?}", network.hop_priors);
+}
