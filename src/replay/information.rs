@@ -61,6 +61,11 @@ fn information_of(l: &Matrix4<f64>, j: &Matrix4<f64>) -> f64 {
     }
 }
 
+/// ½·ln|I + J| of information J in a prior's whitened coordinates (the prior is the identity).
+pub fn whitened_information(j: &Matrix4<f64>) -> f64 {
+    information_of(&Matrix4::identity(), j)
+}
+
 /// The determinant of a symmetric positive definite 4 × 4 matrix as the product of its LDLᵀ pivots
 /// (no square roots, no pivoting: the pivots of such a matrix are positive); 0 when a pivot is not.
 // Rows i and j of the same array are read and written: index loops say it best.

@@ -12,8 +12,8 @@
 
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information, prior_factor,
-    whiten, Sensor,
+    binary_entropy, cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information,
+    prior_factor, whiten, whitened_information, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -185,6 +185,36 @@ fn lone_cell(problem: &Problem, k: usize, pd: f64) -> f64 {
     cell_information_with_false_alarms(problem.cells[k], 1.0 - (1.0 - pd) * (1.0 - pf), pf)
 }
 
+/// [`cell_information_with_false_alarms`] with the entropies of the detection and false-alarm chances
+/// given (the same expression, so the same bits).
+fn cell_information_given(p_exist: f64, p_detect: f64, p_false: f64, h_detect: f64, h_false: f64) -> f64 {
+    let d = p_exist * p_detect + (1.0 - p_exist) * p_false;
+    (binary_entropy(d) - p_exist * h_detect - (1.0 - p_exist) * h_false).max(0.0)
+}
+
+/// The binary entropy of the last value asked, kept.
+struct EntropyMemo {
+    x: u64,
+    h: f64,
+}
+
+impl EntropyMemo {
+    fn new() -> Self {
+        EntropyMemo {
+            x: f64::NAN.to_bits(),
+            h: f64::NAN,
+        }
+    }
+
+    fn get(&mut self, x: f64) -> f64 {
+        if x.to_bits() != self.x {
+            self.x = x.to_bits();
+            self.h = binary_entropy(x);
+        }
+        self.h
+    }
+}
+
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
 /// Π (1 − p_d,c), Π (1 − p_f), whether a look covers it, and its current term, and the rewards.
 #[derive(Clone)]
@@ -192,6 +222,11 @@ struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
     sensors: Vec<Vec<Sensor>>,
+    /// Per target, while its exact expectation enumerates every subset of its looks with room for one
+    /// more (the exact objective, fewer live looks than `exact_max_cameras`): each subset D of the looks
+    /// that detect with its probability and Σ_{c∈D} K_c, so that one more look x costs one determinant
+    /// per subset, E[I(S ∪ x)] = q_x·Σ_D w_D·I(D ∪ x) + (1 − q_x)·E[I(S)].
+    subsets: Vec<Option<Vec<(f64, Matrix4<f64>)>>>,
     target_terms: Vec<f64>,
     miss: Vec<f64>,
     quiet: Vec<f64>,
@@ -206,6 +241,10 @@ impl<'a> Accumulator<'a> {
             problem,
             prep,
             sensors: vec![Vec::new(); problem.targets.len()],
+            subsets: vec![
+                (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
+                problem.targets.len()
+            ],
             target_terms: vec![0.0; problem.targets.len()],
             miss: vec![1.0; problem.cells.len()],
             quiet: vec![1.0; problem.cells.len()],
@@ -232,19 +271,52 @@ impl<'a> Accumulator<'a> {
             ..Terms::default()
         };
         for (i, l) in look.targets.iter().enumerate() {
+            let extra = &self.prep.sensors[c][a][i];
             g.targets_nats += if self.sensors[l.target].is_empty() {
                 self.prep.lone_targets[c][a][i]
+            } else if let Some(subsets) = &self.subsets[l.target] {
+                self.target_gain(subsets, self.target_terms[l.target], extra)
             } else {
                 target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
                     - self.target_terms[l.target]
             };
         }
+        let pf = self.problem.false_alarm_per_cell;
+        let h_pf = binary_entropy(pf);
+        // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
+        // entropies are remembered, the same function of the same value (the same bits).
+        let (mut h_lone, mut h_quiet) = (EntropyMemo::new(), EntropyMemo::new());
         for &(k, pd) in &look.cells {
             if self.covered[k] {
-                g.exploration_nats += self.cell_term(k, pd) - self.cell_terms[k] - lone_cell(self.problem, k, pd);
+                let p = self.problem.cells[k];
+                // As `cell_term`, with the false alarms' entropy remembered.
+                let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
+                let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
+                let with =
+                    cell_information_given(p, detect, false_alarm, binary_entropy(detect), h_quiet.get(false_alarm));
+                // As `lone_cell`.
+                let lone_detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+                let lone = cell_information_given(p, lone_detect, pf, h_lone.get(lone_detect), h_pf);
+                g.exploration_nats += with - self.cell_terms[k] - lone;
             }
         }
         g
+    }
+
+    /// A target's gain from one more (whitened) look given its subsets and its current term.
+    fn target_gain(&self, subsets: &[(f64, Matrix4<f64>)], current: f64, extra: &Sensor) -> f64 {
+        if extra.q <= 0.0 {
+            return 0.0;
+        }
+        let with: f64 = subsets
+            .iter()
+            .map(|(w, j)| w * whitened_information(&(j + extra.information)))
+            .sum();
+        if extra.q >= 1.0 {
+            with - current
+        } else {
+            extra.q * (with - current)
+        }
     }
 
     fn add(&mut self, c: usize, a: usize) {
@@ -253,6 +325,13 @@ impl<'a> Accumulator<'a> {
             let s = self.prep.sensors[c][a][i];
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
+            let live = self.sensors[l.target].iter().filter(|s| s.q > 0.0).count();
+            let subsets = &mut self.subsets[l.target];
+            if live >= self.problem.exact_max_cameras {
+                *subsets = None;
+            } else if let Some(subsets) = subsets {
+                add_to_subsets(subsets, &s);
+            }
         }
         for &(k, pd) in &look.cells {
             self.cell_terms[k] = self.cell_term(k, pd);
@@ -270,6 +349,26 @@ impl<'a> Accumulator<'a> {
             bonus_nats: self.bonus,
         }
     }
+}
+
+/// The subsets of a target's looks and their information after one more look `s` (it detects with
+/// probability q: each subset splits in two, or takes it in when q ≥ 1).
+fn add_to_subsets(subsets: &mut Vec<(f64, Matrix4<f64>)>, s: &Sensor) {
+    if s.q <= 0.0 {
+        return;
+    }
+    if s.q >= 1.0 {
+        subsets.iter_mut().for_each(|(_, j)| *j += s.information);
+        return;
+    }
+    let detected: Vec<(f64, Matrix4<f64>)> = subsets
+        .iter()
+        .map(|(w, j)| (w * s.q, j + s.information))
+        .filter(|(w, _)| *w > 0.0)
+        .collect();
+    subsets.iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
+    subsets.retain(|(w, _)| *w > 0.0);
+    subsets.extend(detected);
 }
 
 /// One camera's part of a decision.
@@ -319,10 +418,38 @@ fn check(problem: &Problem) -> Result<(), SearchError> {
 pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchError> {
     check(problem)?;
     let prep = Prepared::new(problem)?;
-    Ok(assess_prepared(problem, &prep, settings))
+    Ok(assess_prepared(problem, &prep, settings, &[]))
 }
 
-fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize]) -> Decision {
+/// One camera's sweep of its settings given the other cameras' (coordinate ascent): the joint setting
+/// it started from, the others' terms, and each setting's weighted gain given the others.
+#[derive(Clone)]
+struct Sweep {
+    settings: Vec<usize>,
+    others: Terms,
+    gains: Vec<f64>,
+}
+
+impl Sweep {
+    /// Camera `c`'s sweep given the others of `settings`.
+    fn new(problem: &Problem, prep: &Prepared, settings: &[usize], c: usize) -> Sweep {
+        let mut others = Accumulator::new(problem, prep);
+        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
+            others.add(c2, a2);
+        }
+        Sweep {
+            settings: settings.to_vec(),
+            others: others.terms(),
+            gains: (0..problem.looks[c].len())
+                .map(|a| problem.total(others.gain(c, a)))
+                .collect(),
+        }
+    }
+}
+
+/// `sweeps[c]`, when given, is camera c's sweep; it is used when it started from `settings` (the same
+/// computation, so the same bits).
+fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize], sweeps: &[Option<Sweep>]) -> Decision {
     let mut full = Accumulator::new(problem, prep);
     for (c, &a) in settings.iter().enumerate() {
         full.add(c, a);
@@ -333,17 +460,17 @@ fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize]) -> De
     let mut cameras = Vec::with_capacity(settings.len());
     let mut bound_nats = total_nats;
     for (c, &a) in settings.iter().enumerate() {
-        let mut others = Accumulator::new(problem, prep);
-        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-            others.add(c2, a2);
-        }
-        let marginal = terms.minus(others.terms());
+        let sweep = match sweeps.get(c) {
+            Some(Some(s)) if s.settings == settings => s.clone(),
+            _ => Sweep::new(problem, prep, settings, c),
+        };
+        let marginal = terms.minus(sweep.others);
         let mut best_extra = 0.0f64;
         let mut runner_up: Option<(usize, f64)> = None;
         for a2 in 0..problem.looks[c].len() {
             best_extra = best_extra.max(problem.total(full.gain(c, a2)));
             if a2 != a {
-                let value = problem.total(others.terms()) + problem.total(others.gain(c, a2));
+                let value = problem.total(sweep.others) + sweep.gains[a2];
                 if runner_up.is_none_or(|(_, v)| value > v) {
                     runner_up = Some((a2, value));
                 }
@@ -389,7 +516,7 @@ pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
         &mut evaluations,
     );
     let (_, settings) = best.expect("at least one joint setting was evaluated");
-    let mut d = assess_prepared(problem, &prep, &settings);
+    let mut d = assess_prepared(problem, &prep, &settings, &[]);
     d.evaluations += evaluations;
     Ok(d)
 }
@@ -484,20 +611,23 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
     }
     let mut settings: Vec<usize> = settings.into_iter().map(|s| s.unwrap_or(0)).collect();
 
+    // A camera's sweep from the same joint setting as its last is that sweep again: it is kept, and
+    // counted as the evaluations it made.
+    let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
     for _ in 0..max_passes {
         let mut changed = false;
         for c in 0..n {
-            let mut others = Accumulator::new(problem, &prep);
-            for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-                others.add(c2, a2);
+            if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
+                sweeps[c] = Some(Sweep::new(problem, &prep, &settings, c));
             }
-            let mut best = (problem.total(others.gain(c, settings[c])), settings[c]);
+            let gains = &sweeps[c].as_ref().expect("swept").gains;
+            let mut best = (gains[settings[c]], settings[c]);
             evaluations += 1;
             for a in 0..problem.looks[c].len() {
                 if a == settings[c] {
                     continue;
                 }
-                let g = problem.total(others.gain(c, a));
+                let g = gains[a];
                 evaluations += 1;
                 // A strict improvement beyond rounding, so that ascent ends.
                 if g > best.0 + 1e-12 * best.0.abs().max(1.0) {
@@ -513,7 +643,7 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             break;
         }
     }
-    let mut d = assess_prepared(problem, &prep, &settings);
+    let mut d = assess_prepared(problem, &prep, &settings, &sweeps);
     d.evaluations += evaluations;
     Ok(d)
 }
