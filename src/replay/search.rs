@@ -110,7 +110,13 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
+    /// `[camera][setting][i]`: the information of the look's i-th cell on its own, kept when all looks
+    /// together have at most [`LONE_CELLS_KEPT`] cells (empty otherwise: recomputed where needed).
+    lone_per_cell: Vec<Vec<Vec<f64>>>,
 }
+
+/// The most (look, cell) pairs whose lone information a decision keeps (8 bytes each).
+const LONE_CELLS_KEPT: usize = 1 << 22;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -141,7 +147,11 @@ impl Prepared {
             sensors,
             lone_targets: Vec::new(),
             lone_cells: Vec::new(),
+            lone_per_cell: Vec::new(),
         };
+        let pairs: usize = problem.looks.iter().flatten().map(|l| l.cells.len()).sum();
+        let keep = pairs <= LONE_CELLS_KEPT;
+        let mut lone_per_cell = Vec::new();
         let (targets, cells): (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>) = problem
             .looks
             .iter()
@@ -155,15 +165,17 @@ impl Prepared {
                             .collect()
                     })
                     .collect();
-                let cells = settings
-                    .iter()
-                    .map(|look| look.cells.iter().map(|&(k, pd)| lone_cell(problem, k, pd)).sum())
-                    .collect();
+                let per_cell: Vec<Vec<f64>> = settings.iter().map(|look| lone_cells(problem, look)).collect();
+                let cells = per_cell.iter().map(|v| v.iter().sum()).collect();
+                if keep {
+                    lone_per_cell.push(per_cell);
+                }
                 (targets, cells)
             })
             .unzip();
         p.lone_targets = targets;
         p.lone_cells = cells;
+        p.lone_per_cell = lone_per_cell;
         Ok(p)
     }
 }
@@ -179,10 +191,19 @@ fn target_term(problem: &Problem, looks: &[Sensor], extra: Option<&Sensor>) -> f
     }
 }
 
-/// A cell's information with one look of detection chance `pd` and no other.
-fn lone_cell(problem: &Problem, k: usize, pd: f64) -> f64 {
+/// Each of a look's cells' information with that look and no other (eq. (10) with false alarms, with the entropies
+/// of repeated detection chances remembered).
+fn lone_cells(problem: &Problem, look: &Look) -> Vec<f64> {
     let pf = problem.false_alarm_per_cell;
-    cell_information_with_false_alarms(problem.cells[k], 1.0 - (1.0 - pd) * (1.0 - pf), pf)
+    let h_pf = binary_entropy(pf);
+    let mut h_detect = EntropyMemo::new();
+    look.cells
+        .iter()
+        .map(|&(k, pd)| {
+            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
+        })
+        .collect()
 }
 
 /// [`cell_information_with_false_alarms`] with the entropies of the detection and false-alarm chances
@@ -286,7 +307,8 @@ impl<'a> Accumulator<'a> {
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
         let (mut h_lone, mut h_quiet) = (EntropyMemo::new(), EntropyMemo::new());
-        for &(k, pd) in &look.cells {
+        let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
+        for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
                 let p = self.problem.cells[k];
                 // As `cell_term`, with the false alarms' entropy remembered.
@@ -294,9 +316,14 @@ impl<'a> Accumulator<'a> {
                 let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
                 let with =
                     cell_information_given(p, detect, false_alarm, binary_entropy(detect), h_quiet.get(false_alarm));
-                // As `lone_cell`.
-                let lone_detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-                let lone = cell_information_given(p, lone_detect, pf, h_lone.get(lone_detect), h_pf);
+                // As `lone_cells`.
+                let lone = match kept {
+                    Some(kept) => kept[i],
+                    None => {
+                        let lone_detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+                        cell_information_given(p, lone_detect, pf, h_lone.get(lone_detect), h_pf)
+                    }
+                };
                 g.exploration_nats += with - self.cell_terms[k] - lone;
             }
         }
@@ -393,7 +420,9 @@ pub struct Decision {
     pub total_nats: f64,
     /// f(S) + Σ_c max_a Δ((c, a) | S): no joint setting is worth more (when f is submodular).
     pub bound_nats: f64,
-    /// Objective evaluations (full or marginal) the search made.
+    /// Objective evaluations (full or marginal) the search made; a gain recalled because nothing it depends
+    /// on changed (a current lazy entry, a repeated sweep, the runner-ups of the last sweep) counts, so the
+    /// count measures the search, not its caches.
     pub evaluations: u64,
 }
 
@@ -548,12 +577,19 @@ fn descend(
 }
 
 /// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed), then
-/// the lower camera and setting first on ties.
-#[derive(PartialEq)]
+/// the lower camera and setting first on ties; `round` is the number of looks chosen when it was computed
+/// (the order ignores it).
 struct Candidate {
     gain: f64,
     camera: usize,
     setting: usize,
+    round: usize,
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
 }
 
 impl Eq for Candidate {}
@@ -588,7 +624,12 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
         for setting in 0..looks.len() {
             let gain = problem.total(acc.gain(camera, setting));
             evaluations += 1;
-            heap.push(Candidate { gain, camera, setting });
+            heap.push(Candidate {
+                gain,
+                camera,
+                setting,
+                round: 0,
+            });
         }
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
@@ -598,9 +639,18 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
         if settings[top.camera].is_some() {
             continue;
         }
-        let gain = problem.total(acc.gain(top.camera, top.setting));
+        // A gain computed since the last choice is current (and, at the top, taken): only stale ones are
+        // recomputed; the count is the search's, a current gain counting as its evaluation.
+        let fresh = if top.round == assigned {
+            top
+        } else {
+            Candidate {
+                gain: problem.total(acc.gain(top.camera, top.setting)),
+                round: assigned,
+                ..top
+            }
+        };
         evaluations += 1;
-        let fresh = Candidate { gain, ..top };
         if heap.peek().is_none_or(|next| fresh >= *next) {
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
