@@ -236,6 +236,9 @@ impl EntropyMemo {
     }
 }
 
+/// A target's subsets of detecting looks: each with its probability and summed whitened information.
+type Subsets = Vec<(f64, Matrix4<f64>)>;
+
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
 /// Π (1 − p_d,c), Π (1 − p_f), whether a look covers it, and its current term, and the rewards.
 #[derive(Clone)]
@@ -247,7 +250,7 @@ struct Accumulator<'a> {
     /// more (the exact objective, fewer live looks than `exact_max_cameras`): each subset D of the looks
     /// that detect with its probability and Σ_{c∈D} K_c, so that one more look x costs one determinant
     /// per subset, E[I(S ∪ x)] = q_x·Σ_D w_D·I(D ∪ x) + (1 − q_x)·E[I(S)].
-    subsets: Vec<Option<Vec<(f64, Matrix4<f64>)>>>,
+    subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
     miss: Vec<f64>,
     quiet: Vec<f64>,
@@ -380,7 +383,7 @@ impl<'a> Accumulator<'a> {
 
 /// The subsets of a target's looks and their information after one more look `s` (it detects with
 /// probability q: each subset splits in two, or takes it in when q ≥ 1).
-fn add_to_subsets(subsets: &mut Vec<(f64, Matrix4<f64>)>, s: &Sensor) {
+fn add_to_subsets(subsets: &mut Subsets, s: &Sensor) {
     if s.q <= 0.0 {
         return;
     }
@@ -673,11 +676,10 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             let gains = &sweeps[c].as_ref().expect("swept").gains;
             let mut best = (gains[settings[c]], settings[c]);
             evaluations += 1;
-            for a in 0..problem.looks[c].len() {
+            for (a, &g) in gains.iter().enumerate() {
                 if a == settings[c] {
                     continue;
                 }
-                let g = gains[a];
                 evaluations += 1;
                 // A strict improvement beyond rounding, so that ascent ends.
                 if g > best.0 + 1e-12 * best.0.abs().max(1.0) {
