@@ -309,16 +309,16 @@ impl<'a> Accumulator<'a> {
         let h_pf = binary_entropy(pf);
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
-        let (mut h_lone, mut h_quiet) = (EntropyMemo::new(), EntropyMemo::new());
+        let (mut h_lone, mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new(), EntropyMemo::new());
         let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
         for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
                 let p = self.problem.cells[k];
-                // As `cell_term`, with the false alarms' entropy remembered.
+                // As `cell_term`, with the entropies of repeated chances remembered.
                 let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
                 let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
                 let with =
-                    cell_information_given(p, detect, false_alarm, binary_entropy(detect), h_quiet.get(false_alarm));
+                    cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
                 // As `lone_cells`.
                 let lone = match kept {
                     Some(kept) => kept[i],
