@@ -12,8 +12,8 @@
 
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information, prior_factor,
-    whiten, Sensor,
+    binary_entropy, cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information,
+    prior_factor, whiten, whitened_information, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -110,7 +110,13 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
+    /// `[camera][setting][i]`: the information of the look's i-th cell on its own, kept when all looks
+    /// together have at most [`LONE_CELLS_KEPT`] cells (empty otherwise: recomputed where needed).
+    lone_per_cell: Vec<Vec<Vec<f64>>>,
 }
+
+/// The most (look, cell) pairs whose lone information a decision keeps (8 bytes each).
+const LONE_CELLS_KEPT: usize = 1 << 22;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -141,7 +147,11 @@ impl Prepared {
             sensors,
             lone_targets: Vec::new(),
             lone_cells: Vec::new(),
+            lone_per_cell: Vec::new(),
         };
+        let pairs: usize = problem.looks.iter().flatten().map(|l| l.cells.len()).sum();
+        let keep = pairs <= LONE_CELLS_KEPT;
+        let mut lone_per_cell = Vec::new();
         let (targets, cells): (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>) = problem
             .looks
             .iter()
@@ -155,15 +165,17 @@ impl Prepared {
                             .collect()
                     })
                     .collect();
-                let cells = settings
-                    .iter()
-                    .map(|look| look.cells.iter().map(|&(k, pd)| lone_cell(problem, k, pd)).sum())
-                    .collect();
+                let per_cell: Vec<Vec<f64>> = settings.iter().map(|look| lone_cells(problem, look)).collect();
+                let cells = per_cell.iter().map(|v| v.iter().sum()).collect();
+                if keep {
+                    lone_per_cell.push(per_cell);
+                }
                 (targets, cells)
             })
             .unzip();
         p.lone_targets = targets;
         p.lone_cells = cells;
+        p.lone_per_cell = lone_per_cell;
         Ok(p)
     }
 }
@@ -179,11 +191,53 @@ fn target_term(problem: &Problem, looks: &[Sensor], extra: Option<&Sensor>) -> f
     }
 }
 
-/// A cell's information with one look of detection chance `pd` and no other.
-fn lone_cell(problem: &Problem, k: usize, pd: f64) -> f64 {
+/// Each of a look's cells' information with that look and no other (eq. (10) with false alarms, with the entropies
+/// of repeated detection chances remembered).
+fn lone_cells(problem: &Problem, look: &Look) -> Vec<f64> {
     let pf = problem.false_alarm_per_cell;
-    cell_information_with_false_alarms(problem.cells[k], 1.0 - (1.0 - pd) * (1.0 - pf), pf)
+    let h_pf = binary_entropy(pf);
+    let mut h_detect = EntropyMemo::new();
+    look.cells
+        .iter()
+        .map(|&(k, pd)| {
+            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
+        })
+        .collect()
 }
+
+/// [`cell_information_with_false_alarms`] with the entropies of the detection and false-alarm chances
+/// given (the same expression, so the same bits).
+fn cell_information_given(p_exist: f64, p_detect: f64, p_false: f64, h_detect: f64, h_false: f64) -> f64 {
+    let d = p_exist * p_detect + (1.0 - p_exist) * p_false;
+    (binary_entropy(d) - p_exist * h_detect - (1.0 - p_exist) * h_false).max(0.0)
+}
+
+/// The binary entropy of the last value asked, kept.
+struct EntropyMemo {
+    x: u64,
+    h: f64,
+}
+
+impl EntropyMemo {
+    fn new() -> Self {
+        EntropyMemo {
+            x: f64::NAN.to_bits(),
+            h: f64::NAN,
+        }
+    }
+
+    fn get(&mut self, x: f64) -> f64 {
+        if x.to_bits() != self.x {
+            self.x = x.to_bits();
+            self.h = binary_entropy(x);
+        }
+        self.h
+    }
+}
+
+/// A target's subsets of detecting looks: each with its probability and summed whitened information.
+type Subsets = Vec<(f64, Matrix4<f64>)>;
 
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
 /// Π (1 − p_d,c), Π (1 − p_f), whether a look covers it, and its current term, and the rewards.
@@ -192,6 +246,11 @@ struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
     sensors: Vec<Vec<Sensor>>,
+    /// Per target, while its exact expectation enumerates every subset of its looks with room for one
+    /// more (the exact objective, fewer live looks than `exact_max_cameras`): each subset D of the looks
+    /// that detect with its probability and Σ_{c∈D} K_c, so that one more look x costs one determinant
+    /// per subset, E[I(S ∪ x)] = q_x·Σ_D w_D·I(D ∪ x) + (1 − q_x)·E[I(S)].
+    subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
     miss: Vec<f64>,
     quiet: Vec<f64>,
@@ -206,6 +265,10 @@ impl<'a> Accumulator<'a> {
             problem,
             prep,
             sensors: vec![Vec::new(); problem.targets.len()],
+            subsets: vec![
+                (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
+                problem.targets.len()
+            ],
             target_terms: vec![0.0; problem.targets.len()],
             miss: vec![1.0; problem.cells.len()],
             quiet: vec![1.0; problem.cells.len()],
@@ -232,19 +295,58 @@ impl<'a> Accumulator<'a> {
             ..Terms::default()
         };
         for (i, l) in look.targets.iter().enumerate() {
+            let extra = &self.prep.sensors[c][a][i];
             g.targets_nats += if self.sensors[l.target].is_empty() {
                 self.prep.lone_targets[c][a][i]
+            } else if let Some(subsets) = &self.subsets[l.target] {
+                self.target_gain(subsets, self.target_terms[l.target], extra)
             } else {
                 target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
                     - self.target_terms[l.target]
             };
         }
-        for &(k, pd) in &look.cells {
+        let pf = self.problem.false_alarm_per_cell;
+        let h_pf = binary_entropy(pf);
+        // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
+        // entropies are remembered, the same function of the same value (the same bits).
+        let (mut h_lone, mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new(), EntropyMemo::new());
+        let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
+        for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
-                g.exploration_nats += self.cell_term(k, pd) - self.cell_terms[k] - lone_cell(self.problem, k, pd);
+                let p = self.problem.cells[k];
+                // As `cell_term`, with the entropies of repeated chances remembered.
+                let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
+                let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
+                let with =
+                    cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
+                // As `lone_cells`.
+                let lone = match kept {
+                    Some(kept) => kept[i],
+                    None => {
+                        let lone_detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+                        cell_information_given(p, lone_detect, pf, h_lone.get(lone_detect), h_pf)
+                    }
+                };
+                g.exploration_nats += with - self.cell_terms[k] - lone;
             }
         }
         g
+    }
+
+    /// A target's gain from one more (whitened) look given its subsets and its current term.
+    fn target_gain(&self, subsets: &[(f64, Matrix4<f64>)], current: f64, extra: &Sensor) -> f64 {
+        if extra.q <= 0.0 {
+            return 0.0;
+        }
+        let with: f64 = subsets
+            .iter()
+            .map(|(w, j)| w * whitened_information(&(j + extra.information)))
+            .sum();
+        if extra.q >= 1.0 {
+            with - current
+        } else {
+            extra.q * (with - current)
+        }
     }
 
     fn add(&mut self, c: usize, a: usize) {
@@ -253,6 +355,13 @@ impl<'a> Accumulator<'a> {
             let s = self.prep.sensors[c][a][i];
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
+            let live = self.sensors[l.target].iter().filter(|s| s.q > 0.0).count();
+            let subsets = &mut self.subsets[l.target];
+            if live >= self.problem.exact_max_cameras {
+                *subsets = None;
+            } else if let Some(subsets) = subsets {
+                add_to_subsets(subsets, &s);
+            }
         }
         for &(k, pd) in &look.cells {
             self.cell_terms[k] = self.cell_term(k, pd);
@@ -270,6 +379,26 @@ impl<'a> Accumulator<'a> {
             bonus_nats: self.bonus,
         }
     }
+}
+
+/// The subsets of a target's looks and their information after one more look `s` (it detects with
+/// probability q: each subset splits in two, or takes it in when q ≥ 1).
+fn add_to_subsets(subsets: &mut Subsets, s: &Sensor) {
+    if s.q <= 0.0 {
+        return;
+    }
+    if s.q >= 1.0 {
+        subsets.iter_mut().for_each(|(_, j)| *j += s.information);
+        return;
+    }
+    let detected: Vec<(f64, Matrix4<f64>)> = subsets
+        .iter()
+        .map(|(w, j)| (w * s.q, j + s.information))
+        .filter(|(w, _)| *w > 0.0)
+        .collect();
+    subsets.iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
+    subsets.retain(|(w, _)| *w > 0.0);
+    subsets.extend(detected);
 }
 
 /// One camera's part of a decision.
@@ -294,7 +423,9 @@ pub struct Decision {
     pub total_nats: f64,
     /// f(S) + Σ_c max_a Δ((c, a) | S): no joint setting is worth more (when f is submodular).
     pub bound_nats: f64,
-    /// Objective evaluations (full or marginal) the search made.
+    /// Objective evaluations (full or marginal) the search made; a gain recalled because nothing it depends
+    /// on changed (a current lazy entry, a repeated sweep, the runner-ups of the last sweep) counts, so the
+    /// count measures the search, not its caches.
     pub evaluations: u64,
 }
 
@@ -319,10 +450,38 @@ fn check(problem: &Problem) -> Result<(), SearchError> {
 pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchError> {
     check(problem)?;
     let prep = Prepared::new(problem)?;
-    Ok(assess_prepared(problem, &prep, settings))
+    Ok(assess_prepared(problem, &prep, settings, &[]))
 }
 
-fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize]) -> Decision {
+/// One camera's sweep of its settings given the other cameras' (coordinate ascent): the joint setting
+/// it started from, the others' terms, and each setting's weighted gain given the others.
+#[derive(Clone)]
+struct Sweep {
+    settings: Vec<usize>,
+    others: Terms,
+    gains: Vec<f64>,
+}
+
+impl Sweep {
+    /// Camera `c`'s sweep given the others of `settings`.
+    fn new(problem: &Problem, prep: &Prepared, settings: &[usize], c: usize) -> Sweep {
+        let mut others = Accumulator::new(problem, prep);
+        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
+            others.add(c2, a2);
+        }
+        Sweep {
+            settings: settings.to_vec(),
+            others: others.terms(),
+            gains: (0..problem.looks[c].len())
+                .map(|a| problem.total(others.gain(c, a)))
+                .collect(),
+        }
+    }
+}
+
+/// `sweeps[c]`, when given, is camera c's sweep; it is used when it started from `settings` (the same
+/// computation, so the same bits).
+fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize], sweeps: &[Option<Sweep>]) -> Decision {
     let mut full = Accumulator::new(problem, prep);
     for (c, &a) in settings.iter().enumerate() {
         full.add(c, a);
@@ -333,17 +492,17 @@ fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize]) -> De
     let mut cameras = Vec::with_capacity(settings.len());
     let mut bound_nats = total_nats;
     for (c, &a) in settings.iter().enumerate() {
-        let mut others = Accumulator::new(problem, prep);
-        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-            others.add(c2, a2);
-        }
-        let marginal = terms.minus(others.terms());
+        let sweep = match sweeps.get(c) {
+            Some(Some(s)) if s.settings == settings => s.clone(),
+            _ => Sweep::new(problem, prep, settings, c),
+        };
+        let marginal = terms.minus(sweep.others);
         let mut best_extra = 0.0f64;
         let mut runner_up: Option<(usize, f64)> = None;
         for a2 in 0..problem.looks[c].len() {
             best_extra = best_extra.max(problem.total(full.gain(c, a2)));
             if a2 != a {
-                let value = problem.total(others.terms()) + problem.total(others.gain(c, a2));
+                let value = problem.total(sweep.others) + sweep.gains[a2];
                 if runner_up.is_none_or(|(_, v)| value > v) {
                     runner_up = Some((a2, value));
                 }
@@ -389,7 +548,7 @@ pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
         &mut evaluations,
     );
     let (_, settings) = best.expect("at least one joint setting was evaluated");
-    let mut d = assess_prepared(problem, &prep, &settings);
+    let mut d = assess_prepared(problem, &prep, &settings, &[]);
     d.evaluations += evaluations;
     Ok(d)
 }
@@ -421,12 +580,19 @@ fn descend(
 }
 
 /// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed), then
-/// the lower camera and setting first on ties.
-#[derive(PartialEq)]
+/// the lower camera and setting first on ties; `round` is the number of looks chosen when it was computed
+/// (the order ignores it).
 struct Candidate {
     gain: f64,
     camera: usize,
     setting: usize,
+    round: usize,
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
 }
 
 impl Eq for Candidate {}
@@ -461,7 +627,12 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
         for setting in 0..looks.len() {
             let gain = problem.total(acc.gain(camera, setting));
             evaluations += 1;
-            heap.push(Candidate { gain, camera, setting });
+            heap.push(Candidate {
+                gain,
+                camera,
+                setting,
+                round: 0,
+            });
         }
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
@@ -471,9 +642,18 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
         if settings[top.camera].is_some() {
             continue;
         }
-        let gain = problem.total(acc.gain(top.camera, top.setting));
+        // A gain computed since the last choice is current (and, at the top, taken): only stale ones are
+        // recomputed; the count is the search's, a current gain counting as its evaluation.
+        let fresh = if top.round == assigned {
+            top
+        } else {
+            Candidate {
+                gain: problem.total(acc.gain(top.camera, top.setting)),
+                round: assigned,
+                ..top
+            }
+        };
         evaluations += 1;
-        let fresh = Candidate { gain, ..top };
         if heap.peek().is_none_or(|next| fresh >= *next) {
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
@@ -484,20 +664,22 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
     }
     let mut settings: Vec<usize> = settings.into_iter().map(|s| s.unwrap_or(0)).collect();
 
+    // A camera's sweep from the same joint setting as its last is that sweep again: it is kept, and
+    // counted as the evaluations it made.
+    let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
     for _ in 0..max_passes {
         let mut changed = false;
         for c in 0..n {
-            let mut others = Accumulator::new(problem, &prep);
-            for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-                others.add(c2, a2);
+            if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
+                sweeps[c] = Some(Sweep::new(problem, &prep, &settings, c));
             }
-            let mut best = (problem.total(others.gain(c, settings[c])), settings[c]);
+            let gains = &sweeps[c].as_ref().expect("swept").gains;
+            let mut best = (gains[settings[c]], settings[c]);
             evaluations += 1;
-            for a in 0..problem.looks[c].len() {
+            for (a, &g) in gains.iter().enumerate() {
                 if a == settings[c] {
                     continue;
                 }
-                let g = problem.total(others.gain(c, a));
                 evaluations += 1;
                 // A strict improvement beyond rounding, so that ascent ends.
                 if g > best.0 + 1e-12 * best.0.abs().max(1.0) {
@@ -513,7 +695,7 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             break;
         }
     }
-    let mut d = assess_prepared(problem, &prep, &settings);
+    let mut d = assess_prepared(problem, &prep, &settings, &sweeps);
     d.evaluations += evaluations;
     Ok(d)
 }
