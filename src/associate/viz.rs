@@ -64,16 +64,7 @@ pub(super) fn trajectory_scene(
             color: Color::rgba(1.0, 1.0, 1.0, 1.0),
             text: format!("T{}", t.trajectory_id),
         });
-        match updates.last_mut() {
-            Some((time, update)) if *time == t.end_ns => update.entities.push(e),
-            _ => updates.push((
-                t.end_ns,
-                SceneUpdate {
-                    entities: vec![e],
-                    ..SceneUpdate::default()
-                },
-            )),
-        }
+        SceneUpdate::push_at(&mut updates, t.end_ns, e);
     }
     updates
 }

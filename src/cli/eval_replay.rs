@@ -2,9 +2,10 @@
 //! size increase and mean acquisition delay, the share of target-frames observed, tracks lost and mean
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
+use crate::cli::input::records;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance};
 use argus::replay::{replay_metrics, ReplayCamera, ReplayFrame, ReplayMetrics, ReplayTarget, ReplayTrack};
 use argus::report::{Span, Timeline, TimelineRow};
 use std::path::{Path, PathBuf};
@@ -41,16 +42,8 @@ pub struct ReplayRecords {
 
 /// Reads a replay's records; a file without `/replay/targets` (an older replay) is an error that says so.
 pub fn read_replay(reader: &LogReader) -> anyhow::Result<ReplayRecords> {
-    fn read<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
-        Ok(reader
-            .read_all::<T>(topic)
-            .with_context(|| format!("{}: reading {topic}", reader.path().display()))?
-            .into_iter()
-            .map(|s| s.record)
-            .collect())
-    }
-    let targets: Vec<ReplayTarget> = read(reader, "/replay/targets")?;
-    let frames: Vec<ReplayFrame> = read(reader, "/replay/frames")?;
+    let targets: Vec<ReplayTarget> = records(reader, "/replay/targets")?;
+    let frames: Vec<ReplayFrame> = records(reader, "/replay/frames")?;
     anyhow::ensure!(
         !frames.is_empty(),
         "{}: no /replay/frames messages (expected the output of `argus replay`)",
@@ -58,8 +51,8 @@ pub fn read_replay(reader: &LogReader) -> anyhow::Result<ReplayRecords> {
     );
     Ok(ReplayRecords {
         frames,
-        cameras: read(reader, "/replay/cameras")?,
-        tracks: read(reader, "/replay/tracks")?,
+        cameras: records(reader, "/replay/cameras")?,
+        tracks: records(reader, "/replay/tracks")?,
         targets,
     })
 }

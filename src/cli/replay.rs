@@ -2,11 +2,11 @@
 //! every decision and its information terms, the tracks and the exploration grid into `replay.mcap`.
 
 use crate::cli::ingest::report_diagnostics;
-use crate::cli::input::read_config;
+use crate::cli::input::{read_config, records};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance};
 use argus::replay::{self, viz, Objective, ReplayInput, ReplayParams, Search, Strategy};
 use argus::scene::viz::{ground_truth_scene, TruthStyle};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
@@ -145,15 +145,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         out.cameras.len() / out.frames.len().max(1),
     ));
     Ok(Outcome::Success)
-}
-
-fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
-    Ok(reader
-        .read_all::<T>(topic)
-        .with_context(|| format!("{}: reading {topic}", reader.path().display()))?
-        .into_iter()
-        .map(|s| s.record)
-        .collect())
 }
 
 /// The occluders of a JSON file: `truth.json`'s `occluder` (null: none) or an `occluders` array, as the

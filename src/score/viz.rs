@@ -64,16 +64,7 @@ pub(super) fn link_scene(links: &[LinkScore], tracklets: &[&Tracklet], lifetime_
     drawn.sort_by(|x, y| (x.0, &x.1.id).cmp(&(y.0, &y.1.id)));
     let mut updates: Vec<(u64, SceneUpdate)> = Vec::new();
     for (t, e) in drawn {
-        match updates.last_mut() {
-            Some((time, update)) if *time == t => update.entities.push(e),
-            _ => updates.push((
-                t,
-                SceneUpdate {
-                    entities: vec![e],
-                    ..SceneUpdate::default()
-                },
-            )),
-        }
+        SceneUpdate::push_at(&mut updates, t, e);
     }
     updates
 }

@@ -57,16 +57,7 @@ pub(super) fn tracklet_scene(tracklets: &[Tracklet], lifetime_s: f64) -> Vec<(u6
             color: Color::rgba(1.0, 1.0, 1.0, 1.0),
             text: t.tracklet_id.clone(),
         });
-        match updates.last_mut() {
-            Some((time, update)) if *time == t.end_ns => update.entities.push(e),
-            _ => updates.push((
-                t.end_ns,
-                SceneUpdate {
-                    entities: vec![e],
-                    ..SceneUpdate::default()
-                },
-            )),
-        }
+        SceneUpdate::push_at(&mut updates, t.end_ns, e);
     }
     updates
 }

@@ -22,6 +22,23 @@ pub struct SceneUpdate {
     pub entities: Vec<SceneEntity>,
 }
 
+impl SceneUpdate {
+    /// Adds `entity` to the last update of `updates` when that one is at `t_ns`, else starts a new update at
+    /// `t_ns`: entities pushed in time order become one update per time.
+    pub fn push_at(updates: &mut Vec<(u64, SceneUpdate)>, t_ns: u64, entity: SceneEntity) {
+        match updates.last_mut() {
+            Some((time, update)) if *time == t_ns => update.entities.push(entity),
+            _ => updates.push((
+                t_ns,
+                SceneUpdate {
+                    entities: vec![entity],
+                    ..SceneUpdate::default()
+                },
+            )),
+        }
+    }
+}
+
 integer_enum! {
     /// Which entities a [`SceneEntityDeletion`] removes.
     pub enum SceneEntityDeletionType {
