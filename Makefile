@@ -10,7 +10,8 @@ OUT := out
 .PHONY: demo test cargo-test referee golden bench bench-ingest bench-tracklets fuzz lint clean-out
 
 ## demo: generate the built-in scenes (smoke, plaza, town), ingest them, replay the plaza with the mutual-information
-## controller, describe and validate the results.
+## controller, run tracklets, score and associate on the town, describe and validate the results, and print the
+## per-camera and cross-camera metrics.
 DEMO := $(OUT)/smoke.mcap $(OUT)/plaza-scene.mcap $(OUT)/plaza-replay.mcap $(OUT)/town-scene.mcap $(OUT)/town-tracklets.mcap
 # Association: the town's scored tracklets into trajectories (its network also exported for other solvers).
 DEMO += $(OUT)/town-trajectories.mcap
