@@ -169,6 +169,8 @@ bench-associate: $(OUT)/town-scores.mcap | build-release
 ## bench-score: argus score timed whole (read, learn, score, write) with 1 and then 2 rayon threads in one run,
 ## on the default town (4 cameras x 24 minutes, the demo's files; the paper's scale) and on the town of
 ## bench-tracklets (100 cameras x 60 minutes, its tracklets made once and kept). Outputs must be byte-identical.
+## Then argus associate on the scores (2 threads), and score + associate together (the issue's budgets: under 1 s
+## at 4 x 24, under 60 s at 100 x 60), also in milliseconds per frame (the paper's unit).
 .PHONY: bench-score
 BENCH_SCORE := target/bench-score
 bench-score: build-release $(OUT)/town-tracklets.mcap
@@ -188,12 +190,18 @@ bench-score: build-release $(OUT)/town-tracklets.mcap
 	    eval "s$$t=$$(awk -v a=$$start -v b=$$end 'BEGIN { print b - a }')"; \
 	  done; \
 	  cmp -s $(BENCH_SCORE)/scores-$$1-1.mcap $(BENCH_SCORE)/scores-$$1-2.mcap || { echo "$$1: outputs differ"; exit 1; }; \
+	  start=$$(date +%s.%N); \
+	  RAYON_NUM_THREADS=2 $(ARGUS_RELEASE) -q associate $(BENCH_SCORE)/scores-$$1-2.mcap -o $(BENCH_SCORE)/trajectories-$$1.mcap || exit 1; \
+	  end=$$(date +%s.%N); \
+	  as=$$(awk -v a=$$start -v b=$$end 'BEGIN { print b - a }'); \
 	  n=$$($(ARGUS_RELEASE) info $$2 | awk '$$1 == "/tracklets" {print $$3}'); \
 	  l=$$($(ARGUS_RELEASE) info $(BENCH_SCORE)/scores-$$1-2.mcap | awk '$$1 == "/score/links" {print $$3}'); \
-	  awk -v c=$$1 -v n=$$n -v l=$$l -v a=$$s1 -v b=$$s2 -v d=$$4 'BEGIN { \
+	  awk -v c=$$1 -v n=$$n -v l=$$l -v a=$$s1 -v b=$$s2 -v d=$$4 -v as=$$as 'BEGIN { \
 	    printf "score, town %s (cameras x minutes): %d tracklets, %d candidate links\n", c, n, l; \
 	    printf "  1 thread:  %.2f s\n", a; \
-	    printf "  2 threads: %.2f s (%.2f ms per frame at 6 fps), speed-up %.2f\n", b, 1000 * b / (d * 6), a / b }'; \
+	    printf "  2 threads: %.2f s (%.2f ms per frame at 6 fps), speed-up %.2f\n", b, 1000 * b / (d * 6), a / b; \
+	    printf "  then associate, 2 threads: %.2f s; score + associate %.2f s (%.2f ms per frame at 6 fps)\n", \
+	      as, b + as, 1000 * (b + as) / (d * 6) }'; \
 	done
 
 ## bench-replay: time per decision of the replay's controller (greedy on three sizes, exact on 3 × 25 × 3), one
