@@ -27,6 +27,9 @@ enum What {
     /// Time per decision of the replay's controller: greedy on (cameras, settings, targets, cells) =
     /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100); one core.
     Replay(ReplayBenchArgs),
+    /// What the stage contract costs per detection on one core (parse the CSV, encode the JSON messages, zstd
+    /// them), each step alone over a NOCrossCamera-style folder in memory: the floor under `argus ingest nocross`.
+    Ingest(crate::cli::bench_ingest::IngestArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -101,6 +104,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         What::Log(a) => bench_log(a, ui),
         What::Associate(a) => bench_associate(a),
         What::Replay(a) => bench_replay(a),
+        What::Ingest(a) => crate::cli::bench_ingest::bench_ingest(a),
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod associate;
 mod bench;
+mod bench_ingest;
 mod cat;
 mod diff;
 mod eval;

@@ -465,3 +465,47 @@ fn wildtrack_frame_step_sets_the_frame_rate_and_refuses_files_off_the_step() {
     );
     assert!(!out.exists());
 }
+
+/// `argus bench ingest` (the contract's floor per detection) parses the same detections that the ingest
+/// writes, and its three steps all take time and shrink nothing they should not.
+#[test]
+fn bench_ingest_times_the_detections_that_the_ingest_writes() {
+    let dir = scratch();
+    let (raw, scene) = (dir.path().join("town"), dir.path().join("scene.mcap"));
+    let raw_s = raw.to_str().expect("scratch paths are UTF-8");
+    let scene_s = scene.to_str().expect("scratch paths are UTF-8");
+    ok(&argus([
+        "-q",
+        "synth",
+        "town",
+        "--seed",
+        "3",
+        "--cameras",
+        "2",
+        "--duration-min",
+        "2",
+        "--out-dir",
+        raw_s,
+    ]));
+    ok(&argus(["-q", "ingest", "nocross", "--dir", raw_s, "-o", scene_s]));
+    let written = records::<Detection>(
+        &LogReader::open(&scene).expect("the ingest's output opens"),
+        "/scene/detections",
+    );
+    let out = argus(["bench", "ingest", raw_s, "--runs", "1", "--json"]);
+    ok(&out);
+    let figures: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("bench ingest --json prints one JSON object");
+    assert_eq!(figures["detections"].as_u64(), Some(written.len() as u64), "{figures}");
+    for step in ["parse", "encode", "compress"] {
+        let us = figures[format!("{step}_us_per_detection")]
+            .as_f64()
+            .expect("a number per step");
+        assert!(us > 0.0, "{step}: {figures}");
+    }
+    let (json, zstd) = (
+        figures["json_bytes"].as_u64().unwrap(),
+        figures["compressed_bytes"].as_u64().unwrap(),
+    );
+    assert!(zstd > 0 && zstd < json, "{figures}");
+}
