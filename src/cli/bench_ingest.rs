@@ -1,7 +1,7 @@
 //! `argus bench ingest`: what the stage contract itself costs per detection on one core, beside the whole
 //! ingest (`make bench-ingest` times that): parsing `detections.csv` into records, encoding them as the JSON
 //! messages the writer writes, and compressing those messages with zstd at the writer's level in chunks of the
-//! writer's size. Each step runs alone over data already in memory; their sum is the least time per detection
+//! writer's size. Each step runs alone over data already in memory, timed in CPU time of its thread; their sum is the least time per detection
 //! any NOCrossCamera-to-MCAP ingest under the contract (JSON messages, zstd chunks) can take on one core.
 
 use anyhow::Context;
@@ -10,7 +10,6 @@ use argus::log::writer::{CHUNK_SIZE_BYTES, ZSTD_LEVEL};
 use argus::scene::Detection;
 use serde_json::json;
 use std::path::PathBuf;
-use std::time::Instant;
 
 use crate::cli::Outcome;
 
@@ -38,12 +37,14 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
+    // CPU time of this thread: on a shared machine the wall clock also counts the time other processes held
+    // the core.
     let time = |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<f64> {
         let mut times = Vec::new();
         for _ in 0..args.runs {
-            let start = Instant::now();
+            let start = thread_cpu_s();
             f()?;
-            times.push(start.elapsed().as_secs_f64());
+            times.push(thread_cpu_s() - start);
         }
         Ok(median(times))
     };
@@ -104,14 +105,29 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
         compressed as f64 / 1e6,
         CHUNK_SIZE_BYTES / 1024
     );
-    println!("  parse CSV into records  {:>7.3} us per detection", us(parse_s));
-    println!("  encode JSON messages    {:>7.3} us per detection", us(encode_s));
-    println!("  zstd the messages       {:>7.3} us per detection", us(compress_s));
+    println!("  parse CSV into records  {:>7.3} us of CPU per detection", us(parse_s));
     println!(
-        "  sum (the contract's floor on one core) {:.3} us per detection = {:.0} detections/s (medians of {} runs)",
+        "  encode JSON messages    {:>7.3} us of CPU per detection",
+        us(encode_s)
+    );
+    println!(
+        "  zstd the messages       {:>7.3} us of CPU per detection",
+        us(compress_s)
+    );
+    println!(
+        "  sum (the contract's floor on one core) {:.3} us of CPU per detection = {:.0} detections/s (medians of {} runs)",
         us(floor_s),
         n as f64 / floor_s,
         args.runs
     );
     Ok(Outcome::Success)
+}
+
+/// Seconds of CPU time this thread has used (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_s() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `t` is a valid timespec for clock_gettime to fill; the clock id is a constant the C library knows.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
