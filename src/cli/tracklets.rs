@@ -5,10 +5,11 @@ use crate::cli::input::{file_name, read_config, records};
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::{sha256_hex, Input};
-use argus::log::{LogReader, LogWriter, Provenance};
+use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::scene::traffic::ImageArea;
-use argus::scene::{Camera, Detection};
-use argus::tracklets::{self, TrackletInput, TrackletParams};
+use argus::scene::{BoxPx, Camera, Detection};
+use argus::tracklets::{self, CompactDetection, TrackletParams, HISTOGRAM_BINS};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -104,7 +105,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         || -> anyhow::Result<_> {
             let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
             let areas: Vec<ImageArea> = records(&reader, "/scene/areas")?;
-            let detections: Vec<Detection> = records(&reader, "/scene/detections")?;
+            let detections = compact_detections(&reader, &cameras)?;
             Ok((cameras, areas, detections))
         },
     );
@@ -122,22 +123,14 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         );
     }
 
-    let input = TrackletInput {
-        cameras: &cameras,
-        areas: &areas,
-        detections: &detections,
-    };
-    let out = tracklets::track(&input, &params).map_err(|e| anyhow::anyhow!("tracklets: {e}"))?;
+    let out = tracklets::track_compact(&cameras, &areas, &detections, &params)
+        .map_err(|e| anyhow::anyhow!("tracklets: {e}"))?;
     drop(detections);
     for d in &out.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
 
-    let mut w = LogWriter::create(&args.out)?;
-    write_all(&mut w, "/tracklets", out.tracklets.iter().map(|t| (t.start_ns, t)))?;
-    write_all(&mut w, "/tracklets/summary", out.summaries.iter().map(|s| (0, s)))?;
-    write_all(&mut w, "/viz/tracklets", out.viz.iter().map(|(t, u)| (*t, u)))?;
-    let path = w.finish(&provenance)?;
+    let path = write_output(&args.out, &out, &provenance)?;
     report_diagnostics(&provenance, ui);
     let sum = |f: fn(&argus::tracklets::TrackletSummary) -> u64| out.summaries.iter().map(f).sum::<u64>();
     ui.note(&format!(
@@ -151,4 +144,164 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         sum(|s| s.ambiguous_links_refused),
     ));
     Ok(Outcome::Success)
+}
+
+/// Writes the stage's output file: tracklets, summaries, viz, provenance.
+pub(crate) fn write_output(
+    path: &Path,
+    out: &tracklets::TrackletOutput,
+    provenance: &Provenance,
+) -> anyhow::Result<PathBuf> {
+    let mut w = LogWriter::create(path)?;
+    let tracklets: Vec<_> = out.tracklets.iter().map(|t| (t.start_ns, t)).collect();
+    write_par(&mut w, "/tracklets", &tracklets)?;
+    write_all(&mut w, "/tracklets/summary", out.summaries.iter().map(|s| (0, s)))?;
+    let viz: Vec<_> = out.viz.iter().map(|(t, u)| (*t, u)).collect();
+    write_par(&mut w, "/viz/tracklets", &viz)?;
+    Ok(w.finish(provenance)?)
+}
+
+/// As `write_all` (a channel only when there are records), encoding in parallel ([`LogWriter::write_par`]).
+fn write_par<T: Record + Sync>(w: &mut LogWriter, topic: &str, records: &[(u64, &T)]) -> anyhow::Result<()> {
+    if !records.is_empty() {
+        let mut channel = w.channel::<T>(topic)?;
+        w.write_par(&mut channel, records)?;
+    }
+    Ok(())
+}
+
+/// The scene's detections in the tracker's form, decoded chunk-parallel straight from the messages' bytes
+/// (no owned `Detection` per message), in log-time order.
+pub(crate) fn compact_detections(reader: &LogReader, cameras: &[Camera]) -> anyhow::Result<Vec<CompactDetection>> {
+    let index = tracklets::camera_index(cameras);
+    let detections = reader.read_all_as::<Detection, _>("/scene/detections", |data| decode_compact(data, &index))?;
+    Ok(detections.into_iter().map(|s| s.record).collect())
+}
+
+/// Decodes one `argus.Detection` message. It refuses what decoding a [`Detection`] refuses (same fields,
+/// types, required fields, no unknown ones), and where its borrowed form cannot take a message (a string
+/// with escapes) or refuses it, the message is decoded as a `Detection`: the same record, or the same error.
+fn decode_compact(data: &[u8], cameras: &HashMap<&str, usize>) -> Result<CompactDetection, (String, String)> {
+    match serde_json::from_slice::<DetectionFields<'_>>(data) {
+        Ok(f) => Ok(CompactDetection {
+            t_ns: f.t_ns,
+            frame: f.frame,
+            camera: tracklets::camera_ref(f.camera_id, cameras),
+            box_in_image: f.box_in_image,
+            class: f.class.map(|c| c.as_bytes().into()),
+            size_m: f.size_m,
+            hsv_histogram: f.hsv_histogram.0,
+            point_in_world_m: f.point_in_world_m,
+        }),
+        Err(_) => argus::log::reader::decode::<Detection>(data).map(|d| CompactDetection::of(&d, cameras)),
+    }
+}
+
+/// The fields of an `argus.Detection` message (see [`Detection`]), its strings borrowed from the bytes.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DetectionFields<'a> {
+    t_ns: u64,
+    frame: u64,
+    camera_id: &'a str,
+    /// Checked, not used (the tracker never reads source track ids).
+    #[serde(default, rename = "track_id")]
+    _track_id: Option<u64>,
+    box_in_image: BoxPx,
+    /// Checked, not used.
+    #[serde(rename = "score")]
+    _score: f64,
+    #[serde(default)]
+    class: Option<&'a str>,
+    #[serde(default)]
+    size_m: Option<[f64; 3]>,
+    #[serde(default)]
+    hsv_histogram: Histogram,
+    #[serde(default)]
+    point_in_world_m: Option<[f64; 2]>,
+}
+
+/// A JSON array of numbers, kept when it has the tracker's [`HISTOGRAM_BINS`] bins (as `Detection`'s
+/// `Vec<f64>` accepts any length; the tracker ignores other lengths).
+#[derive(Default)]
+struct Histogram(Option<[f64; HISTOGRAM_BINS]>);
+
+impl<'de> serde::Deserialize<'de> for Histogram {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Bins;
+        impl<'de> serde::de::Visitor<'de> for Bins {
+            type Value = Histogram;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a sequence")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Histogram, A::Error> {
+                let mut bins = [0.0; HISTOGRAM_BINS];
+                let mut n = 0;
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if let Some(b) = bins.get_mut(n) {
+                        *b = v;
+                    }
+                    n += 1;
+                }
+                Ok(Histogram((n == HISTOGRAM_BINS).then_some(bins)))
+            }
+        }
+        deserializer.deserialize_seq(Bins)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Guards the borrowed decoder: it takes and refuses exactly what decoding a `Detection` does.
+    #[test]
+    fn compact_decoding_agrees_with_decoding_a_detection() {
+        let cameras = vec![Camera {
+            camera_id: "cam_3".into(),
+            image_width_px: 1920,
+            image_height_px: 1080,
+            frame_rate_hz: 6.0,
+            model: None,
+        }];
+        let index = tracklets::camera_index(&cameras);
+        let mut messages: Vec<String> = Detection::examples()
+            .iter()
+            .map(|d| serde_json::to_string(d).unwrap())
+            .collect();
+        let full = messages[1].clone();
+        for (from, to) in [
+            ("\"cam_3\"", "\"cam\\u005f3\""),
+            ("\"sedan\"", "\"se\\\"dan\""),
+            ("\"sedan\"", "null"),
+            ("[0.125,", "[0.125,0.5,"),
+            ("[0.125,", "[\"x\","),
+            ("\"score\":0.87", "\"score\":\"high\""),
+            ("\"score\":0.87,", ""),
+            ("\"score\":0.87", "\"score\":0.87,\"extra\":1"),
+            ("\"score\":0.87", "\"score\":0.87,\"score\":0.5"),
+            ("\"frame\":9", "\"frame\":9,\"track_id\":-1"),
+            ("\"frame\":9", "\"frame\":-9"),
+            ("\"left_px\"", "\"lefty_px\""),
+            ("\"size_m\":[4.6,1.8,1.5]", "\"size_m\":[4.6,1.8]"),
+            ("\"size_m\":[4.6,1.8,1.5]", "\"size_m\":null"),
+            ("\"hsv_histogram\":[", "\"hsv_histogram\":null,\"h\":["),
+            ("{", "{\"t_ns\":1e400,"),
+        ] {
+            assert!(full.contains(from), "{from} not in {full}");
+            messages.push(full.replacen(from, to, 1));
+        }
+        messages.push(full.replace("cam_3", "cam_9"));
+        messages.push(full[..full.len() - 1].to_string());
+        messages.push(format!("{full} x"));
+        let mut refused = 0;
+        for m in &messages {
+            let compact = decode_compact(m.as_bytes(), &index);
+            let reference =
+                argus::log::reader::decode::<Detection>(m.as_bytes()).map(|d| CompactDetection::of(&d, &index));
+            assert_eq!(compact, reference, "{m}");
+            refused += usize::from(reference.is_err());
+        }
+        assert!(refused >= 10, "{refused} of {} refused", messages.len());
+    }
 }

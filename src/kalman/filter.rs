@@ -113,6 +113,61 @@ pub fn innovation<const N: usize, const M: usize>(
     })
 }
 
+/// What the innovations of a linear measurement model H against one state share, whatever the measured
+/// value and its noise: the predicted measurement H x and H P Hᵀ. A tracker that compares one prediction
+/// with many detections computes it once ([`innovation_of_linear`]).
+#[derive(Clone, Copy, Debug)]
+pub struct LinearPrediction<const N: usize, const M: usize> {
+    pub z_hat: SVector<f64, M>,
+    pub h: SMatrix<f64, M, N>,
+    /// H P Hᵀ (not symmetrised).
+    pub hph: SMatrix<f64, M, M>,
+    /// Whether H x and H are finite (an innovation needs both).
+    finite: bool,
+}
+
+impl<const N: usize, const M: usize> LinearPrediction<N, M> {
+    pub fn new(h: &SMatrix<f64, M, N>, state: &State<N>) -> Self {
+        let z_hat = h * state.x;
+        LinearPrediction {
+            z_hat,
+            h: *h,
+            hph: h * state.p * h.transpose(),
+            finite: z_hat.iter().chain(h.iter()).all(|v| v.is_finite()),
+        }
+    }
+}
+
+/// The innovation of `z` with noise `r` against the state of `prediction`: the same value, bit for bit, as
+/// [`innovation`] of `LinearMeasurement::new(prediction.h, r)` against that state, without computing
+/// H x and H P Hᵀ again.
+pub fn innovation_of_linear<const N: usize, const M: usize>(
+    prediction: &LinearPrediction<N, M>,
+    r: &SMatrix<f64, M, M>,
+    z: &SVector<f64, M>,
+) -> Result<Innovation<N, M>, KalmanError> {
+    if !z.iter().all(|v| v.is_finite()) {
+        return Err(KalmanError::NotFinite { what: "measurement" });
+    }
+    if !prediction.finite {
+        return Err(KalmanError::NotFinite {
+            what: "measurement function or Jacobian",
+        });
+    }
+    let s = symmetrise(&(prediction.hph + r));
+    let s_chol = cholesky(&s).ok_or(KalmanError::NotPositiveDefinite {
+        what: "innovation covariance",
+    })?;
+    Ok(Innovation {
+        z_hat: prediction.z_hat,
+        nu: z - prediction.z_hat,
+        h: prediction.h,
+        r: *r,
+        s,
+        s_chol,
+    })
+}
+
 /// The update step from an innovation computed on this same `state`: x⁺ = x + K ν, and the covariance in
 /// Joseph's form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (R. S. Bucy & P. D. Joseph 1968; BLK §5.2.3), which
 /// stays symmetric positive semi-definite under rounding, unlike the short form (I − K H) P; symmetrised.
@@ -157,4 +212,46 @@ pub fn update_sequential<const N: usize, const M: usize>(
     observations
         .iter()
         .try_fold(*state, |s, o| update(&o.measurement, &s, &o.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kalman::LinearMeasurement;
+    use rand::{Rng, SeedableRng};
+
+    /// Guards the tracker's shortcut: an innovation from a shared prediction has the bits of the plain one.
+    #[test]
+    fn innovation_of_a_shared_linear_prediction_has_the_same_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..2_000 {
+            let a = SMatrix::<f64, 8, 8>::from_fn(|_, _| rng.random_range(-20.0..20.0));
+            let state = State::new(
+                SVector::<f64, 8>::from_fn(|_, _| rng.random_range(-500.0..500.0)),
+                a * a.transpose() + SMatrix::<f64, 8, 8>::identity(),
+            );
+            let h = SMatrix::<f64, 4, 8>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let prediction = LinearPrediction::new(&h, &state);
+            for _ in 0..3 {
+                let r = SMatrix::<f64, 4, 4>::from_diagonal(&SVector::<f64, 4>::from_fn(|_, _| {
+                    rng.random_range(0.5..50.0)
+                }));
+                let z = SVector::<f64, 4>::from_fn(|_, _| rng.random_range(-500.0..500.0));
+                let plain = innovation(&LinearMeasurement::new(h, r), &state, &z).unwrap();
+                let shared = innovation_of_linear(&prediction, &r, &z).unwrap();
+                assert_eq!(plain.s, shared.s);
+                assert_eq!(plain.nu, shared.nu);
+                assert_eq!(plain.z_hat, shared.z_hat);
+                assert_eq!(
+                    plain.mahalanobis_squared().to_bits(),
+                    shared.mahalanobis_squared().to_bits()
+                );
+                assert_eq!(correct(&state, &plain), correct(&state, &shared));
+            }
+        }
+        let bad = State::new(SVector::<f64, 8>::repeat(f64::NAN), SMatrix::<f64, 8, 8>::identity());
+        let r = SMatrix::<f64, 4, 4>::identity();
+        let z = SVector::<f64, 4>::zeros();
+        assert!(innovation_of_linear(&LinearPrediction::new(&SMatrix::<f64, 4, 8>::identity(), &bad), &r, &z).is_err());
+    }
 }

@@ -39,7 +39,10 @@ pub mod motion;
 use nalgebra::{Cholesky, Const, SMatrix, SVector};
 
 pub use chi_square::{chi_square_cdf, chi_square_quantile};
-pub use filter::{correct, innovation, predict, update, update_sequential, Innovation, Observation};
+pub use filter::{
+    correct, innovation, innovation_of_linear, predict, update, update_sequential, Innovation, LinearPrediction,
+    Observation,
+};
 pub use information::{
     combined_update, contribution, expected_information, information_matrix, log_det_ratio, posterior_covariance,
     Contribution, Information,

@@ -60,7 +60,7 @@ impl<'a> Cursor<'a> {
 pub fn for_each_message<E>(
     record: &[u8],
     wanted: &BTreeSet<u16>,
-    mut f: impl FnMut(ChunkMessage<'_>) -> Result<(), E>,
+    f: impl FnMut(ChunkMessage<'_>) -> Result<(), E>,
 ) -> Result<Result<(), E>, ChunkError> {
     let mut c = Cursor { bytes: record };
     let op = c.take(1, "the opcode")?[0];
@@ -82,16 +82,55 @@ pub fn for_each_message<E>(
     let compressed_len = body.len("the records length")?;
     let compressed = body.take(compressed_len, "the records")?;
 
-    let decompressed;
-    let records: &[u8] = match compression.as_str() {
-        "" => compressed,
-        "zstd" => {
-            decompressed = zstd::bulk::decompress(compressed, uncompressed_size)
+    match compression.as_str() {
+        "" => walk(compressed, uncompressed_size, crc, wanted, f),
+        "zstd" => DECOMPRESSING.with(|cell| {
+            // A chunk's messages are handed out while its buffer is borrowed; `f` never reads another chunk
+            // on this thread, but if it did it gets fresh buffers rather than a panic.
+            let Ok(mut held) = cell.try_borrow_mut() else {
+                let records = zstd::bulk::decompress(compressed, uncompressed_size)
+                    .map_err(|e| ChunkError::Corrupt(format!("zstd: {e}")))?;
+                return walk(&records, uncompressed_size, crc, wanted, f);
+            };
+            let Decompressing { context, buffer } = &mut *held;
+            if context.is_none() {
+                *context =
+                    Some(zstd::bulk::Decompressor::new().map_err(|e| ChunkError::Corrupt(format!("zstd: {e}")))?);
+            }
+            let context = context.as_mut().expect("just made");
+            buffer.clear();
+            buffer
+                .try_reserve(uncompressed_size)
+                .map_err(|_| ChunkError::Corrupt(format!("uncompressed size of {uncompressed_size} bytes")))?;
+            context
+                .decompress_to_buffer(compressed, buffer)
                 .map_err(|e| ChunkError::Corrupt(format!("zstd: {e}")))?;
-            &decompressed
-        }
-        _ => return Err(ChunkError::Unsupported),
-    };
+            walk(buffer, uncompressed_size, crc, wanted, f)
+        }),
+        _ => Err(ChunkError::Unsupported),
+    }
+}
+
+/// A thread's zstd context and output buffer, reused from chunk to chunk: a fresh half-megabyte buffer per
+/// chunk costs its page faults and zeroing, more than the decompression itself on large files.
+#[derive(Default)]
+struct Decompressing {
+    context: Option<zstd::bulk::Decompressor<'static>>,
+    buffer: Vec<u8>,
+}
+
+thread_local! {
+    static DECOMPRESSING: std::cell::RefCell<Decompressing> = std::cell::RefCell::default();
+}
+
+/// Checks a chunk's decompressed records against its header and calls `f` for each wanted message.
+fn walk<E>(
+    records: &[u8],
+    uncompressed_size: usize,
+    crc: u32,
+    wanted: &BTreeSet<u16>,
+    mut f: impl FnMut(ChunkMessage<'_>) -> Result<(), E>,
+) -> Result<Result<(), E>, ChunkError> {
     if records.len() != uncompressed_size {
         return Err(ChunkError::Corrupt(format!(
             "chunk decompresses to {} bytes, its header says {uncompressed_size}",

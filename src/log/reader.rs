@@ -281,11 +281,41 @@ impl LogReader {
     /// parallel chunk by chunk on rayon's thread pool. The result does not depend on the number of threads.
     /// Holds the whole topic in memory; [`read`](Self::read) streams instead.
     pub fn read_all<T: Record + Send>(&self, topic: &str) -> Result<Vec<Stamped<T>>, LogError> {
+        self.read_all_as::<T, T>(topic, decode::<T>)
+    }
+
+    /// As [`read_all`](Self::read_all), with each message of `topic` (whose channel must carry `S`'s
+    /// schema name) decoded by `decode_as` into an `O`: a form of the record that keeps only what a stage
+    /// needs. `decode_as` must refuse exactly what [`decode`]`::<S>` refuses; its error is (JSON path,
+    /// message).
+    pub fn read_all_as<S: Record, O: Send>(
+        &self,
+        topic: &str,
+        decode_as: impl Fn(&[u8]) -> Result<O, (String, String)> + Sync,
+    ) -> Result<Vec<Stamped<O>>, LogError> {
         use rayon::prelude::*;
         let Some(summary) = self.summary.as_ref().filter(|s| !s.chunk_indexes.is_empty()) else {
-            return self.read(topic)?.collect();
+            return self
+                .read::<S>(topic)?
+                .raw
+                .map(|m| {
+                    let m = m?;
+                    let record = decode_as(&m.data).map_err(|(json_path, message)| LogError::Decode {
+                        path: self.path.clone(),
+                        topic: topic.to_string(),
+                        log_time_ns: m.log_time_ns,
+                        sequence: m.sequence,
+                        json_path,
+                        message,
+                    })?;
+                    Ok(Stamped {
+                        log_time_ns: m.log_time_ns,
+                        record,
+                    })
+                })
+                .collect();
         };
-        self.read::<T>(topic)?; // checks the schema name
+        self.read::<S>(topic)?; // checks the schema name
         let ids: BTreeSet<u16> = self
             .channels
             .values()
@@ -297,12 +327,12 @@ impl LogReader {
             .iter()
             .filter(|ci| ci.message_index_offsets.keys().any(|id| ids.contains(id)))
             .collect();
-        let decoded: Vec<Result<Vec<Stamped<T>>, LogError>> = chunks
+        let decoded: Vec<Result<Vec<Stamped<O>>, LogError>> = chunks
             .par_iter()
             .map(|ci| {
                 let mut out = Vec::new();
-                let decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<T>>| {
-                    let record = decode::<T>(m.data).map_err(|(json_path, message)| LogError::Decode {
+                let decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<O>>| {
+                    let record = decode_as(m.data).map_err(|(json_path, message)| LogError::Decode {
                         path: self.path.clone(),
                         topic: topic.to_string(),
                         log_time_ns: m.log_time_ns,

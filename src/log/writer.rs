@@ -397,6 +397,75 @@ impl LogWriter {
         result.map_err(|e| self.write_error(e))
     }
 
+    /// Writes `records` (log time, record) on `channel` in order: the same bytes as [`write`](Self::write)
+    /// called on each in turn, but the records are checked and encoded to JSON in parallel on rayon's pool
+    /// (a window at a time, collected in order), so that with more than one core encoding stops being the
+    /// serial part of a large output. The first record that cannot be written stops it, with its error.
+    pub fn write_par<T: Record + Sync>(
+        &mut self,
+        channel: &mut Channel<T>,
+        records: &[(u64, &T)],
+    ) -> Result<(), LogError> {
+        use rayon::prelude::*;
+        /// Records encoded into one buffer by one task.
+        const GROUP: usize = 32;
+        /// Records encoded before they are handed to the MCAP writer (bounds the memory held).
+        const WINDOW: usize = GROUP * 256;
+        for window in records.chunks(WINDOW) {
+            let groups: Vec<Result<(Vec<u8>, Vec<usize>), (u64, String)>> = window
+                .par_chunks(GROUP)
+                .map(|group| {
+                    let mut data = Vec::with_capacity(4096);
+                    let mut ends = Vec::with_capacity(group.len());
+                    for &(log_time_ns, record) in group {
+                        finite::check(record).map_err(|json_path| (log_time_ns, json_path))?;
+                        serde_json::to_writer(&mut data, record).expect("records serialise to JSON into memory");
+                        ends.push(data.len());
+                    }
+                    Ok((data, ends))
+                })
+                .collect();
+            for (group, encoded) in window.chunks(GROUP).zip(groups) {
+                let (data, ends) = encoded.map_err(|(log_time_ns, json_path)| LogError::Encode {
+                    path: self.target.clone(),
+                    topic: channel.topic.clone(),
+                    log_time_ns,
+                    message: format!("non-finite number at /{json_path} (NaN and infinity are not JSON)"),
+                })?;
+                let mut start = 0;
+                for (&(log_time_ns, _), &end) in group.iter().zip(&ends) {
+                    self.write_encoded(channel, log_time_ns, &data[start..end])?;
+                    start = end;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes one message already checked and encoded.
+    fn write_encoded<T>(&mut self, channel: &mut Channel<T>, log_time_ns: u64, data: &[u8]) -> Result<(), LogError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.id,
+            sequence: channel.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        channel.sequence = channel.sequence.wrapping_add(1);
+        let result = match self.sink.as_mut().expect("the MCAP writer lives until finish") {
+            Sink::Inline(mcap) => mcap.write_to_known_channel(&header, data).map_err(|e| e.to_string()),
+            Sink::Background(b) => {
+                b.batch.data.extend_from_slice(data);
+                b.batch.messages.push((header, b.batch.data.len()));
+                if b.batch.data.len() >= BATCH_BYTES {
+                    b.flush()
+                } else {
+                    Ok(())
+                }
+            }
+        };
+        result.map_err(|e| self.write_error(e))
+    }
+
     /// Writes the provenance, completes the file and renames it into place.
     pub fn finish(mut self, provenance: &Provenance) -> Result<PathBuf, LogError> {
         let metadata = mcap::records::Metadata {
@@ -461,6 +530,32 @@ mod tests {
             summary.chunk_indexes.len()
         );
         assert!(inline == background, "the two writers' files differ");
+    }
+
+    /// Guards the parallel encoder: `write_par` gives the bytes of `write` one record at a time.
+    #[test]
+    fn parallel_encoding_gives_the_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let records: Vec<BenchRecord> = (0..20_000u64).map(record).collect();
+        let one_by_one = write(&dir.path().join("one.mcap"), Compressing::Inline);
+        for compressing in [Compressing::Inline, Compressing::Background] {
+            let path = dir.path().join("par.mcap");
+            let mut w = LogWriter::create_with(&path, compressing).unwrap();
+            let mut a = w.channel::<BenchRecord>("/a").unwrap();
+            let first: Vec<(u64, &BenchRecord)> = (0..5_000).map(|i| (i as u64, &records[i])).collect();
+            w.write_par(&mut a, &first).unwrap();
+            let mut b = w.channel::<BenchRecord>("/b").unwrap();
+            for i in 5_000..20_000u64 {
+                // Runs of one channel through write_par, the other record by record.
+                if i % 3 == 0 {
+                    w.write(&mut b, i, &records[i as usize]).unwrap();
+                } else {
+                    w.write_par(&mut a, &[(i, &records[i as usize])]).unwrap();
+                }
+            }
+            w.finish(&Provenance::new("test", &())).unwrap();
+            assert!(std::fs::read(&path).unwrap() == one_by_one, "{compressing:?}");
+        }
     }
 
     #[test]

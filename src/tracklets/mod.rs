@@ -40,7 +40,7 @@ pub use tracker::bhattacharyya_distance;
 use crate::log::record::RecordKind;
 use crate::log::{Diagnostic, Diagnostics};
 use crate::scene::traffic::ImageArea;
-use crate::scene::{Camera, Detection};
+use crate::scene::{BoxPx, Camera, Detection};
 use crate::viz::SceneUpdate;
 use rayon::prelude::*;
 use schemars::JsonSchema;
@@ -147,6 +147,75 @@ impl TrackletParams {
     }
 }
 
+/// Number of bins of the HSV histograms the tracker compares (8 hue, 8 saturation, 8 value).
+pub const HISTOGRAM_BINS: usize = 24;
+
+/// The camera of a [`CompactDetection`]: its position in the scene's cameras, or the id of a camera the
+/// scene does not list (such detections are dropped and counted).
+#[derive(Clone, Debug, PartialEq)]
+pub enum CameraRef {
+    Known(usize),
+    Unknown(Box<str>),
+}
+
+/// What the tracker reads of a [`Detection`], held without a heap allocation: the camera as an index, the
+/// class label inline, the histogram as an array (only when it has [`HISTOGRAM_BINS`] bins, the only ones
+/// the tracker compares; detections of other histograms count as having none, as before). The tracklets
+/// command decodes `/scene/detections` straight into these.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompactDetection {
+    pub t_ns: u64,
+    pub frame: u64,
+    pub camera: CameraRef,
+    pub box_in_image: BoxPx,
+    /// The class label's UTF-8 bytes.
+    pub class: Option<smallvec::SmallVec<[u8; 16]>>,
+    pub size_m: Option<[f64; 3]>,
+    pub hsv_histogram: Option<[f64; HISTOGRAM_BINS]>,
+    pub point_in_world_m: Option<[f64; 2]>,
+}
+
+impl CompactDetection {
+    /// The tracker's view of `d`; `cameras` is [`camera_index`] of the scene's cameras.
+    pub fn of(d: &Detection, cameras: &std::collections::HashMap<&str, usize>) -> Self {
+        CompactDetection {
+            t_ns: d.t_ns,
+            frame: d.frame,
+            camera: camera_ref(&d.camera_id, cameras),
+            box_in_image: d.box_in_image,
+            class: d.class.as_deref().map(|c| c.as_bytes().into()),
+            size_m: d.size_m,
+            hsv_histogram: <[f64; HISTOGRAM_BINS]>::try_from(d.hsv_histogram.as_slice()).ok(),
+            point_in_world_m: d.point_in_world_m,
+        }
+    }
+
+    /// The class label.
+    pub fn class(&self) -> Option<&str> {
+        self.class
+            .as_deref()
+            .map(|b| std::str::from_utf8(b).expect("class labels are stored from strings"))
+    }
+}
+
+/// The scene's cameras by id, for [`CompactDetection::of`] and [`camera_ref`]. Looked up only, never
+/// iterated: a hash map decides no order here. Of cameras with the same id the last counts.
+pub fn camera_index(cameras: &[Camera]) -> std::collections::HashMap<&str, usize> {
+    cameras
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.camera_id.as_str(), i))
+        .collect()
+}
+
+/// The camera named `camera_id` among [`camera_index`]'s.
+pub fn camera_ref(camera_id: &str, cameras: &std::collections::HashMap<&str, usize>) -> CameraRef {
+    match cameras.get(camera_id) {
+        Some(&c) => CameraRef::Known(c),
+        None => CameraRef::Unknown(camera_id.into()),
+    }
+}
+
 /// What the stage reads: the scene's cameras, their image areas (may be empty) and detections.
 pub struct TrackletInput<'a> {
     pub cameras: &'a [Camera],
@@ -171,44 +240,61 @@ pub struct TrackletOutput {
 /// Runs the tracker on every camera (in parallel on rayon's pool) and collects the results in camera order.
 /// Errors only on invalid parameters.
 pub fn track(input: &TrackletInput<'_>, params: &TrackletParams) -> Result<TrackletOutput, String> {
+    let index = camera_index(input.cameras);
+    let detections: Vec<CompactDetection> = input
+        .detections
+        .iter()
+        .map(|d| CompactDetection::of(d, &index))
+        .collect();
+    track_compact(input.cameras, input.areas, &detections, params)
+}
+
+/// [`track`] on detections already in the tracker's form (any order; they are ordered by time per camera).
+pub fn track_compact(
+    cameras: &[Camera],
+    areas: &[ImageArea],
+    detections: &[CompactDetection],
+    params: &TrackletParams,
+) -> Result<TrackletOutput, String> {
     params.validate()?;
     let gate = crate::kalman::chi_square_quantile(4, params.gate_probability).map_err(|e| e.to_string())?;
-    // Looked up only, never iterated: a hash map decides no order here.
-    let index: std::collections::HashMap<&str, usize> = input
-        .cameras
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.camera_id.as_str(), i))
-        .collect();
-    let mut per_camera: Vec<Vec<&Detection>> = vec![Vec::new(); input.cameras.len()];
+    let index = camera_index(cameras);
+    let mut per_camera: Vec<Vec<&CompactDetection>> = vec![Vec::new(); cameras.len()];
     let mut diagnostics = Diagnostics::default();
-    for d in input.detections {
-        match index.get(d.camera_id.as_str()) {
-            Some(&c) => per_camera[c].push(d),
-            None => diagnostics.add(
+    for d in detections {
+        match &d.camera {
+            CameraRef::Known(c) if *c < per_camera.len() => per_camera[*c].push(d),
+            CameraRef::Known(c) => diagnostics.add(
+                "detection_unknown_camera",
+                1,
+                format!(
+                    "detections of a camera the scene does not list, dropped; first: camera #{c}, frame {}",
+                    d.frame
+                ),
+            ),
+            CameraRef::Unknown(camera_id) => diagnostics.add(
                 "detection_unknown_camera",
                 1,
                 format!(
                     "detections of a camera the scene does not list, dropped; first: camera {}, frame {}",
-                    d.camera_id, d.frame
+                    camera_id, d.frame
                 ),
             ),
         }
     }
-    let mut areas: Vec<Vec<&ImageArea>> = vec![Vec::new(); input.cameras.len()];
-    for a in input.areas {
+    let mut by_camera: Vec<Vec<&ImageArea>> = vec![Vec::new(); cameras.len()];
+    for a in areas {
         if let Some(&c) = index.get(a.camera_id.as_str()) {
-            areas[c].push(a);
+            by_camera[c].push(a);
         }
     }
-    for a in &mut areas {
+    for a in &mut by_camera {
         a.sort_by(|x, y| x.area_id.cmp(&y.area_id));
     }
-    let jobs: Vec<(&Camera, Vec<&Detection>, &[&ImageArea])> = input
-        .cameras
+    let jobs: Vec<(&Camera, Vec<&CompactDetection>, &[&ImageArea])> = cameras
         .iter()
         .zip(per_camera)
-        .zip(&areas)
+        .zip(&by_camera)
         .map(|((c, d), a)| (c, d, a.as_slice()))
         .collect();
     let results: Vec<tracker::CameraResult> = jobs

@@ -3,16 +3,15 @@
 
 use super::record::{Tracklet, TrackletPoint, TrackletSummary};
 use super::TrackletParams;
+use super::{CompactDetection, HISTOGRAM_BINS};
 use crate::eval::assignment::assignment_with_forbidden_pairs;
 use crate::geometry::Projection;
-use crate::kalman::{self, ImageCv, Innovation, LinearMeasurement, State};
+use crate::kalman::{self, ImageCv, Innovation, LinearMeasurement, LinearPrediction, State};
 use crate::scene::traffic::{point_in_polygon, AreaRole, ImageArea};
-use crate::scene::{Camera, Detection};
+use crate::scene::Camera;
 use nalgebra::{SMatrix, SVector};
 use std::collections::BTreeMap;
 
-/// Number of bins of the HSV histograms (8 hue, 8 saturation, 8 value).
-const HISTOGRAM_BINS: usize = 24;
 /// Standard deviation of the vague prior on a new track's box before its first detection, px.
 const INITIAL_BOX_SD_PX: f64 = 1000.0;
 
@@ -96,7 +95,7 @@ impl EdgeModel {
     }
 
     /// The measured edges and the measurement model for them.
-    fn of(&self, d: &Detection) -> (SVector<f64, 4>, LinearMeasurement<8, 4>) {
+    fn of(&self, d: &CompactDetection) -> (SVector<f64, 4>, LinearMeasurement<8, 4>) {
         let b = &d.box_in_image;
         let z = SVector::<f64, 4>::new(b.left_px, b.top_px, b.left_px + b.width_px, b.top_px + b.height_px);
         let on_border = [
@@ -157,12 +156,14 @@ struct Tracker<'a> {
     gate: f64,
     motion: ImageCv,
     edges: EdgeModel,
-    detections: &'a [&'a Detection],
+    detections: &'a [&'a CompactDetection],
     running: Vec<Track>,
     finished: Vec<Vec<usize>>,
     summary: TrackletSummary,
     kalman_errors: u64,
     predicted: Vec<Option<State<8>>>,
+    /// The frame's detections as measurements (edges and their noise), by position in the frame.
+    measured: Vec<(SVector<f64, 4>, LinearMeasurement<8, 4>)>,
     /// The innovations of the gated pairs, by pair index (track × detections of the frame + detection).
     innovations: Vec<(usize, Innovation<8, 4>)>,
     cost: Vec<Option<f64>>,
@@ -172,7 +173,7 @@ struct Tracker<'a> {
 }
 
 impl<'a> Tracker<'a> {
-    fn new(camera: &Camera, params: &'a TrackletParams, gate: f64, detections: &'a [&'a Detection]) -> Self {
+    fn new(camera: &Camera, params: &'a TrackletParams, gate: f64, detections: &'a [&'a CompactDetection]) -> Self {
         Tracker {
             params,
             gate,
@@ -184,6 +185,7 @@ impl<'a> Tracker<'a> {
             summary: TrackletSummary::default(),
             kalman_errors: 0,
             predicted: Vec::new(),
+            measured: Vec::new(),
             innovations: Vec::new(),
             cost: Vec::new(),
             ended: Vec::new(),
@@ -270,17 +272,23 @@ impl<'a> Tracker<'a> {
         innovations.clear();
         cost.clear();
         cost.resize(rows * cols, None);
+        let mut measured = std::mem::take(&mut self.measured);
+        measured.clear();
+        measured.extend(frame_detections.clone().map(|j| self.edges.of(self.detections[j])));
         for (i, track) in self.running.iter().enumerate() {
             let Some(prior) = &predicted[i] else { continue };
             let bound = GateBound::new(&self.edges.h, prior, self.gate);
             let mean = track.mean_histogram();
+            // H x and H P Hᵀ, shared by the track's candidates; made for the first one.
+            let mut prediction = None;
             for (jj, j) in frame_detections.clone().enumerate() {
                 let d = self.detections[j];
-                let (z, measurement) = self.edges.of(d);
-                if bound.excludes(&z, &measurement.r) {
+                let (z, measurement) = &measured[jj];
+                if bound.excludes(z, &measurement.r) {
                     continue;
                 }
-                let Ok(nu) = kalman::innovation(&measurement, prior, &z) else {
+                let prediction = prediction.get_or_insert_with(|| LinearPrediction::new(&self.edges.h, prior));
+                let Ok(nu) = kalman::innovation_of_linear(prediction, &measurement.r, z) else {
                     self.kalman_errors += 1;
                     continue;
                 };
@@ -288,9 +296,9 @@ impl<'a> Tracker<'a> {
                 if d2 > self.gate {
                     continue;
                 }
-                let colour = match (&mean, d.hsv_histogram.len() == HISTOGRAM_BINS) {
-                    (Some(m), true) => {
-                        let dc = bhattacharyya_distance(m, &d.hsv_histogram);
+                let colour = match (&mean, &d.hsv_histogram) {
+                    (Some(m), Some(h)) => {
+                        let dc = bhattacharyya_distance(m, h);
                         if dc > self.params.max_colour_distance {
                             continue;
                         }
@@ -349,6 +357,7 @@ impl<'a> Tracker<'a> {
         ended.sort_unstable();
         self.end(&ended);
         self.predicted = predicted;
+        self.measured = measured;
         self.innovations = innovations;
         self.cost = cost;
         for (jj, j) in frame_detections.enumerate() {
@@ -362,9 +371,9 @@ impl<'a> Tracker<'a> {
     }
 }
 
-fn add_histogram(track: &mut Track, d: &Detection) {
-    if d.hsv_histogram.len() == HISTOGRAM_BINS {
-        for (s, v) in track.histogram_sum.iter_mut().zip(&d.hsv_histogram) {
+fn add_histogram(track: &mut Track, d: &CompactDetection) {
+    if let Some(h) = &d.hsv_histogram {
+        for (s, v) in track.histogram_sum.iter_mut().zip(h) {
             *s += v;
         }
         track.histograms += 1;
@@ -374,7 +383,7 @@ fn add_histogram(track: &mut Track, d: &Detection) {
 /// Tracks one camera's detections (any order; sorted here by time, stably) into tracklets.
 pub(super) fn track_camera(
     camera: &Camera,
-    mut detections: Vec<&Detection>,
+    mut detections: Vec<&CompactDetection>,
     areas: &[&ImageArea],
     params: &TrackletParams,
     gate: f64,
@@ -488,7 +497,7 @@ fn median(values: &mut [f64]) -> f64 {
 /// A finished tracklet's record.
 fn attributes(
     camera: &Camera,
-    detections: &[&Detection],
+    detections: &[&CompactDetection],
     ground: &[Option<[f64; 2]>],
     areas: &[&ImageArea],
     members: &[usize],
@@ -511,11 +520,11 @@ fn attributes(
     let mut histograms = 0u32;
     for &j in members {
         let d = detections[j];
-        if let Some(class) = &d.class {
+        if let Some(class) = d.class() {
             match class_votes.get_mut(class) {
                 Some(n) => *n += 1,
                 None => {
-                    class_votes.insert(class.clone(), 1);
+                    class_votes.insert(class.to_string(), 1);
                 }
             }
         }
@@ -524,8 +533,8 @@ fn attributes(
                 axis.push(v);
             }
         }
-        if d.hsv_histogram.len() == HISTOGRAM_BINS {
-            for (s, v) in histogram_sum.iter_mut().zip(&d.hsv_histogram) {
+        if let Some(h) = &d.hsv_histogram {
+            for (s, v) in histogram_sum.iter_mut().zip(h) {
                 *s += v;
             }
             histograms += 1;
