@@ -24,6 +24,10 @@ enum What {
     /// Time `argus associate`'s stages on a scores file: reading, the network and its exact solve with the
     /// links' margins, writing; per run and per frame of the recording.
     Associate(AssociateArgs),
+    /// Time `argus tracklets`'s phases on a scene, and the floor the stage contract itself sets (read,
+    /// digest, decompress and decode the detections; encode and compress the output), on rayon's pool
+    /// (RAYON_NUM_THREADS sets its size).
+    Tracklets(TrackletsBenchArgs),
     /// Time per decision of the replay's controller: greedy on (cameras, settings, targets, cells) =
     /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100); one core.
     Replay(ReplayBenchArgs),
@@ -84,6 +88,18 @@ struct ReplayBenchArgs {
 }
 
 #[derive(Debug, clap::Args)]
+struct TrackletsBenchArgs {
+    /// Scene file (what `argus ingest` writes), e.g. make bench-tracklets's target/bench-tracklets/town.mcap.
+    scene: PathBuf,
+    /// Where to write the tracklets (overwritten).
+    #[arg(long, short, default_value = "target/bench-tracklets/bench.mcap")]
+    out: PathBuf,
+    /// Also time decoding into owned `argus.Detection` records (the generic reader's way), for comparison.
+    #[arg(long)]
+    owned: bool,
+}
+
+#[derive(Debug, clap::Args)]
 struct LogArgs {
     /// How many records.
     #[arg(long, default_value_t = 1_000_000)]
@@ -101,7 +117,144 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         What::Log(a) => bench_log(a, ui),
         What::Associate(a) => bench_associate(a),
         What::Replay(a) => bench_replay(a),
+        What::Tracklets(a) => bench_tracklets(a),
     }
+}
+
+/// CPU seconds of this process so far (user + system, from /proc/self/stat), where the system says.
+fn cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may hold spaces): state is the 3rd, utime the 14th, stime the 15th.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split(' ').collect();
+    let ticks = |i: usize| fields.get(i - 3)?.parse::<f64>().ok();
+    // USER_HZ is 100 on every Linux argus runs on.
+    Some((ticks(14)? + ticks(15)?) / 100.0)
+}
+
+/// Runs `f`, returning its value with wall and CPU seconds.
+fn timed<T>(f: impl FnOnce() -> anyhow::Result<T>) -> anyhow::Result<(T, f64, Option<f64>)> {
+    let (start, cpu) = (Instant::now(), cpu_s());
+    let value = f()?;
+    let cpu = cpu.zip(cpu_s()).map(|(a, b)| b - a);
+    Ok((value, start.elapsed().as_secs_f64(), cpu))
+}
+
+fn bench_tracklets(args: TrackletsBenchArgs) -> anyhow::Result<Outcome> {
+    use crate::cli::input::records;
+    use crate::cli::tracklets::{compact_detections, write_output};
+    use argus::scene::traffic::ImageArea;
+    use argus::scene::{Camera, Detection};
+    use argus::tracklets::{track_compact, TrackletParams};
+    use rayon::prelude::*;
+
+    let threads = rayon::current_num_threads();
+    let mut rows: Vec<(&str, f64, Option<f64>)> = Vec::new();
+    let (bytes, wall, cpu) =
+        timed(|| std::fs::read(&args.scene).with_context(|| format!("reading {}", args.scene.display())))?;
+    rows.push(("read the file", wall, cpu));
+    let (_, wall, cpu) = timed(|| Ok(argus::log::provenance::sha256_hex(&bytes)))?;
+    rows.push(("SHA-256 of the file", wall, cpu));
+    let (reader, wall, cpu) = timed(|| Ok(LogReader::from_bytes(&args.scene, bytes)?))?;
+    rows.push(("open (summary)", wall, cpu));
+    let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
+    let areas: Vec<ImageArea> = records(&reader, "/scene/areas")?;
+    let (n, wall, cpu) = timed(|| {
+        Ok(reader
+            .read_all_as::<Detection, ()>("/scene/detections", |_| Ok(()))?
+            .len())
+    })?;
+    rows.push(("decompress detections' chunks", wall, cpu));
+    let (detections, wall, cpu) = timed(|| compact_detections(&reader, &cameras))?;
+    rows.push(("decompress + decode (compact)", wall, cpu));
+    if args.owned {
+        let (owned, wall, cpu) = timed(|| Ok(reader.read_all::<Detection>("/scene/detections")?))?;
+        rows.push(("decompress + decode (owned)", wall, cpu));
+        // The compact decoder must give what the owned one gives, message for message.
+        let index = argus::tracklets::camera_index(&cameras);
+        let differ = owned
+            .iter()
+            .zip(&detections)
+            .position(|(o, c)| argus::tracklets::CompactDetection::of(&o.record, &index) != *c);
+        if owned.len() != detections.len() || differ.is_some() {
+            anyhow::bail!("the compact decoder disagrees with the owned one (at message {differ:?})");
+        }
+    }
+    drop(reader);
+    let params = TrackletParams::default();
+    let (out, wall, cpu) =
+        timed(|| track_compact(&cameras, &areas, &detections, &params).map_err(|e| anyhow::anyhow!("tracklets: {e}")))?;
+    rows.push(("track", wall, cpu));
+    drop(detections);
+    let (encoded, wall, cpu) = timed(|| {
+        let mut messages: Vec<Vec<u8>> = out
+            .tracklets
+            .par_iter()
+            .map(|t| serde_json::to_vec(t).expect("JSON"))
+            .collect();
+        messages.par_extend(out.viz.par_iter().map(|(_, u)| serde_json::to_vec(u).expect("JSON")));
+        Ok(messages)
+    })?;
+    rows.push(("encode the output (JSON)", wall, cpu));
+    let json_bytes: usize = encoded.iter().map(Vec::len).sum();
+    // The writer's chunks: messages gathered to 512 KiB, each compressed at zstd level 3 on one thread.
+    let (compressed, wall, cpu) = timed(|| {
+        let mut compressor = zstd::bulk::Compressor::new(argus::log::writer::ZSTD_LEVEL as i32)?;
+        let (mut chunk, mut total) = (Vec::new(), 0usize);
+        for m in &encoded {
+            chunk.extend_from_slice(m);
+            if chunk.len() as u64 >= argus::log::writer::CHUNK_SIZE_BYTES {
+                total += compressor.compress(&chunk)?.len();
+                chunk.clear();
+            }
+        }
+        total += compressor.compress(&chunk)?.len();
+        Ok(total)
+    })?;
+    rows.push(("zstd of the output (one thread)", wall, cpu));
+    drop(encoded);
+    let provenance = Provenance::new("tracklets", &params);
+    let (_, wall, cpu) = timed(|| write_output(&args.out, &out, &provenance))?;
+    rows.push(("write (encode + zstd + MCAP)", wall, cpu));
+
+    println!(
+        "argus tracklets phases on {} ({n} detections, {threads} threads; output {:.0} MB of JSON, {:.0} MB compressed):",
+        args.scene.display(),
+        json_bytes as f64 / 1e6,
+        compressed as f64 / 1e6
+    );
+    println!(
+        "  {:<34} {:>8} {:>8} {:>14}",
+        "phase", "wall s", "CPU s", "detections/s"
+    );
+    for (name, wall, cpu) in &rows {
+        let cpu = cpu.map_or("-".to_string(), |c| format!("{c:.2}"));
+        println!("  {name:<34} {wall:>8.2} {cpu:>8} {:>14.0}", n as f64 / wall);
+    }
+    // What any tracker pays under the stage contract: the phases above but tracking and the writer's own.
+    let floor_phases = [
+        "read the file",
+        "SHA-256 of the file",
+        "open (summary)",
+        "decompress + decode (compact)",
+        "encode the output (JSON)",
+        "zstd of the output (one thread)",
+    ];
+    let floor: Vec<_> = rows.iter().filter(|r| floor_phases.contains(&r.0)).collect();
+    let wall: f64 = floor.iter().map(|r| r.1).sum();
+    println!(
+        "  contract floor (read, digest, decompress + decode, encode, compress; no tracking), one after another: \
+         {wall:.2} s, {:.0} detections/s",
+        n as f64 / wall
+    );
+    if let Some(cpu) = floor.iter().map(|r| r.2).sum::<Option<f64>>() {
+        println!(
+            "  the same as CPU: {cpu:.2} s; spread perfectly over {threads} threads: {:.2} s, {:.0} detections/s",
+            cpu / threads as f64,
+            n as f64 * threads as f64 / cpu
+        );
+    }
+    Ok(Outcome::Success)
 }
 
 /// The decision's time in ms (median over `repeat` runs) and the decision.

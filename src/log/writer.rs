@@ -412,7 +412,9 @@ impl LogWriter {
         /// Records encoded before they are handed to the MCAP writer (bounds the memory held).
         const WINDOW: usize = GROUP * 256;
         for window in records.chunks(WINDOW) {
-            let groups: Vec<Result<(Vec<u8>, Vec<usize>), (u64, String)>> = window
+            // Per group: its records' JSON back to back and each one's end, or the first non-finite one.
+            type Encoded = Result<(Vec<u8>, Vec<usize>), (u64, String)>;
+            let groups: Vec<Encoded> = window
                 .par_chunks(GROUP)
                 .map(|group| {
                     let mut data = Vec::with_capacity(4096);
