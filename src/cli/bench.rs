@@ -175,15 +175,17 @@ fn bench_tracklets(args: TrackletsBenchArgs) -> anyhow::Result<Outcome> {
         let differ = owned
             .iter()
             .zip(&detections)
-            .position(|(o, c)| argus::tracklets::CompactDetection::of(&o.record, &index) != *c);
+            .position(|(o, c)| argus::tracklets::CompactDetection::of(&o.record, &index) != c.record);
         if owned.len() != detections.len() || differ.is_some() {
             anyhow::bail!("the compact decoder disagrees with the owned one (at message {differ:?})");
         }
     }
     drop(reader);
     let params = TrackletParams::default();
-    let (out, wall, cpu) =
-        timed(|| track_compact(&cameras, &areas, &detections, &params).map_err(|e| anyhow::anyhow!("tracklets: {e}")))?;
+    let (out, wall, cpu) = timed(|| {
+        track_compact(&cameras, &areas, detections.iter().map(|s| &s.record), &params)
+            .map_err(|e| anyhow::anyhow!("tracklets: {e}"))
+    })?;
     rows.push(("track", wall, cpu));
     drop(detections);
     let (encoded, wall, cpu) = timed(|| {

@@ -5,7 +5,7 @@ use crate::cli::input::{file_name, read_config, records};
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::{sha256_hex, Input};
-use argus::log::{LogReader, LogWriter, Provenance, Record};
+use argus::log::{LogReader, LogWriter, Provenance, Record, Stamped};
 use argus::scene::traffic::ImageArea;
 use argus::scene::{BoxPx, Camera, Detection};
 use argus::tracklets::{self, CompactDetection, TrackletParams, HISTOGRAM_BINS};
@@ -123,7 +123,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         );
     }
 
-    let out = tracklets::track_compact(&cameras, &areas, &detections, &params)
+    let out = tracklets::track_compact(&cameras, &areas, detections.iter().map(|s| &s.record), &params)
         .map_err(|e| anyhow::anyhow!("tracklets: {e}"))?;
     drop(detections);
     for d in &out.diagnostics {
@@ -172,10 +172,12 @@ fn write_par<T: Record + Sync>(w: &mut LogWriter, topic: &str, records: &[(u64, 
 
 /// The scene's detections in the tracker's form, decoded chunk-parallel straight from the messages' bytes
 /// (no owned `Detection` per message), in log-time order.
-pub(crate) fn compact_detections(reader: &LogReader, cameras: &[Camera]) -> anyhow::Result<Vec<CompactDetection>> {
+pub(crate) fn compact_detections(
+    reader: &LogReader,
+    cameras: &[Camera],
+) -> anyhow::Result<Vec<Stamped<CompactDetection>>> {
     let index = tracklets::camera_index(cameras);
-    let detections = reader.read_all_as::<Detection, _>("/scene/detections", |data| decode_compact(data, &index))?;
-    Ok(detections.into_iter().map(|s| s.record).collect())
+    Ok(reader.read_all_as::<Detection, _>("/scene/detections", |data| decode_compact(data, &index))?)
 }
 
 /// Decodes one `argus.Detection` message. It refuses what decoding a [`Detection`] refuses (same fields,

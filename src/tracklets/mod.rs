@@ -250,10 +250,10 @@ pub fn track(input: &TrackletInput<'_>, params: &TrackletParams) -> Result<Track
 }
 
 /// [`track`] on detections already in the tracker's form (any order; they are ordered by time per camera).
-pub fn track_compact(
+pub fn track_compact<'a>(
     cameras: &[Camera],
     areas: &[ImageArea],
-    detections: &[CompactDetection],
+    detections: impl IntoIterator<Item = &'a CompactDetection>,
     params: &TrackletParams,
 ) -> Result<TrackletOutput, String> {
     params.validate()?;
