@@ -11,6 +11,7 @@ use argus::scene::Detection;
 use serde_json::json;
 use std::path::PathBuf;
 
+use crate::cli::bench::thread_cpu_s;
 use crate::cli::Outcome;
 
 #[derive(Debug, clap::Args)]
@@ -42,9 +43,9 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
     let time = |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<f64> {
         let mut times = Vec::new();
         for _ in 0..args.runs {
-            let start = thread_cpu_s();
+            let start = thread_cpu_s().context("the thread's CPU clock is not readable")?;
             f()?;
-            times.push(thread_cpu_s() - start);
+            times.push(thread_cpu_s().context("the thread's CPU clock is not readable")? - start);
         }
         Ok(median(times))
     };
@@ -123,11 +124,3 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// Seconds of CPU time this thread has used (`CLOCK_THREAD_CPUTIME_ID`).
-fn thread_cpu_s() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `t` is a valid timespec for clock_gettime to fill; the clock id is a constant the C library knows.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
-}
