@@ -102,8 +102,21 @@ impl Problem {
 
 /// What a decision computes once: each target's prior factor, and each look's gain on an empty set of
 /// looks — per target it may see, and summed over its cells — so that a gain needs fresh work only for
-/// the targets and cells that looks already chosen also cover.
+/// the targets and cells that looks already chosen also cover. A camera's settings that see exactly the
+/// same (at zoom 1 every pan and tilt is the full frame) share one representative, whose values stand for
+/// all of them (the same inputs, so the same bits); the per-look vectors are filled for representatives.
 struct Prepared {
+    /// `[camera][setting]`: the first setting of the camera whose look is identical to this one's.
+    rep: Vec<Vec<usize>>,
+    /// Per cell h(p_exist): no look can tell more about a cell than its existence's entropy.
+    h_exist: Vec<f64>,
+    /// Whether gains may be bounded from above without computing them (the weights are not negative):
+    /// the searches then skip settings whose bound shows they cannot be chosen.
+    bounded: bool,
+    /// Whether f is provably monotone submodular on the ground set of looks (no false alarms, so each
+    /// cell's term is concave in Σ −ln(1 − p_d); the targets' exact expectation enumerates every camera, or
+    /// the paper's objective, which is modular), so that Δ(x | S) ≤ Δ(x | S') for S' ⊆ S.
+    submodular: bool,
     /// `[camera][setting][i]`: the look's i-th target's visibility and whitened information Lᵀ J L.
     sensors: Vec<Vec<Vec<Sensor>>>,
     /// `[camera][setting][i]`: the gain of the look's i-th target on its own.
@@ -115,8 +128,9 @@ struct Prepared {
     lone_per_cell: Vec<Vec<Vec<f64>>>,
 }
 
-/// The most (look, cell) pairs whose lone information a decision keeps (8 bytes each).
-const LONE_CELLS_KEPT: usize = 1 << 22;
+/// The most (look, cell) pairs of representative looks whose lone information a decision keeps (8 bytes
+/// each, so at most 512 MiB).
+const LONE_CELLS_KEPT: usize = 1 << 26;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -125,13 +139,20 @@ impl Prepared {
             .iter()
             .map(prior_factor)
             .collect::<Result<Vec<_>, _>>()?;
-        let sensors = problem
+        let rep: Vec<Vec<usize>> = problem.looks.iter().map(|settings| representatives(settings)).collect();
+        let is_rep = |c: usize, a: usize| rep[c][a] == a;
+        let sensors: Vec<Vec<Vec<Sensor>>> = problem
             .looks
             .iter()
-            .map(|settings| {
+            .enumerate()
+            .map(|(c, settings)| {
                 settings
                     .iter()
-                    .map(|look| {
+                    .enumerate()
+                    .map(|(a, look)| {
+                        if !is_rep(c, a) {
+                            return Vec::new();
+                        }
                         look.targets
                             .iter()
                             .map(|l| Sensor {
@@ -143,41 +164,101 @@ impl Prepared {
                     .collect()
             })
             .collect();
-        let mut p = Prepared {
-            sensors,
-            lone_targets: Vec::new(),
-            lone_cells: Vec::new(),
-            lone_per_cell: Vec::new(),
-        };
-        let pairs: usize = problem.looks.iter().flatten().map(|l| l.cells.len()).sum();
-        let keep = pairs <= LONE_CELLS_KEPT;
-        let mut lone_per_cell = Vec::new();
-        let (targets, cells): (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>) = problem
+        let pairs: usize = problem
             .looks
             .iter()
             .enumerate()
-            .map(|(c, settings)| {
-                let targets = (0..settings.len())
-                    .map(|a| {
-                        p.sensors[c][a]
-                            .iter()
-                            .map(|s| target_term(problem, &[], Some(s)))
-                            .collect()
-                    })
-                    .collect();
-                let per_cell: Vec<Vec<f64>> = settings.iter().map(|look| lone_cells(problem, look)).collect();
-                let cells = per_cell.iter().map(|v| v.iter().sum()).collect();
-                if keep {
-                    lone_per_cell.push(per_cell);
-                }
-                (targets, cells)
-            })
-            .unzip();
-        p.lone_targets = targets;
-        p.lone_cells = cells;
-        p.lone_per_cell = lone_per_cell;
-        Ok(p)
+            .flat_map(|(c, settings)| settings.iter().enumerate().map(move |(a, l)| (c, a, l)))
+            .filter(|&(c, a, _)| is_rep(c, a))
+            .map(|(_, _, l)| l.cells.len())
+            .sum();
+        let keep = pairs <= LONE_CELLS_KEPT;
+        let mut lone_per_cell = Vec::new();
+        let mut lone_targets = Vec::new();
+        let mut lone_cells_summed = Vec::new();
+        for (c, settings) in problem.looks.iter().enumerate() {
+            let targets: Vec<Vec<f64>> = (0..settings.len())
+                .map(|a| {
+                    sensors[c][a]
+                        .iter()
+                        .map(|s| target_term(problem, &[], Some(s)))
+                        .collect()
+                })
+                .collect();
+            let per_cell: Vec<Vec<f64>> = settings
+                .iter()
+                .enumerate()
+                .map(|(a, look)| {
+                    if is_rep(c, a) {
+                        lone_cells(problem, look)
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect();
+            lone_cells_summed.push(per_cell.iter().map(|v| v.iter().sum()).collect());
+            lone_targets.push(targets);
+            if keep {
+                lone_per_cell.push(per_cell);
+            }
+        }
+        let weights = [problem.weight_targets, problem.weight_exploration];
+        let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
+        let submodular = bounded
+            && problem.false_alarm_per_cell == 0.0
+            && (problem.objective == Objective::Paper || problem.looks.len() <= problem.exact_max_cameras);
+        Ok(Prepared {
+            h_exist: problem.cells.iter().map(|&p| binary_entropy(p)).collect(),
+            rep,
+            bounded,
+            submodular,
+            sensors,
+            lone_targets,
+            lone_cells: lone_cells_summed,
+            lone_per_cell,
+        })
     }
+}
+
+/// Each setting's representative: the first setting whose look is bit for bit the same.
+fn representatives(settings: &[Look]) -> Vec<usize> {
+    let key = |l: &Look| {
+        (
+            l.targets.len(),
+            l.cells.len(),
+            l.cells.first().map(|&(k, p)| (k, p.to_bits())),
+            l.cells.last().map(|&(k, p)| (k, p.to_bits())),
+            l.bonus_nats.to_bits(),
+        )
+    };
+    let mut seen: std::collections::HashMap<_, Vec<usize>> = std::collections::HashMap::new();
+    (0..settings.len())
+        .map(|a| {
+            let same = seen.entry(key(&settings[a])).or_default();
+            match same.iter().find(|&&r| same_look(&settings[r], &settings[a])) {
+                Some(&r) => r,
+                None => {
+                    same.push(a);
+                    a
+                }
+            }
+        })
+        .collect()
+}
+
+/// Whether two looks are bit for bit the same (so every value computed from them is).
+fn same_look(x: &Look, y: &Look) -> bool {
+    let bits = |m: &Matrix4<f64>| m.iter().map(|v| v.to_bits()).collect::<smallvec::SmallVec<[u64; 16]>>();
+    x.bonus_nats.to_bits() == y.bonus_nats.to_bits()
+        && x.cells.len() == y.cells.len()
+        && x.targets.len() == y.targets.len()
+        && x.cells
+            .iter()
+            .zip(&y.cells)
+            .all(|(a, b)| a.0 == b.0 && a.1.to_bits() == b.1.to_bits())
+        && x.targets.iter().zip(&y.targets).all(|(a, b)| {
+            a.target == b.target && a.w.to_bits() == b.w.to_bits() && bits(&a.information) == bits(&b.information)
+        })
 }
 
 /// A target's term given its (whitened) looks so far and possibly one more. The paper's formula is
@@ -236,6 +317,24 @@ impl EntropyMemo {
     }
 }
 
+/// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
+/// in x = Σ −ln(1 − p_d) (0 where nothing covers it, or with false alarms).
+struct Bounds {
+    room: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+/// dI/dx of eq. (10) without false alarms at existence p and miss chance m = 1 − D = e^(−x):
+/// I = h(p·D) − p·h(D), dI/dD = p·ln((1 − p·D) / (p·(1 − D))), dx = dD / (1 − D), so
+/// dI/dx = m·p·ln((1 − p + p·m) / (p·m)). It falls as x grows (I is concave in x), so
+/// I(x + δ) − I(x) ≤ δ·dI/dx.
+fn cell_slope(p: f64, m: f64) -> f64 {
+    if p <= 0.0 || p >= 1.0 || p * m <= 0.0 {
+        return 0.0;
+    }
+    m * p * ((1.0 - p + p * m) / (p * m)).ln()
+}
+
 /// A target's subsets of detecting looks: each with its probability and summed whitened information.
 type Subsets = Vec<(f64, Matrix4<f64>)>;
 
@@ -288,6 +387,7 @@ impl<'a> Accumulator<'a> {
     /// Δ((c, a) | S), split into its terms: the look's gains on its own, corrected where S already sees
     /// the same targets or cells.
     fn gain(&self, c: usize, a: usize) -> Terms {
+        let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let mut g = Terms {
             bonus_nats: look.bonus_nats,
@@ -333,6 +433,79 @@ impl<'a> Accumulator<'a> {
         g
     }
 
+    /// What bounds every look's gain on this set of looks ([`Accumulator::upper_gain`]): per covered cell
+    /// how far its term is from the entropy of its existence and, without false alarms, the slope of its
+    /// term in x = Σ −ln(1 − p_d) (eq. (10) is concave in x, so one more look adds at most its −ln(1 − p_d),
+    /// itself at most p_d / (1 − p_d), times the slope).
+    fn bounds(&self) -> Bounds {
+        let n = self.problem.cells.len();
+        let (mut room, mut slope) = (vec![0.0; n], vec![0.0; n]);
+        let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
+        for k in (0..n).filter(|&k| self.covered[k]) {
+            room[k] = self.prep.h_exist[k] - self.cell_terms[k];
+            if no_false_alarms {
+                slope[k] = cell_slope(self.problem.cells[k], self.miss[k]);
+            }
+        }
+        Bounds { room, slope }
+    }
+
+    /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
+    /// logarithm: a cell nothing covers yet and a target nothing sees yet contribute their lone gains (as
+    /// in `gain`), a covered cell the least of its lone gain (when f is submodular), its room and its
+    /// slope bound, a seen target its lone gain (its term is submodular wherever the exact expectation
+    /// enumerates its looks, and modular for the paper's objective) or else its exact gain.
+    fn upper_gain(&self, bounds: &Bounds, c: usize, a: usize) -> f64 {
+        let a = self.prep.rep[c][a];
+        let look = &self.problem.looks[c][a];
+        let (mut targets, mut scale) = (0.0, 0.0);
+        for (i, l) in look.targets.iter().enumerate() {
+            let lone = self.prep.lone_targets[c][a][i];
+            let t = l.target;
+            let g = if self.sensors[t].is_empty()
+                || self.problem.objective == Objective::Paper
+                || self.subsets[t].is_some()
+            {
+                lone
+            } else {
+                target_term(self.problem, &self.sensors[t], Some(&self.prep.sensors[c][a][i])) - self.target_terms[t]
+            };
+            targets += g;
+            scale += g.abs() + self.target_terms[t].abs();
+        }
+        let mut exploration = self.prep.lone_cells[c][a];
+        let mut scale_cells = exploration.abs();
+        let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
+        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
+        for (i, &(k, pd)) in look.cells.iter().enumerate() {
+            if !self.covered[k] {
+                continue;
+            }
+            let room = bounds.room[k];
+            scale_cells += self.prep.h_exist[k] + self.cell_terms[k].abs();
+            match kept {
+                Some(kept) => {
+                    let lone = kept[i];
+                    let mut most = room;
+                    if submodular_cells {
+                        most = most.min(lone);
+                        if pd < 1.0 {
+                            most = most.min(bounds.slope[k] * pd / (1.0 - pd));
+                        }
+                    }
+                    exploration += most - lone;
+                    scale_cells += lone;
+                }
+                // Without the lone terms: each cell adds at most its lone gain (submodular) or its room.
+                None if submodular_cells => {}
+                None => exploration += room.max(0.0),
+            }
+        }
+        let p = self.problem;
+        let upper = p.weight_targets * targets + p.weight_exploration * exploration + look.bonus_nats;
+        upper + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
+    }
+
     /// A target's gain from one more (whitened) look given its subsets and its current term.
     fn target_gain(&self, subsets: &[(f64, Matrix4<f64>)], current: f64, extra: &Sensor) -> f64 {
         if extra.q <= 0.0 {
@@ -350,6 +523,7 @@ impl<'a> Accumulator<'a> {
     }
 
     fn add(&mut self, c: usize, a: usize) {
+        let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         for (i, l) in look.targets.iter().enumerate() {
             let s = self.prep.sensors[c][a][i];
@@ -450,65 +624,135 @@ fn check(problem: &Problem) -> Result<(), SearchError> {
 pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchError> {
     check(problem)?;
     let prep = Prepared::new(problem)?;
-    Ok(assess_prepared(problem, &prep, settings, &[]))
+    Ok(assess_prepared(problem, &prep, settings, &mut []))
 }
 
 /// One camera's sweep of its settings given the other cameras' (coordinate ascent): the joint setting
-/// it started from, the others' terms, and each setting's weighted gain given the others.
+/// it started from, the others' looks and terms, and each setting's weighted gain given the others,
+/// computed when first asked (per representative look) and bounded from above before that.
 #[derive(Clone)]
-struct Sweep {
+struct Sweep<'a> {
+    camera: usize,
     settings: Vec<usize>,
+    others_acc: Accumulator<'a>,
     others: Terms,
-    gains: Vec<f64>,
+    /// Per setting, an upper bound on its gain (`f64::INFINITY` when gains are not bounded).
+    upper: Vec<f64>,
+    gains: Vec<Option<f64>>,
 }
 
-impl Sweep {
+impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`.
-    fn new(problem: &Problem, prep: &Prepared, settings: &[usize], c: usize) -> Sweep {
-        let mut others = Accumulator::new(problem, prep);
+    fn new(problem: &'a Problem, prep: &'a Prepared, settings: &[usize], c: usize) -> Sweep<'a> {
+        let mut others_acc = Accumulator::new(problem, prep);
         for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
-            others.add(c2, a2);
+            others_acc.add(c2, a2);
         }
+        let n = problem.looks[c].len();
+        let upper = if prep.bounded {
+            let bounds = others_acc.bounds();
+            (0..n).map(|a| others_acc.upper_gain(&bounds, c, a)).collect()
+        } else {
+            vec![f64::INFINITY; n]
+        };
         Sweep {
+            camera: c,
             settings: settings.to_vec(),
-            others: others.terms(),
-            gains: (0..problem.looks[c].len())
-                .map(|a| problem.total(others.gain(c, a)))
-                .collect(),
+            others: others_acc.terms(),
+            others_acc,
+            upper,
+            gains: vec![None; n],
         }
     }
+
+    /// Setting `a`'s weighted gain given the others (the same for settings with the same look).
+    fn gain(&mut self, a: usize) -> f64 {
+        let r = self.others_acc.prep.rep[self.camera][a];
+        if let Some(g) = self.gains[r] {
+            return g;
+        }
+        let g = self.others_acc.problem.total(self.others_acc.gain(self.camera, r));
+        self.gains[r] = Some(g);
+        g
+    }
+
+    /// The setting other than `chosen` of largest objective given the others (the first on ties) and that
+    /// objective; settings whose bound is below the best so far are not computed.
+    fn runner_up(&mut self, chosen: usize) -> Option<(usize, f64)> {
+        let base = self.others_acc.problem.total(self.others);
+        let mut order: Vec<usize> = (0..self.upper.len()).filter(|&a| a != chosen).collect();
+        order.sort_by(|&x, &y| self.upper[y].total_cmp(&self.upper[x]).then(x.cmp(&y)));
+        let mut best: Option<(usize, f64)> = None;
+        for a in order {
+            if best.is_some_and(|(_, v)| base + self.upper[a] < v) {
+                break;
+            }
+            let value = base + self.gain(a);
+            if best.is_none_or(|(b, v)| value > v || (value == v && a < b)) {
+                best = Some((a, value));
+            }
+        }
+        best
+    }
+}
+
+/// max(0, max_a Δ((c, a) | S)) for the set of looks `full`, weighted: settings in order of their upper
+/// bounds, stopping at the first bound that cannot beat the best (the same maximum as over all of them).
+fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) -> f64 {
+    let problem = full.problem;
+    let rep = &full.prep.rep[c];
+    let reps: Vec<usize> = (0..rep.len()).filter(|&a| rep[a] == a).collect();
+    let mut best = 0.0f64;
+    match bounds {
+        Some(bounds) => {
+            let mut order: Vec<(f64, usize)> = reps.iter().map(|&a| (full.upper_gain(bounds, c, a), a)).collect();
+            order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+            for (upper, a) in order {
+                if upper <= best {
+                    break;
+                }
+                best = best.max(problem.total(full.gain(c, a)));
+            }
+        }
+        None => {
+            for a in reps {
+                best = best.max(problem.total(full.gain(c, a)));
+            }
+        }
+    }
+    best
 }
 
 /// `sweeps[c]`, when given, is camera c's sweep; it is used when it started from `settings` (the same
 /// computation, so the same bits).
-fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize], sweeps: &[Option<Sweep>]) -> Decision {
+fn assess_prepared<'a>(
+    problem: &'a Problem,
+    prep: &'a Prepared,
+    settings: &[usize],
+    sweeps: &mut [Option<Sweep<'a>>],
+) -> Decision {
     let mut full = Accumulator::new(problem, prep);
     for (c, &a) in settings.iter().enumerate() {
         full.add(c, a);
     }
     let terms = full.terms();
     let total_nats = problem.total(terms);
+    let bounds = prep.bounded.then(|| full.bounds());
     let mut evaluations = 0u64;
     let mut cameras = Vec::with_capacity(settings.len());
     let mut bound_nats = total_nats;
     for (c, &a) in settings.iter().enumerate() {
-        let sweep = match sweeps.get(c) {
-            Some(Some(s)) if s.settings == settings => s.clone(),
-            _ => Sweep::new(problem, prep, settings, c),
+        let mut fresh = None;
+        let sweep = match sweeps.get_mut(c) {
+            Some(Some(s)) if s.settings == settings => s,
+            _ => fresh.insert(Sweep::new(problem, prep, settings, c)),
         };
         let marginal = terms.minus(sweep.others);
-        let mut best_extra = 0.0f64;
-        let mut runner_up: Option<(usize, f64)> = None;
-        for a2 in 0..problem.looks[c].len() {
-            best_extra = best_extra.max(problem.total(full.gain(c, a2)));
-            if a2 != a {
-                let value = problem.total(sweep.others) + sweep.gains[a2];
-                if runner_up.is_none_or(|(_, v)| value > v) {
-                    runner_up = Some((a2, value));
-                }
-            }
-            evaluations += 2;
-        }
+        let best_extra = best_extra_gain(&full, bounds.as_ref(), c);
+        let runner_up = sweep.runner_up(a);
+        // Every setting is weighed twice (its extra gain on S, its objective given the others), computed
+        // or ruled out by its bound.
+        evaluations += 2 * problem.looks[c].len() as u64;
         bound_nats += best_extra;
         cameras.push(CameraPart {
             setting: a,
@@ -526,31 +770,167 @@ fn assess_prepared(problem: &Problem, prep: &Prepared, settings: &[usize], sweep
     }
 }
 
+/// The exact optimum over every joint setting; ties go to the first in lexicographic order of the
+/// settings' indices (camera 0 most significant). Where f is provably monotone submodular (see
+/// `Prepared::submodular`) this is a branch and bound over the cameras in order ([`exact_exhaustive`]
+/// otherwise, the same choice); `Decision::evaluations` counts the gains it computed.
+///
+/// A node fixes the settings of the first cameras (S); no completion is worth more than
+/// f(S) + Σ_{c remaining} max_a Δ((c, a) | S), and Δ((c, a) | S) bounds the gain of (c, a) in every node
+/// below. Children are visited best bound first; a node or a leaf is left out only when its bound, plus
+/// an allowance for rounding, is below the best objective found, so the optimum and its tie-breaking
+/// are those of exhaustive search.
+pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
+    exact_search(problem, limit, true)
+}
+
 /// Exhaustive search over every joint setting, depth first: each camera's setting is added to the
 /// looks of the cameras before it, and the last camera's settings are scored by their gains on those;
 /// ties go to the first in lexicographic order of the settings' indices (camera 0 most significant).
-pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
+/// [`exact`]'s reference.
+pub fn exact_exhaustive(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
+    exact_search(problem, limit, false)
+}
+
+fn exact_search(problem: &Problem, limit: u64, prune: bool) -> Result<Decision, SearchError> {
     check(problem)?;
     let joint = problem.joint_settings();
     if joint > limit {
         return Err(SearchError::TooLarge { joint, limit });
     }
     let prep = Prepared::new(problem)?;
-    let mut best: Option<(f64, Vec<usize>)> = None;
+    let mut best: Best = None;
     let mut current = vec![0usize; problem.looks.len()];
     let mut evaluations = 0u64;
-    descend(
-        problem,
-        &Accumulator::new(problem, &prep),
-        0,
-        &mut current,
-        &mut best,
-        &mut evaluations,
-    );
+    let root = Accumulator::new(problem, &prep);
+    if prune && prep.submodular {
+        let upper: Vec<Vec<f64>> = (0..problem.looks.len())
+            .map(|c| gains_given(&root, c, &mut evaluations))
+            .collect();
+        let scale = upper
+            .iter()
+            .map(|u| u.iter().fold(0.0f64, |m, g| m.max(g.abs())))
+            .sum::<f64>();
+        let mut search = Branch {
+            current,
+            best,
+            evaluations,
+            scale,
+        };
+        search.descend(&root, 0, &upper);
+        (best, evaluations) = (search.best, search.evaluations);
+    } else {
+        descend(problem, &root, 0, &mut current, &mut best, &mut evaluations);
+    }
     let (_, settings) = best.expect("at least one joint setting was evaluated");
-    let mut d = assess_prepared(problem, &prep, &settings, &[]);
+    let mut d = assess_prepared(problem, &prep, &settings, &mut []);
     d.evaluations += evaluations;
     Ok(d)
+}
+
+/// The best joint setting found: its objective and settings.
+type Best = Option<(f64, Vec<usize>)>;
+
+/// Camera c's weighted gains on `acc`, one per setting (computed once per representative look).
+fn gains_given(acc: &Accumulator<'_>, c: usize, evaluations: &mut u64) -> Vec<f64> {
+    let rep = &acc.prep.rep[c];
+    let mut gains: Vec<f64> = Vec::with_capacity(rep.len());
+    for (a, &r) in rep.iter().enumerate() {
+        let g = if r == a {
+            *evaluations += 1;
+            acc.problem.total(acc.gain(c, a))
+        } else {
+            gains[r]
+        };
+        gains.push(g);
+    }
+    gains
+}
+
+/// The branch and bound's state: the settings of the node being visited, the best found, the count.
+struct Branch {
+    current: Vec<usize>,
+    best: Best,
+    evaluations: u64,
+    /// The magnitude of the objective's parts, for the rounding allowance.
+    scale: f64,
+}
+
+impl Branch {
+    /// Whether something bounded by `bound` may still be chosen: it is not below the best by more than
+    /// rounding.
+    fn may_win(&self, bound: f64) -> bool {
+        self.best
+            .as_ref()
+            .is_none_or(|(v, _)| bound + 1e-9 * (1.0 + bound.abs() + self.scale) >= *v)
+    }
+
+    fn offer(&mut self, value: f64) {
+        let better = match &self.best {
+            None => true,
+            Some((v, s)) => value > *v || (value == *v && self.current < *s),
+        };
+        if better {
+            self.best = Some((value, self.current.clone()));
+        }
+    }
+
+    /// The node `acc` (cameras before `camera` fixed); `upper[i]` bounds the gains of camera
+    /// `camera + i`'s settings on `acc`.
+    fn descend(&mut self, acc: &Accumulator<'_>, camera: usize, upper: &[Vec<f64>]) {
+        let problem = acc.problem;
+        let n = problem.looks.len();
+        let by_bound = |x: &(f64, usize), y: &(f64, usize)| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1));
+        if camera + 1 == n {
+            // The leaves, as exhaustive search scores them.
+            let base = problem.total(acc.terms());
+            let mut order: Vec<(f64, usize)> = upper[0].iter().enumerate().map(|(a, &u)| (base + u, a)).collect();
+            order.sort_by(by_bound);
+            for (bound, a) in order {
+                if !self.may_win(bound) {
+                    break;
+                }
+                self.current[camera] = a;
+                self.evaluations += 1;
+                let value = base + problem.total(acc.gain(camera, a));
+                self.offer(value);
+            }
+            return;
+        }
+        let mut children = Vec::with_capacity(problem.looks[camera].len());
+        for a in 0..problem.looks[camera].len() {
+            let mut next = acc.clone();
+            next.add(camera, a);
+            // A child with two or more cameras left tightens its bounds with its own gains; the last
+            // camera's gains on the child are its leaves.
+            let upper_next: Vec<Vec<f64>> = if camera + 2 < n {
+                upper[1..]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, u)| {
+                        let gains = gains_given(&next, camera + 1 + i, &mut self.evaluations);
+                        u.iter().zip(gains).map(|(&u, g)| u.min(g)).collect()
+                    })
+                    .collect()
+            } else {
+                upper[1..].to_vec()
+            };
+            let bound = problem.total(next.terms())
+                + upper_next
+                    .iter()
+                    .map(|u| u.iter().fold(0.0f64, |m, &g| m.max(g)))
+                    .sum::<f64>();
+            children.push(((bound, a), next, upper_next));
+        }
+        children.sort_by(|x, y| by_bound(&x.0, &y.0));
+        for ((bound, a), next, upper_next) in children {
+            if !self.may_win(bound) {
+                break;
+            }
+            self.current[camera] = a;
+            self.descend(&next, camera + 1, &upper_next);
+        }
+    }
 }
 
 fn descend(
@@ -616,9 +996,23 @@ impl PartialOrd for Candidate {
 /// lazy evaluation (a candidate's last gain bounds its current one when f is submodular, so it is
 /// recomputed only when it reaches the top); then coordinate ascent — each camera in turn takes its best
 /// setting given the others — until no camera improves (at most `max_passes` passes).
+///
+/// Settings whose upper bound ([`Accumulator::upper_gain`]) shows they cannot be chosen in a sweep,
+/// raise the logged bound or be the runner-up are not computed: the decision is that of
+/// [`greedy_unbounded`], bit for bit.
 pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchError> {
+    greedy_search(problem, max_passes, true)
+}
+
+/// [`greedy`] computing every gain it weighs: its reference.
+pub fn greedy_unbounded(problem: &Problem, max_passes: usize) -> Result<Decision, SearchError> {
+    greedy_search(problem, max_passes, false)
+}
+
+fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<Decision, SearchError> {
     check(problem)?;
-    let prep = Prepared::new(problem)?;
+    let mut prep = Prepared::new(problem)?;
+    prep.bounded &= bounded;
     let n = problem.looks.len();
     let mut evaluations = 0u64;
     let mut acc = Accumulator::new(problem, &prep);
@@ -673,16 +1067,22 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
                 sweeps[c] = Some(Sweep::new(problem, &prep, &settings, c));
             }
-            let gains = &sweeps[c].as_ref().expect("swept").gains;
-            let mut best = (gains[settings[c]], settings[c]);
+            let sweep = sweeps[c].as_mut().expect("swept");
+            let mut best = (sweep.gain(settings[c]), settings[c]);
             evaluations += 1;
-            for (a, &g) in gains.iter().enumerate() {
+            for a in 0..problem.looks[c].len() {
                 if a == settings[c] {
                     continue;
                 }
                 evaluations += 1;
-                // A strict improvement beyond rounding, so that ascent ends.
-                if g > best.0 + 1e-12 * best.0.abs().max(1.0) {
+                // A strict improvement beyond rounding, so that ascent ends; a setting whose bound is not
+                // one is not computed (its gain is at most its bound).
+                let threshold = best.0 + 1e-12 * best.0.abs().max(1.0);
+                if sweep.upper[a] <= threshold {
+                    continue;
+                }
+                let g = sweep.gain(a);
+                if g > threshold {
                     best = (g, a);
                 }
             }
@@ -695,7 +1095,7 @@ pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchEr
             break;
         }
     }
-    let mut d = assess_prepared(problem, &prep, &settings, &sweeps);
+    let mut d = assess_prepared(problem, &prep, &settings, &mut sweeps);
     d.evaluations += evaluations;
     Ok(d)
 }

@@ -118,6 +118,50 @@ fn greedy_against_exact_with_the_bound() {
     assert!(optimal >= 45, "greedy optimal on only {optimal} of 60 cases");
 }
 
+/// Guards the searches' shortcuts: branch and bound returns exhaustive search's choice (with its
+/// tie-breaking) and value, and greedy with bounded gains returns the decision of greedy computing every
+/// gain, bit for bit; with false alarms too (where exact search falls back to exhaustive).
+#[test]
+fn bounded_searches_decide_as_the_plain_ones() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut fewer = 0;
+    for case in 0..80 {
+        let cameras = rng.random_range(1..=4);
+        let settings = rng.random_range(2..=6);
+        let mut problem = random_problem(&mut rng, cameras, settings, case % 4 != 0);
+        if case % 5 == 4 {
+            problem.false_alarm_per_cell = 0.05;
+        }
+        if case % 7 == 3 {
+            problem.objective = Objective::Paper;
+        }
+        if case % 6 == 1 {
+            // Repeated looks (the views of zoom 1) share their gains, and ties must break alike.
+            for looks in &mut problem.looks {
+                looks[1] = looks[0].clone();
+            }
+        }
+        let plain = search::exact_exhaustive(&problem, 1_000_000).unwrap();
+        let bounded = search::exact(&problem, 1_000_000).unwrap();
+        let chosen = |d: &search::Decision| d.cameras.iter().map(|c| c.setting).collect::<Vec<_>>();
+        assert_eq!(chosen(&bounded), chosen(&plain), "case {case}");
+        assert_eq!(bounded.total_nats.to_bits(), plain.total_nats.to_bits(), "case {case}");
+        assert_eq!(bounded.bound_nats.to_bits(), plain.bound_nats.to_bits(), "case {case}");
+        if bounded.evaluations < plain.evaluations {
+            fewer += 1;
+        }
+        assert_eq!(
+            search::greedy(&problem, 20).unwrap(),
+            search::greedy_unbounded(&problem, 20).unwrap(),
+            "case {case}"
+        );
+    }
+    assert!(
+        fewer >= 20,
+        "branch and bound evaluated less on only {fewer} of 80 cases"
+    );
+}
+
 fn matrix_json(m: &Matrix4<f64>) -> Value {
     json!((0..4)
         .map(|i| (0..4).map(|j| m[(i, j)]).collect::<Vec<_>>())
