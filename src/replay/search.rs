@@ -12,8 +12,8 @@
 
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    binary_entropy, cell_information_with_false_alarms, expected_target_information_whitened, paper_target_information,
-    prior_factor, whiten, whitened_information, Sensor,
+    binary_entropy, expected_target_information_whitened, paper_target_information, prior_factor, whiten,
+    whitened_information, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -123,14 +123,16 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
-    /// `[camera][setting][i]`: the information of the look's i-th cell on its own, kept when all looks
-    /// together have at most [`LONE_CELLS_KEPT`] cells (empty otherwise: recomputed where needed).
-    lone_per_cell: Vec<Vec<Vec<f64>>>,
+    /// `[camera][setting][i]`: the slot of the look's i-th cell. A camera's (cell, detection chance)
+    /// pairs are numbered once, so that what a pair is worth on a set of looks is computed once however
+    /// many of the camera's settings see the cell with that chance (with a virtual zoom the chance
+    /// depends on the cell and the zoom only, not on pan and tilt).
+    slots: Vec<Vec<Vec<u32>>>,
+    /// `[camera][slot]`: the pair's cell and detection chance.
+    slot_cells: Vec<Vec<(usize, f64)>>,
+    /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
+    lone_slot: Vec<Vec<f64>>,
 }
-
-/// The most (look, cell) pairs of representative looks whose lone information a decision keeps (8 bytes
-/// each, so at most 512 MiB).
-const LONE_CELLS_KEPT: usize = 1 << 26;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -141,66 +143,99 @@ impl Prepared {
             .collect::<Result<Vec<_>, _>>()?;
         let rep: Vec<Vec<usize>> = problem.looks.iter().map(|settings| representatives(settings)).collect();
         let is_rep = |c: usize, a: usize| rep[c][a] == a;
-        let sensors: Vec<Vec<Vec<Sensor>>> = problem
-            .looks
-            .iter()
-            .enumerate()
-            .map(|(c, settings)| {
-                settings
-                    .iter()
-                    .enumerate()
-                    .map(|(a, look)| {
-                        if !is_rep(c, a) {
-                            return Vec::new();
-                        }
-                        look.targets
-                            .iter()
-                            .map(|l| Sensor {
-                                q: l.w,
-                                information: whiten(&factors[l.target], &l.information),
-                            })
-                            .collect()
-                    })
-                    .collect()
-            })
-            .collect();
-        let pairs: usize = problem
-            .looks
-            .iter()
-            .enumerate()
-            .flat_map(|(c, settings)| settings.iter().enumerate().map(move |(a, l)| (c, a, l)))
-            .filter(|&(c, a, _)| is_rep(c, a))
-            .map(|(_, _, l)| l.cells.len())
-            .sum();
-        let keep = pairs <= LONE_CELLS_KEPT;
-        let mut lone_per_cell = Vec::new();
-        let mut lone_targets = Vec::new();
-        let mut lone_cells_summed = Vec::new();
+        // A camera sees a target with the same information at every pan and tilt of a zoom: each
+        // distinct (target, information) is whitened, and its lone information computed, once.
+        let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
+        let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
+        let mut whitened: std::collections::HashMap<(usize, [u64; 16]), (Matrix4<f64>, f64)> =
+            std::collections::HashMap::new();
         for (c, settings) in problem.looks.iter().enumerate() {
-            let targets: Vec<Vec<f64>> = (0..settings.len())
-                .map(|a| {
-                    sensors[c][a]
-                        .iter()
-                        .map(|s| target_term(problem, &[], Some(s)))
-                        .collect()
-                })
-                .collect();
-            let per_cell: Vec<Vec<f64>> = settings
+            let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
+            for (a, look) in settings.iter().enumerate() {
+                if !is_rep(c, a) {
+                    sensors_c.push(Vec::new());
+                    lone_c.push(Vec::new());
+                    continue;
+                }
+                let (s_a, lone_a): (Vec<Sensor>, Vec<f64>) = look
+                    .targets
+                    .iter()
+                    .map(|l| {
+                        let key = (l.target, std::array::from_fn(|i| l.information.as_slice()[i].to_bits()));
+                        let &mut (information, phi) = whitened.entry(key).or_insert_with(|| {
+                            let k = whiten(&factors[l.target], &l.information);
+                            (k, whitened_information(&k))
+                        });
+                        let s = Sensor { q: l.w, information };
+                        (s, lone_target_term(problem, &s, phi))
+                    })
+                    .unzip();
+                sensors_c.push(s_a);
+                lone_c.push(lone_a);
+            }
+            sensors.push(sensors_c);
+            lone_targets.push(lone_c);
+        }
+        let mut lone_cells_summed = Vec::new();
+        let (mut slots, mut slot_cells, mut lone_slot) = (Vec::new(), Vec::new(), Vec::new());
+        let pf = problem.false_alarm_per_cell;
+        let h_pf = binary_entropy(pf);
+        // Per cell, the camera's last slot of the cell, each slot linking to the cell's slot before it
+        // (reset after each camera).
+        const NONE: u32 = u32::MAX;
+        let mut last_slot: Vec<u32> = vec![NONE; problem.cells.len()];
+        for (c, settings) in problem.looks.iter().enumerate() {
+            let mut cells_c: Vec<(usize, f64)> = Vec::new();
+            let mut earlier: Vec<u32> = Vec::new();
+            let mut lone_c: Vec<f64> = Vec::new();
+            let mut h_detect = EntropyMemo::new();
+            let slots_c: Vec<Vec<u32>> = settings
                 .iter()
                 .enumerate()
                 .map(|(a, look)| {
-                    if is_rep(c, a) {
-                        lone_cells(problem, look)
-                    } else {
-                        Vec::new()
+                    if !is_rep(c, a) {
+                        return Vec::new();
                     }
+                    look.cells
+                        .iter()
+                        .map(|&(k, pd)| {
+                            let mut slot = last_slot[k];
+                            while slot != NONE {
+                                if cells_c[slot as usize].1.to_bits() == pd.to_bits() {
+                                    return slot;
+                                }
+                                slot = earlier[slot as usize];
+                            }
+                            let slot = cells_c.len() as u32;
+                            earlier.push(last_slot[k]);
+                            last_slot[k] = slot;
+                            cells_c.push((k, pd));
+                            // As `lone_cells`.
+                            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+                            lone_c.push(cell_information_given(
+                                problem.cells[k],
+                                detect,
+                                pf,
+                                h_detect.get(detect),
+                                h_pf,
+                            ));
+                            slot
+                        })
+                        .collect()
                 })
                 .collect();
-            lone_cells_summed.push(per_cell.iter().map(|v| v.iter().sum()).collect());
-            lone_targets.push(targets);
-            if keep {
-                lone_per_cell.push(per_cell);
+            for &(k, _) in &cells_c {
+                last_slot[k] = NONE;
             }
+            lone_cells_summed.push(
+                slots_c
+                    .iter()
+                    .map(|v| v.iter().map(|&slot| lone_c[slot as usize]).sum())
+                    .collect(),
+            );
+            slots.push(slots_c);
+            slot_cells.push(cells_c);
+            lone_slot.push(lone_c);
         }
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
@@ -215,7 +250,9 @@ impl Prepared {
             sensors,
             lone_targets,
             lone_cells: lone_cells_summed,
-            lone_per_cell,
+            slots,
+            slot_cells,
+            lone_slot,
         })
     }
 }
@@ -272,22 +309,20 @@ fn target_term(problem: &Problem, looks: &[Sensor], extra: Option<&Sensor>) -> f
     }
 }
 
-/// Each of a look's cells' information with that look and no other (eq. (10) with false alarms, with the entropies
-/// of repeated detection chances remembered).
-fn lone_cells(problem: &Problem, look: &Look) -> Vec<f64> {
-    let pf = problem.false_alarm_per_cell;
-    let h_pf = binary_entropy(pf);
-    let mut h_detect = EntropyMemo::new();
-    look.cells
-        .iter()
-        .map(|&(k, pd)| {
-            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
-        })
-        .collect()
+/// `target_term(problem, &[], Some(s))` given φ = ½·ln|I + K| of the sensor's whitened information: with one
+/// sensor the exact expectation is (1 − q)·0 + q·φ, summed in that order (so the same bits), or φ when
+/// the sensor is certain.
+fn lone_target_term(problem: &Problem, s: &Sensor, phi: f64) -> f64 {
+    match problem.objective {
+        Objective::Paper => target_term(problem, &[], Some(s)),
+        Objective::Exact if problem.exact_max_cameras == 0 || s.q.is_nan() => target_term(problem, &[], Some(s)),
+        Objective::Exact if s.q <= 0.0 => 0.0,
+        Objective::Exact if s.q >= 1.0 => phi,
+        Objective::Exact => 0.0 + s.q * phi,
+    }
 }
 
-/// [`cell_information_with_false_alarms`] with the entropies of the detection and false-alarm chances
+/// [`crate::replay::information::cell_information_with_false_alarms`] with the entropies of the detection and false-alarm chances
 /// given (the same expression, so the same bits).
 fn cell_information_given(p_exist: f64, p_detect: f64, p_false: f64, h_detect: f64, h_false: f64) -> f64 {
     let d = p_exist * p_detect + (1.0 - p_exist) * p_false;
@@ -314,6 +349,35 @@ impl EntropyMemo {
             self.h = binary_entropy(x);
         }
         self.h
+    }
+}
+
+/// What one camera's slots are worth on one set of looks, where computed: `value[slot]` holds when
+/// `stamp[slot] == generation`.
+#[derive(Clone)]
+struct SlotCache {
+    stamp: Vec<u32>,
+    value: Vec<f64>,
+    generation: u32,
+}
+
+impl SlotCache {
+    fn new(prep: &Prepared, c: usize) -> SlotCache {
+        let n = prep.slot_cells[c].len();
+        SlotCache {
+            stamp: vec![0; n],
+            value: vec![0.0; n],
+            generation: 1,
+        }
+    }
+
+    /// Forgets every value (the set of looks changed).
+    fn reset(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.generation = 1;
+        }
     }
 }
 
@@ -354,6 +418,8 @@ struct Accumulator<'a> {
     miss: Vec<f64>,
     quiet: Vec<f64>,
     covered: Vec<bool>,
+    /// Whether some look covers some cell.
+    any_covered: bool,
     cell_terms: Vec<f64>,
     bonus: f64,
 }
@@ -372,21 +438,21 @@ impl<'a> Accumulator<'a> {
             miss: vec![1.0; problem.cells.len()],
             quiet: vec![1.0; problem.cells.len()],
             covered: vec![false; problem.cells.len()],
+            any_covered: false,
             cell_terms: vec![0.0; problem.cells.len()],
             bonus: 0.0,
         }
     }
 
-    /// A cell's term with one more look of detection chance `pd` (the look may also raise a false alarm).
-    fn cell_term(&self, k: usize, pd: f64) -> f64 {
-        let pf = self.problem.false_alarm_per_cell;
-        let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
-        cell_information_with_false_alarms(self.problem.cells[k], 1.0 - miss, 1.0 - quiet)
-    }
-
     /// Δ((c, a) | S), split into its terms: the look's gains on its own, corrected where S already sees
     /// the same targets or cells.
     fn gain(&self, c: usize, a: usize) -> Terms {
+        self.gain_with(c, a, None)
+    }
+
+    /// [`Accumulator::gain`], with what camera c's slots are worth on this set of looks kept in `cache`
+    /// (which must have been reset since the set last changed).
+    fn gain_with(&self, c: usize, a: usize, mut cache: Option<&mut SlotCache>) -> Terms {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let mut g = Terms {
@@ -405,29 +471,37 @@ impl<'a> Accumulator<'a> {
                     - self.target_terms[l.target]
             };
         }
+        if !self.any_covered {
+            return g;
+        }
         let pf = self.problem.false_alarm_per_cell;
-        let h_pf = binary_entropy(pf);
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
-        let (mut h_lone, mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new(), EntropyMemo::new());
-        let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
+        let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
+        let slots = &self.prep.slots[c][a];
+        let lone_slot = &self.prep.lone_slot[c];
         for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
+                let slot = slots[i] as usize;
+                if let Some(cache) = cache.as_deref_mut() {
+                    if cache.stamp[slot] == cache.generation {
+                        g.exploration_nats += cache.value[slot];
+                        continue;
+                    }
+                }
                 let p = self.problem.cells[k];
-                // As `cell_term`, with the entropies of repeated chances remembered.
+                // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
+                // eq. (10) with false alarms, with the entropies of repeated chances remembered.
                 let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
                 let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
                 let with =
                     cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
-                // As `lone_cells`.
-                let lone = match kept {
-                    Some(kept) => kept[i],
-                    None => {
-                        let lone_detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-                        cell_information_given(p, lone_detect, pf, h_lone.get(lone_detect), h_pf)
-                    }
-                };
-                g.exploration_nats += with - self.cell_terms[k] - lone;
+                let more = with - self.cell_terms[k] - lone_slot[slot];
+                if let Some(cache) = cache.as_deref_mut() {
+                    cache.stamp[slot] = cache.generation;
+                    cache.value[slot] = more;
+                }
+                g.exploration_nats += more;
             }
         }
         g
@@ -475,30 +549,23 @@ impl<'a> Accumulator<'a> {
         }
         let mut exploration = self.prep.lone_cells[c][a];
         let mut scale_cells = exploration.abs();
-        let kept = self.prep.lone_per_cell.get(c).map(|settings| &settings[a]);
         let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        for (i, &(k, pd)) in look.cells.iter().enumerate() {
-            if !self.covered[k] {
-                continue;
-            }
-            let room = bounds.room[k];
-            scale_cells += self.prep.h_exist[k] + self.cell_terms[k].abs();
-            match kept {
-                Some(kept) => {
-                    let lone = kept[i];
-                    let mut most = room;
-                    if submodular_cells {
-                        most = most.min(lone);
-                        if pd < 1.0 {
-                            most = most.min(bounds.slope[k] * pd / (1.0 - pd));
-                        }
-                    }
-                    exploration += most - lone;
-                    scale_cells += lone;
+        let (slots, lone_slot) = (&self.prep.slots[c][a], &self.prep.lone_slot[c]);
+        if self.any_covered {
+            for (i, &(k, pd)) in look.cells.iter().enumerate() {
+                if !self.covered[k] {
+                    continue;
                 }
-                // Without the lone terms: each cell adds at most its lone gain (submodular) or its room.
-                None if submodular_cells => {}
-                None => exploration += room.max(0.0),
+                let lone = lone_slot[slots[i] as usize];
+                let mut most = bounds.room[k];
+                if submodular_cells {
+                    most = most.min(lone);
+                    if pd < 1.0 {
+                        most = most.min(bounds.slope[k] * pd / (1.0 - pd));
+                    }
+                }
+                exploration += most - lone;
+                scale_cells += self.prep.h_exist[k] + self.cell_terms[k].abs() + lone;
             }
         }
         let p = self.problem;
@@ -537,11 +604,19 @@ impl<'a> Accumulator<'a> {
                 add_to_subsets(subsets, &s);
             }
         }
+        let pf = self.problem.false_alarm_per_cell;
+        let (mut h_detect, mut h_false) = (EntropyMemo::new(), EntropyMemo::new());
         for &(k, pd) in &look.cells {
-            self.cell_terms[k] = self.cell_term(k, pd);
+            // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
+            // eq. (10) with false alarms, with the entropies of repeated chances remembered.
+            let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
+            let (detect, false_alarm) = (1.0 - miss, 1.0 - quiet);
+            let (h_d, h_f) = (h_detect.get(detect), h_false.get(false_alarm));
+            self.cell_terms[k] = cell_information_given(self.problem.cells[k], detect, false_alarm, h_d, h_f);
             self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
             self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
             self.covered[k] = true;
+            self.any_covered = true;
         }
         self.bonus += look.bonus_nats;
     }
@@ -639,6 +714,7 @@ struct Sweep<'a> {
     /// Per setting, an upper bound on its gain (`f64::INFINITY` when gains are not bounded).
     upper: Vec<f64>,
     gains: Vec<Option<f64>>,
+    cache: SlotCache,
 }
 
 impl<'a> Sweep<'a> {
@@ -662,6 +738,7 @@ impl<'a> Sweep<'a> {
             others_acc,
             upper,
             gains: vec![None; n],
+            cache: SlotCache::new(prep, c),
         }
     }
 
@@ -671,7 +748,10 @@ impl<'a> Sweep<'a> {
         if let Some(g) = self.gains[r] {
             return g;
         }
-        let g = self.others_acc.problem.total(self.others_acc.gain(self.camera, r));
+        let g = self
+            .others_acc
+            .problem
+            .total(self.others_acc.gain_with(self.camera, r, Some(&mut self.cache)));
         self.gains[r] = Some(g);
         g
     }
@@ -703,6 +783,7 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
     let rep = &full.prep.rep[c];
     let reps: Vec<usize> = (0..rep.len()).filter(|&a| rep[a] == a).collect();
     let mut best = 0.0f64;
+    let mut cache = SlotCache::new(full.prep, c);
     match bounds {
         Some(bounds) => {
             let mut order: Vec<(f64, usize)> = reps.iter().map(|&a| (full.upper_gain(bounds, c, a), a)).collect();
@@ -711,12 +792,12 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
                 if upper <= best {
                     break;
                 }
-                best = best.max(problem.total(full.gain(c, a)));
+                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
             }
         }
         None => {
             for a in reps {
-                best = best.max(problem.total(full.gain(c, a)));
+                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
             }
         }
     }
@@ -835,10 +916,11 @@ type Best = Option<(f64, Vec<usize>)>;
 fn gains_given(acc: &Accumulator<'_>, c: usize, evaluations: &mut u64) -> Vec<f64> {
     let rep = &acc.prep.rep[c];
     let mut gains: Vec<f64> = Vec::with_capacity(rep.len());
+    let mut cache = SlotCache::new(acc.prep, c);
     for (a, &r) in rep.iter().enumerate() {
         let g = if r == a {
             *evaluations += 1;
-            acc.problem.total(acc.gain(c, a))
+            acc.problem.total(acc.gain_with(c, a, Some(&mut cache)))
         } else {
             gains[r]
         };
@@ -886,13 +968,14 @@ impl Branch {
             let base = problem.total(acc.terms());
             let mut order: Vec<(f64, usize)> = upper[0].iter().enumerate().map(|(a, &u)| (base + u, a)).collect();
             order.sort_by(by_bound);
+            let mut cache = SlotCache::new(acc.prep, camera);
             for (bound, a) in order {
                 if !self.may_win(bound) {
                     break;
                 }
                 self.current[camera] = a;
                 self.evaluations += 1;
-                let value = base + problem.total(acc.gain(camera, a));
+                let value = base + problem.total(acc.gain_with(camera, a, Some(&mut cache)));
                 self.offer(value);
             }
             return;
@@ -1031,6 +1114,10 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
     let mut assigned = 0;
+    // This round's gains, per camera per representative look (the same look has the same gain), and
+    // what the camera's slots are worth on this round's looks.
+    let mut this_round: Vec<Vec<Option<f64>>> = problem.looks.iter().map(|l| vec![None; l.len()]).collect();
+    let mut caches: Vec<SlotCache> = (0..n).map(|c| SlotCache::new(&prep, c)).collect();
     while assigned < n {
         let Some(top) = heap.pop() else { break };
         if settings[top.camera].is_some() {
@@ -1041,8 +1128,11 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
         let fresh = if top.round == assigned {
             top
         } else {
+            let r = prep.rep[top.camera][top.setting];
+            let gain = *this_round[top.camera][r]
+                .get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, Some(&mut caches[top.camera]))));
             Candidate {
-                gain: problem.total(acc.gain(top.camera, top.setting)),
+                gain,
                 round: assigned,
                 ..top
             }
@@ -1052,6 +1142,8 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
             assigned += 1;
+            this_round.iter_mut().flatten().for_each(|g| *g = None);
+            caches.iter_mut().for_each(SlotCache::reset);
         } else {
             heap.push(fresh);
         }
