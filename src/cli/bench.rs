@@ -25,7 +25,8 @@ enum What {
     /// links' margins, writing; per run and per frame of the recording.
     Associate(AssociateArgs),
     /// Time per decision of the replay's controller: greedy on (cameras, settings, targets, cells) =
-    /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100); one core.
+    /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100) beside
+    /// exhaustive search (the branch and bound's reference: same choice, fewer evaluations); one core.
     Replay(ReplayBenchArgs),
 }
 
@@ -147,10 +148,17 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
     let problem = replay_problem(c, a, t, k, 7);
     let (exact_ms, exact) = pool.install(|| time_decision(args.repeat, || Ok(search::exact(&problem, u64::MAX)?)))?;
     let (greedy_ms, greedy) = pool.install(|| time_decision(args.repeat, || Ok(search::greedy(&problem, 20)?)))?;
+    // The exact search's reference, every joint setting scored: the branch and bound must choose the same.
+    let (exhaustive_ms, exhaustive) =
+        pool.install(|| time_decision(args.repeat, || Ok(search::exact_exhaustive(&problem, u64::MAX)?)))?;
+    let chosen = |d: &search::Decision| d.cameras.iter().map(|p| p.setting).collect::<Vec<_>>();
+    let same_choice = chosen(&exact) == chosen(&exhaustive) && exact.total_nats == exhaustive.total_nats;
     rows.push(json!({
         "search": "exact", "cameras": c, "settings": a, "targets": t, "cells": k,
         "ms_per_decision": exact_ms, "evaluations": exact.evaluations,
         "total_nats": exact.total_nats, "bound_nats": exact.bound_nats,
+        "exhaustive_ms_per_decision": exhaustive_ms, "exhaustive_evaluations": exhaustive.evaluations,
+        "same_choice_as_exhaustive": same_choice,
     }));
     if let Some(path) = &args.export {
         let matrix = |m: &nalgebra::Matrix4<f64>| {
@@ -202,6 +210,22 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
                 r["evaluations"]
             );
         }
+        println!(
+            "exact: branch and bound {} evaluations in {exact_ms:.3} ms, exhaustive search {} in {exhaustive_ms:.3} ms \
+             ({}); evaluations count the gains computed, so fewer is less work",
+            exact.evaluations,
+            exhaustive.evaluations,
+            if same_choice { "same choice and value" } else { "DIFFERENT CHOICE" }
+        );
+    }
+    if !same_choice {
+        anyhow::bail!(
+            "exact search's branch and bound chose {:?} ({} nats), exhaustive search {:?} ({} nats)",
+            chosen(&exact),
+            exact.total_nats,
+            chosen(&exhaustive),
+            exhaustive.total_nats
+        );
     }
     Ok(Outcome::Success)
 }

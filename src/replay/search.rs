@@ -132,6 +132,8 @@ struct Prepared {
     slot_cells: Vec<Vec<(usize, f64)>>,
     /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
     lone_slot: Vec<Vec<f64>>,
+    /// `[camera][slot]`: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
+    slot_odds: Vec<Vec<f64>>,
 }
 
 impl Prepared {
@@ -177,7 +179,8 @@ impl Prepared {
             lone_targets.push(lone_c);
         }
         let mut lone_cells_summed = Vec::new();
-        let (mut slots, mut slot_cells, mut lone_slot) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut slots, mut slot_cells, mut lone_slot, mut slot_odds) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let pf = problem.false_alarm_per_cell;
         let h_pf = binary_entropy(pf);
         // Per cell, the camera's last slot of the cell, each slot linking to the cell's slot before it
@@ -234,6 +237,12 @@ impl Prepared {
                     .collect(),
             );
             slots.push(slots_c);
+            slot_odds.push(
+                cells_c
+                    .iter()
+                    .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
+                    .collect(),
+            );
             slot_cells.push(cells_c);
             lone_slot.push(lone_c);
         }
@@ -253,6 +262,7 @@ impl Prepared {
             slots,
             slot_cells,
             lone_slot,
+            slot_odds,
         })
     }
 }
@@ -384,8 +394,11 @@ impl SlotCache {
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
 /// in x = Σ −ln(1 − p_d) (0 where nothing covers it, or with false alarms).
 struct Bounds {
-    room: Vec<f64>,
-    slope: Vec<f64>,
+    /// Per cell: (room, slope); a cell nothing covers has a room of NaN.
+    cells: Vec<(f64, f64)>,
+    /// Σ over cells of h(p_exist) + |term|: the magnitude of what a gain's cell part sums, for the
+    /// rounding margin.
+    scale: f64,
 }
 
 /// dI/dx of eq. (10) without false alarms at existence p and miss chance m = 1 − D = e^(−x):
@@ -513,15 +526,19 @@ impl<'a> Accumulator<'a> {
     /// itself at most p_d / (1 − p_d), times the slope).
     fn bounds(&self) -> Bounds {
         let n = self.problem.cells.len();
-        let (mut room, mut slope) = (vec![0.0; n], vec![0.0; n]);
+        let mut cells = vec![(f64::NAN, 0.0); n];
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
+        let mut scale = 0.0;
         for k in (0..n).filter(|&k| self.covered[k]) {
-            room[k] = self.prep.h_exist[k] - self.cell_terms[k];
-            if no_false_alarms {
-                slope[k] = cell_slope(self.problem.cells[k], self.miss[k]);
-            }
+            let slope = if no_false_alarms {
+                cell_slope(self.problem.cells[k], self.miss[k])
+            } else {
+                0.0
+            };
+            cells[k] = (self.prep.h_exist[k] - self.cell_terms[k], slope);
+            scale += self.prep.h_exist[k] + self.cell_terms[k].abs();
         }
-        Bounds { room, slope }
+        Bounds { cells, scale }
     }
 
     /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
@@ -548,24 +565,23 @@ impl<'a> Accumulator<'a> {
             scale += g.abs() + self.target_terms[t].abs();
         }
         let mut exploration = self.prep.lone_cells[c][a];
-        let mut scale_cells = exploration.abs();
+        // The cells' values enter a gain through sums of the look's lone values and of the set's terms.
+        let scale_cells = 2.0 * exploration.abs() + bounds.scale;
         let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        let (slots, lone_slot) = (&self.prep.slots[c][a], &self.prep.lone_slot[c]);
+        let (slots, lone_slot, odds) = (&self.prep.slots[c][a], &self.prep.lone_slot[c], &self.prep.slot_odds[c]);
         if self.any_covered {
-            for (i, &(k, pd)) in look.cells.iter().enumerate() {
-                if !self.covered[k] {
+            for (&(k, _), &slot) in look.cells.iter().zip(slots) {
+                let (room, slope) = bounds.cells[k];
+                if room.is_nan() {
                     continue;
                 }
-                let lone = lone_slot[slots[i] as usize];
-                let mut most = bounds.room[k];
-                if submodular_cells {
-                    most = most.min(lone);
-                    if pd < 1.0 {
-                        most = most.min(bounds.slope[k] * pd / (1.0 - pd));
-                    }
-                }
+                let lone = lone_slot[slot as usize];
+                let most = if submodular_cells {
+                    room.min(lone).min(slope * odds[slot as usize])
+                } else {
+                    room
+                };
                 exploration += most - lone;
-                scale_cells += self.prep.h_exist[k] + self.cell_terms[k].abs() + lone;
             }
         }
         let p = self.problem;
