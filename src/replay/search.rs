@@ -422,6 +422,9 @@ struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
     sensors: Vec<Vec<Sensor>>,
+    /// Per target, Σ K over its looks that may see it (q > 0): no expectation over which of them detect
+    /// exceeds ½·ln|I + Σ K|.
+    all_information: Vec<Matrix4<f64>>,
     /// Per target, while its exact expectation enumerates every subset of its looks with room for one
     /// more (the exact objective, fewer live looks than `exact_max_cameras`): each subset D of the looks
     /// that detect with its probability and Σ_{c∈D} K_c, so that one more look x costs one determinant
@@ -443,6 +446,7 @@ impl<'a> Accumulator<'a> {
             problem,
             prep,
             sensors: vec![Vec::new(); problem.targets.len()],
+            all_information: vec![Matrix4::zeros(); problem.targets.len()],
             subsets: vec![
                 (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
                 problem.targets.len()
@@ -545,7 +549,9 @@ impl<'a> Accumulator<'a> {
     /// logarithm: a cell nothing covers yet and a target nothing sees yet contribute their lone gains (as
     /// in `gain`), a covered cell the least of its lone gain (when f is submodular), its room and its
     /// slope bound, a seen target its lone gain (its term is submodular wherever the exact expectation
-    /// enumerates its looks, and modular for the paper's objective) or else its exact gain.
+    /// enumerates its looks, and modular for the paper's objective) or else, where the expectation folds
+    /// the least likely looks in, ½·ln|I + Σ K + K_x| minus its current term (every term of the
+    /// expectation, folded or not, is ½·ln|I + J| for some J ⪯ Σ K + K_x).
     fn upper_gain(&self, bounds: &Bounds, c: usize, a: usize) -> f64 {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
@@ -559,7 +565,8 @@ impl<'a> Accumulator<'a> {
             {
                 lone
             } else {
-                target_term(self.problem, &self.sensors[t], Some(&self.prep.sensors[c][a][i])) - self.target_terms[t]
+                let extra = &self.prep.sensors[c][a][i].information;
+                whitened_information(&(self.all_information[t] + extra)) - self.target_terms[t]
             };
             targets += g;
             scale += g.abs() + self.target_terms[t].abs();
@@ -612,6 +619,9 @@ impl<'a> Accumulator<'a> {
             let s = self.prep.sensors[c][a][i];
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
+            if s.q > 0.0 {
+                self.all_information[l.target] += s.information;
+            }
             let live = self.sensors[l.target].iter().filter(|s| s.q > 0.0).count();
             let subsets = &mut self.subsets[l.target];
             if live >= self.problem.exact_max_cameras {

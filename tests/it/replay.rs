@@ -135,6 +135,10 @@ fn bounded_searches_decide_as_the_plain_ones() {
         if case % 7 == 3 {
             problem.objective = Objective::Paper;
         }
+        if case % 8 == 5 {
+            // The documented approximation: the least likely looks folded in (not submodular).
+            problem.exact_max_cameras = 1;
+        }
         if case % 6 == 1 {
             // Repeated looks (the views of zoom 1) share their gains, and ties must break alike.
             for looks in &mut problem.looks {
