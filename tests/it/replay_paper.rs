@@ -153,7 +153,11 @@ fn two_cameras() -> (Vec<Camera>, Vec<GroundTruth>, ReplayParams) {
 /// uncertain filter: w would fall at a narrow view) is below the zoom the camera settles at once the filter
 /// has converged. (The paper's third part, the zoom falling again when the other camera loses the target,
 /// does not appear in this model: with 1 px of pixel noise one camera's filter stays certain enough for the
-/// narrow view; see the report of issue 5.)
+/// narrow view; see the report of issue 5. Checked again on this scene with pixel noise 1, 5 and 15 px and
+/// process noise 2 and 8 m²/s³, and with camera b at right angles to a at 40 and 60 m, noise up to 50 px and
+/// 100 m²/s³: a's mean zoom while b has lost the target is 0.05 to 0.6 above its mean while both see it,
+/// never below. A camera's own observations keep the prediction's spread in its own image small, so the
+/// other's loss raises what a narrow view is worth rather than its risk of missing.)
 #[test]
 fn zoom_starts_low_and_rises_as_the_filter_settles() {
     let (cameras, truth, mut params) = two_cameras();
