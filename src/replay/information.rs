@@ -115,7 +115,6 @@ pub fn whiten(l: &Matrix4<f64>, j: &Matrix4<f64>) -> Matrix4<f64> {
 /// [`expected_target_information`] of sensors whose information is whitened ([`whiten`]): the prior is
 /// the identity, so each term is ½·ln|I + Σ K|.
 pub fn expected_target_information_whitened(sensors: &[Sensor], exact_max_cameras: usize) -> f64 {
-    let l = Matrix4::identity();
     let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
     // Most likely first; the sort is stable, so ties keep the cameras' order.
     live.sort_by(|a, b| b.q.total_cmp(&a.q));
@@ -128,23 +127,41 @@ pub fn expected_target_information_whitened(sensors: &[Sensor], exact_max_camera
         .map(|s| s.information * s.q.min(1.0))
         .chain(certain.iter().map(|s| s.information))
         .sum();
+    // Each subset D (bit i of its mask: whether the i-th uncertain camera detects) has the weight
+    // Π q_i or (1 − q_i) and the information base + Σ_{i∈D} K_i, both built in the order of i; the
+    // subsets' terms are summed in the order of their masks.
+    let mut terms: smallvec::SmallVec<[Option<f64>; 16]> = smallvec::smallvec![None; 1 << uncertain.len()];
+    subset_terms(uncertain, 0, 0, 1.0, base, &mut terms);
     let mut total = 0.0;
-    for mask in 0u64..(1u64 << uncertain.len()) {
-        let mut weight = 1.0;
-        let mut j = base;
-        for (i, s) in uncertain.iter().enumerate() {
-            if mask & (1 << i) != 0 {
-                weight *= s.q;
-                j += s.information;
-            } else {
-                weight *= 1.0 - s.q;
-            }
-        }
-        if weight > 0.0 {
-            total += weight * information_of(&l, &j);
-        }
+    for term in terms.into_iter().flatten() {
+        total += term;
     }
     total
+}
+
+/// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
+/// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
+/// weights and sums are shared; None where the weight is 0.
+fn subset_terms(uncertain: &[&Sensor], i: usize, mask: usize, weight: f64, j: Matrix4<f64>, terms: &mut [Option<f64>]) {
+    let Some(s) = uncertain.get(i) else {
+        if weight > 0.0 {
+            terms[mask] = Some(weight * information_of(&Matrix4::identity(), &j));
+        }
+        return;
+    };
+    if weight == 0.0 {
+        // Every subset below has weight 0 (the weights are finite products).
+        return;
+    }
+    subset_terms(uncertain, i + 1, mask, weight * (1.0 - s.q), j, terms);
+    subset_terms(
+        uncertain,
+        i + 1,
+        mask | (1 << i),
+        weight * s.q,
+        j + s.information,
+        terms,
+    );
 }
 
 /// The paper's eqs. (8)–(9) as written, for comparison: every camera from the same prior, each
