@@ -698,9 +698,11 @@ pub struct Decision {
     pub total_nats: f64,
     /// f(S) + Σ_c max_a Δ((c, a) | S): no joint setting is worth more (when f is submodular).
     pub bound_nats: f64,
-    /// Objective evaluations (full or marginal) the search made; a gain recalled because nothing it depends
-    /// on changed (a current lazy entry, a repeated sweep, the runner-ups of the last sweep) counts, so the
-    /// count measures the search, not its caches.
+    /// Objective evaluations (full or marginal) the search made. Greedy: every gain it weighs counts — one
+    /// recalled because nothing it depends on changed (a current lazy entry, a repeated sweep, the runner-ups
+    /// of the last sweep) or ruled out by its upper bound too — so the count measures the search, not its
+    /// caches and bounds. Exact: the gains computed (branch and bound computes fewer than exhaustive search,
+    /// which computes one per joint setting), plus the assessment of the choice.
     pub evaluations: u64,
 }
 
