@@ -14,6 +14,7 @@ mod input;
 mod replay;
 mod score;
 mod synth;
+mod synth_detections;
 mod synth_plaza;
 mod synth_town;
 mod tracklets;
