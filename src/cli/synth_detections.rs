@@ -58,6 +58,10 @@ pub struct Args {
     /// Score of false alarms, 0..1 [default: 0.5].
     #[arg(long, value_name = "P")]
     false_alarm_score: Option<f64>,
+    /// `sequence`: detections number the frames the detector looked at 0, 1, 2, ... (a tracker counts
+    /// misses in these); `source`: the scene's own frame numbers (WILDTRACK's step by 5) [default: sequence].
+    #[arg(long, value_parser = ["sequence", "source"])]
+    frame_numbers: Option<String>,
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -70,6 +74,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "default_class" => args.default_class,
         "true_score" => args.true_score,
         "false_alarm_score" => args.false_alarm_score,
+        "frame_numbers" => args.frame_numbers,
     };
     let params: DetectorParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params

@@ -31,6 +31,18 @@ pub struct DetectorParams {
     /// Score of a detection of a true box and of a false alarm, 0..1.
     pub true_score: f64,
     pub false_alarm_score: f64,
+    /// How detections number their frames: `sequence` counts the frames the detector looked at (0, 1, 2,
+    /// ...; WILDTRACK annotates every fifth video frame, and a tracker counts its misses and spans in the
+    /// detector's frames), `source` keeps the scene's frame numbers.
+    pub frame_numbers: FrameNumbers,
+}
+
+/// See [`DetectorParams::frame_numbers`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameNumbers {
+    Sequence,
+    Source,
 }
 
 impl Default for DetectorParams {
@@ -43,6 +55,7 @@ impl Default for DetectorParams {
             default_class: "human".into(),
             true_score: 0.9,
             false_alarm_score: 0.5,
+            frame_numbers: FrameNumbers::Sequence,
         }
     }
 }
@@ -104,7 +117,7 @@ pub struct DetectorStats {
 }
 
 /// Simulates the detector on every camera's frames. A frame is a (time, frame number) at which any camera
-/// has a truth box; every camera is looked at in every frame, so false alarms also fall in empty views.
+/// has a truth box, numbered as `frame_numbers` says; every camera is looked at in every frame, so false alarms also fall in empty views.
 /// Each (camera, frame) draws from its own generator seeded by (seed, camera, frame), so the result does
 /// not depend on the order of the records or on the other cameras.
 pub fn detect(
@@ -133,7 +146,11 @@ pub fn detect(
     stats.truth_boxes = truth.len() as u64 - stats.unknown_camera_boxes;
 
     let mut detections = Vec::new();
-    for &(t_ns, frame) in &frames {
+    for (sequence, &(t_ns, source_frame)) in frames.iter().enumerate() {
+        let frame = match params.frame_numbers {
+            FrameNumbers::Sequence => sequence as u64,
+            FrameNumbers::Source => source_frame,
+        };
         for (camera_index, camera) in cameras.iter().enumerate() {
             let mut rng = view_rng(params.seed, camera_index as u64, frame);
             let mut boxes: Vec<&ImageTruth> = by_view
@@ -318,6 +335,7 @@ mod tests {
             miss_rate: 0.0,
             box_noise_px: 0.0,
             false_alarms_per_frame: 0.0,
+            frame_numbers: FrameNumbers::Source,
             ..DetectorParams::default()
         };
         let out = detect(&cameras, &truth, &[], &params);
@@ -338,6 +356,23 @@ mod tests {
             .iter()
             .all(|d| d.class.as_deref() == Some("human") && d.hsv_histogram.is_empty()));
         assert_eq!(out.stats.missed + out.stats.false_alarms + out.stats.clipped, 0);
+        // Counted in the detector's frames, the same detections are numbered 0, 1, 2, ...
+        let sequence = detect(
+            &cameras,
+            &truth,
+            &[],
+            &DetectorParams {
+                frame_numbers: FrameNumbers::Sequence,
+                ..params
+            },
+        );
+        let frames: BTreeSet<u64> = sequence.detections.iter().map(|d| d.frame).collect();
+        assert_eq!(frames, (0..50).collect());
+        assert!(sequence
+            .detections
+            .iter()
+            .zip(&out.detections)
+            .all(|(a, b)| a.box_in_image == b.box_in_image));
     }
 
     #[test]
