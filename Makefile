@@ -21,6 +21,7 @@ demo: $(DEMO)
 	$(ARGUS_RELEASE) validate $(DEMO)
 	$(ARGUS_RELEASE) eval tracklets $(OUT)/town-tracklets.mcap --scene $(OUT)/town-scene.mcap -o $(OUT)/town-tracklet-metrics.mcap --report $(OUT)/town-tracklet-report
 	$(ARGUS_RELEASE) eval trajectories $(OUT)/town-trajectories.mcap --tracklets $(OUT)/town-tracklets.mcap --scene $(OUT)/town-scene.mcap -o $(OUT)/town-trajectory-metrics.mcap --report $(OUT)/town-trajectory-report
+	$(MAKE) --no-print-directory eval-wildtrack
 
 $(OUT)/smoke.mcap: | build-release
 	@mkdir -p $(OUT)
@@ -217,3 +218,26 @@ experiment-active: build-release
 	$(ARGUS_RELEASE) experiment active $(OUT)/pets-s2l1.mcap --actors 1,2,4,8 --seeds 2 --max-frames 200 --out-dir $(OUT)/experiment-pets
 	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(DATA)/wildtrack -o $(OUT)/wildtrack.mcap
 	$(ARGUS_RELEASE) experiment active $(OUT)/wildtrack.mcap --actors 1,2,4,8,16 --seeds 2 --out-dir $(OUT)/experiment-wildtrack
+
+## eval-wildtrack: the cross-camera chain on WILDTRACK (7 overlapping views, real identities, no detections):
+## ingest, simulated detections from the ground truth (WILDTRACK_DETECTOR), tracklets, score (overlap and rejoin
+## candidates; no GPS, areas or colour), associate, and `eval trajectories`: the Table-4-shaped table, the
+## per-camera table and the multi-camera IDF1, with a report folder (plots) and metrics.json. Skipped, with a
+## message, when $(DATA)/wildtrack is absent.
+.PHONY: eval-wildtrack
+WILDTRACK_DETECTOR ?= --miss-rate 0.1 --box-noise-px 2 --false-alarms-per-frame 0.2 --seed 1
+WILDTRACK_TRACKLETS ?= --initial-velocity-sd-px-per-s 60 --margin-nats 0.5 --process-noise-px2-per-s3 300
+WILDTRACK_SCORE ?= --overlap-max-distance-m 1.5 --rejoin-max-gap-s 2 --rejoin-max-distance-m 2
+WT := $(OUT)/wildtrack-cross
+eval-wildtrack: build-release
+	@if [ ! -d $(DATA)/wildtrack ]; then echo "eval-wildtrack: $(DATA)/wildtrack not found; skipped"; else \
+	  mkdir -p $(WT) && \
+	  $(ARGUS_RELEASE) -q ingest wildtrack --dir $(DATA)/wildtrack -o $(WT)/scene.mcap && \
+	  $(ARGUS_RELEASE) -q synth detections $(WT)/scene.mcap -o $(WT)/scene-detections.mcap $(WILDTRACK_DETECTOR) && \
+	  $(ARGUS_RELEASE) -q tracklets $(WT)/scene-detections.mcap -o $(WT)/tracklets.mcap $(WILDTRACK_TRACKLETS) && \
+	  $(ARGUS_RELEASE) -q score $(WT)/tracklets.mcap --scene $(WT)/scene-detections.mcap -o $(WT)/scores.mcap $(WILDTRACK_SCORE) && \
+	  $(ARGUS_RELEASE) -q associate $(WT)/scores.mcap -o $(WT)/trajectories.mcap && \
+	  echo "WILDTRACK, simulated detector: $(WILDTRACK_DETECTOR)" && \
+	  $(ARGUS_RELEASE) eval trajectories $(WT)/trajectories.mcap --tracklets $(WT)/tracklets.mcap \
+	    --scene $(WT)/scene-detections.mcap -o $(WT)/trajectory-metrics.mcap --report $(WT)/trajectory-report; \
+	fi

@@ -320,6 +320,7 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
     tracklets.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
 
     let training = probes::match_probes(&tracklets, input.gps, params, &mut diagnostics);
+    note_missing_models(&tracklets, &training, &mut diagnostics);
     let geometry = models::Geometry::new(input, params);
     let transits = models::learn_transits(input, &geometry, params, &mut diagnostics);
     let colours = colour::learn(&tracklets, &training, input.cameras, params, &mut diagnostics);
@@ -377,6 +378,27 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
         viz,
         diagnostics: diagnostics.into_sorted(),
     })
+}
+
+/// Says which models a scene cannot give (a scene without images or GPS, such as WILDTRACK with simulated
+/// detections): their factors stay neutral rather than failing or being invented.
+fn note_missing_models(tracklets: &[&Tracklet], training: &BTreeMap<usize, u64>, diagnostics: &mut Diagnostics) {
+    if !tracklets.is_empty() && tracklets.iter().all(|t| t.mean_hsv_histogram.len() != colour::BINS) {
+        diagnostics.add(
+            "colour_factor_neutral",
+            tracklets.len() as u64,
+            "no tracklet has a colour histogram (the scene's detections carry none: no images); the colour factor is \
+             left out of every link (0)",
+        );
+    }
+    if !tracklets.is_empty() && training.is_empty() {
+        diagnostics.add(
+            "training_set_empty",
+            tracklets.len() as u64,
+            "no tracklet matched a GPS probe (none in /scene/gps): link priors, entry and exit probabilities, \
+             location spreads, class and colour models keep their untrained defaults",
+        );
+    }
 }
 
 /// The snake_case name of a link kind, as in the records.
