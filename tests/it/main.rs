@@ -19,3 +19,4 @@ mod score;
 mod support;
 mod town;
 mod tracklets;
+mod wildtrack_cross;
