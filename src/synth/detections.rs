@@ -157,7 +157,11 @@ pub fn detect(
                 .get(&(t_ns, camera.camera_id.as_str()))
                 .cloned()
                 .unwrap_or_default();
-            boxes.sort_by(|a, b| a.target_id.cmp(&b.target_id));
+            boxes.sort_by(|a, b| {
+                a.target_id
+                    .cmp(&b.target_id)
+                    .then(box_order(&a.box_in_image, &b.box_in_image))
+            });
             let mut view = Vec::new();
             for t in boxes {
                 // Every box draws the same numbers whether or not it is missed, so the miss rate changes which
