@@ -227,7 +227,7 @@ experiment-active: build-release
 .PHONY: eval-wildtrack
 WILDTRACK_DETECTOR ?= --miss-rate 0.1 --box-noise-px 2 --false-alarms-per-frame 0.2 --seed 1
 WILDTRACK_TRACKLETS ?= --initial-velocity-sd-px-per-s 60 --margin-nats 0.5 --process-noise-px2-per-s3 300
-WILDTRACK_SCORE ?= --overlap-max-distance-m 1.5 --rejoin-max-gap-s 2 --rejoin-max-distance-m 2
+WILDTRACK_SCORE ?= --overlap-max-distance-m 1 --rejoin-max-gap-s 2 --rejoin-max-distance-m 2
 WT := $(OUT)/wildtrack-cross
 eval-wildtrack: build-release
 	@if [ ! -d $(DATA)/wildtrack ]; then echo "eval-wildtrack: $(DATA)/wildtrack not found; skipped"; else \

@@ -28,7 +28,7 @@ const TRACKLETS: &[&str] = &[
 ];
 const SCORE: &[&str] = &[
     "--overlap-max-distance-m",
-    "1.5",
+    "1",
     "--rejoin-max-gap-s",
     "2",
     "--rejoin-max-distance-m",
@@ -221,10 +221,10 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
     let recall = overall["recall"].as_f64().unwrap();
     let f = overall["f_measure"].as_f64().unwrap();
     let idf1 = json["multi_camera"]["idf1"].as_f64().unwrap();
-    // Measured with these parameters: recall 0.594, F 0.457, multi-camera IDF1 0.363 (docs/evaluation.md).
+    // Measured with these parameters: recall 0.558, F 0.467, multi-camera IDF1 0.414 (docs/evaluation.md).
     assert!(recall > 0.50, "cross-camera recall {recall}");
-    assert!(f > 0.38, "cross-camera F-measure {f}");
-    assert!(idf1 > 0.30, "multi-camera IDF1 {idf1}");
+    assert!(f > 0.40, "cross-camera F-measure {f}");
+    assert!(idf1 > 0.35, "multi-camera IDF1 {idf1}");
     let table: BTreeSet<String> = json["pairs"].as_object().unwrap().keys().cloned().collect();
     let sharing = pairs_sharing_identities(Path::new(&detected));
     assert_eq!(sharing.len(), 21, "WILDTRACK's 7 views all share people: {sharing:?}");
