@@ -142,6 +142,24 @@ fn bad_detector_parameters_are_refused_without_output() {
     assert_eq!(o.status.code(), Some(2));
     assert!(crate::support::stderr(&o).contains("miss_rate must be in [0, 1], got 1.5"));
     assert!(!out.exists());
+
+    // A scene without ground-truth boxes has nothing to detect: an error naming the file and the topic.
+    let smoke = dir.path().join("smoke.mcap");
+    crate::support::smoke(&smoke);
+    let o = argus([
+        "synth",
+        "detections",
+        smoke.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = crate::support::stderr(&o);
+    assert!(
+        e.contains("smoke.mcap: topic /scene/image_truth has no argus.ImageTruth records"),
+        "{e}"
+    );
+    assert!(!out.exists());
 }
 
 /// Camera pairs whose ground truth shares at least one identity.
