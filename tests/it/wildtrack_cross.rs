@@ -220,6 +220,14 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
     let codes: BTreeSet<&str> = provenance.diagnostics.iter().map(|d| d.code.as_str()).collect();
     assert!(codes.contains("colour_factor_neutral"), "{codes:?}");
     assert!(codes.contains("training_set_empty"), "{codes:?}");
+    let links: Vec<argus::score::LinkScore> = records(&reader, "/score/links");
+    assert!(
+        links.iter().all(|l| l.terms.colour.is_none()),
+        "a colour term without histograms"
+    );
+    assert!(links
+        .iter()
+        .any(|l| l.kind == argus::score::LinkKind::Overlap && l.from_camera_id != l.to_camera_id));
 
     let o = run(
         &[
