@@ -294,20 +294,21 @@ impl LogReader {
         decode_as: impl Fn(&[u8]) -> Result<O, (String, String)> + Sync,
     ) -> Result<Vec<Stamped<O>>, LogError> {
         use rayon::prelude::*;
+        let decode_error = |log_time_ns, sequence, (json_path, message)| LogError::Decode {
+            path: self.path.clone(),
+            topic: topic.to_string(),
+            log_time_ns,
+            sequence,
+            json_path,
+            message,
+        };
         let Some(summary) = self.summary.as_ref().filter(|s| !s.chunk_indexes.is_empty()) else {
             return self
                 .read::<S>(topic)?
                 .raw
                 .map(|m| {
                     let m = m?;
-                    let record = decode_as(&m.data).map_err(|(json_path, message)| LogError::Decode {
-                        path: self.path.clone(),
-                        topic: topic.to_string(),
-                        log_time_ns: m.log_time_ns,
-                        sequence: m.sequence,
-                        json_path,
-                        message,
-                    })?;
+                    let record = decode_as(&m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
                     Ok(Stamped {
                         log_time_ns: m.log_time_ns,
                         record,
@@ -332,14 +333,7 @@ impl LogReader {
             .map(|ci| {
                 let mut out = Vec::new();
                 let decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<O>>| {
-                    let record = decode_as(m.data).map_err(|(json_path, message)| LogError::Decode {
-                        path: self.path.clone(),
-                        topic: topic.to_string(),
-                        log_time_ns: m.log_time_ns,
-                        sequence: m.sequence,
-                        json_path,
-                        message,
-                    })?;
+                    let record = decode_as(m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
                     out.push(Stamped {
                         log_time_ns: m.log_time_ns,
                         record,

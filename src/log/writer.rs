@@ -194,6 +194,16 @@ impl Background {
         self.commands.send(command).map_err(|_| self.stopped())
     }
 
+    /// Closes the message whose bytes were just appended to the batch, sending the batch once it is full.
+    fn end_message(&mut self, header: mcap::records::MessageHeader) -> Result<(), String> {
+        self.batch.messages.push((header, self.batch.data.len()));
+        if self.batch.data.len() >= BATCH_BYTES {
+            self.flush()
+        } else {
+            Ok(())
+        }
+    }
+
     fn flush(&mut self) -> Result<(), String> {
         if self.batch.messages.is_empty() {
             return Ok(());
@@ -386,12 +396,7 @@ impl LogWriter {
             }
             Sink::Background(b) => {
                 serde_json::to_writer(&mut b.batch.data, record).expect("records serialise to JSON into memory");
-                b.batch.messages.push((header, b.batch.data.len()));
-                if b.batch.data.len() >= BATCH_BYTES {
-                    b.flush()
-                } else {
-                    Ok(())
-                }
+                b.end_message(header)
             }
         };
         result.map_err(|e| self.write_error(e))
@@ -457,12 +462,7 @@ impl LogWriter {
             Sink::Inline(mcap) => mcap.write_to_known_channel(&header, data).map_err(|e| e.to_string()),
             Sink::Background(b) => {
                 b.batch.data.extend_from_slice(data);
-                b.batch.messages.push((header, b.batch.data.len()));
-                if b.batch.data.len() >= BATCH_BYTES {
-                    b.flush()
-                } else {
-                    Ok(())
-                }
+                b.end_message(header)
             }
         };
         result.map_err(|e| self.write_error(e))
