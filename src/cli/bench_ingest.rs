@@ -123,4 +123,3 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
     );
     Ok(Outcome::Success)
 }
-
