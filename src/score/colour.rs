@@ -369,20 +369,28 @@ fn learn_transfers(
             }
         }
     }
+    let mut with_histograms = vec![false; models.len()];
+    for t in tracklets.iter().filter(|t| histogram(t).is_some()) {
+        if let Some(&c) = index.get(&t.camera_id) {
+            with_histograms[c] = true;
+        }
+    }
     let mut fallback = 0;
     for (c, m) in models.iter_mut().enumerate() {
         m.vehicles = vehicles[c];
         if vehicles[c] >= MIN_TRANSFER_VEHICLES {
             m.method = ColourNormalisation::Transfer;
             m.transfer = Some(transfer[c]);
-        } else {
+        } else if with_histograms[c] {
             fallback += 1;
         }
     }
+    // A camera without any histogram has no colour to normalise (the scene's `colour_factor_neutral` or the
+    // camera's missing links say so); only cameras with colours fall back.
     diagnostics.add(
         "colour_transfer_fallback",
         fallback,
-        format!("cameras with fewer than {MIN_TRANSFER_VEHICLES} probe vehicles also seen elsewhere: brightness normalisation used instead of a transfer"),
+        format!("cameras with colour histograms but fewer than {MIN_TRANSFER_VEHICLES} probe vehicles also seen elsewhere: brightness normalisation used instead of a transfer"),
     );
 }
 

@@ -220,6 +220,10 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
     let codes: BTreeSet<&str> = provenance.diagnostics.iter().map(|d| d.code.as_str()).collect();
     assert!(codes.contains("colour_factor_neutral"), "{codes:?}");
     assert!(codes.contains("training_set_empty"), "{codes:?}");
+    assert!(
+        !codes.contains("colour_transfer_fallback"),
+        "no colour to fall back from: {codes:?}"
+    );
     let links: Vec<argus::score::LinkScore> = records(&reader, "/score/links");
     assert!(
         links.iter().all(|l| l.terms.colour.is_none()),
