@@ -10,6 +10,10 @@
 //! *hypothesised link*. It is **correct** when both tracklets have the same identity and lie in consecutive
 //! visits of that target (a tracklet lies in the visit holding most of its matched detections); it then
 //! *recovers* that true link. Consecutive tracklets in the same camera are within-camera links, not counted.
+//! A hypothesised link is **same-target** when both tracklets have the same identity, whichever visits they
+//! lie in: where views overlap (WILDTRACK), a target's visits of several cameras interleave, and a trajectory
+//! that joins the right person's tracklets in another order than by visit start is wrong by the paper's
+//! definition but not by identity; the same-target precision says how much of the shortfall that is.
 //!
 //! **Metrics** per camera pair and over all pairs (the max-flow paper's Table 4, and Kuo, Huang & Nevatia
 //! 2010's crossing measures):
@@ -50,6 +54,8 @@ pub struct LinkCounts {
     pub recovered_links: u64,
     pub hypothesis_links: u64,
     pub correct_links: u64,
+    /// Hypothesised links whose two tracklets have the same identity (the correct ones among them).
+    pub same_target_links: u64,
 }
 
 impl LinkCounts {
@@ -60,6 +66,10 @@ impl LinkCounts {
     /// Correct over hypothesised links (NaN without hypothesised links).
     pub fn precision(&self) -> f64 {
         self.correct_links as f64 / self.hypothesis_links as f64
+    }
+    /// Same-target over hypothesised links (NaN without hypothesised links).
+    pub fn same_target_precision(&self) -> f64 {
+        self.same_target_links as f64 / self.hypothesis_links as f64
     }
     /// Harmonic mean of precision and recall (NaN when either is undefined, 0 when both are 0).
     pub fn f_measure(&self) -> f64 {
@@ -83,6 +93,7 @@ impl LinkCounts {
         self.recovered_links += o.recovered_links;
         self.hypothesis_links += o.hypothesis_links;
         self.correct_links += o.correct_links;
+        self.same_target_links += o.same_target_links;
     }
 }
 
@@ -163,6 +174,9 @@ pub fn evaluate_cross_camera(
             };
             let counts = pairs.entry(pair(&tr.camera_ids[k], &tr.camera_ids[k + 1])).or_default();
             counts.hypothesis_links += 1;
+            if matches!((a, b), (Some(&(ga, _)), Some(&(gb, _))) if ga == gb) {
+                counts.same_target_links += 1;
+            }
             if let Some(link) = covers {
                 counts.correct_links += 1;
                 if recovered.insert(link) {
@@ -529,6 +543,7 @@ mod tests {
             recovered_links: 3,
             hypothesis_links: 3,
             correct_links: 3,
+            same_target_links: 3,
         };
         assert_eq!(e.overall, want);
         assert_eq!(e.pairs[&("A".to_string(), "B".to_string())], want);
@@ -563,6 +578,34 @@ mod tests {
         assert_eq!(e.overall.precision(), 2.0 / 3.0);
         assert_eq!(e.overall.recall(), 2.0 / 3.0);
         assert_eq!(e.overall.x_ids(), 1);
+        assert_eq!(e.overall.same_target_links, 2, "b2 → a1' joins two targets");
+    }
+
+    #[test]
+    fn overlapping_views_joined_out_of_visit_order_are_same_target_but_not_correct() {
+        // Target 3 in three overlapping views: A 0–3 s, C 2–5 s, B 4–8 s; visits by start A, C, B, true
+        // links A-C and C-B. The trajectory a → b → c joins the right person, but a → b skips C's visit.
+        let mut cameras = BTreeMap::new();
+        truth(&mut cameras, "A", 3, 0.0, 0, 3);
+        truth(&mut cameras, "C", 3, 0.0, 2, 5);
+        truth(&mut cameras, "B", 3, 0.0, 4, 8);
+        let truth = SceneTruth {
+            source: TruthSource::ImageTruth,
+            cameras,
+            diagnostics: Vec::new(),
+        };
+        let t = vec![
+            tracklet("a", "A", 0.0, 0, 3),
+            tracklet("c", "C", 0.0, 2, 5),
+            tracklet("b", "B", 0.0, 4, 8),
+        ];
+        let e = evaluate_cross_camera(&truth, &t, &[trajectory(0, &[&t[0], &t[2], &t[1]])], &PARAMS).unwrap();
+        assert_eq!(e.overall.true_links, 2);
+        assert_eq!(e.overall.hypothesis_links, 2);
+        assert_eq!(e.overall.correct_links, 1, "only b → c joins consecutive visits");
+        assert_eq!(e.overall.same_target_links, 2);
+        assert_eq!(e.overall.same_target_precision(), 1.0);
+        assert_eq!(e.overall.precision(), 0.5);
     }
 
     #[test]
@@ -616,11 +659,13 @@ mod tests {
             recovered_links: 8,
             hypothesis_links: 9,
             correct_links: 8,
+            same_target_links: 9,
         };
         assert_eq!(c.recall(), 0.8);
         assert!((c.precision() - 8.0 / 9.0).abs() < 1e-15);
         assert!((c.f_measure() - 2.0 * 0.8 * (8.0 / 9.0) / (0.8 + 8.0 / 9.0)).abs() < 1e-15);
         assert_eq!((c.x_frag(), c.x_ids()), (2, 1));
+        assert_eq!(c.same_target_precision(), 1.0);
         assert!(LinkCounts::default().recall().is_nan());
     }
 }

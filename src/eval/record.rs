@@ -80,6 +80,9 @@ pub enum MetricGroup {
         hypothesis_links: u64,
         /// Hypothesised links joining consecutive visits of one target.
         correct_links: u64,
+        /// Hypothesised links whose two tracklets have the same identity, in any visits.
+        #[serde(default)]
+        same_target_links: u64,
         /// recovered_links / true_links.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         recall: Option<f64>,
@@ -89,6 +92,9 @@ pub enum MetricGroup {
         /// 2·precision·recall / (precision + recall).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         f_measure: Option<f64>,
+        /// same_target_links / hypothesis_links.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        same_target_precision: Option<f64>,
         /// true_links − recovered_links (crossing fragments).
         x_frag: u64,
         /// hypothesis_links − correct_links (crossing identity switches).
@@ -138,6 +144,7 @@ impl Record for MetricsRecord {
                 recovered_links: 36,
                 hypothesis_links: 38,
                 correct_links: 36,
+                same_target_links: 37,
             },
         ));
         out.extend(MetricsRecord::groups(
@@ -161,9 +168,11 @@ impl MetricsRecord {
                 recovered_links: c.recovered_links,
                 hypothesis_links: c.hypothesis_links,
                 correct_links: c.correct_links,
+                same_target_links: c.same_target_links,
                 recall: finite(c.recall()),
                 precision: finite(c.precision()),
                 f_measure: finite(c.f_measure()),
+                same_target_precision: finite(c.same_target_precision()),
                 x_frag: c.x_frag(),
                 x_ids: c.x_ids(),
             },

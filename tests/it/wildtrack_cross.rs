@@ -255,6 +255,12 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
     assert!(recall > 0.50, "cross-camera recall {recall}");
     assert!(f > 0.40, "cross-camera F-measure {f}");
     assert!(idf1 > 0.35, "multi-camera IDF1 {idf1}");
+    let precision = overall["precision"].as_f64().unwrap();
+    let same_target = overall["same_target_precision"].as_f64().unwrap();
+    assert!(
+        same_target >= precision,
+        "every correct link joins one target: {same_target} < {precision}"
+    );
     let table: BTreeSet<String> = json["pairs"].as_object().unwrap().keys().cloned().collect();
     let sharing = pairs_sharing_identities(Path::new(&detected));
     assert_eq!(sharing.len(), 21, "WILDTRACK's 7 views all share people: {sharing:?}");

@@ -97,7 +97,7 @@ multi-camera IDF1 as the AI City Challenge computes it: all cameras' frames as o
 ids against trajectory ids, one identity matching.
 
 --json prints {\"pairs\": {\"CAM_A-CAM_B\" | \"OVERALL\": {true_links, recovered_links, hypothesis_links, \
-correct_links, recall, precision, f_measure, x_frag, x_ids}}, \"cameras\": {CAMERA | \"OVERALL\": \
+correct_links, recall, precision, f_measure, same_target_links, same_target_precision, x_frag, x_ids}}, \"cameras\": {CAMERA | \"OVERALL\": \
 {py-motmetrics names}}, \"multi_camera\": {py-motmetrics names}, \"tracklets\": {...}, \"trajectories\": N, \
 \"params\": {...}}.")]
 pub struct TrajectoriesArgs {
@@ -718,6 +718,8 @@ fn links_json(c: &LinkCounts) -> serde_json::Value {
         "recall": json_number(c.recall()),
         "precision": json_number(c.precision()),
         "f_measure": json_number(c.f_measure()),
+        "same_target_links": c.same_target_links,
+        "same_target_precision": json_number(c.same_target_precision()),
         "x_frag": c.x_frag(),
         "x_ids": c.x_ids(),
     })
@@ -741,10 +743,11 @@ fn pair_table(rows: &[(String, LinkCounts)]) -> String {
         "recall",
         "precision",
         "F-measure",
+        "same-target prec.",
         "X-Frag",
         "X-IDS",
     ];
-    let cells: Vec<[String; 9]> = rows
+    let cells: Vec<[String; 10]> = rows
         .iter()
         .map(|(n, c)| {
             [
@@ -755,12 +758,13 @@ fn pair_table(rows: &[(String, LinkCounts)]) -> String {
                 percent(c.recall()),
                 percent(c.precision()),
                 percent(c.f_measure()),
+                percent(c.same_target_precision()),
                 c.x_frag().to_string(),
                 c.x_ids().to_string(),
             ]
         })
         .collect();
-    let widths: Vec<usize> = (0..9)
+    let widths: Vec<usize> = (0..10)
         .map(|k| {
             cells
                 .iter()
