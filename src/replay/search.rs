@@ -123,11 +123,11 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
-    /// `[camera][setting][i]`: the slot of the look's i-th cell. A camera's (cell, detection chance)
+    /// `[camera]`, per setting: the slot of the look's i-th cell. A camera's (cell, detection chance)
     /// pairs are numbered once, so that what a pair is worth on a set of looks is computed once however
     /// many of the camera's settings see the cell with that chance (with a virtual zoom the chance
     /// depends on the cell and the zoom only, not on pan and tilt).
-    slots: Vec<Vec<Vec<u32>>>,
+    slots: Vec<Ragged>,
     /// `[camera][slot]`: the pair's cell and detection chance.
     slot_cells: Vec<Vec<(usize, f64)>>,
     /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
@@ -178,73 +178,41 @@ impl Prepared {
             sensors.push(sensors_c);
             lone_targets.push(lone_c);
         }
-        let mut lone_cells_summed = Vec::new();
-        let (mut slots, mut slot_cells, mut lone_slot, mut slot_odds) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let pf = problem.false_alarm_per_cell;
         let h_pf = binary_entropy(pf);
-        // Per cell, the camera's last slot of the cell, each slot linking to the cell's slot before it
-        // (reset after each camera).
-        const NONE: u32 = u32::MAX;
-        let mut last_slot: Vec<u32> = vec![NONE; problem.cells.len()];
+        let mut last_slot: Vec<u32> = vec![NO_SLOT; problem.cells.len()];
+        let cameras = problem.looks.len();
+        let (mut lone_cells, mut slots, mut slot_cells, mut lone_slot, mut slot_odds) = (
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+        );
         for (c, settings) in problem.looks.iter().enumerate() {
-            let mut cells_c: Vec<(usize, f64)> = Vec::new();
-            let mut earlier: Vec<u32> = Vec::new();
-            let mut lone_c: Vec<f64> = Vec::new();
-            let mut h_detect = EntropyMemo::new();
-            let slots_c: Vec<Vec<u32>> = settings
-                .iter()
-                .enumerate()
-                .map(|(a, look)| {
-                    if !is_rep(c, a) {
-                        return Vec::new();
-                    }
-                    look.cells
-                        .iter()
-                        .map(|&(k, pd)| {
-                            let mut slot = last_slot[k];
-                            while slot != NONE {
-                                if cells_c[slot as usize].1.to_bits() == pd.to_bits() {
-                                    return slot;
-                                }
-                                slot = earlier[slot as usize];
-                            }
-                            let slot = cells_c.len() as u32;
-                            earlier.push(last_slot[k]);
-                            last_slot[k] = slot;
-                            cells_c.push((k, pd));
-                            // As `lone_cells`.
-                            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-                            lone_c.push(cell_information_given(
-                                problem.cells[k],
-                                detect,
-                                pf,
-                                h_detect.get(detect),
-                                h_pf,
-                            ));
-                            slot
-                        })
-                        .collect()
-                })
-                .collect();
-            for &(k, _) in &cells_c {
-                last_slot[k] = NONE;
-            }
-            lone_cells_summed.push(
-                slots_c
-                    .iter()
-                    .map(|v| v.iter().map(|&slot| lone_c[slot as usize]).sum())
+            let numbered = number_slots(problem, settings, &rep[c], &mut last_slot, h_pf);
+            lone_cells.push(
+                (0..settings.len())
+                    .map(|a| {
+                        numbered
+                            .slots
+                            .of(a)
+                            .iter()
+                            .map(|&slot| numbered.lone[slot as usize])
+                            .sum()
+                    })
                     .collect(),
             );
-            slots.push(slots_c);
             slot_odds.push(
-                cells_c
+                numbered
+                    .cells
                     .iter()
                     .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
                     .collect(),
             );
-            slot_cells.push(cells_c);
-            lone_slot.push(lone_c);
+            slots.push(numbered.slots);
+            slot_cells.push(numbered.cells);
+            lone_slot.push(numbered.lone);
         }
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
@@ -258,12 +226,104 @@ impl Prepared {
             submodular,
             sensors,
             lone_targets,
-            lone_cells: lone_cells_summed,
+            lone_cells,
             slots,
             slot_cells,
             lone_slot,
             slot_odds,
         })
+    }
+}
+
+/// Rows of slot numbers in one array: row `a` is `values[start[a]..start[a + 1]]`.
+struct Ragged {
+    start: Vec<u32>,
+    values: Vec<u32>,
+}
+
+impl Ragged {
+    fn of(&self, a: usize) -> &[u32] {
+        &self.values[self.start[a] as usize..self.start[a + 1] as usize]
+    }
+}
+
+/// No slot (the end of a cell's chain of slots).
+const NO_SLOT: u32 = u32::MAX;
+
+/// One camera's (cell, detection chance) pairs, numbered: each setting's slots (empty for a setting that
+/// is not its look's representative), each slot's pair and its information on its own.
+struct NumberedSlots {
+    slots: Ragged,
+    cells: Vec<(usize, f64)>,
+    lone: Vec<f64>,
+}
+
+/// Numbers one camera's (cell, detection chance) pairs. Each cell keeps a chain of its slots, newest
+/// first; the settings are visited in the order of their first cell's detection chance (a stable
+/// sort), so that settings that see with the same chances (with a virtual zoom, those of one zoom) come
+/// one after another and a cell's slot is mostly found at the head of its chain. The numbering order
+/// changes no value: a slot's lone information is the same function of the same pair wherever it is
+/// numbered. `last_slot` is `NO_SLOT` for every cell on entry and on return.
+fn number_slots(
+    problem: &Problem,
+    settings: &[Look],
+    rep: &[usize],
+    last_slot: &mut [u32],
+    h_pf: f64,
+) -> NumberedSlots {
+    let pf = problem.false_alarm_per_cell;
+    let mut start = Vec::with_capacity(settings.len() + 1);
+    let mut total = 0u32;
+    for (a, look) in settings.iter().enumerate() {
+        start.push(total);
+        if rep[a] == a {
+            total += look.cells.len() as u32;
+        }
+    }
+    start.push(total);
+    let mut order: Vec<usize> = (0..settings.len())
+        .filter(|&a| rep[a] == a && !settings[a].cells.is_empty())
+        .collect();
+    order.sort_by_key(|&a| settings[a].cells[0].1.to_bits());
+    let mut values = vec![0u32; total as usize];
+    // Per slot: its detection chance's bits and the cell's slot before it.
+    let mut chain: Vec<(u64, u32)> = Vec::new();
+    let mut cells: Vec<(usize, f64)> = Vec::new();
+    let mut lone: Vec<f64> = Vec::new();
+    let mut h_detect = EntropyMemo::new();
+    for a in order {
+        let out = &mut values[start[a] as usize..start[a + 1] as usize];
+        for (&(k, pd), out) in settings[a].cells.iter().zip(out) {
+            let bits = pd.to_bits();
+            let mut slot = last_slot[k];
+            while slot != NO_SLOT && chain[slot as usize].0 != bits {
+                slot = chain[slot as usize].1;
+            }
+            if slot == NO_SLOT {
+                slot = cells.len() as u32;
+                chain.push((bits, last_slot[k]));
+                last_slot[k] = slot;
+                cells.push((k, pd));
+                // As `lone_cells`.
+                let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+                lone.push(cell_information_given(
+                    problem.cells[k],
+                    detect,
+                    pf,
+                    h_detect.get(detect),
+                    h_pf,
+                ));
+            }
+            *out = slot;
+        }
+    }
+    for &(k, _) in &cells {
+        last_slot[k] = NO_SLOT;
+    }
+    NumberedSlots {
+        slots: Ragged { start, values },
+        cells,
+        lone,
     }
 }
 
@@ -495,7 +555,7 @@ impl<'a> Accumulator<'a> {
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
         let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
-        let slots = &self.prep.slots[c][a];
+        let slots = self.prep.slots[c].of(a);
         let lone_slot = &self.prep.lone_slot[c];
         for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
@@ -575,7 +635,11 @@ impl<'a> Accumulator<'a> {
         // The cells' values enter a gain through sums of the look's lone values and of the set's terms.
         let scale_cells = 2.0 * exploration.abs() + bounds.scale;
         let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        let (slots, lone_slot, odds) = (&self.prep.slots[c][a], &self.prep.lone_slot[c], &self.prep.slot_odds[c]);
+        let (slots, lone_slot, odds) = (
+            self.prep.slots[c].of(a),
+            &self.prep.lone_slot[c],
+            &self.prep.slot_odds[c],
+        );
         if self.any_covered {
             for (&(k, _), &slot) in look.cells.iter().zip(slots) {
                 let (room, slope) = bounds.cells[k];
