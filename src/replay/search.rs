@@ -127,7 +127,10 @@ struct Prepared {
     /// pairs are numbered once, so that what a pair is worth on a set of looks is computed once however
     /// many of the camera's settings see the cell with that chance (with a virtual zoom the chance
     /// depends on the cell and the zoom only, not on pan and tilt).
-    slots: Vec<Ragged>,
+    slots: Vec<Ragged<u32>>,
+    /// `[camera]`, per setting: its slots as runs of consecutive slot numbers `first..end`, for
+    /// [`Accumulator::upper_gain`]'s sums of per-slot bounds through prefix sums.
+    runs: Vec<Ragged<(u32, u32)>>,
     /// `[camera][slot]`: the pair's cell and detection chance.
     slot_cells: Vec<Vec<(usize, f64)>>,
     /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
@@ -182,6 +185,7 @@ impl Prepared {
         let h_pf = binary_entropy(pf);
         let mut last_slot: Vec<u32> = vec![NO_SLOT; problem.cells.len()];
         let cameras = problem.looks.len();
+        let mut runs = Vec::with_capacity(cameras);
         let (mut lone_cells, mut slots, mut slot_cells, mut lone_slot, mut slot_odds) = (
             Vec::with_capacity(cameras),
             Vec::with_capacity(cameras),
@@ -210,6 +214,7 @@ impl Prepared {
                     .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
                     .collect(),
             );
+            runs.push(slot_runs(&numbered.slots));
             slots.push(numbered.slots);
             slot_cells.push(numbered.cells);
             lone_slot.push(numbered.lone);
@@ -228,6 +233,7 @@ impl Prepared {
             lone_targets,
             lone_cells,
             slots,
+            runs,
             slot_cells,
             lone_slot,
             slot_odds,
@@ -235,14 +241,14 @@ impl Prepared {
     }
 }
 
-/// Rows of slot numbers in one array: row `a` is `values[start[a]..start[a + 1]]`.
-struct Ragged {
+/// Rows in one array: row `a` is `values[start[a]..start[a + 1]]`.
+struct Ragged<T> {
     start: Vec<u32>,
-    values: Vec<u32>,
+    values: Vec<T>,
 }
 
-impl Ragged {
-    fn of(&self, a: usize) -> &[u32] {
+impl<T> Ragged<T> {
+    fn of(&self, a: usize) -> &[T] {
         &self.values[self.start[a] as usize..self.start[a + 1] as usize]
     }
 }
@@ -253,7 +259,7 @@ const NO_SLOT: u32 = u32::MAX;
 /// One camera's (cell, detection chance) pairs, numbered: each setting's slots (empty for a setting that
 /// is not its look's representative), each slot's pair and its information on its own.
 struct NumberedSlots {
-    slots: Ragged,
+    slots: Ragged<u32>,
     cells: Vec<(usize, f64)>,
     lone: Vec<f64>,
 }
@@ -325,6 +331,25 @@ fn number_slots(
         cells,
         lone,
     }
+}
+
+/// Each row's slots as runs of consecutive numbers `first..end`.
+fn slot_runs(slots: &Ragged<u32>) -> Ragged<(u32, u32)> {
+    let rows = slots.start.len() - 1;
+    let mut start = Vec::with_capacity(rows + 1);
+    let mut values: Vec<(u32, u32)> = Vec::new();
+    for a in 0..rows {
+        start.push(values.len() as u32);
+        let first_run = values.len();
+        for &slot in slots.of(a) {
+            match values[first_run..].last_mut() {
+                Some(run) if run.1 == slot => run.1 += 1,
+                _ => values.push((slot, slot + 1)),
+            }
+        }
+    }
+    start.push(values.len() as u32);
+    Ragged { start, values }
 }
 
 /// Each setting's representative: the first setting whose look is bit for bit the same.
@@ -459,6 +484,14 @@ struct Bounds {
     /// Σ over cells of h(p_exist) + |term|: the magnitude of what a gain's cell part sums, for the
     /// rounding margin.
     scale: f64,
+}
+
+/// One camera's per-slot bounds on one set of looks ([`Accumulator::slot_bounds`]): `prefix[s]` is the
+/// sum of the bounds of slots `0..s`, so that a run of slots sums in one subtraction; a margin per run for
+/// the prefix sums' rounding.
+struct SlotBounds {
+    prefix: Vec<f64>,
+    rounding_per_run: f64,
 }
 
 /// dI/dx of eq. (10) without false alarms at existence p and miss chance m = 1 − D = e^(−x):
@@ -605,6 +638,41 @@ impl<'a> Accumulator<'a> {
         Bounds { cells, scale }
     }
 
+    /// Camera c's per-slot bounds on this set of looks, summed: what a covered cell's slot may add beyond
+    /// its lone information (see [`Accumulator::upper_gain`]; 0 for a cell nothing covers).
+    fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds {
+        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
+        let (cells, lone_slot, odds) = (
+            &self.prep.slot_cells[c],
+            &self.prep.lone_slot[c],
+            &self.prep.slot_odds[c],
+        );
+        let mut prefix = Vec::with_capacity(cells.len() + 1);
+        let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
+        prefix.push(sum);
+        for (s, &(k, _)) in cells.iter().enumerate() {
+            let (room, slope) = bounds.cells[k];
+            if !room.is_nan() {
+                let lone = lone_slot[s];
+                let most = if submodular_cells {
+                    room.min(lone).min(slope * odds[s])
+                } else {
+                    room
+                };
+                sum += most - lone;
+                magnitude += (most - lone).abs();
+            }
+            prefix.push(sum);
+        }
+        // Each prefix sum is within n·ε·Σ|v| of its exact value (recursive summation of n terms); a
+        // run's difference is within twice that, and adding it to the total rounds once more.
+        let rounding_per_run = 4.0 * (cells.len() as f64 + 1.0) * f64::EPSILON * magnitude;
+        SlotBounds {
+            prefix,
+            rounding_per_run,
+        }
+    }
+
     /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
     /// logarithm: a cell nothing covers yet and a target nothing sees yet contribute their lone gains (as
     /// in `gain`), a covered cell the least of its lone gain (when f is submodular), its room and its
@@ -612,7 +680,7 @@ impl<'a> Accumulator<'a> {
     /// enumerates its looks, and modular for the paper's objective) or else, where the expectation folds
     /// the least likely looks in, ½·ln|I + Σ K + K_x| minus its current term (every term of the
     /// expectation, folded or not, is ½·ln|I + J| for some J ⪯ Σ K + K_x).
-    fn upper_gain(&self, bounds: &Bounds, c: usize, a: usize) -> f64 {
+    fn upper_gain(&self, bounds: &Bounds, slot_bounds: &SlotBounds, c: usize, a: usize) -> f64 {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
@@ -634,30 +702,20 @@ impl<'a> Accumulator<'a> {
         let mut exploration = self.prep.lone_cells[c][a];
         // The cells' values enter a gain through sums of the look's lone values and of the set's terms.
         let scale_cells = 2.0 * exploration.abs() + bounds.scale;
-        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        let (slots, lone_slot, odds) = (
-            self.prep.slots[c].of(a),
-            &self.prep.lone_slot[c],
-            &self.prep.slot_odds[c],
-        );
+        let mut rounding = 0.0;
         if self.any_covered {
-            for (&(k, _), &slot) in look.cells.iter().zip(slots) {
-                let (room, slope) = bounds.cells[k];
-                if room.is_nan() {
-                    continue;
-                }
-                let lone = lone_slot[slot as usize];
-                let most = if submodular_cells {
-                    room.min(lone).min(slope * odds[slot as usize])
-                } else {
-                    room
-                };
-                exploration += most - lone;
+            let runs = self.prep.runs[c].of(a);
+            let prefix = &slot_bounds.prefix;
+            for &(first, end) in runs {
+                exploration += prefix[end as usize] - prefix[first as usize];
             }
+            rounding = runs.len() as f64 * slot_bounds.rounding_per_run;
         }
         let p = self.problem;
         let upper = p.weight_targets * targets + p.weight_exploration * exploration + look.bonus_nats;
-        upper + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
+        upper
+            + p.weight_exploration * rounding
+            + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
     }
 
     /// A target's gain from one more (whitened) look given its subsets and its current term.
@@ -819,7 +877,10 @@ impl<'a> Sweep<'a> {
         let n = problem.looks[c].len();
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
-            (0..n).map(|a| others_acc.upper_gain(&bounds, c, a)).collect()
+            let slot_bounds = others_acc.slot_bounds(&bounds, c);
+            (0..n)
+                .map(|a| others_acc.upper_gain(&bounds, &slot_bounds, c, a))
+                .collect()
         } else {
             vec![f64::INFINITY; n]
         };
@@ -878,7 +939,11 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
     let mut cache = SlotCache::new(full.prep, c);
     match bounds {
         Some(bounds) => {
-            let mut order: Vec<(f64, usize)> = reps.iter().map(|&a| (full.upper_gain(bounds, c, a), a)).collect();
+            let slot_bounds = full.slot_bounds(bounds, c);
+            let mut order: Vec<(f64, usize)> = reps
+                .iter()
+                .map(|&a| (full.upper_gain(bounds, &slot_bounds, c, a), a))
+                .collect();
             order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
             for (upper, a) in order {
                 if upper <= best {
