@@ -137,6 +137,8 @@ struct Prepared {
     lone_slot: Vec<Vec<f64>>,
     /// `[camera][slot]`: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
     slot_odds: Vec<Vec<f64>>,
+    /// `[camera]`: what its slots add, as last computed in this decision.
+    memos: Vec<std::cell::RefCell<SlotMemo>>,
 }
 
 impl Prepared {
@@ -234,6 +236,7 @@ impl Prepared {
             lone_cells,
             slots,
             runs,
+            memos: (0..cameras).map(|_| Default::default()).collect(),
             slot_cells,
             lone_slot,
             slot_odds,
@@ -447,32 +450,44 @@ impl EntropyMemo {
     }
 }
 
-/// What one camera's slots are worth on one set of looks, where computed: `value[slot]` holds when
-/// `stamp[slot] == generation`.
-#[derive(Clone)]
-struct SlotCache {
-    stamp: Vec<u32>,
+/// What one camera's slots were last found to add on some set of looks, with the state of their cell they
+/// were computed from, for the whole decision: a slot's gain on a covered cell is a function of the slot
+/// and of the cell's (Π (1 − p_d,c), Π (1 − p_f), current term) alone, so a value computed on any set of
+/// looks — another greedy round, another camera's sweep, the assessment — holds wherever the cell's state
+/// is bit for bit the same, and is the same bits as computing it again. Without false alarms the first
+/// factor alone is the state: the second is then 1 and the term is eq. (10) at detection 1 − Π (1 − p_d,c)
+/// (see `Accumulator::add`), so `state` is empty.
+#[derive(Default)]
+struct SlotMemo {
+    /// Per slot: the bits of the cell's Π (1 − p_d,c) it was computed at (`u64::MAX`, a NaN, when never).
+    miss: Vec<u64>,
+    /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
+    state: Vec<[u64; 2]>,
     value: Vec<f64>,
-    generation: u32,
 }
 
-impl SlotCache {
-    fn new(prep: &Prepared, c: usize) -> SlotCache {
-        let n = prep.slot_cells[c].len();
-        SlotCache {
-            stamp: vec![0; n],
-            value: vec![0.0; n],
-            generation: 1,
+impl SlotMemo {
+    /// Room for `slots` slots (allocated on first use: most decisions use few cameras' memos).
+    fn ensure(&mut self, slots: usize, false_alarms: bool) {
+        if self.miss.len() != slots {
+            self.miss = vec![u64::MAX; slots];
+            self.value = vec![0.0; slots];
+            self.state = if false_alarms { vec![[0; 2]; slots] } else { Vec::new() };
         }
     }
 
-    /// Forgets every value (the set of looks changed).
-    fn reset(&mut self) {
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.generation = 1;
+    fn get(&self, slot: usize, miss: f64, quiet: f64, term: f64) -> Option<f64> {
+        let same = self.miss[slot] == miss.to_bits()
+            && (self.state.is_empty() || self.state[slot] == [quiet.to_bits(), term.to_bits()]);
+        same.then(|| self.value[slot])
+    }
+
+    fn set(&mut self, slot: usize, miss: f64, quiet: f64, term: f64, value: f64) {
+        self.miss[slot] = miss.to_bits();
+        if !self.state.is_empty() {
+            self.state[slot] = [quiet.to_bits(), term.to_bits()];
         }
+        self.value[slot] = value;
     }
 }
 
@@ -557,12 +572,12 @@ impl<'a> Accumulator<'a> {
     /// Δ((c, a) | S), split into its terms: the look's gains on its own, corrected where S already sees
     /// the same targets or cells.
     fn gain(&self, c: usize, a: usize) -> Terms {
-        self.gain_with(c, a, None)
+        self.gain_with(c, a, false)
     }
 
-    /// [`Accumulator::gain`], with what camera c's slots are worth on this set of looks kept in `cache`
-    /// (which must have been reset since the set last changed).
-    fn gain_with(&self, c: usize, a: usize, mut cache: Option<&mut SlotCache>) -> Terms {
+    /// [`Accumulator::gain`], with what camera c's slots add recalled from and kept in the decision's
+    /// memo ([`SlotMemo`]) when `memoize`.
+    fn gain_with(&self, c: usize, a: usize, memoize: bool) -> Terms {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let mut g = Terms {
@@ -590,12 +605,18 @@ impl<'a> Accumulator<'a> {
         let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
         let slots = self.prep.slots[c].of(a);
         let lone_slot = &self.prep.lone_slot[c];
+        let mut memo = memoize.then(|| {
+            let mut memo = self.prep.memos[c].borrow_mut();
+            memo.ensure(lone_slot.len(), pf != 0.0);
+            memo
+        });
         for (i, &(k, pd)) in look.cells.iter().enumerate() {
             if self.covered[k] {
                 let slot = slots[i] as usize;
-                if let Some(cache) = cache.as_deref_mut() {
-                    if cache.stamp[slot] == cache.generation {
-                        g.exploration_nats += cache.value[slot];
+                let (miss, quiet, term) = (self.miss[k], self.quiet[k], self.cell_terms[k]);
+                if let Some(memo) = memo.as_deref() {
+                    if let Some(more) = memo.get(slot, miss, quiet, term) {
+                        g.exploration_nats += more;
                         continue;
                     }
                 }
@@ -607,9 +628,8 @@ impl<'a> Accumulator<'a> {
                 let with =
                     cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
                 let more = with - self.cell_terms[k] - lone_slot[slot];
-                if let Some(cache) = cache.as_deref_mut() {
-                    cache.stamp[slot] = cache.generation;
-                    cache.value[slot] = more;
+                if let Some(memo) = memo.as_deref_mut() {
+                    memo.set(slot, miss, quiet, term, more);
                 }
                 g.exploration_nats += more;
             }
@@ -864,7 +884,6 @@ struct Sweep<'a> {
     /// Per setting, an upper bound on its gain (`f64::INFINITY` when gains are not bounded).
     upper: Vec<f64>,
     gains: Vec<Option<f64>>,
-    cache: SlotCache,
 }
 
 impl<'a> Sweep<'a> {
@@ -891,7 +910,6 @@ impl<'a> Sweep<'a> {
             others_acc,
             upper,
             gains: vec![None; n],
-            cache: SlotCache::new(prep, c),
         }
     }
 
@@ -904,7 +922,7 @@ impl<'a> Sweep<'a> {
         let g = self
             .others_acc
             .problem
-            .total(self.others_acc.gain_with(self.camera, r, Some(&mut self.cache)));
+            .total(self.others_acc.gain_with(self.camera, r, true));
         self.gains[r] = Some(g);
         g
     }
@@ -936,7 +954,6 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
     let rep = &full.prep.rep[c];
     let reps: Vec<usize> = (0..rep.len()).filter(|&a| rep[a] == a).collect();
     let mut best = 0.0f64;
-    let mut cache = SlotCache::new(full.prep, c);
     match bounds {
         Some(bounds) => {
             let slot_bounds = full.slot_bounds(bounds, c);
@@ -949,12 +966,12 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
                 if upper <= best {
                     break;
                 }
-                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
+                best = best.max(problem.total(full.gain_with(c, a, true)));
             }
         }
         None => {
             for a in reps {
-                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
+                best = best.max(problem.total(full.gain_with(c, a, true)));
             }
         }
     }
@@ -1073,11 +1090,10 @@ type Best = Option<(f64, Vec<usize>)>;
 fn gains_given(acc: &Accumulator<'_>, c: usize, evaluations: &mut u64) -> Vec<f64> {
     let rep = &acc.prep.rep[c];
     let mut gains: Vec<f64> = Vec::with_capacity(rep.len());
-    let mut cache = SlotCache::new(acc.prep, c);
     for (a, &r) in rep.iter().enumerate() {
         let g = if r == a {
             *evaluations += 1;
-            acc.problem.total(acc.gain_with(c, a, Some(&mut cache)))
+            acc.problem.total(acc.gain_with(c, a, true))
         } else {
             gains[r]
         };
@@ -1125,14 +1141,13 @@ impl Branch {
             let base = problem.total(acc.terms());
             let mut order: Vec<(f64, usize)> = upper[0].iter().enumerate().map(|(a, &u)| (base + u, a)).collect();
             order.sort_by(by_bound);
-            let mut cache = SlotCache::new(acc.prep, camera);
             for (bound, a) in order {
                 if !self.may_win(bound) {
                     break;
                 }
                 self.current[camera] = a;
                 self.evaluations += 1;
-                let value = base + problem.total(acc.gain_with(camera, a, Some(&mut cache)));
+                let value = base + problem.total(acc.gain_with(camera, a, true));
                 self.offer(value);
             }
             return;
@@ -1271,10 +1286,8 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
     let mut assigned = 0;
-    // This round's gains, per camera per representative look (the same look has the same gain), and
-    // what the camera's slots are worth on this round's looks.
+    // This round's gains, per camera per representative look (the same look has the same gain).
     let mut this_round: Vec<Vec<Option<f64>>> = problem.looks.iter().map(|l| vec![None; l.len()]).collect();
-    let mut caches: Vec<SlotCache> = (0..n).map(|c| SlotCache::new(&prep, c)).collect();
     while assigned < n {
         let Some(top) = heap.pop() else { break };
         if settings[top.camera].is_some() {
@@ -1286,8 +1299,8 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
             top
         } else {
             let r = prep.rep[top.camera][top.setting];
-            let gain = *this_round[top.camera][r]
-                .get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, Some(&mut caches[top.camera]))));
+            let gain =
+                *this_round[top.camera][r].get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, true)));
             Candidate {
                 gain,
                 round: assigned,
@@ -1300,7 +1313,6 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
             settings[fresh.camera] = Some(fresh.setting);
             assigned += 1;
             this_round.iter_mut().flatten().for_each(|g| *g = None);
-            caches.iter_mut().for_each(SlotCache::reset);
         } else {
             heap.push(fresh);
         }
