@@ -139,6 +139,9 @@ struct Prepared {
     slot_odds: Vec<Vec<f64>>,
     /// `[camera]`: what its slots add, as last computed in this decision.
     memos: Vec<std::cell::RefCell<SlotMemo>>,
+    /// Per cell, without false alarms: its last two (Π (1 − p_d,c) bits, term) computed by `Accumulator::add`
+    /// in this decision (`u64::MAX`, a NaN, when none).
+    cell_term_memo: std::cell::RefCell<Vec<[(u64, f64); 2]>>,
 }
 
 impl Prepared {
@@ -237,6 +240,7 @@ impl Prepared {
             slots,
             runs,
             memos: (0..cameras).map(|_| Default::default()).collect(),
+            cell_term_memo: std::cell::RefCell::new(vec![[(u64::MAX, 0.0); 2]; problem.cells.len()]),
             slot_cells,
             lone_slot,
             slot_odds,
@@ -343,13 +347,18 @@ fn slot_runs(slots: &Ragged<u32>) -> Ragged<(u32, u32)> {
     let mut values: Vec<(u32, u32)> = Vec::new();
     for a in 0..rows {
         start.push(values.len() as u32);
-        let first_run = values.len();
-        for &slot in slots.of(a) {
-            match values[first_run..].last_mut() {
-                Some(run) if run.1 == slot => run.1 += 1,
-                _ => values.push((slot, slot + 1)),
+        let row = slots.of(a);
+        let Some(&first) = row.first() else { continue };
+        let mut run = (first, first + 1);
+        for &slot in &row[1..] {
+            if slot == run.1 {
+                run.1 += 1;
+            } else {
+                values.push(run);
+                run = (slot, slot + 1);
             }
         }
+        values.push(run);
     }
     start.push(values.len() as u32);
     Ragged { start, values }
@@ -779,8 +788,25 @@ impl<'a> Accumulator<'a> {
             // eq. (10) with false alarms, with the entropies of repeated chances remembered.
             let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
             let (detect, false_alarm) = (1.0 - miss, 1.0 - quiet);
-            let (h_d, h_f) = (h_detect.get(detect), h_false.get(false_alarm));
-            self.cell_terms[k] = cell_information_given(self.problem.cells[k], detect, false_alarm, h_d, h_f);
+            let p = self.problem.cells[k];
+            let mut term =
+                || cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm));
+            // Without false alarms the term is a function of the cell's Π (1 − p_d,c) alone (see
+            // `SlotMemo`): recalled from the decision's last two at this cell.
+            self.cell_terms[k] = if pf == 0.0 {
+                let mut memo = self.prep.cell_term_memo.borrow_mut();
+                let ways = &mut memo[k];
+                match ways.iter().position(|&(bits, _)| bits == miss.to_bits()) {
+                    Some(i) => ways[i].1,
+                    None => {
+                        let t = term();
+                        *ways = [(miss.to_bits(), t), ways[0]];
+                        t
+                    }
+                }
+            } else {
+                term()
+            };
             self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
             self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
             self.covered[k] = true;
