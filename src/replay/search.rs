@@ -142,7 +142,17 @@ struct Prepared {
     /// Per cell, without false alarms: its last two (Π (1 − p_d,c) bits, term) computed by `Accumulator::add`
     /// in this decision (`u64::MAX`, a NaN, when none).
     cell_term_memo: std::cell::RefCell<Vec<[(u64, f64); 2]>>,
+    /// `[camera][setting][i]`: the number of the look's i-th target's whitened information (the same
+    /// number for the same target and information).
+    sensor_ids: Vec<Vec<Vec<u32>>>,
+    /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
+    /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
+    target_memo: std::cell::RefCell<std::collections::HashMap<(usize, u32), (SensorKeys, f64)>>,
 }
+
+/// A target's looks in the order added: per look its whitened information's number and the bits of its
+/// visibility. They determine the target's subsets and term bit for bit (`Accumulator::add`).
+type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -157,32 +167,33 @@ impl Prepared {
         // distinct (target, information) is whitened, and its lone information computed, once.
         let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
         let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
-        let mut whitened: std::collections::HashMap<(usize, [u64; 16]), (Matrix4<f64>, f64)> =
+        let mut whitened: std::collections::HashMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)> =
             std::collections::HashMap::new();
+        let mut sensor_ids: Vec<Vec<Vec<u32>>> = Vec::with_capacity(problem.looks.len());
         for (c, settings) in problem.looks.iter().enumerate() {
             let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
+            let mut ids_c = Vec::with_capacity(settings.len());
             for (a, look) in settings.iter().enumerate() {
-                if !is_rep(c, a) {
-                    sensors_c.push(Vec::new());
-                    lone_c.push(Vec::new());
-                    continue;
-                }
-                let (s_a, lone_a): (Vec<Sensor>, Vec<f64>) = look
-                    .targets
-                    .iter()
-                    .map(|l| {
+                let (mut s_a, mut lone_a, mut ids_a) = (Vec::new(), Vec::new(), Vec::new());
+                if is_rep(c, a) {
+                    for l in &look.targets {
                         let key = (l.target, std::array::from_fn(|i| l.information.as_slice()[i].to_bits()));
-                        let &mut (information, phi) = whitened.entry(key).or_insert_with(|| {
+                        let next_id = whitened.len() as u32;
+                        let &mut (information, phi, id) = whitened.entry(key).or_insert_with(|| {
                             let k = whiten(&factors[l.target], &l.information);
-                            (k, whitened_information(&k))
+                            (k, whitened_information(&k), next_id)
                         });
                         let s = Sensor { q: l.w, information };
-                        (s, lone_target_term(problem, &s, phi))
-                    })
-                    .unzip();
+                        lone_a.push(lone_target_term(problem, &s, phi));
+                        s_a.push(s);
+                        ids_a.push(id);
+                    }
+                }
                 sensors_c.push(s_a);
                 lone_c.push(lone_a);
+                ids_c.push(ids_a);
             }
+            sensor_ids.push(ids_c);
             sensors.push(sensors_c);
             lone_targets.push(lone_c);
         }
@@ -241,6 +252,8 @@ impl Prepared {
             runs,
             memos: (0..cameras).map(|_| Default::default()).collect(),
             cell_term_memo: std::cell::RefCell::new(vec![[(u64::MAX, 0.0); 2]; problem.cells.len()]),
+            sensor_ids,
+            target_memo: Default::default(),
             slot_cells,
             lone_slot,
             slot_odds,
@@ -539,6 +552,8 @@ struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
     sensors: Vec<Vec<Sensor>>,
+    /// Per target, its looks' keys in the order added (what `sensors` holds, named).
+    sensor_keys: Vec<SensorKeys>,
     /// Per target, Σ K over its looks that may see it (q > 0): no expectation over which of them detect
     /// exceeds ½·ln|I + Σ K|.
     all_information: Vec<Matrix4<f64>>,
@@ -563,6 +578,7 @@ impl<'a> Accumulator<'a> {
             problem,
             prep,
             sensors: vec![Vec::new(); problem.targets.len()],
+            sensor_keys: vec![SensorKeys::new(); problem.targets.len()],
             all_information: vec![Matrix4::zeros(); problem.targets.len()],
             subsets: vec![
                 (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
@@ -599,7 +615,8 @@ impl<'a> Accumulator<'a> {
             g.targets_nats += if self.sensors[l.target].is_empty() {
                 self.prep.lone_targets[c][a][i]
             } else if let Some(subsets) = &self.subsets[l.target] {
-                self.target_gain(subsets, self.target_terms[l.target], extra)
+                let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
+                self.target_gain(l.target, subsets, extra, id)
             } else {
                 target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
                     - self.target_terms[l.target]
@@ -747,15 +764,34 @@ impl<'a> Accumulator<'a> {
             + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
     }
 
-    /// A target's gain from one more (whitened) look given its subsets and its current term.
-    fn target_gain(&self, subsets: &[(f64, Matrix4<f64>)], current: f64, extra: &Sensor) -> f64 {
+    /// Target t's gain from one more (whitened) look given its subsets and its current term; with the
+    /// look's information number `id`, the sum over the subsets (which does not depend on the look's
+    /// visibility) is recalled from the decision's memo when the target has the same looks.
+    fn target_gain(&self, t: usize, subsets: &[(f64, Matrix4<f64>)], extra: &Sensor, id: Option<u32>) -> f64 {
+        let current = self.target_terms[t];
         if extra.q <= 0.0 {
             return 0.0;
         }
-        let with: f64 = subsets
-            .iter()
-            .map(|(w, j)| w * whitened_information(&(j + extra.information)))
-            .sum();
+        let compute = || -> f64 {
+            subsets
+                .iter()
+                .map(|(w, j)| w * whitened_information(&(j + extra.information)))
+                .sum()
+        };
+        let with = match id {
+            None => compute(),
+            Some(id) => {
+                let mut memo = self.prep.target_memo.borrow_mut();
+                match memo.get_mut(&(t, id)) {
+                    Some((keys, with)) if *keys == self.sensor_keys[t] => *with,
+                    _ => {
+                        let with = compute();
+                        memo.insert((t, id), (self.sensor_keys[t].clone(), with));
+                        with
+                    }
+                }
+            }
+        };
         if extra.q >= 1.0 {
             with - current
         } else {
@@ -770,6 +806,7 @@ impl<'a> Accumulator<'a> {
             let s = self.prep.sensors[c][a][i];
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
+            self.sensor_keys[l.target].push((self.prep.sensor_ids[c][a][i], s.q.to_bits()));
             if s.q > 0.0 {
                 self.all_information[l.target] += s.information;
             }
