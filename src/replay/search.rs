@@ -123,13 +123,12 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
-    /// `[camera]`, per setting: the slot of the look's i-th cell. A camera's (cell, detection chance)
-    /// pairs are numbered once, so that what a pair is worth on a set of looks is computed once however
-    /// many of the camera's settings see the cell with that chance (with a virtual zoom the chance
-    /// depends on the cell and the zoom only, not on pan and tilt).
-    slots: Vec<Ragged<u32>>,
-    /// `[camera]`, per setting: its slots as runs of consecutive slot numbers `first..end`, for
-    /// [`Accumulator::upper_gain`]'s sums of per-slot bounds through prefix sums.
+    /// `[camera]`, per setting: the slots of the look's cells in order, as runs of consecutive slot
+    /// numbers `first..end`. A camera's (cell, detection chance) pairs are numbered once, so that what a
+    /// pair is worth on a set of looks is computed once however many of the camera's settings see the
+    /// cell with that chance (with a virtual zoom the chance depends on the cell and the zoom only, not
+    /// on pan and tilt); runs let a gain read the pairs in order from the camera's compact table and
+    /// [`Accumulator::upper_gain`] sum per-slot bounds through prefix sums.
     runs: Vec<Ragged<(u32, u32)>>,
     /// `[camera][slot]`: the pair's cell and detection chance.
     slot_cells: Vec<Vec<(usize, f64)>>,
@@ -202,8 +201,7 @@ impl Prepared {
         let mut last_slot: Vec<u32> = vec![NO_SLOT; problem.cells.len()];
         let cameras = problem.looks.len();
         let mut runs = Vec::with_capacity(cameras);
-        let (mut lone_cells, mut slots, mut slot_cells, mut lone_slot, mut slot_odds) = (
-            Vec::with_capacity(cameras),
+        let (mut lone_cells, mut slot_cells, mut lone_slot, mut slot_odds) = (
             Vec::with_capacity(cameras),
             Vec::with_capacity(cameras),
             Vec::with_capacity(cameras),
@@ -231,7 +229,6 @@ impl Prepared {
                     .collect(),
             );
             runs.push(slot_runs(&numbered.slots));
-            slots.push(numbered.slots);
             slot_cells.push(numbered.cells);
             lone_slot.push(numbered.lone);
         }
@@ -248,7 +245,6 @@ impl Prepared {
             sensors,
             lone_targets,
             lone_cells,
-            slots,
             runs,
             memos: (0..cameras).map(|_| Default::default()).collect(),
             cell_term_memo: std::cell::RefCell::new(vec![[(u64::MAX, 0.0); 2]; problem.cells.len()]),
@@ -629,16 +625,20 @@ impl<'a> Accumulator<'a> {
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
         let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
-        let slots = self.prep.slots[c].of(a);
-        let lone_slot = &self.prep.lone_slot[c];
+        let (lone_slot, slot_cells) = (&self.prep.lone_slot[c], &self.prep.slot_cells[c]);
         let mut memo = memoize.then(|| {
             let mut memo = self.prep.memos[c].borrow_mut();
             memo.ensure(lone_slot.len(), pf != 0.0);
             memo
         });
-        for (i, &(k, pd)) in look.cells.iter().enumerate() {
-            if self.covered[k] {
-                let slot = slots[i] as usize;
+        // The look's cells in order are its runs of slots in order, each slot's pair read from the
+        // camera's compact table rather than from the look.
+        for &(first, end) in self.prep.runs[c].of(a) {
+            for slot in first as usize..end as usize {
+                let (k, pd) = slot_cells[slot];
+                if !self.covered[k] {
+                    continue;
+                }
                 let (miss, quiet, term) = (self.miss[k], self.quiet[k], self.cell_terms[k]);
                 if let Some(memo) = memo.as_deref() {
                     if let Some(more) = memo.get(slot, miss, quiet, term) {
@@ -647,13 +647,13 @@ impl<'a> Accumulator<'a> {
                     }
                 }
                 let p = self.problem.cells[k];
-                // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
-                // eq. (10) with false alarms, with the entropies of repeated chances remembered.
-                let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
-                let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
+                // A cell's term with one more look of detection chance `pd` (which may also raise a false
+                // alarm): eq. (10) with false alarms, with the entropies of repeated chances remembered.
+                let detect = 1.0 - miss * (1.0 - pd) * (1.0 - pf);
+                let false_alarm = 1.0 - quiet * (1.0 - pf);
                 let with =
                     cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
-                let more = with - self.cell_terms[k] - lone_slot[slot];
+                let more = with - term - lone_slot[slot];
                 if let Some(memo) = memo.as_deref_mut() {
                     memo.set(slot, miss, quiet, term, more);
                 }
