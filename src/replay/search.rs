@@ -477,36 +477,54 @@ impl EntropyMemo {
 /// (see `Accumulator::add`), so `state` is empty.
 #[derive(Default)]
 struct SlotMemo {
-    /// Per slot: the bits of the cell's Π (1 − p_d,c) it was computed at (`u64::MAX`, a NaN, when never).
-    miss: Vec<u64>,
+    /// Per slot: the bits of the cell's Π (1 − p_d,c) it was computed at (`u64::MAX`, a NaN, when never)
+    /// and the value.
+    entries: Vec<(u64, f64)>,
     /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
     state: Vec<[u64; 2]>,
-    value: Vec<f64>,
 }
 
 impl SlotMemo {
     /// Room for `slots` slots (allocated on first use: most decisions use few cameras' memos).
     fn ensure(&mut self, slots: usize, false_alarms: bool) {
-        if self.miss.len() != slots {
-            self.miss = vec![u64::MAX; slots];
-            self.value = vec![0.0; slots];
+        if self.entries.len() != slots {
+            self.entries = vec![(u64::MAX, 0.0); slots];
             self.state = if false_alarms { vec![[0; 2]; slots] } else { Vec::new() };
         }
     }
 
-    fn get(&self, slot: usize, miss: f64, quiet: f64, term: f64) -> Option<f64> {
-        let same = self.miss[slot] == miss.to_bits()
-            && (self.state.is_empty() || self.state[slot] == [quiet.to_bits(), term.to_bits()]);
-        same.then(|| self.value[slot])
+    fn get(&self, slot: usize, cell: &CellState) -> Option<f64> {
+        let (miss, value) = self.entries[slot];
+        let same = miss == cell.miss.to_bits()
+            && (self.state.is_empty() || self.state[slot] == [cell.quiet.to_bits(), cell.term.to_bits()]);
+        same.then_some(value)
     }
 
-    fn set(&mut self, slot: usize, miss: f64, quiet: f64, term: f64, value: f64) {
-        self.miss[slot] = miss.to_bits();
+    fn set(&mut self, slot: usize, cell: &CellState, value: f64) {
+        self.entries[slot] = (cell.miss.to_bits(), value);
         if !self.state.is_empty() {
-            self.state[slot] = [quiet.to_bits(), term.to_bits()];
+            self.state[slot] = [cell.quiet.to_bits(), cell.term.to_bits()];
         }
-        self.value[slot] = value;
     }
+}
+
+/// A cell's part of f(S): Π (1 − p_d,c) and Π (1 − p_f) over the looks of S that cover it, its term, and
+/// whether one does.
+#[derive(Clone, Copy, Debug)]
+struct CellState {
+    miss: f64,
+    quiet: f64,
+    term: f64,
+    covered: bool,
+}
+
+impl CellState {
+    const UNSEEN: CellState = CellState {
+        miss: 1.0,
+        quiet: 1.0,
+        term: 0.0,
+        covered: false,
+    };
 }
 
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
@@ -559,12 +577,9 @@ struct Accumulator<'a> {
     /// per subset, E[I(S ∪ x)] = q_x·Σ_D w_D·I(D ∪ x) + (1 − q_x)·E[I(S)].
     subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
-    miss: Vec<f64>,
-    quiet: Vec<f64>,
-    covered: Vec<bool>,
+    cells: Vec<CellState>,
     /// Whether some look covers some cell.
     any_covered: bool,
-    cell_terms: Vec<f64>,
     bonus: f64,
 }
 
@@ -581,11 +596,8 @@ impl<'a> Accumulator<'a> {
                 problem.targets.len()
             ],
             target_terms: vec![0.0; problem.targets.len()],
-            miss: vec![1.0; problem.cells.len()],
-            quiet: vec![1.0; problem.cells.len()],
-            covered: vec![false; problem.cells.len()],
+            cells: vec![CellState::UNSEEN; problem.cells.len()],
             any_covered: false,
-            cell_terms: vec![0.0; problem.cells.len()],
             bonus: 0.0,
         }
     }
@@ -634,14 +646,14 @@ impl<'a> Accumulator<'a> {
         // The look's cells in order are its runs of slots in order, each slot's pair read from the
         // camera's compact table rather than from the look.
         for &(first, end) in self.prep.runs[c].of(a) {
-            for slot in first as usize..end as usize {
-                let (k, pd) = slot_cells[slot];
-                if !self.covered[k] {
+            let run = first as usize..end as usize;
+            for (slot, (&(k, pd), &lone)) in run.clone().zip(slot_cells[run.clone()].iter().zip(&lone_slot[run])) {
+                let cell = &self.cells[k];
+                if !cell.covered {
                     continue;
                 }
-                let (miss, quiet, term) = (self.miss[k], self.quiet[k], self.cell_terms[k]);
                 if let Some(memo) = memo.as_deref() {
-                    if let Some(more) = memo.get(slot, miss, quiet, term) {
+                    if let Some(more) = memo.get(slot, cell) {
                         g.exploration_nats += more;
                         continue;
                     }
@@ -649,13 +661,13 @@ impl<'a> Accumulator<'a> {
                 let p = self.problem.cells[k];
                 // A cell's term with one more look of detection chance `pd` (which may also raise a false
                 // alarm): eq. (10) with false alarms, with the entropies of repeated chances remembered.
-                let detect = 1.0 - miss * (1.0 - pd) * (1.0 - pf);
-                let false_alarm = 1.0 - quiet * (1.0 - pf);
+                let detect = 1.0 - cell.miss * (1.0 - pd) * (1.0 - pf);
+                let false_alarm = 1.0 - cell.quiet * (1.0 - pf);
                 let with =
                     cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
-                let more = with - term - lone_slot[slot];
+                let more = with - cell.term - lone;
                 if let Some(memo) = memo.as_deref_mut() {
-                    memo.set(slot, miss, quiet, term, more);
+                    memo.set(slot, cell, more);
                 }
                 g.exploration_nats += more;
             }
@@ -672,14 +684,14 @@ impl<'a> Accumulator<'a> {
         let mut cells = vec![(f64::NAN, 0.0); n];
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
         let mut scale = 0.0;
-        for k in (0..n).filter(|&k| self.covered[k]) {
+        for (k, cell) in self.cells.iter().enumerate().filter(|(_, cell)| cell.covered) {
             let slope = if no_false_alarms {
-                cell_slope(self.problem.cells[k], self.miss[k])
+                cell_slope(self.problem.cells[k], cell.miss)
             } else {
                 0.0
             };
-            cells[k] = (self.prep.h_exist[k] - self.cell_terms[k], slope);
-            scale += self.prep.h_exist[k] + self.cell_terms[k].abs();
+            cells[k] = (self.prep.h_exist[k] - cell.term, slope);
+            scale += self.prep.h_exist[k] + cell.term.abs();
         }
         Bounds { cells, scale }
     }
@@ -820,19 +832,20 @@ impl<'a> Accumulator<'a> {
         }
         let pf = self.problem.false_alarm_per_cell;
         let (mut h_detect, mut h_false) = (EntropyMemo::new(), EntropyMemo::new());
+        let mut term_memo = self.prep.cell_term_memo.borrow_mut();
         for &(k, pd) in &look.cells {
+            let cell = &mut self.cells[k];
             // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
             // eq. (10) with false alarms, with the entropies of repeated chances remembered.
-            let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
+            let (miss, quiet) = (cell.miss * (1.0 - pd) * (1.0 - pf), cell.quiet * (1.0 - pf));
             let (detect, false_alarm) = (1.0 - miss, 1.0 - quiet);
             let p = self.problem.cells[k];
             let mut term =
                 || cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm));
             // Without false alarms the term is a function of the cell's Π (1 − p_d,c) alone (see
             // `SlotMemo`): recalled from the decision's last two at this cell.
-            self.cell_terms[k] = if pf == 0.0 {
-                let mut memo = self.prep.cell_term_memo.borrow_mut();
-                let ways = &mut memo[k];
+            cell.term = if pf == 0.0 {
+                let ways = &mut term_memo[k];
                 match ways.iter().position(|&(bits, _)| bits == miss.to_bits()) {
                     Some(i) => ways[i].1,
                     None => {
@@ -844,9 +857,9 @@ impl<'a> Accumulator<'a> {
             } else {
                 term()
             };
-            self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
-            self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
-            self.covered[k] = true;
+            cell.miss *= (1.0 - pd) * (1.0 - pf);
+            cell.quiet *= 1.0 - pf;
+            cell.covered = true;
             self.any_covered = true;
         }
         self.bonus += look.bonus_nats;
@@ -855,7 +868,7 @@ impl<'a> Accumulator<'a> {
     fn terms(&self) -> Terms {
         Terms {
             targets_nats: self.target_terms.iter().sum(),
-            exploration_nats: self.cell_terms.iter().sum(),
+            exploration_nats: self.cells.iter().map(|cell| cell.term).sum(),
             bonus_nats: self.bonus,
         }
     }
