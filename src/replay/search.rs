@@ -209,18 +209,7 @@ impl Prepared {
         );
         for (c, settings) in problem.looks.iter().enumerate() {
             let numbered = number_slots(problem, settings, &rep[c], &mut last_slot, h_pf);
-            lone_cells.push(
-                (0..settings.len())
-                    .map(|a| {
-                        numbered
-                            .slots
-                            .of(a)
-                            .iter()
-                            .map(|&slot| numbered.lone[slot as usize])
-                            .sum()
-                    })
-                    .collect(),
-            );
+            lone_cells.push(numbered.lone_summed);
             slot_odds.push(
                 numbered
                     .cells
@@ -228,7 +217,7 @@ impl Prepared {
                     .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
                     .collect(),
             );
-            runs.push(slot_runs(&numbered.slots));
+            runs.push(numbered.runs);
             slot_cells.push(numbered.cells);
             lone_slot.push(numbered.lone);
         }
@@ -257,25 +246,28 @@ impl Prepared {
     }
 }
 
-/// Rows in one array: row `a` is `values[start[a]..start[a + 1]]`.
+/// Rows in one array: row `a` is `values[range[a].0..range[a].1]`.
 struct Ragged<T> {
-    start: Vec<u32>,
+    range: Vec<(u32, u32)>,
     values: Vec<T>,
 }
 
 impl<T> Ragged<T> {
     fn of(&self, a: usize) -> &[T] {
-        &self.values[self.start[a] as usize..self.start[a + 1] as usize]
+        let (start, end) = self.range[a];
+        &self.values[start as usize..end as usize]
     }
 }
 
 /// No slot (the end of a cell's chain of slots).
 const NO_SLOT: u32 = u32::MAX;
 
-/// One camera's (cell, detection chance) pairs, numbered: each setting's slots (empty for a setting that
-/// is not its look's representative), each slot's pair and its information on its own.
+/// One camera's (cell, detection chance) pairs, numbered: each setting's slots as runs (empty for a
+/// setting that is not its look's representative), its cells' lone information summed in the look's
+/// order, and each slot's pair and its information on its own.
 struct NumberedSlots {
-    slots: Ragged<u32>,
+    runs: Ragged<(u32, u32)>,
+    lone_summed: Vec<f64>,
     cells: Vec<(usize, f64)>,
     lone: Vec<f64>,
 }
@@ -285,7 +277,8 @@ struct NumberedSlots {
 /// sort), so that settings that see with the same chances (with a virtual zoom, those of one zoom) come
 /// one after another and a cell's slot is mostly found at the head of its chain. The numbering order
 /// changes no value: a slot's lone information is the same function of the same pair wherever it is
-/// numbered. `last_slot` is `NO_SLOT` for every cell on entry and on return.
+/// numbered, and a setting's sum adds its cells' in the look's order as `Iterator::sum` would (from its
+/// empty sum). `last_slot` is `NO_SLOT` for every cell on entry and on return.
 fn number_slots(
     problem: &Problem,
     settings: &[Look],
@@ -294,28 +287,26 @@ fn number_slots(
     h_pf: f64,
 ) -> NumberedSlots {
     let pf = problem.false_alarm_per_cell;
-    let mut start = Vec::with_capacity(settings.len() + 1);
-    let mut total = 0u32;
-    for (a, look) in settings.iter().enumerate() {
-        start.push(total);
-        if rep[a] == a {
-            total += look.cells.len() as u32;
-        }
-    }
-    start.push(total);
+    let empty_sum: f64 = std::iter::empty::<f64>().sum();
     let mut order: Vec<usize> = (0..settings.len())
         .filter(|&a| rep[a] == a && !settings[a].cells.is_empty())
         .collect();
     order.sort_by_key(|&a| settings[a].cells[0].1.to_bits());
-    let mut values = vec![0u32; total as usize];
-    // Per slot: its detection chance's bits and the cell's slot before it.
-    let mut chain: Vec<(u64, u32)> = Vec::new();
-    let mut cells: Vec<(usize, f64)> = Vec::new();
-    let mut lone: Vec<f64> = Vec::new();
+    let entries: usize = order.iter().map(|&a| settings[a].cells.len()).sum();
+    let mut range = vec![(0u32, 0u32); settings.len()];
+    let mut lone_summed = vec![empty_sum; settings.len()];
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    // Per slot: its detection chance's bits and the cell's slot before it (capacity for the most slots
+    // there can be: untouched capacity costs nothing, growing copies).
+    let mut chain: Vec<(u64, u32)> = Vec::with_capacity(entries);
+    let mut cells: Vec<(usize, f64)> = Vec::with_capacity(entries);
+    let mut lone: Vec<f64> = Vec::with_capacity(entries);
     let mut h_detect = EntropyMemo::new();
     for a in order {
-        let out = &mut values[start[a] as usize..start[a + 1] as usize];
-        for (&(k, pd), out) in settings[a].cells.iter().zip(out) {
+        let first_run = runs.len() as u32;
+        let mut sum = empty_sum;
+        let mut run = (NO_SLOT, NO_SLOT);
+        for &(k, pd) in &settings[a].cells {
             let bits = pd.to_bits();
             let mut slot = last_slot[k];
             while slot != NO_SLOT && chain[slot as usize].0 != bits {
@@ -336,41 +327,29 @@ fn number_slots(
                     h_pf,
                 ));
             }
-            *out = slot;
+            sum += lone[slot as usize];
+            if run.1 == slot {
+                run.1 += 1;
+            } else {
+                if run.0 != NO_SLOT {
+                    runs.push(run);
+                }
+                run = (slot, slot + 1);
+            }
         }
+        runs.push(run);
+        range[a] = (first_run, runs.len() as u32);
+        lone_summed[a] = sum;
     }
     for &(k, _) in &cells {
         last_slot[k] = NO_SLOT;
     }
     NumberedSlots {
-        slots: Ragged { start, values },
+        runs: Ragged { range, values: runs },
+        lone_summed,
         cells,
         lone,
     }
-}
-
-/// Each row's slots as runs of consecutive numbers `first..end`.
-fn slot_runs(slots: &Ragged<u32>) -> Ragged<(u32, u32)> {
-    let rows = slots.start.len() - 1;
-    let mut start = Vec::with_capacity(rows + 1);
-    let mut values: Vec<(u32, u32)> = Vec::new();
-    for a in 0..rows {
-        start.push(values.len() as u32);
-        let row = slots.of(a);
-        let Some(&first) = row.first() else { continue };
-        let mut run = (first, first + 1);
-        for &slot in &row[1..] {
-            if slot == run.1 {
-                run.1 += 1;
-            } else {
-                values.push(run);
-                run = (slot, slot + 1);
-            }
-        }
-        values.push(run);
-    }
-    start.push(values.len() as u32);
-    Ragged { start, values }
 }
 
 /// Each setting's representative: the first setting whose look is bit for bit the same.
