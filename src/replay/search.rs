@@ -146,7 +146,41 @@ struct Prepared {
     sensor_ids: Vec<Vec<Vec<u32>>>,
     /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
-    target_memo: std::cell::RefCell<std::collections::HashMap<(usize, u32), (SensorKeys, f64)>>,
+    target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
+}
+
+/// A hash map for keys made of exact bits within one decision (no adversary: a multiply-rotate hash, as
+/// rustc's FxHasher, instead of SipHash). Nothing is ever iterated in the map's order.
+type FastMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<WordHasher>>;
+
+/// FxHasher's word-at-a-time hash.
+#[derive(Default)]
+struct WordHasher(u64);
+
+impl std::hash::Hasher for WordHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u64(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_u32(&mut self, word: u32) {
+        self.write_u64(word as u64);
+    }
+
+    fn write_usize(&mut self, word: usize) {
+        self.write_u64(word as u64);
+    }
 }
 
 /// A target's looks in the order added: per look its whitened information's number and the bits of its
@@ -166,8 +200,7 @@ impl Prepared {
         // distinct (target, information) is whitened, and its lone information computed, once.
         let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
         let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
-        let mut whitened: std::collections::HashMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)> =
-            std::collections::HashMap::new();
+        let mut whitened: FastMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)> = FastMap::default();
         let mut sensor_ids: Vec<Vec<Vec<u32>>> = Vec::with_capacity(problem.looks.len());
         for (c, settings) in problem.looks.iter().enumerate() {
             let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
