@@ -335,9 +335,8 @@ fn number_slots(
     let mut cells: Vec<(usize, f64)> = Vec::with_capacity(entries);
     let mut lone: Vec<f64> = Vec::with_capacity(entries);
     let mut h_detect = EntropyMemo::new();
-    for a in order {
+    for &a in &order {
         let first_run = runs.len() as u32;
-        let mut sum = empty_sum;
         let mut run = (NO_SLOT, NO_SLOT);
         for &(k, pd) in &settings[a].cells {
             let bits = pd.to_bits();
@@ -360,7 +359,6 @@ fn number_slots(
                     h_pf,
                 ));
             }
-            sum += lone[slot as usize];
             if run.1 == slot {
                 run.1 += 1;
             } else {
@@ -372,7 +370,31 @@ fn number_slots(
         }
         runs.push(run);
         range[a] = (first_run, runs.len() as u32);
-        lone_summed[a] = sum;
+    }
+    // Each sum is a chain of dependent additions: four settings' chains advance together, each in its
+    // look's order.
+    let slots_of = |a: usize| {
+        let (start, end) = range[a];
+        runs[start as usize..end as usize]
+            .iter()
+            .flat_map(|&(first, end)| first..end)
+    };
+    for group in order.chunks(4) {
+        let mut rows: Vec<_> = group.iter().map(|&a| slots_of(a)).collect();
+        let mut sums = [empty_sum; 4];
+        let mut live = group.len();
+        while live > 0 {
+            live = 0;
+            for (row, sum) in rows.iter_mut().zip(&mut sums) {
+                if let Some(slot) = row.next() {
+                    *sum += lone[slot as usize];
+                    live += 1;
+                }
+            }
+        }
+        for (&a, &sum) in group.iter().zip(&sums) {
+            lone_summed[a] = sum;
+        }
     }
     for &(k, _) in &cells {
         last_slot[k] = NO_SLOT;
