@@ -231,7 +231,7 @@ impl Prepared {
         }
         let pf = problem.false_alarm_per_cell;
         let h_pf = binary_entropy(pf);
-        let mut last_slot: Vec<u32> = vec![NO_SLOT; problem.cells.len()];
+        let mut last_slot: Vec<(u64, u32)> = vec![(0, NO_SLOT); problem.cells.len()];
         let cameras = problem.looks.len();
         let mut runs = Vec::with_capacity(cameras);
         let (mut lone_cells, mut slot_cells, mut lone_slot, mut slot_odds) = (
@@ -311,12 +311,13 @@ struct NumberedSlots {
 /// one after another and a cell's slot is mostly found at the head of its chain. The numbering order
 /// changes no value: a slot's lone information is the same function of the same pair wherever it is
 /// numbered, and a setting's sum adds its cells' in the look's order as `Iterator::sum` would (from its
-/// empty sum). `last_slot` is `NO_SLOT` for every cell on entry and on return.
+/// empty sum). `last_slot` (per cell: its newest slot and that slot's chance's bits) is `(0, NO_SLOT)`
+/// for every cell on entry and on return.
 fn number_slots(
     problem: &Problem,
     settings: &[Look],
     rep: &[usize],
-    last_slot: &mut [u32],
+    last_slot: &mut [(u64, u32)],
     h_pf: f64,
 ) -> NumberedSlots {
     let pf = problem.false_alarm_per_cell;
@@ -333,31 +334,25 @@ fn number_slots(
     // there can be: untouched capacity costs nothing, growing copies).
     let mut chain: Vec<(u64, u32)> = Vec::with_capacity(entries);
     let mut cells: Vec<(usize, f64)> = Vec::with_capacity(entries);
-    let mut lone: Vec<f64> = Vec::with_capacity(entries);
-    let mut h_detect = EntropyMemo::new();
     for &a in &order {
         let first_run = runs.len() as u32;
         let mut run = (NO_SLOT, NO_SLOT);
         for &(k, pd) in &settings[a].cells {
             let bits = pd.to_bits();
-            let mut slot = last_slot[k];
-            while slot != NO_SLOT && chain[slot as usize].0 != bits {
-                slot = chain[slot as usize].1;
+            // The head's chance is kept beside it: most cells find their slot there.
+            let (head_bits, head) = last_slot[k];
+            let mut slot = head;
+            if head != NO_SLOT && head_bits != bits {
+                slot = chain[head as usize].1;
+                while slot != NO_SLOT && chain[slot as usize].0 != bits {
+                    slot = chain[slot as usize].1;
+                }
             }
             if slot == NO_SLOT {
                 slot = cells.len() as u32;
-                chain.push((bits, last_slot[k]));
-                last_slot[k] = slot;
+                chain.push((bits, head));
+                last_slot[k] = (bits, slot);
                 cells.push((k, pd));
-                // As `lone_cells`.
-                let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-                lone.push(cell_information_given(
-                    problem.cells[k],
-                    detect,
-                    pf,
-                    h_detect.get(detect),
-                    h_pf,
-                ));
             }
             if run.1 == slot {
                 run.1 += 1;
@@ -371,6 +366,15 @@ fn number_slots(
         runs.push(run);
         range[a] = (first_run, runs.len() as u32);
     }
+    // As `lone_cells`.
+    let mut h_detect = EntropyMemo::new();
+    let lone: Vec<f64> = cells
+        .iter()
+        .map(|&(k, pd)| {
+            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
+        })
+        .collect();
     // Each sum is a chain of dependent additions: four settings' chains advance together, each in its
     // look's order.
     let slots_of = |a: usize| {
@@ -397,7 +401,7 @@ fn number_slots(
         }
     }
     for &(k, _) in &cells {
-        last_slot[k] = NO_SLOT;
+        last_slot[k] = (0, NO_SLOT);
     }
     NumberedSlots {
         runs: Ragged { range, values: runs },
