@@ -200,7 +200,9 @@ impl Prepared {
         // distinct (target, information) is whitened, and its lone information computed, once.
         let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
         let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
-        let mut whitened: FastMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)> = FastMap::default();
+        // Per (target, information bits): the whitened information, its lone information, its number.
+        type Whitened = (Matrix4<f64>, f64, u32);
+        let mut whitened: FastMap<(usize, [u64; 16]), Whitened> = FastMap::default();
         let mut sensor_ids: Vec<Vec<Vec<u32>>> = Vec::with_capacity(problem.looks.len());
         for (c, settings) in problem.looks.iter().enumerate() {
             let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
