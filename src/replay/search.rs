@@ -123,18 +123,69 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
-    /// `[camera][setting][i]`: the slot of the look's i-th cell. A camera's (cell, detection chance)
-    /// pairs are numbered once, so that what a pair is worth on a set of looks is computed once however
-    /// many of the camera's settings see the cell with that chance (with a virtual zoom the chance
-    /// depends on the cell and the zoom only, not on pan and tilt).
-    slots: Vec<Vec<Vec<u32>>>,
+    /// `[camera]`, per setting: the slots of the look's cells in order, as runs of consecutive slot
+    /// numbers `first..end`. A camera's (cell, detection chance) pairs are numbered once, so that what a
+    /// pair is worth on a set of looks is computed once however many of the camera's settings see the
+    /// cell with that chance (with a virtual zoom the chance depends on the cell and the zoom only, not
+    /// on pan and tilt); runs let a gain read the pairs in order from the camera's compact table and
+    /// [`Accumulator::upper_gain`] sum per-slot bounds through prefix sums.
+    runs: Vec<Ragged<(u32, u32)>>,
     /// `[camera][slot]`: the pair's cell and detection chance.
     slot_cells: Vec<Vec<(usize, f64)>>,
     /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
     lone_slot: Vec<Vec<f64>>,
     /// `[camera][slot]`: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
     slot_odds: Vec<Vec<f64>>,
+    /// `[camera]`: what its slots add, as last computed in this decision.
+    memos: Vec<std::cell::RefCell<SlotMemo>>,
+    /// Per cell, without false alarms: its last two (Π (1 − p_d,c) bits, term) computed by `Accumulator::add`
+    /// in this decision (`u64::MAX`, a NaN, when none).
+    cell_term_memo: std::cell::RefCell<Vec<[(u64, f64); 2]>>,
+    /// `[camera][setting][i]`: the number of the look's i-th target's whitened information (the same
+    /// number for the same target and information).
+    sensor_ids: Vec<Vec<Vec<u32>>>,
+    /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
+    /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
+    target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
 }
+
+/// A hash map for keys made of exact bits within one decision (no adversary: a multiply-rotate hash, as
+/// rustc's FxHasher, instead of SipHash). Nothing is ever iterated in the map's order.
+type FastMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<WordHasher>>;
+
+/// FxHasher's word-at-a-time hash.
+#[derive(Default)]
+struct WordHasher(u64);
+
+impl std::hash::Hasher for WordHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u64(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_u32(&mut self, word: u32) {
+        self.write_u64(word as u64);
+    }
+
+    fn write_usize(&mut self, word: usize) {
+        self.write_u64(word as u64);
+    }
+}
+
+/// A target's looks in the order added: per look its whitened information's number and the bits of its
+/// visibility. They determine the target's subsets and term bit for bit (`Accumulator::add`).
+type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 
 impl Prepared {
     fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
@@ -149,102 +200,61 @@ impl Prepared {
         // distinct (target, information) is whitened, and its lone information computed, once.
         let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
         let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
-        let mut whitened: std::collections::HashMap<(usize, [u64; 16]), (Matrix4<f64>, f64)> =
-            std::collections::HashMap::new();
+        // Per (target, information bits): the whitened information, its lone information, its number.
+        type Whitened = (Matrix4<f64>, f64, u32);
+        let mut whitened: FastMap<(usize, [u64; 16]), Whitened> = FastMap::default();
+        let mut sensor_ids: Vec<Vec<Vec<u32>>> = Vec::with_capacity(problem.looks.len());
         for (c, settings) in problem.looks.iter().enumerate() {
             let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
+            let mut ids_c = Vec::with_capacity(settings.len());
             for (a, look) in settings.iter().enumerate() {
-                if !is_rep(c, a) {
-                    sensors_c.push(Vec::new());
-                    lone_c.push(Vec::new());
-                    continue;
-                }
-                let (s_a, lone_a): (Vec<Sensor>, Vec<f64>) = look
-                    .targets
-                    .iter()
-                    .map(|l| {
+                let (mut s_a, mut lone_a, mut ids_a) = (Vec::new(), Vec::new(), Vec::new());
+                if is_rep(c, a) {
+                    for l in &look.targets {
                         let key = (l.target, std::array::from_fn(|i| l.information.as_slice()[i].to_bits()));
-                        let &mut (information, phi) = whitened.entry(key).or_insert_with(|| {
+                        let next_id = whitened.len() as u32;
+                        let &mut (information, phi, id) = whitened.entry(key).or_insert_with(|| {
                             let k = whiten(&factors[l.target], &l.information);
-                            (k, whitened_information(&k))
+                            (k, whitened_information(&k), next_id)
                         });
                         let s = Sensor { q: l.w, information };
-                        (s, lone_target_term(problem, &s, phi))
-                    })
-                    .unzip();
+                        lone_a.push(lone_target_term(problem, &s, phi));
+                        s_a.push(s);
+                        ids_a.push(id);
+                    }
+                }
                 sensors_c.push(s_a);
                 lone_c.push(lone_a);
+                ids_c.push(ids_a);
             }
+            sensor_ids.push(ids_c);
             sensors.push(sensors_c);
             lone_targets.push(lone_c);
         }
-        let mut lone_cells_summed = Vec::new();
-        let (mut slots, mut slot_cells, mut lone_slot, mut slot_odds) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let pf = problem.false_alarm_per_cell;
         let h_pf = binary_entropy(pf);
-        // Per cell, the camera's last slot of the cell, each slot linking to the cell's slot before it
-        // (reset after each camera).
-        const NONE: u32 = u32::MAX;
-        let mut last_slot: Vec<u32> = vec![NONE; problem.cells.len()];
+        let mut last_slot: Vec<(u64, u32)> = vec![(0, NO_SLOT); problem.cells.len()];
+        let cameras = problem.looks.len();
+        let mut runs = Vec::with_capacity(cameras);
+        let (mut lone_cells, mut slot_cells, mut lone_slot, mut slot_odds) = (
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+            Vec::with_capacity(cameras),
+        );
         for (c, settings) in problem.looks.iter().enumerate() {
-            let mut cells_c: Vec<(usize, f64)> = Vec::new();
-            let mut earlier: Vec<u32> = Vec::new();
-            let mut lone_c: Vec<f64> = Vec::new();
-            let mut h_detect = EntropyMemo::new();
-            let slots_c: Vec<Vec<u32>> = settings
-                .iter()
-                .enumerate()
-                .map(|(a, look)| {
-                    if !is_rep(c, a) {
-                        return Vec::new();
-                    }
-                    look.cells
-                        .iter()
-                        .map(|&(k, pd)| {
-                            let mut slot = last_slot[k];
-                            while slot != NONE {
-                                if cells_c[slot as usize].1.to_bits() == pd.to_bits() {
-                                    return slot;
-                                }
-                                slot = earlier[slot as usize];
-                            }
-                            let slot = cells_c.len() as u32;
-                            earlier.push(last_slot[k]);
-                            last_slot[k] = slot;
-                            cells_c.push((k, pd));
-                            // As `lone_cells`.
-                            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-                            lone_c.push(cell_information_given(
-                                problem.cells[k],
-                                detect,
-                                pf,
-                                h_detect.get(detect),
-                                h_pf,
-                            ));
-                            slot
-                        })
-                        .collect()
-                })
-                .collect();
-            for &(k, _) in &cells_c {
-                last_slot[k] = NONE;
-            }
-            lone_cells_summed.push(
-                slots_c
-                    .iter()
-                    .map(|v| v.iter().map(|&slot| lone_c[slot as usize]).sum())
-                    .collect(),
-            );
-            slots.push(slots_c);
+            let numbered = number_slots(problem, settings, &rep[c], &mut last_slot, h_pf);
+            lone_cells.push(numbered.lone_summed);
             slot_odds.push(
-                cells_c
+                numbered
+                    .cells
                     .iter()
                     .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
                     .collect(),
             );
-            slot_cells.push(cells_c);
-            lone_slot.push(lone_c);
+            runs.push(numbered.runs);
+            slot_cells.push(numbered.cells);
+            lone_slot.push(numbered.lone);
         }
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
@@ -258,12 +268,148 @@ impl Prepared {
             submodular,
             sensors,
             lone_targets,
-            lone_cells: lone_cells_summed,
-            slots,
+            lone_cells,
+            runs,
+            memos: (0..cameras).map(|_| Default::default()).collect(),
+            cell_term_memo: std::cell::RefCell::new(vec![[(u64::MAX, 0.0); 2]; problem.cells.len()]),
+            sensor_ids,
+            target_memo: Default::default(),
             slot_cells,
             lone_slot,
             slot_odds,
         })
+    }
+}
+
+/// Rows in one array: row `a` is `values[range[a].0..range[a].1]`.
+struct Ragged<T> {
+    range: Vec<(u32, u32)>,
+    values: Vec<T>,
+}
+
+impl<T> Ragged<T> {
+    fn of(&self, a: usize) -> &[T] {
+        let (start, end) = self.range[a];
+        &self.values[start as usize..end as usize]
+    }
+}
+
+/// No slot (the end of a cell's chain of slots).
+const NO_SLOT: u32 = u32::MAX;
+
+/// One camera's (cell, detection chance) pairs, numbered: each setting's slots as runs (empty for a
+/// setting that is not its look's representative), its cells' lone information summed in the look's
+/// order, and each slot's pair and its information on its own.
+struct NumberedSlots {
+    runs: Ragged<(u32, u32)>,
+    lone_summed: Vec<f64>,
+    cells: Vec<(usize, f64)>,
+    lone: Vec<f64>,
+}
+
+/// Numbers one camera's (cell, detection chance) pairs. Each cell keeps a chain of its slots, newest
+/// first; the settings are visited in the order of their first cell's detection chance (a stable
+/// sort), so that settings that see with the same chances (with a virtual zoom, those of one zoom) come
+/// one after another and a cell's slot is mostly found at the head of its chain. The numbering order
+/// changes no value: a slot's lone information is the same function of the same pair wherever it is
+/// numbered, and a setting's sum adds its cells' in the look's order as `Iterator::sum` would (from its
+/// empty sum). `last_slot` (per cell: its newest slot and that slot's chance's bits) is `(0, NO_SLOT)`
+/// for every cell on entry and on return.
+fn number_slots(
+    problem: &Problem,
+    settings: &[Look],
+    rep: &[usize],
+    last_slot: &mut [(u64, u32)],
+    h_pf: f64,
+) -> NumberedSlots {
+    let pf = problem.false_alarm_per_cell;
+    let empty_sum: f64 = std::iter::empty::<f64>().sum();
+    let mut order: Vec<usize> = (0..settings.len())
+        .filter(|&a| rep[a] == a && !settings[a].cells.is_empty())
+        .collect();
+    order.sort_by_key(|&a| settings[a].cells[0].1.to_bits());
+    let entries: usize = order.iter().map(|&a| settings[a].cells.len()).sum();
+    let mut range = vec![(0u32, 0u32); settings.len()];
+    let mut lone_summed = vec![empty_sum; settings.len()];
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    // Per slot: its detection chance's bits and the cell's slot before it (capacity for the most slots
+    // there can be: untouched capacity costs nothing, growing copies).
+    let mut chain: Vec<(u64, u32)> = Vec::with_capacity(entries);
+    let mut cells: Vec<(usize, f64)> = Vec::with_capacity(entries);
+    for &a in &order {
+        let first_run = runs.len() as u32;
+        let mut run = (NO_SLOT, NO_SLOT);
+        for &(k, pd) in &settings[a].cells {
+            let bits = pd.to_bits();
+            // The head's chance is kept beside it: most cells find their slot there.
+            let (head_bits, head) = last_slot[k];
+            let mut slot = head;
+            if head != NO_SLOT && head_bits != bits {
+                slot = chain[head as usize].1;
+                while slot != NO_SLOT && chain[slot as usize].0 != bits {
+                    slot = chain[slot as usize].1;
+                }
+            }
+            if slot == NO_SLOT {
+                slot = cells.len() as u32;
+                chain.push((bits, head));
+                last_slot[k] = (bits, slot);
+                cells.push((k, pd));
+            }
+            if run.1 == slot {
+                run.1 += 1;
+            } else {
+                if run.0 != NO_SLOT {
+                    runs.push(run);
+                }
+                run = (slot, slot + 1);
+            }
+        }
+        runs.push(run);
+        range[a] = (first_run, runs.len() as u32);
+    }
+    // As `lone_cells`.
+    let mut h_detect = EntropyMemo::new();
+    let lone: Vec<f64> = cells
+        .iter()
+        .map(|&(k, pd)| {
+            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
+        })
+        .collect();
+    // Each sum is a chain of dependent additions: four settings' chains advance together, each in its
+    // look's order.
+    let slots_of = |a: usize| {
+        let (start, end) = range[a];
+        runs[start as usize..end as usize]
+            .iter()
+            .flat_map(|&(first, end)| first..end)
+    };
+    for group in order.chunks(4) {
+        let mut rows: Vec<_> = group.iter().map(|&a| slots_of(a)).collect();
+        let mut sums = [empty_sum; 4];
+        let mut live = group.len();
+        while live > 0 {
+            live = 0;
+            for (row, sum) in rows.iter_mut().zip(&mut sums) {
+                if let Some(slot) = row.next() {
+                    *sum += lone[slot as usize];
+                    live += 1;
+                }
+            }
+        }
+        for (&a, &sum) in group.iter().zip(&sums) {
+            lone_summed[a] = sum;
+        }
+    }
+    for &(k, _) in &cells {
+        last_slot[k] = (0, NO_SLOT);
+    }
+    NumberedSlots {
+        runs: Ragged { range, values: runs },
+        lone_summed,
+        cells,
+        lone,
     }
 }
 
@@ -362,33 +508,63 @@ impl EntropyMemo {
     }
 }
 
-/// What one camera's slots are worth on one set of looks, where computed: `value[slot]` holds when
-/// `stamp[slot] == generation`.
-#[derive(Clone)]
-struct SlotCache {
-    stamp: Vec<u32>,
-    value: Vec<f64>,
-    generation: u32,
+/// What one camera's slots were last found to add on some set of looks, with the state of their cell they
+/// were computed from, for the whole decision: a slot's gain on a covered cell is a function of the slot
+/// and of the cell's (Π (1 − p_d,c), Π (1 − p_f), current term) alone, so a value computed on any set of
+/// looks — another greedy round, another camera's sweep, the assessment — holds wherever the cell's state
+/// is bit for bit the same, and is the same bits as computing it again. Without false alarms the first
+/// factor alone is the state: the second is then 1 and the term is eq. (10) at detection 1 − Π (1 − p_d,c)
+/// (see `Accumulator::add`), so `state` is empty.
+#[derive(Default)]
+struct SlotMemo {
+    /// Per slot: the bits of the cell's Π (1 − p_d,c) it was computed at (`u64::MAX`, a NaN, when never)
+    /// and the value.
+    entries: Vec<(u64, f64)>,
+    /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
+    state: Vec<[u64; 2]>,
 }
 
-impl SlotCache {
-    fn new(prep: &Prepared, c: usize) -> SlotCache {
-        let n = prep.slot_cells[c].len();
-        SlotCache {
-            stamp: vec![0; n],
-            value: vec![0.0; n],
-            generation: 1,
+impl SlotMemo {
+    /// Room for `slots` slots (allocated on first use: most decisions use few cameras' memos).
+    fn ensure(&mut self, slots: usize, false_alarms: bool) {
+        if self.entries.len() != slots {
+            self.entries = vec![(u64::MAX, 0.0); slots];
+            self.state = if false_alarms { vec![[0; 2]; slots] } else { Vec::new() };
         }
     }
 
-    /// Forgets every value (the set of looks changed).
-    fn reset(&mut self) {
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.generation = 1;
+    fn get(&self, slot: usize, cell: &CellState) -> Option<f64> {
+        let (miss, value) = self.entries[slot];
+        let same = miss == cell.miss.to_bits()
+            && (self.state.is_empty() || self.state[slot] == [cell.quiet.to_bits(), cell.term.to_bits()]);
+        same.then_some(value)
+    }
+
+    fn set(&mut self, slot: usize, cell: &CellState, value: f64) {
+        self.entries[slot] = (cell.miss.to_bits(), value);
+        if !self.state.is_empty() {
+            self.state[slot] = [cell.quiet.to_bits(), cell.term.to_bits()];
         }
     }
+}
+
+/// A cell's part of f(S): Π (1 − p_d,c) and Π (1 − p_f) over the looks of S that cover it, its term, and
+/// whether one does.
+#[derive(Clone, Copy, Debug)]
+struct CellState {
+    miss: f64,
+    quiet: f64,
+    term: f64,
+    covered: bool,
+}
+
+impl CellState {
+    const UNSEEN: CellState = CellState {
+        miss: 1.0,
+        quiet: 1.0,
+        term: 0.0,
+        covered: false,
+    };
 }
 
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
@@ -399,6 +575,14 @@ struct Bounds {
     /// Σ over cells of h(p_exist) + |term|: the magnitude of what a gain's cell part sums, for the
     /// rounding margin.
     scale: f64,
+}
+
+/// One camera's per-slot bounds on one set of looks ([`Accumulator::slot_bounds`]): `prefix[s]` is the
+/// sum of the bounds of slots `0..s`, so that a run of slots sums in one subtraction; a margin per run for
+/// the prefix sums' rounding.
+struct SlotBounds {
+    prefix: Vec<f64>,
+    rounding_per_run: f64,
 }
 
 /// dI/dx of eq. (10) without false alarms at existence p and miss chance m = 1 − D = e^(−x):
@@ -422,6 +606,8 @@ struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
     sensors: Vec<Vec<Sensor>>,
+    /// Per target, its looks' keys in the order added (what `sensors` holds, named).
+    sensor_keys: Vec<SensorKeys>,
     /// Per target, Σ K over its looks that may see it (q > 0): no expectation over which of them detect
     /// exceeds ½·ln|I + Σ K|.
     all_information: Vec<Matrix4<f64>>,
@@ -431,12 +617,9 @@ struct Accumulator<'a> {
     /// per subset, E[I(S ∪ x)] = q_x·Σ_D w_D·I(D ∪ x) + (1 − q_x)·E[I(S)].
     subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
-    miss: Vec<f64>,
-    quiet: Vec<f64>,
-    covered: Vec<bool>,
+    cells: Vec<CellState>,
     /// Whether some look covers some cell.
     any_covered: bool,
-    cell_terms: Vec<f64>,
     bonus: f64,
 }
 
@@ -446,17 +629,15 @@ impl<'a> Accumulator<'a> {
             problem,
             prep,
             sensors: vec![Vec::new(); problem.targets.len()],
+            sensor_keys: vec![SensorKeys::new(); problem.targets.len()],
             all_information: vec![Matrix4::zeros(); problem.targets.len()],
             subsets: vec![
                 (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
                 problem.targets.len()
             ],
             target_terms: vec![0.0; problem.targets.len()],
-            miss: vec![1.0; problem.cells.len()],
-            quiet: vec![1.0; problem.cells.len()],
-            covered: vec![false; problem.cells.len()],
+            cells: vec![CellState::UNSEEN; problem.cells.len()],
             any_covered: false,
-            cell_terms: vec![0.0; problem.cells.len()],
             bonus: 0.0,
         }
     }
@@ -464,12 +645,12 @@ impl<'a> Accumulator<'a> {
     /// Δ((c, a) | S), split into its terms: the look's gains on its own, corrected where S already sees
     /// the same targets or cells.
     fn gain(&self, c: usize, a: usize) -> Terms {
-        self.gain_with(c, a, None)
+        self.gain_with(c, a, false)
     }
 
-    /// [`Accumulator::gain`], with what camera c's slots are worth on this set of looks kept in `cache`
-    /// (which must have been reset since the set last changed).
-    fn gain_with(&self, c: usize, a: usize, mut cache: Option<&mut SlotCache>) -> Terms {
+    /// [`Accumulator::gain`], with what camera c's slots add recalled from and kept in the decision's
+    /// memo ([`SlotMemo`]) when `memoize`.
+    fn gain_with(&self, c: usize, a: usize, memoize: bool) -> Terms {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let mut g = Terms {
@@ -482,7 +663,8 @@ impl<'a> Accumulator<'a> {
             g.targets_nats += if self.sensors[l.target].is_empty() {
                 self.prep.lone_targets[c][a][i]
             } else if let Some(subsets) = &self.subsets[l.target] {
-                self.target_gain(subsets, self.target_terms[l.target], extra)
+                let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
+                self.target_gain(l.target, subsets, extra, id)
             } else {
                 target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
                     - self.target_terms[l.target]
@@ -495,28 +677,37 @@ impl<'a> Accumulator<'a> {
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
         let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
-        let slots = &self.prep.slots[c][a];
-        let lone_slot = &self.prep.lone_slot[c];
-        for (i, &(k, pd)) in look.cells.iter().enumerate() {
-            if self.covered[k] {
-                let slot = slots[i] as usize;
-                if let Some(cache) = cache.as_deref_mut() {
-                    if cache.stamp[slot] == cache.generation {
-                        g.exploration_nats += cache.value[slot];
+        let (lone_slot, slot_cells) = (&self.prep.lone_slot[c], &self.prep.slot_cells[c]);
+        let mut memo = memoize.then(|| {
+            let mut memo = self.prep.memos[c].borrow_mut();
+            memo.ensure(lone_slot.len(), pf != 0.0);
+            memo
+        });
+        // The look's cells in order are its runs of slots in order, each slot's pair read from the
+        // camera's compact table rather than from the look.
+        for &(first, end) in self.prep.runs[c].of(a) {
+            let run = first as usize..end as usize;
+            for (slot, (&(k, pd), &lone)) in run.clone().zip(slot_cells[run.clone()].iter().zip(&lone_slot[run])) {
+                let cell = &self.cells[k];
+                if !cell.covered {
+                    continue;
+                }
+                if let Some(memo) = memo.as_deref() {
+                    if let Some(more) = memo.get(slot, cell) {
+                        g.exploration_nats += more;
                         continue;
                     }
                 }
                 let p = self.problem.cells[k];
-                // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
-                // eq. (10) with false alarms, with the entropies of repeated chances remembered.
-                let detect = 1.0 - self.miss[k] * (1.0 - pd) * (1.0 - pf);
-                let false_alarm = 1.0 - self.quiet[k] * (1.0 - pf);
+                // A cell's term with one more look of detection chance `pd` (which may also raise a false
+                // alarm): eq. (10) with false alarms, with the entropies of repeated chances remembered.
+                let detect = 1.0 - cell.miss * (1.0 - pd) * (1.0 - pf);
+                let false_alarm = 1.0 - cell.quiet * (1.0 - pf);
                 let with =
                     cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
-                let more = with - self.cell_terms[k] - lone_slot[slot];
-                if let Some(cache) = cache.as_deref_mut() {
-                    cache.stamp[slot] = cache.generation;
-                    cache.value[slot] = more;
+                let more = with - cell.term - lone;
+                if let Some(memo) = memo.as_deref_mut() {
+                    memo.set(slot, cell, more);
                 }
                 g.exploration_nats += more;
             }
@@ -533,16 +724,51 @@ impl<'a> Accumulator<'a> {
         let mut cells = vec![(f64::NAN, 0.0); n];
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
         let mut scale = 0.0;
-        for k in (0..n).filter(|&k| self.covered[k]) {
+        for (k, cell) in self.cells.iter().enumerate().filter(|(_, cell)| cell.covered) {
             let slope = if no_false_alarms {
-                cell_slope(self.problem.cells[k], self.miss[k])
+                cell_slope(self.problem.cells[k], cell.miss)
             } else {
                 0.0
             };
-            cells[k] = (self.prep.h_exist[k] - self.cell_terms[k], slope);
-            scale += self.prep.h_exist[k] + self.cell_terms[k].abs();
+            cells[k] = (self.prep.h_exist[k] - cell.term, slope);
+            scale += self.prep.h_exist[k] + cell.term.abs();
         }
         Bounds { cells, scale }
+    }
+
+    /// Camera c's per-slot bounds on this set of looks, summed: what a covered cell's slot may add beyond
+    /// its lone information (see [`Accumulator::upper_gain`]; 0 for a cell nothing covers).
+    fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds {
+        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
+        let (cells, lone_slot, odds) = (
+            &self.prep.slot_cells[c],
+            &self.prep.lone_slot[c],
+            &self.prep.slot_odds[c],
+        );
+        let mut prefix = Vec::with_capacity(cells.len() + 1);
+        let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
+        prefix.push(sum);
+        for (s, &(k, _)) in cells.iter().enumerate() {
+            let (room, slope) = bounds.cells[k];
+            if !room.is_nan() {
+                let lone = lone_slot[s];
+                let most = if submodular_cells {
+                    room.min(lone).min(slope * odds[s])
+                } else {
+                    room
+                };
+                sum += most - lone;
+                magnitude += (most - lone).abs();
+            }
+            prefix.push(sum);
+        }
+        // Each prefix sum is within n·ε·Σ|v| of its exact value (recursive summation of n terms); a
+        // run's difference is within twice that, and adding it to the total rounds once more.
+        let rounding_per_run = 4.0 * (cells.len() as f64 + 1.0) * f64::EPSILON * magnitude;
+        SlotBounds {
+            prefix,
+            rounding_per_run,
+        }
     }
 
     /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
@@ -552,7 +778,7 @@ impl<'a> Accumulator<'a> {
     /// enumerates its looks, and modular for the paper's objective) or else, where the expectation folds
     /// the least likely looks in, ½·ln|I + Σ K + K_x| minus its current term (every term of the
     /// expectation, folded or not, is ½·ln|I + J| for some J ⪯ Σ K + K_x).
-    fn upper_gain(&self, bounds: &Bounds, c: usize, a: usize) -> f64 {
+    fn upper_gain(&self, bounds: &Bounds, slot_bounds: &SlotBounds, c: usize, a: usize) -> f64 {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
@@ -574,37 +800,50 @@ impl<'a> Accumulator<'a> {
         let mut exploration = self.prep.lone_cells[c][a];
         // The cells' values enter a gain through sums of the look's lone values and of the set's terms.
         let scale_cells = 2.0 * exploration.abs() + bounds.scale;
-        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        let (slots, lone_slot, odds) = (&self.prep.slots[c][a], &self.prep.lone_slot[c], &self.prep.slot_odds[c]);
+        let mut rounding = 0.0;
         if self.any_covered {
-            for (&(k, _), &slot) in look.cells.iter().zip(slots) {
-                let (room, slope) = bounds.cells[k];
-                if room.is_nan() {
-                    continue;
-                }
-                let lone = lone_slot[slot as usize];
-                let most = if submodular_cells {
-                    room.min(lone).min(slope * odds[slot as usize])
-                } else {
-                    room
-                };
-                exploration += most - lone;
+            let runs = self.prep.runs[c].of(a);
+            let prefix = &slot_bounds.prefix;
+            for &(first, end) in runs {
+                exploration += prefix[end as usize] - prefix[first as usize];
             }
+            rounding = runs.len() as f64 * slot_bounds.rounding_per_run;
         }
         let p = self.problem;
         let upper = p.weight_targets * targets + p.weight_exploration * exploration + look.bonus_nats;
-        upper + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
+        upper
+            + p.weight_exploration * rounding
+            + 1e-9 * (1.0 + p.weight_targets * scale + p.weight_exploration * scale_cells + look.bonus_nats.abs())
     }
 
-    /// A target's gain from one more (whitened) look given its subsets and its current term.
-    fn target_gain(&self, subsets: &[(f64, Matrix4<f64>)], current: f64, extra: &Sensor) -> f64 {
+    /// Target t's gain from one more (whitened) look given its subsets and its current term; with the
+    /// look's information number `id`, the sum over the subsets (which does not depend on the look's
+    /// visibility) is recalled from the decision's memo when the target has the same looks.
+    fn target_gain(&self, t: usize, subsets: &[(f64, Matrix4<f64>)], extra: &Sensor, id: Option<u32>) -> f64 {
+        let current = self.target_terms[t];
         if extra.q <= 0.0 {
             return 0.0;
         }
-        let with: f64 = subsets
-            .iter()
-            .map(|(w, j)| w * whitened_information(&(j + extra.information)))
-            .sum();
+        let compute = || -> f64 {
+            subsets
+                .iter()
+                .map(|(w, j)| w * whitened_information(&(j + extra.information)))
+                .sum()
+        };
+        let with = match id {
+            None => compute(),
+            Some(id) => {
+                let mut memo = self.prep.target_memo.borrow_mut();
+                match memo.get_mut(&(t, id)) {
+                    Some((keys, with)) if *keys == self.sensor_keys[t] => *with,
+                    _ => {
+                        let with = compute();
+                        memo.insert((t, id), (self.sensor_keys[t].clone(), with));
+                        with
+                    }
+                }
+            }
+        };
         if extra.q >= 1.0 {
             with - current
         } else {
@@ -619,6 +858,7 @@ impl<'a> Accumulator<'a> {
             let s = self.prep.sensors[c][a][i];
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
+            self.sensor_keys[l.target].push((self.prep.sensor_ids[c][a][i], s.q.to_bits()));
             if s.q > 0.0 {
                 self.all_information[l.target] += s.information;
             }
@@ -632,16 +872,34 @@ impl<'a> Accumulator<'a> {
         }
         let pf = self.problem.false_alarm_per_cell;
         let (mut h_detect, mut h_false) = (EntropyMemo::new(), EntropyMemo::new());
+        let mut term_memo = self.prep.cell_term_memo.borrow_mut();
         for &(k, pd) in &look.cells {
+            let cell = &mut self.cells[k];
             // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
             // eq. (10) with false alarms, with the entropies of repeated chances remembered.
-            let (miss, quiet) = (self.miss[k] * (1.0 - pd) * (1.0 - pf), self.quiet[k] * (1.0 - pf));
+            let (miss, quiet) = (cell.miss * (1.0 - pd) * (1.0 - pf), cell.quiet * (1.0 - pf));
             let (detect, false_alarm) = (1.0 - miss, 1.0 - quiet);
-            let (h_d, h_f) = (h_detect.get(detect), h_false.get(false_alarm));
-            self.cell_terms[k] = cell_information_given(self.problem.cells[k], detect, false_alarm, h_d, h_f);
-            self.miss[k] *= (1.0 - pd) * (1.0 - self.problem.false_alarm_per_cell);
-            self.quiet[k] *= 1.0 - self.problem.false_alarm_per_cell;
-            self.covered[k] = true;
+            let p = self.problem.cells[k];
+            let mut term =
+                || cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm));
+            // Without false alarms the term is a function of the cell's Π (1 − p_d,c) alone (see
+            // `SlotMemo`): recalled from the decision's last two at this cell.
+            cell.term = if pf == 0.0 {
+                let ways = &mut term_memo[k];
+                match ways.iter().position(|&(bits, _)| bits == miss.to_bits()) {
+                    Some(i) => ways[i].1,
+                    None => {
+                        let t = term();
+                        *ways = [(miss.to_bits(), t), ways[0]];
+                        t
+                    }
+                }
+            } else {
+                term()
+            };
+            cell.miss *= (1.0 - pd) * (1.0 - pf);
+            cell.quiet *= 1.0 - pf;
+            cell.covered = true;
             self.any_covered = true;
         }
         self.bonus += look.bonus_nats;
@@ -650,7 +908,7 @@ impl<'a> Accumulator<'a> {
     fn terms(&self) -> Terms {
         Terms {
             targets_nats: self.target_terms.iter().sum(),
-            exploration_nats: self.cell_terms.iter().sum(),
+            exploration_nats: self.cells.iter().map(|cell| cell.term).sum(),
             bonus_nats: self.bonus,
         }
     }
@@ -742,7 +1000,6 @@ struct Sweep<'a> {
     /// Per setting, an upper bound on its gain (`f64::INFINITY` when gains are not bounded).
     upper: Vec<f64>,
     gains: Vec<Option<f64>>,
-    cache: SlotCache,
 }
 
 impl<'a> Sweep<'a> {
@@ -755,7 +1012,10 @@ impl<'a> Sweep<'a> {
         let n = problem.looks[c].len();
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
-            (0..n).map(|a| others_acc.upper_gain(&bounds, c, a)).collect()
+            let slot_bounds = others_acc.slot_bounds(&bounds, c);
+            (0..n)
+                .map(|a| others_acc.upper_gain(&bounds, &slot_bounds, c, a))
+                .collect()
         } else {
             vec![f64::INFINITY; n]
         };
@@ -766,7 +1026,6 @@ impl<'a> Sweep<'a> {
             others_acc,
             upper,
             gains: vec![None; n],
-            cache: SlotCache::new(prep, c),
         }
     }
 
@@ -779,7 +1038,7 @@ impl<'a> Sweep<'a> {
         let g = self
             .others_acc
             .problem
-            .total(self.others_acc.gain_with(self.camera, r, Some(&mut self.cache)));
+            .total(self.others_acc.gain_with(self.camera, r, true));
         self.gains[r] = Some(g);
         g
     }
@@ -811,21 +1070,24 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
     let rep = &full.prep.rep[c];
     let reps: Vec<usize> = (0..rep.len()).filter(|&a| rep[a] == a).collect();
     let mut best = 0.0f64;
-    let mut cache = SlotCache::new(full.prep, c);
     match bounds {
         Some(bounds) => {
-            let mut order: Vec<(f64, usize)> = reps.iter().map(|&a| (full.upper_gain(bounds, c, a), a)).collect();
+            let slot_bounds = full.slot_bounds(bounds, c);
+            let mut order: Vec<(f64, usize)> = reps
+                .iter()
+                .map(|&a| (full.upper_gain(bounds, &slot_bounds, c, a), a))
+                .collect();
             order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
             for (upper, a) in order {
                 if upper <= best {
                     break;
                 }
-                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
+                best = best.max(problem.total(full.gain_with(c, a, true)));
             }
         }
         None => {
             for a in reps {
-                best = best.max(problem.total(full.gain_with(c, a, Some(&mut cache))));
+                best = best.max(problem.total(full.gain_with(c, a, true)));
             }
         }
     }
@@ -944,11 +1206,10 @@ type Best = Option<(f64, Vec<usize>)>;
 fn gains_given(acc: &Accumulator<'_>, c: usize, evaluations: &mut u64) -> Vec<f64> {
     let rep = &acc.prep.rep[c];
     let mut gains: Vec<f64> = Vec::with_capacity(rep.len());
-    let mut cache = SlotCache::new(acc.prep, c);
     for (a, &r) in rep.iter().enumerate() {
         let g = if r == a {
             *evaluations += 1;
-            acc.problem.total(acc.gain_with(c, a, Some(&mut cache)))
+            acc.problem.total(acc.gain_with(c, a, true))
         } else {
             gains[r]
         };
@@ -996,14 +1257,13 @@ impl Branch {
             let base = problem.total(acc.terms());
             let mut order: Vec<(f64, usize)> = upper[0].iter().enumerate().map(|(a, &u)| (base + u, a)).collect();
             order.sort_by(by_bound);
-            let mut cache = SlotCache::new(acc.prep, camera);
             for (bound, a) in order {
                 if !self.may_win(bound) {
                     break;
                 }
                 self.current[camera] = a;
                 self.evaluations += 1;
-                let value = base + problem.total(acc.gain_with(camera, a, Some(&mut cache)));
+                let value = base + problem.total(acc.gain_with(camera, a, true));
                 self.offer(value);
             }
             return;
@@ -1142,10 +1402,8 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
     let mut assigned = 0;
-    // This round's gains, per camera per representative look (the same look has the same gain), and
-    // what the camera's slots are worth on this round's looks.
+    // This round's gains, per camera per representative look (the same look has the same gain).
     let mut this_round: Vec<Vec<Option<f64>>> = problem.looks.iter().map(|l| vec![None; l.len()]).collect();
-    let mut caches: Vec<SlotCache> = (0..n).map(|c| SlotCache::new(&prep, c)).collect();
     while assigned < n {
         let Some(top) = heap.pop() else { break };
         if settings[top.camera].is_some() {
@@ -1157,8 +1415,8 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
             top
         } else {
             let r = prep.rep[top.camera][top.setting];
-            let gain = *this_round[top.camera][r]
-                .get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, Some(&mut caches[top.camera]))));
+            let gain =
+                *this_round[top.camera][r].get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, true)));
             Candidate {
                 gain,
                 round: assigned,
@@ -1171,7 +1429,6 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
             settings[fresh.camera] = Some(fresh.setting);
             assigned += 1;
             this_round.iter_mut().flatten().for_each(|g| *g = None);
-            caches.iter_mut().for_each(SlotCache::reset);
         } else {
             heap.push(fresh);
         }
