@@ -27,7 +27,8 @@
 //!    nothing stale is ever popped.
 //! 5. **A monotone heap and compressed rows.** The keys of loose nodes never go below the last key taken, over
 //!    all runs, so they sit in a radix heap (O(1) push, cheap pops) instead of a binary heap; the arcs kept
-//!    are laid out by tail (ends, cost and state side by side) and indexed by head, built in three passes.
+//!    are laid out by tail (ends, cost and state side by side) and indexed by head: two passes over the arcs
+//!    (degrees, clipping) and one fill per direction, rows counted in place and filled from their ends.
 //!
 //! The k-th path's cost is non-decreasing in k, so the solver stops at the first path that would not lower the
 //! total cost (cost ≥ −1e−12 · Σ|arc cost| along it, the rounding allowance), or when no path is left.
@@ -87,11 +88,6 @@ pub fn solve(graph: &Graph) -> Solution {
     let net = Network::new(graph);
     let n = graph.node_count();
     let (s, t) = (graph.source(), graph.sink());
-    let mut stats = SolveStats {
-        clipped_arcs: net.clipped_count,
-        pruned_nodes: net.alive.iter().filter(|&&a| !a).count(),
-        ..SolveStats::default()
-    };
     let mut solver = Solver {
         nodes: vec![Node::default(); n],
         heap: RadixHeap::new(),
@@ -101,14 +97,22 @@ pub fn solve(graph: &Graph) -> Solution {
         t,
         net,
     };
+    solver.initialise(graph.topological_order());
+    let mut stats = SolveStats {
+        clipped_arcs: solver.net.clipped_count,
+        pruned_nodes: solver.net.alive.iter().filter(|&&a| !a).count(),
+        ..SolveStats::default()
+    };
     if solver.net.alive[t as usize] {
-        solver.initialise(graph);
         solver.run(&mut stats);
     }
     let net = &solver.net;
     let mut arc_flow = vec![false; graph.arcs().len()];
+    let mut arc_usable = vec![false; graph.arcs().len()];
     for (slot, s) in net.slots.iter().enumerate() {
-        arc_flow[net.arc[slot] as usize] = s.state == FLOW;
+        let arc = net.arc[slot] as usize;
+        arc_flow[arc] = s.state == FLOW;
+        arc_usable[arc] = s.state != DEAD;
     }
     let cost = graph
         .arcs()
@@ -119,10 +123,6 @@ pub fn solve(graph: &Graph) -> Solution {
         .sum();
     let paths = solver.paths();
     stats.paths = paths.len();
-    let mut arc_usable = vec![false; graph.arcs().len()];
-    for (slot, s) in net.slots.iter().enumerate() {
-        arc_usable[net.arc[slot] as usize] = s.state != DEAD;
-    }
     let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
         cost,
@@ -148,18 +148,23 @@ struct Network {
 }
 
 impl Network {
+    /// Lays out the arcs that clipping keeps; every slot starts free, every node dead (see
+    /// [`Solver::initialise`]). Two passes over the arcs (degrees, then clipping) and one fill per direction:
+    /// the rows are counted in place and filled from their ends backwards, so that each ends in arc order (by
+    /// tail) and in slot order (by head) with its start left behind.
     fn new(graph: &Graph) -> Self {
         let n = graph.node_count();
         let arcs = graph.arcs();
         let (s, t) = (graph.source(), graph.sink());
-        // Degrees and the cheapest exit and entry of each node decide clipping.
-        let mut in_degree = vec![0u32; n];
-        let mut out_degree = vec![0u32; n];
+        // out_start[v] and in_start[v] first count v's out- and in-arcs; with the cheapest exit and entry of
+        // each node they decide clipping.
+        let mut out_start = vec![0u32; n + 1];
+        let mut in_start = vec![0u32; n + 1];
         let mut exit = vec![f64::INFINITY; n];
         let mut entry = vec![f64::INFINITY; n];
         for a in arcs {
-            out_degree[a.tail as usize] += 1;
-            in_degree[a.head as usize] += 1;
+            out_start[a.tail as usize] += 1;
+            in_start[a.head as usize] += 1;
             if a.head == t {
                 exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
             }
@@ -167,106 +172,73 @@ impl Network {
                 entry[a.head as usize] = entry[a.head as usize].min(a.cost);
             }
         }
-        let clipped = |a: &super::Arc| {
-            let (u, v) = (a.tail as usize, a.head as usize);
-            a.tail != s && a.head != t && in_degree[u] == 1 && out_degree[v] == 1 && a.cost > exit[u] + entry[v]
-        };
-        let mut keep = vec![false; arcs.len()];
-        let mut out_start = vec![0u32; n + 1];
-        let mut in_start = vec![0u32; n + 1];
-        let mut clipped_count = 0;
-        for (i, a) in arcs.iter().enumerate() {
-            if clipped(a) {
-                clipped_count += 1;
-            } else {
-                keep[i] = true;
-                out_start[a.tail as usize + 1] += 1;
-                in_start[a.head as usize + 1] += 1;
-            }
+        let clipped: Vec<u32> = (0..arcs.len() as u32)
+            .filter(|&i| {
+                let a = &arcs[i as usize];
+                let (u, v) = (a.tail as usize, a.head as usize);
+                a.tail != s && a.head != t && in_start[u] == 1 && out_start[v] == 1 && a.cost > exit[u] + entry[v]
+            })
+            .collect();
+        drop((exit, entry));
+        for &i in &clipped {
+            out_start[arcs[i as usize].tail as usize] -= 1;
+            in_start[arcs[i as usize].head as usize] -= 1;
         }
-        for v in 0..n {
-            out_start[v + 1] += out_start[v];
-            in_start[v + 1] += in_start[v];
+        // Counts to row ends (the extra entry n ends the last row).
+        let (mut out_end, mut in_end) = (0u32, 0u32);
+        for v in 0..=n {
+            out_end += out_start[v];
+            out_start[v] = out_end;
+            in_end += in_start[v];
+            in_start[v] = in_end;
         }
-        let m = out_start[n] as usize;
+        let m = out_end as usize;
         let empty = Slot {
             tail: 0,
             head: 0,
             cost: 0.0,
+            leaf: NONE,
             state: FREE,
         };
         let mut slots = vec![empty; m];
         let mut arc = vec![0u32; m];
-        let mut out_fill = out_start.clone();
-        for (i, a) in arcs.iter().enumerate().filter(|(i, _)| keep[*i]) {
-            let slot = out_fill[a.tail as usize] as usize;
-            out_fill[a.tail as usize] += 1;
-            slots[slot] = Slot {
+        let mut next_clipped = clipped.len();
+        for (i, a) in arcs.iter().enumerate().rev() {
+            if next_clipped > 0 && clipped[next_clipped - 1] as usize == i {
+                next_clipped -= 1;
+                continue;
+            }
+            let row = &mut out_start[a.tail as usize];
+            *row -= 1;
+            slots[*row as usize] = Slot {
                 tail: a.tail,
                 head: a.head,
                 cost: a.cost,
+                leaf: NONE,
                 state: FREE,
             };
-            arc[slot] = i as u32;
+            arc[*row as usize] = i as u32;
         }
-        drop(out_fill);
         let mut in_slot = vec![0u32; m];
-        let mut in_fill = in_start.clone();
-        for (k, slot) in slots.iter().enumerate() {
-            let h = slot.head as usize;
-            in_slot[in_fill[h] as usize] = k as u32;
-            in_fill[h] += 1;
+        for (k, slot) in slots.iter().enumerate().rev() {
+            let row = &mut in_start[slot.head as usize];
+            *row -= 1;
+            in_slot[*row as usize] = k as u32;
         }
-        let mut net = Network {
+        Network {
             out_start,
             slots,
             arc,
             in_start,
             in_slot,
-            alive: Vec::new(),
-            clipped_count,
-        };
-        net.alive = net.alive_nodes(graph.topological_order(), s, t);
-        let alive = &net.alive;
-        for slot in &mut net.slots {
-            if !(alive[slot.tail as usize] && alive[slot.head as usize]) {
-                slot.state = DEAD;
-            }
+            alive: vec![false; n],
+            clipped_count: clipped.len(),
         }
-        net
     }
 
     #[inline]
     fn out(&self, v: u32) -> std::ops::Range<usize> {
         self.out_start[v as usize] as usize..self.out_start[v as usize + 1] as usize
-    }
-
-    #[inline]
-    fn inc(&self, v: u32) -> &[u32] {
-        &self.in_slot[self.in_start[v as usize] as usize..self.in_start[v as usize + 1] as usize]
-    }
-
-    /// Nodes on some source → sink path of kept arcs: reached from the source (a pass in topological order)
-    /// and reaching the sink (a pass in reverse topological order), both over the rows by tail.
-    fn alive_nodes(&self, order: &[u32], s: u32, t: u32) -> Vec<bool> {
-        let n = self.out_start.len() - 1;
-        let mut from_source = vec![false; n];
-        from_source[s as usize] = true;
-        for &u in order {
-            if from_source[u as usize] {
-                for slot in self.out(u) {
-                    from_source[self.slots[slot].head as usize] = true;
-                }
-            }
-        }
-        let mut alive = vec![false; n];
-        alive[t as usize] = from_source[t as usize];
-        for &u in order.iter().rev() {
-            if from_source[u as usize] && u != t {
-                alive[u as usize] = self.out(u).any(|slot| alive[self.slots[slot].head as usize]);
-            }
-        }
-        alive
     }
 }
 
@@ -276,6 +248,8 @@ struct Slot {
     tail: u32,
     head: u32,
     cost: f64,
+    /// The sink tree's leaf of an arc into the sink, `NONE` for the others.
+    leaf: u32,
     /// FREE, FLOW or DEAD.
     state: u8,
 }
@@ -374,46 +348,71 @@ impl Solver {
         }
     }
 
-    /// Potentials = shortest distances from the source in topological order; every alive node tight.
-    fn initialise(&mut self, graph: &Graph) {
-        let s = self.s;
+    /// Prunes and initialises: a node is alive when it is on some source → sink path of kept arcs; a slot
+    /// with a dead end is dead; potentials = shortest distances from the source, every alive node tight. A
+    /// pass in reverse topological order marks the nodes that reach the sink; one in topological order keeps
+    /// those an alive node enters, which are then alive (their in-arcs from alive nodes are exactly those
+    /// of the kept ones; the distances are taken over them at once, and the tree is hung in this order).
+    fn initialise(&mut self, order: &[u32]) {
+        let (s, t) = (self.s, self.t);
+        let net = &mut self.net;
+        let mut alive = std::mem::take(&mut net.alive);
+        // First `alive` means "reaches the sink"; from the forward pass on, nodes before the current one in
+        // topological order hold whether they are alive.
+        alive[t as usize] = true;
+        for &u in order.iter().rev() {
+            if u != t {
+                alive[u as usize] = net.out(u).any(|slot| alive[net.slots[slot].head as usize]);
+            }
+        }
         self.nodes[s as usize].tight = true;
-        for &v in graph.topological_order() {
-            if v == s || !self.net.alive[v as usize] {
+        for &v in order {
+            if v == s {
                 continue;
             }
             let (mut best, mut best_slot) = (f64::INFINITY, NONE);
-            for &slot in self.net.inc(v) {
-                let slot_index = slot as usize;
-                if self.net.slots[slot_index].state == DEAD {
+            let reaches = alive[v as usize];
+            for k in net.in_start[v as usize]..net.in_start[v as usize + 1] {
+                let slot = net.in_slot[k as usize];
+                let a = &mut net.slots[slot as usize];
+                if !reaches || !alive[a.tail as usize] {
+                    a.state = DEAD;
                     continue;
                 }
-                let d = self.nodes[self.net.slots[slot_index].tail as usize].pi + self.net.slots[slot_index].cost;
-                // The lowest arc index among equal distances (slots by head are in arc order).
+                let d = self.nodes[a.tail as usize].pi + a.cost;
+                // The first slot by head (tail order, then arc order) among equal distances.
                 if d < best {
                     (best, best_slot) = (d, slot);
                 }
             }
-            debug_assert!(best_slot != NONE, "an alive node has an in-arc from an alive node");
-            self.nodes[v as usize].pi = best;
-            self.nodes[v as usize].parent = best_slot << 1;
-            self.nodes[v as usize].tight = true;
-            self.attach(v, self.net.slots[best_slot as usize].tail);
+            if best_slot == NONE {
+                alive[v as usize] = false;
+                continue;
+            }
+            let tail = net.slots[best_slot as usize].tail;
+            let node = &mut self.nodes[v as usize];
+            node.pi = best;
+            node.parent = best_slot << 1;
+            node.tight = true;
+            attach(&mut self.nodes, v, tail);
         }
-        let leaves: Vec<f64> = self
-            .net
-            .inc(self.t)
-            .iter()
-            .map(|&slot| {
-                let a = &self.net.slots[slot as usize];
-                if a.state == FREE {
-                    self.nodes[a.tail as usize].pi + a.cost
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
-        self.sink = SinkTree::new(&leaves, self.net.inc(self.t), self.net.slots.len());
+        self.net.alive = alive;
+        if !self.net.alive[t as usize] {
+            return;
+        }
+        let net = &mut self.net;
+        let sink_slots = &net.in_slot[net.in_start[t as usize] as usize..net.in_start[t as usize + 1] as usize];
+        let mut leaves = Vec::with_capacity(sink_slots.len());
+        for (leaf, &slot) in sink_slots.iter().enumerate() {
+            let a = &mut net.slots[slot as usize];
+            a.leaf = leaf as u32;
+            leaves.push(if a.state == FREE {
+                (self.nodes[a.tail as usize].pi + a.cost, slot)
+            } else {
+                (f64::INFINITY, slot)
+            });
+        }
+        self.sink = SinkTree::new(&leaves);
     }
 
     fn run(&mut self, stats: &mut SolveStats) {
@@ -439,14 +438,15 @@ impl Solver {
                 self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
             }
             // The arc into the sink now carries flow (its tail is reset below, unless it is the source).
-            self.sink.set((path[0] >> 1) as usize, f64::INFINITY);
+            self.sink
+                .set(self.net.slots[(path[0] >> 1) as usize].leaf, f64::INFINITY);
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
             self.subtree(first, &mut affected);
             for &v in &affected {
                 for slot in self.net.out(v) {
                     if self.net.slots[slot].head == t {
-                        self.sink.set(slot, f64::INFINITY);
+                        self.sink.set(self.net.slots[slot].leaf, f64::INFINITY);
                     }
                 }
                 let v = v as usize;
@@ -564,7 +564,7 @@ impl Solver {
                 let w = self.net.slots[slot].head;
                 if w == self.t {
                     let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
-                    self.sink.set(slot, key);
+                    self.sink.set(self.net.slots[slot].leaf, key);
                 } else if !self.nodes[w as usize].tight {
                     self.push((slot as u32) << 1);
                 }
@@ -717,34 +717,21 @@ impl RadixHeap {
 /// the lower arc index (leaves are in the order of the sink's in-arcs).
 #[derive(Default)]
 struct SinkTree {
-    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, leaf index).
+    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, slot of the leaf).
     nodes: Vec<(f64, u32)>,
     size: usize,
-    /// The slot of each leaf, and the leaf of each slot into the sink (`NONE` for the others).
-    leaf_slot: Vec<u32>,
-    slot_leaf: Vec<u32>,
 }
 
 impl SinkTree {
-    fn new(keys: &[f64], slots: &[u32], slot_count: usize) -> Self {
-        let size = keys.len().next_power_of_two().max(1);
+    /// The tree over leaves (key, slot into the sink), in the order of the sink's in-arcs.
+    fn new(leaves: &[(f64, u32)]) -> Self {
+        let size = leaves.len().next_power_of_two().max(1);
         let mut nodes = vec![(f64::INFINITY, NONE); 2 * size];
-        for (leaf, &key) in keys.iter().enumerate() {
-            nodes[size + leaf] = (key, leaf as u32);
-        }
+        nodes[size..size + leaves.len()].copy_from_slice(leaves);
         for i in (1..size).rev() {
             nodes[i] = Self::better(nodes[2 * i], nodes[2 * i + 1]);
         }
-        let mut slot_leaf = vec![NONE; slot_count];
-        for (leaf, &slot) in slots.iter().enumerate() {
-            slot_leaf[slot as usize] = leaf as u32;
-        }
-        SinkTree {
-            nodes,
-            size,
-            leaf_slot: slots.to_vec(),
-            slot_leaf,
-        }
+        SinkTree { nodes, size }
     }
 
     #[inline]
@@ -756,12 +743,11 @@ impl SinkTree {
         }
     }
 
-    /// Sets the leaf of `slot` (an arc into the sink).
+    /// Sets the key of `leaf` (its slot stays).
     #[inline]
-    fn set(&mut self, slot: usize, key: f64) {
-        let leaf = self.slot_leaf[slot] as usize;
-        let mut i = self.size + leaf;
-        self.nodes[i] = (key, leaf as u32);
+    fn set(&mut self, leaf: u32, key: f64) {
+        let mut i = self.size + leaf as usize;
+        self.nodes[i].0 = key;
         while i > 1 {
             i /= 2;
             let best = Self::better(self.nodes[2 * i], self.nodes[2 * i + 1]);
@@ -775,23 +761,15 @@ impl SinkTree {
     /// The smallest finite key and its slot.
     #[inline]
     fn min(&self) -> Option<(f64, u32)> {
-        let (key, leaf) = *self.nodes.get(1)?;
-        key.is_finite().then(|| (key, self.leaf_slot[leaf as usize]))
+        let (key, slot) = *self.nodes.get(1)?;
+        key.is_finite().then_some((key, slot))
     }
 }
 
 impl Solver {
     /// Hangs `child` under `parent` in the shortest-path tree.
     fn attach(&mut self, child: u32, parent: u32) {
-        let head = self.nodes[parent as usize].first_child;
-        let c = &mut self.nodes[child as usize];
-        c.next = head;
-        c.prev = NONE;
-        c.tree_parent = parent;
-        if head != NONE {
-            self.nodes[head as usize].prev = child;
-        }
-        self.nodes[parent as usize].first_child = child;
+        attach(&mut self.nodes, child, parent);
     }
 
     /// Cuts `root` from its parent and lists `root` and every node below it into `out`.
@@ -833,4 +811,18 @@ impl Solver {
             node.prev = NONE;
         }
     }
+}
+
+/// Hangs `child` under `parent` in the shortest-path tree.
+#[inline]
+fn attach(nodes: &mut [Node], child: u32, parent: u32) {
+    let head = nodes[parent as usize].first_child;
+    let c = &mut nodes[child as usize];
+    c.next = head;
+    c.prev = NONE;
+    c.tree_parent = parent;
+    if head != NONE {
+        nodes[head as usize].prev = child;
+    }
+    nodes[parent as usize].first_child = child;
 }
