@@ -254,24 +254,31 @@ struct Slot {
     state: u8,
 }
 
-/// Everything the solver keeps about a node, side by side (a node's visit touches one cache line).
+/// Everything the solver keeps about a node, side by side in 32 bytes (a node's visit touches half a cache
+/// line).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
     pi: f64,
     /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
     offset0: f64,
-    /// Bumped whenever the node turns tight or loose; heap entries carry the stamps they were made with.
+    /// Bumped whenever the node turns tight or loose, so even exactly when it is tight (nodes start loose);
+    /// heap entries carry the stamps they were made with.
     epoch: u32,
     /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
     parent: Residual,
-    /// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in
-    /// O(1) and listed in O(its size).
-    tree_parent: u32,
+    /// The shortest-path tree below the source's children as child lists (first child, next sibling), so that
+    /// a subtree is listed in O(its size). The source keeps no list: an augmentation cuts the subtree of one
+    /// of its children, which then needs no unlinking.
     first_child: u32,
     next: u32,
-    prev: u32,
-    tight: bool,
+}
+
+impl Node {
+    #[inline]
+    fn tight(&self) -> bool {
+        self.epoch & 1 == 0
+    }
 }
 
 impl Default for Node {
@@ -279,13 +286,10 @@ impl Default for Node {
         Node {
             pi: 0.0,
             offset0: 0.0,
-            epoch: 0,
+            epoch: 1,
             parent: NONE,
-            tree_parent: NONE,
             first_child: NONE,
             next: NONE,
-            prev: NONE,
-            tight: false,
         }
     }
 }
@@ -341,7 +345,7 @@ impl Solver {
     /// A node's potential: its own when tight; when loose, its base plus what the sink's distances added
     /// since it was made loose.
     fn potential(&self, v: usize) -> f64 {
-        if self.nodes[v].tight {
+        if self.nodes[v].tight() {
             self.nodes[v].pi
         } else {
             self.nodes[v].pi + self.offset - self.nodes[v].offset0
@@ -365,7 +369,7 @@ impl Solver {
                 alive[u as usize] = net.out(u).any(|slot| alive[net.slots[slot].head as usize]);
             }
         }
-        self.nodes[s as usize].tight = true;
+        self.nodes[s as usize].epoch = 0;
         for &v in order {
             if v == s {
                 continue;
@@ -393,8 +397,8 @@ impl Solver {
             let node = &mut self.nodes[v as usize];
             node.pi = best;
             node.parent = best_slot << 1;
-            node.tight = true;
-            attach(&mut self.nodes, v, tail);
+            node.epoch = 0;
+            attach(&mut self.nodes, v, tail, s);
         }
         self.net.alive = alive;
         if !self.net.alive[t as usize] {
@@ -419,7 +423,7 @@ impl Solver {
         let (s, t) = (self.s, self.t);
         let mut path: Vec<Residual> = Vec::new();
         let mut affected: Vec<u32> = Vec::new();
-        while self.nodes[t as usize].tight {
+        while self.nodes[t as usize].tight() {
             // The tree path to the sink is the cheapest augmenting path; its reduced cost is 0, its cost π(t).
             path.clear();
             let (mut cost, mut magnitude) = (0.0, 0.0);
@@ -444,18 +448,14 @@ impl Solver {
             let first = self.to(*path.last().expect("the sink is not the source"));
             self.subtree(first, &mut affected);
             for &v in &affected {
-                for slot in self.net.out(v) {
-                    if self.net.slots[slot].head == t {
-                        self.sink.set(self.net.slots[slot].leaf, f64::INFINITY);
-                    }
-                }
-                let v = v as usize;
-                self.nodes[v].tight = false;
-                self.nodes[v].epoch += 1;
-                self.nodes[v].offset0 = self.offset;
-                self.nodes[v].parent = NONE;
+                let node = &mut self.nodes[v as usize];
+                debug_assert!(node.tight(), "the tree holds tight nodes");
+                node.epoch += 1;
+                node.offset0 = self.offset;
+                node.parent = NONE;
+                node.first_child = NONE;
+                node.next = NONE;
             }
-            self.clear_tree(&affected);
             stats.reset_nodes += affected.len() as u64;
             for &v in &affected {
                 if v != t {
@@ -467,18 +467,24 @@ impl Solver {
         }
     }
 
-    /// Pushes the residual arcs from tight nodes into the loose node `v`.
+    /// Pushes the residual arcs from tight nodes into the loose node `v` (just reset), and empties the sink's
+    /// leaves of its free arcs into the sink.
     fn seed(&mut self, v: u32) {
         for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
             let slot = self.net.in_slot[k as usize];
             if self.net.slots[slot as usize].state == FREE
-                && self.nodes[self.net.slots[slot as usize].tail as usize].tight
+                && self.nodes[self.net.slots[slot as usize].tail as usize].tight()
             {
                 self.push(slot << 1);
             }
         }
         for slot in self.net.out(v) {
-            if self.net.slots[slot].state == FLOW && self.nodes[self.net.slots[slot].head as usize].tight {
+            let a = &self.net.slots[slot];
+            if a.head == self.t {
+                if a.state == FREE {
+                    self.sink.set(a.leaf, f64::INFINITY);
+                }
+            } else if a.state == FLOW && self.nodes[a.head as usize].tight() {
                 self.push((slot as u32) << 1 | 1);
             }
         }
@@ -504,9 +510,8 @@ impl Solver {
     fn entry_valid(&self, e: &Entry) -> bool {
         let u = self.from(e.arc) as usize;
         let v = self.to(e.arc) as usize;
-        !self.nodes[v].tight
-            && self.nodes[v].epoch == e.node_epoch
-            && self.nodes[u].tight
+        // The stamps were taken with the head loose and the tail tight, so equal stamps say both still are.
+        self.nodes[v].epoch == e.node_epoch
             && self.nodes[u].epoch == e.tail_epoch
             && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
     }
@@ -547,10 +552,9 @@ impl Solver {
             let u = self.from(r);
             let v = self.to(r);
             self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
-            self.nodes[v as usize].tight = true;
             self.nodes[v as usize].epoch += 1;
             self.nodes[v as usize].parent = r;
-            self.attach(v, u);
+            attach(&mut self.nodes, v, u, self.s);
             stats.settled_nodes += 1;
             if v == self.t {
                 // Loose nodes left unsettled add the sink's reduced distance to their potentials.
@@ -565,14 +569,14 @@ impl Solver {
                 if w == self.t {
                     let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
                     self.sink.set(self.net.slots[slot].leaf, key);
-                } else if !self.nodes[w as usize].tight {
+                } else if !self.nodes[w as usize].tight() {
                     self.push((slot as u32) << 1);
                 }
             }
             for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
                 let slot = self.net.in_slot[k as usize];
                 if self.net.slots[slot as usize].state == FLOW
-                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight
+                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight()
                 {
                     self.push(slot << 1 | 1);
                 }
@@ -767,27 +771,8 @@ impl SinkTree {
 }
 
 impl Solver {
-    /// Hangs `child` under `parent` in the shortest-path tree.
-    fn attach(&mut self, child: u32, parent: u32) {
-        attach(&mut self.nodes, child, parent);
-    }
-
-    /// Cuts `root` from its parent and lists `root` and every node below it into `out`.
+    /// Lists `root`, a child of the source, and every node below it into `out`.
     fn subtree(&mut self, root: u32, out: &mut Vec<u32>) {
-        let Node {
-            prev,
-            next,
-            tree_parent,
-            ..
-        } = self.nodes[root as usize];
-        if prev == NONE {
-            self.nodes[tree_parent as usize].first_child = next;
-        } else {
-            self.nodes[prev as usize].next = next;
-        }
-        if next != NONE {
-            self.nodes[next as usize].prev = prev;
-        }
         out.clear();
         out.push(root);
         let mut k = 0;
@@ -800,29 +785,15 @@ impl Solver {
             k += 1;
         }
     }
-
-    /// Forgets the tree links of nodes cut out by [`Solver::subtree`].
-    fn clear_tree(&mut self, nodes: &[u32]) {
-        for &v in nodes {
-            let node = &mut self.nodes[v as usize];
-            node.tree_parent = NONE;
-            node.first_child = NONE;
-            node.next = NONE;
-            node.prev = NONE;
-        }
-    }
 }
 
-/// Hangs `child` under `parent` in the shortest-path tree.
+/// Hangs `child` under `parent` in the shortest-path tree (in front of its siblings), unless `parent` is the
+/// source `s`, which keeps no list.
 #[inline]
-fn attach(nodes: &mut [Node], child: u32, parent: u32) {
-    let head = nodes[parent as usize].first_child;
-    let c = &mut nodes[child as usize];
-    c.next = head;
-    c.prev = NONE;
-    c.tree_parent = parent;
-    if head != NONE {
-        nodes[head as usize].prev = child;
+fn attach(nodes: &mut [Node], child: u32, parent: u32, s: u32) {
+    if parent == s {
+        return;
     }
+    nodes[child as usize].next = nodes[parent as usize].first_child;
     nodes[parent as usize].first_child = child;
 }
