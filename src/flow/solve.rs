@@ -696,13 +696,15 @@ impl RadixHeap {
             std::mem::swap(&mut self.spare, &mut self.buckets[b]);
             self.mins[b] = u64::MAX;
             self.occupied &= !(1 << b);
-            for k in 0..self.spare.len() {
-                let (key, entry) = self.spare[k];
-                let to = self.bucket(key);
+            // Every entry goes to a bucket below b (all empty), so b < 65 bits say which are occupied now.
+            let mut occupied = 0u64;
+            for &(key, entry) in &self.spare {
+                let to = (64 - (key ^ self.last).leading_zeros()) as usize;
                 self.buckets[to].push((key, entry));
                 self.mins[to] = self.mins[to].min(key);
-                self.occupied |= 1 << to;
+                occupied |= 1 << to;
             }
+            self.occupied |= occupied as u128;
             self.spare.clear();
         }
         let (key, entry) = self.buckets[0].pop().expect("bucket 0 holds the minimum");
