@@ -260,13 +260,12 @@ struct Slot {
 struct Node {
     /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
     pi: f64,
-    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
-    offset0: f64,
+    /// A loose node's `offset0`, or a tight node's tree arc and tree parent (see the accessors): a loose
+    /// node has no tree arc, and a tight node needs no offset.
+    link: u64,
     /// Bumped whenever the node turns tight or loose, so even exactly when it is tight (nodes start loose);
     /// heap entries carry the stamps they were made with.
     epoch: u32,
-    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
-    parent: Residual,
     /// The shortest-path tree below the source's children as child lists (first child, next sibling), so that
     /// a subtree is listed in O(its size). The source keeps no list: an augmentation cuts the subtree of one
     /// of its children, which then needs no unlinking.
@@ -279,15 +278,38 @@ impl Node {
     fn tight(&self) -> bool {
         self.epoch & 1 == 0
     }
+
+    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
+    #[inline]
+    fn offset0(&self) -> f64 {
+        f64::from_bits(self.link)
+    }
+
+    /// A tight node's tree arc (residual, into it); not the source's.
+    #[inline]
+    fn parent(&self) -> Residual {
+        (self.link >> 32) as u32
+    }
+
+    /// A tight node's parent in the tree (the tail of its tree arc, kept so that a walk up the tree does
+    /// not wait on the arcs); not the source's.
+    #[inline]
+    fn up(&self) -> u32 {
+        self.link as u32
+    }
+
+    #[inline]
+    fn set_tree_arc(&mut self, parent: Residual, up: u32) {
+        self.link = (parent as u64) << 32 | up as u64;
+    }
 }
 
 impl Default for Node {
     fn default() -> Self {
         Node {
             pi: 0.0,
-            offset0: 0.0,
+            link: 0.0f64.to_bits(),
             epoch: 1,
-            parent: NONE,
             first_child: NONE,
             next: NONE,
         }
@@ -348,7 +370,7 @@ impl Solver {
         if self.nodes[v].tight() {
             self.nodes[v].pi
         } else {
-            self.nodes[v].pi + self.offset - self.nodes[v].offset0
+            self.nodes[v].pi + self.offset - self.nodes[v].offset0()
         }
     }
 
@@ -396,7 +418,7 @@ impl Solver {
             let tail = net.slots[best_slot as usize].tail;
             let node = &mut self.nodes[v as usize];
             node.pi = best;
-            node.parent = best_slot << 1;
+            node.set_tree_arc(best_slot << 1, tail);
             node.epoch = 0;
             attach(&mut self.nodes, v, tail, s);
         }
@@ -429,11 +451,12 @@ impl Solver {
             let (mut cost, mut magnitude) = (0.0, 0.0);
             let mut v = t;
             while v != s {
-                let r = self.nodes[v as usize].parent;
+                let node = &self.nodes[v as usize];
+                let r = node.parent();
                 path.push(r);
                 cost += self.cost(r);
                 magnitude += self.cost(r).abs();
-                v = self.from(r);
+                v = node.up();
             }
             if cost >= -1e-12 * magnitude {
                 break;
@@ -451,8 +474,7 @@ impl Solver {
                 let node = &mut self.nodes[v as usize];
                 debug_assert!(node.tight(), "the tree holds tight nodes");
                 node.epoch += 1;
-                node.offset0 = self.offset;
-                node.parent = NONE;
+                node.link = self.offset.to_bits();
                 node.first_child = NONE;
                 node.next = NONE;
             }
@@ -495,7 +517,7 @@ impl Solver {
     #[inline]
     fn push(&mut self, r: Residual) {
         let (u, v) = (self.from(r) as usize, self.to(r) as usize);
-        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0;
+        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0();
         self.heap.push(
             key,
             Entry {
@@ -522,7 +544,7 @@ impl Solver {
         let mut last_key = None;
         loop {
             let best_exit = self.sink.min();
-            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0);
+            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0());
             // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
             // stale one is popped and dropped, which only raises the minimum).
             let take_sink = match (self.heap.min_key(), sink_key) {
@@ -553,7 +575,7 @@ impl Solver {
             let v = self.to(r);
             self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
             self.nodes[v as usize].epoch += 1;
-            self.nodes[v as usize].parent = r;
+            self.nodes[v as usize].set_tree_arc(r, u);
             attach(&mut self.nodes, v, u, self.s);
             stats.settled_nodes += 1;
             if v == self.t {
@@ -585,24 +607,31 @@ impl Solver {
     }
 
     /// The flow as paths, each out-arc of the source with flow starting one, out-arcs taken in index order.
-    fn paths(&self) -> Vec<Vec<u32>> {
-        let net = &self.net;
-        let mut next: Vec<u32> = net.out_start[..net.out_start.len() - 1].to_vec();
+    /// Consumes the rows' starts: each becomes the next slot to look at in its row (flow is conserved, so a
+    /// row being walked has a slot with flow left, found before the row ends).
+    fn paths(&mut self) -> Vec<Vec<u32>> {
+        let firsts = self.net.out(self.s);
+        let mut next = std::mem::take(&mut self.net.out_start);
+        let slots = &self.net.slots;
         let mut paths = Vec::new();
-        for first in net.out(self.s) {
-            if net.slots[first].state != FLOW {
+        for first in firsts {
+            if slots[first].state != FLOW {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = net.slots[first].head;
+            let mut v = slots[first].head;
             path.push(v);
             while v != self.t {
-                let end = net.out_start[v as usize + 1] as usize;
-                let slot = (next[v as usize] as usize..end)
-                    .find(|&slot| net.slots[slot].state == FLOW)
-                    .expect("flow is conserved at every node but the source and the sink");
+                let mut slot = next[v as usize] as usize;
+                while slots[slot].state != FLOW {
+                    slot += 1;
+                }
+                debug_assert_eq!(
+                    slots[slot].tail, v,
+                    "flow is conserved at every node but the source and the sink"
+                );
                 next[v as usize] = slot as u32 + 1;
-                v = net.slots[slot].head;
+                v = slots[slot].head;
                 path.push(v);
             }
             paths.push(path);
