@@ -109,10 +109,15 @@ pub fn solve(graph: &Graph) -> Solution {
     let net = &solver.net;
     let mut arc_flow = vec![false; graph.arcs().len()];
     let mut arc_usable = vec![false; graph.arcs().len()];
-    for (slot, s) in net.slots.iter().enumerate() {
+    // Each node's first out-arc with flow, and its head, for reading the paths without visiting the slots.
+    let mut flow_out = vec![(NONE, NONE); n];
+    for (slot, a) in net.slots.iter().enumerate() {
         let arc = net.arc[slot] as usize;
-        arc_flow[arc] = s.state == FLOW;
-        arc_usable[arc] = s.state != DEAD;
+        arc_flow[arc] = a.state == FLOW;
+        arc_usable[arc] = a.state != DEAD;
+        if a.state == FLOW && flow_out[a.tail as usize].0 == NONE {
+            flow_out[a.tail as usize] = (slot as u32, a.head);
+        }
     }
     let cost = graph
         .arcs()
@@ -121,7 +126,7 @@ pub fn solve(graph: &Graph) -> Solution {
         .filter(|(_, &f)| f)
         .map(|(a, _)| a.cost)
         .sum();
-    let paths = solver.paths();
+    let paths = solver.paths(flow_out);
     stats.paths = paths.len();
     let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
@@ -607,14 +612,14 @@ impl Solver {
     }
 
     /// The flow as paths, each out-arc of the source with flow starting one, out-arcs taken in index order.
-    /// Consumes the rows' starts: each becomes the next slot to look at in its row (flow is conserved, so a
-    /// row being walked has a slot with flow left, found before the row ends).
-    fn paths(&mut self) -> Vec<Vec<u32>> {
-        let firsts = self.net.out(self.s);
-        let mut next = std::mem::take(&mut self.net.out_start);
+    /// `flow_out` holds each node's first out-arc with flow (slot, head), and becomes the arc the next path
+    /// through the node takes, marked `USED` once taken: a later path through the node (which carries more
+    /// than one unit) looks further along its row.
+    fn paths(&self, mut flow_out: Vec<(u32, u32)>) -> Vec<Vec<u32>> {
+        const USED: u32 = 1 << 31;
         let slots = &self.net.slots;
         let mut paths = Vec::new();
-        for first in firsts {
+        for first in self.net.out(self.s) {
             if slots[first].state != FLOW {
                 continue;
             }
@@ -622,16 +627,22 @@ impl Solver {
             let mut v = slots[first].head;
             path.push(v);
             while v != self.t {
-                let mut slot = next[v as usize] as usize;
-                while slots[slot].state != FLOW {
-                    slot += 1;
-                }
-                debug_assert_eq!(
-                    slots[slot].tail, v,
-                    "flow is conserved at every node but the source and the sink"
-                );
-                next[v as usize] = slot as u32 + 1;
-                v = slots[slot].head;
+                let (slot, head) = flow_out[v as usize];
+                let next = if slot & USED == 0 {
+                    (slot | USED, head)
+                } else {
+                    let mut slot = (slot & !USED) as usize + 1;
+                    while slots[slot].state != FLOW {
+                        slot += 1;
+                    }
+                    debug_assert_eq!(
+                        slots[slot].tail, v,
+                        "flow is conserved at every node but the source and the sink"
+                    );
+                    (slot as u32 | USED, slots[slot].head)
+                };
+                flow_out[v as usize] = next;
+                v = next.1;
                 path.push(v);
             }
             paths.push(path);
