@@ -759,55 +759,76 @@ impl RadixHeap {
 /// The sink's candidates, one per in-arc of the sink (muSSP's sink heap, as a tournament tree): a leaf holds
 /// potential of the tail + the arc's cost while the tail is tight and the arc free, +∞ otherwise. A node's
 /// settling or reset updates its leaves, walking up only while the minimum changes; the minimum is at the
-/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leaf of
-/// the lower arc index (leaves are in the order of the sink's in-arcs).
+/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leftmost
+/// leaf, that of the lower slot (leaves are in the order of the sink's in-arcs). Four children to a node,
+/// the four in one cache line: a walk up reads one line per level, over half the levels of a binary tree.
 #[derive(Default)]
 struct SinkTree {
-    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, slot of the leaf).
-    nodes: Vec<(f64, u32)>,
-    size: usize,
+    /// Node j (the root 0; the children of j are 4j + 1 ..= 4j + 4; the leaves from `first_leaf`) at flat
+    /// place j + 3, so that the children of j fill group j + 1. Each holds (key, slot of the leaf).
+    groups: Vec<Group>,
+    first_leaf: usize,
 }
+
+/// Four tree nodes in one cache line.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Group([(f64, u32); 4]);
 
 impl SinkTree {
     /// The tree over leaves (key, slot into the sink), in the order of the sink's in-arcs.
     fn new(leaves: &[(f64, u32)]) -> Self {
-        let size = leaves.len().next_power_of_two().max(1);
-        let mut nodes = vec![(f64::INFINITY, NONE); 2 * size];
-        nodes[size..size + leaves.len()].copy_from_slice(leaves);
-        for i in (1..size).rev() {
-            nodes[i] = Self::better(nodes[2 * i], nodes[2 * i + 1]);
+        let mut width = 1;
+        while width < leaves.len() {
+            width *= 4;
         }
-        SinkTree { nodes, size }
+        let first_leaf = (width - 1) / 3;
+        let mut tree = SinkTree {
+            groups: vec![Group([(f64::INFINITY, NONE); 4]); (first_leaf + width + 3).div_ceil(4)],
+            first_leaf,
+        };
+        for (i, &leaf) in leaves.iter().enumerate() {
+            *tree.node_mut(first_leaf + i) = leaf;
+        }
+        for j in (0..first_leaf).rev() {
+            *tree.node_mut(j) = Self::best_child(&tree.groups[j + 1]);
+        }
+        tree
     }
 
     #[inline]
-    fn better(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
-        if b.0 < a.0 {
-            b
-        } else {
-            a
-        }
+    fn node_mut(&mut self, j: usize) -> &mut (f64, u32) {
+        &mut self.groups[(j + 3) / 4].0[(j + 3) % 4]
+    }
+
+    /// The smallest key of four children, the leftmost among equal ones.
+    #[inline]
+    fn best_child(group: &Group) -> (f64, u32) {
+        let [a, b, c, d] = group.0;
+        let better = |x: (f64, u32), y: (f64, u32)| if y.0 < x.0 { y } else { x };
+        better(better(better(a, b), c), d)
     }
 
     /// Sets the key of `leaf` (its slot stays).
     #[inline]
     fn set(&mut self, leaf: u32, key: f64) {
-        let mut i = self.size + leaf as usize;
-        self.nodes[i].0 = key;
-        while i > 1 {
-            i /= 2;
-            let best = Self::better(self.nodes[2 * i], self.nodes[2 * i + 1]);
-            if best.0.to_bits() == self.nodes[i].0.to_bits() && best.1 == self.nodes[i].1 {
+        let mut j = self.first_leaf + leaf as usize;
+        self.node_mut(j).0 = key;
+        while j > 0 {
+            j = (j - 1) / 4;
+            let best = Self::best_child(&self.groups[j + 1]);
+            let node = self.node_mut(j);
+            if best.0.to_bits() == node.0.to_bits() && best.1 == node.1 {
                 break;
             }
-            self.nodes[i] = best;
+            *node = best;
         }
     }
 
     /// The smallest finite key and its slot.
     #[inline]
     fn min(&self) -> Option<(f64, u32)> {
-        let (key, slot) = *self.nodes.get(1)?;
+        let (key, slot) = self.groups.first()?.0[3];
         key.is_finite().then_some((key, slot))
     }
 }
