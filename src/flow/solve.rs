@@ -527,6 +527,7 @@ impl Solver {
             key,
             Entry {
                 arc: r,
+                head: v as u32,
                 node_epoch: self.nodes[v].epoch,
                 tail_epoch: self.nodes[u].epoch,
             },
@@ -535,12 +536,14 @@ impl Solver {
 
     #[inline]
     fn entry_valid(&self, e: &Entry) -> bool {
-        let u = self.from(e.arc) as usize;
-        let v = self.to(e.arc) as usize;
         // The stamps were taken with the head loose and the tail tight, so equal stamps say both still are.
-        self.nodes[v].epoch == e.node_epoch
-            && self.nodes[u].epoch == e.tail_epoch
-            && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
+        // The arc is then still residual: an augmentation through it resets both its ends, and its head, not
+        // the source (always tight), was tight then, that is, settled since the stamp.
+        self.nodes[e.head as usize].epoch == e.node_epoch && {
+            let valid = self.nodes[self.from(e.arc) as usize].epoch == e.tail_epoch;
+            debug_assert!(!valid || self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8);
+            valid
+        }
     }
 
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
@@ -655,6 +658,9 @@ impl Solver {
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     arc: Residual,
+    /// The arc's head, kept so that an entry made stale by its head's settling is dropped without a look at
+    /// the arc.
+    head: u32,
     node_epoch: u32,
     tail_epoch: u32,
 }
