@@ -528,6 +528,7 @@ impl Solver {
             Entry {
                 arc: r,
                 head: v as u32,
+                tail: u as u32,
                 node_epoch: self.nodes[v].epoch,
                 tail_epoch: self.nodes[u].epoch,
             },
@@ -540,7 +541,7 @@ impl Solver {
         // The arc is then still residual: an augmentation through it resets both its ends, and its head, not
         // the source (always tight), was tight then, that is, settled since the stamp.
         self.nodes[e.head as usize].epoch == e.node_epoch && {
-            let valid = self.nodes[self.from(e.arc) as usize].epoch == e.tail_epoch;
+            let valid = self.nodes[e.tail as usize].epoch == e.tail_epoch;
             debug_assert!(!valid || self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8);
             valid
         }
@@ -568,19 +569,18 @@ impl Solver {
                 (Some(_), None) => false,
                 (Some(k), Some(sink)) => order_bits(sink) <= k,
             };
-            let (r, key) = if take_sink {
+            let (r, key, u, v) = if take_sink {
                 let (_, slot) = best_exit.expect("looked at");
-                (slot << 1, sink_key.expect("looked at"))
+                let tail = self.net.slots[slot as usize].tail;
+                (slot << 1, sink_key.expect("looked at"), tail, self.t)
             } else {
                 let (key, e) = self.heap.pop().expect("the heap has a minimum");
                 if !self.entry_valid(&e) {
                     continue;
                 }
-                (e.arc, key)
+                (e.arc, key, e.tail, e.head)
             };
             last_key = Some(key);
-            let u = self.from(r);
-            let v = self.to(r);
             self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
             self.nodes[v as usize].epoch += 1;
             self.nodes[v as usize].set_tree_arc(r, u);
@@ -658,9 +658,10 @@ impl Solver {
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     arc: Residual,
-    /// The arc's head, kept so that an entry made stale by its head's settling is dropped without a look at
-    /// the arc.
+    /// The arc's ends, kept so that the checks of both and the settling look up the two nodes and the arc
+    /// at once rather than one after the other.
     head: u32,
+    tail: u32,
     node_epoch: u32,
     tail_epoch: u32,
 }
