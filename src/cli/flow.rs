@@ -49,7 +49,9 @@ struct SolveArgs {
     /// Also print the paths as node sequences, with the file's 1-based node ids (`"path_nodes"` in JSON).
     #[arg(long)]
     paths: bool,
-    /// Solve this many times (for benchmarks): solve_s is then the median, solve_s_min the fastest.
+    /// Solve this many times (for benchmarks): solve_s is then the median, solve_s_min the fastest. With more
+    /// than one run, one untimed solve comes first, so that every timed one runs in a warm process (memory
+    /// already mapped), as the OR-tools referee warms up its side.
     #[arg(long, value_name = "RUNS", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     repeat: u32,
 }
@@ -91,6 +93,9 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
     drop(input);
     let mut times = Vec::with_capacity(args.repeat as usize);
     let mut solution = None;
+    if args.repeat > 1 {
+        std::hint::black_box(flow::solve(&graph));
+    }
     for _ in 0..args.repeat {
         let start = Instant::now();
         let solved = flow::solve(&graph);
