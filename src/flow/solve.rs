@@ -77,11 +77,10 @@ pub struct SolveStats {
 
 const NONE: u32 = u32::MAX;
 
-/// An arc's state in the solver: free (residual along it), carrying flow (residual against it), or dead
-/// (an end on no source → sink path: never residual).
-const FREE: u8 = 0;
-const FLOW: u8 = 1;
-const DEAD: u8 = 2;
+/// The top bit of a slot's tail marks an arc with flow (residual against it), that of its head a dead arc
+/// (an end on no source → sink path: never residual); an arc with neither is free (residual along it).
+/// Node ids are below 2^31.
+const MARK: u32 = 1 << 31;
 
 /// Solves the network exactly; see the module documentation for the method.
 pub fn solve(graph: &Graph) -> Solution {
@@ -113,10 +112,10 @@ pub fn solve(graph: &Graph) -> Solution {
     let mut flow_out = vec![(NONE, NONE); n];
     for (slot, a) in net.slots.iter().enumerate() {
         let arc = net.arc[slot] as usize;
-        arc_flow[arc] = a.state == FLOW;
-        arc_usable[arc] = a.state != DEAD;
-        if a.state == FLOW && flow_out[a.tail as usize].0 == NONE {
-            flow_out[a.tail as usize] = (slot as u32, a.head);
+        arc_flow[arc] = a.flow();
+        arc_usable[arc] = !a.dead();
+        if a.flow() && flow_out[a.tail() as usize].0 == NONE {
+            flow_out[a.tail() as usize] = (slot as u32, a.head());
         }
     }
     let cost = graph
@@ -199,11 +198,9 @@ impl Network {
         }
         let m = out_end as usize;
         let empty = Slot {
-            tail: 0,
-            head: 0,
+            tail_flow: 0,
+            head_dead: 0,
             cost: 0.0,
-            leaf: NONE,
-            state: FREE,
         };
         let mut slots = vec![empty; m];
         let mut arc = vec![0u32; m];
@@ -216,17 +213,15 @@ impl Network {
             let row = &mut out_start[a.tail as usize];
             *row -= 1;
             slots[*row as usize] = Slot {
-                tail: a.tail,
-                head: a.head,
+                tail_flow: a.tail,
+                head_dead: a.head,
                 cost: a.cost,
-                leaf: NONE,
-                state: FREE,
             };
             arc[*row as usize] = i as u32;
         }
         let mut in_slot = vec![0u32; m];
         for (k, slot) in slots.iter().enumerate().rev() {
-            let row = &mut in_start[slot.head as usize];
+            let row = &mut in_start[slot.head() as usize];
             *row -= 1;
             in_slot[*row as usize] = k as u32;
         }
@@ -247,16 +242,54 @@ impl Network {
     }
 }
 
-/// One kept arc.
+/// One kept arc in 16 bytes: its ends, with its state in their top bits (see `MARK`), and its cost.
 #[derive(Clone, Copy, Debug)]
 struct Slot {
-    tail: u32,
-    head: u32,
+    tail_flow: u32,
+    head_dead: u32,
     cost: f64,
-    /// The sink tree's leaf of an arc into the sink, `NONE` for the others.
-    leaf: u32,
-    /// FREE, FLOW or DEAD.
-    state: u8,
+}
+
+impl Slot {
+    #[inline]
+    fn tail(&self) -> u32 {
+        self.tail_flow & !MARK
+    }
+
+    #[inline]
+    fn head(&self) -> u32 {
+        self.head_dead & !MARK
+    }
+
+    #[inline]
+    fn flow(&self) -> bool {
+        self.tail_flow & MARK != 0
+    }
+
+    #[inline]
+    fn dead(&self) -> bool {
+        self.head_dead & MARK != 0
+    }
+
+    /// Neither with flow nor dead: residual along the arc.
+    #[inline]
+    fn free(&self) -> bool {
+        (self.tail_flow | self.head_dead) & MARK == 0
+    }
+
+    #[inline]
+    fn set_flow(&mut self, flow: bool) {
+        self.tail_flow = if flow {
+            self.tail_flow | MARK
+        } else {
+            self.tail_flow & !MARK
+        };
+    }
+
+    #[inline]
+    fn set_dead(&mut self) {
+        self.head_dead |= MARK;
+    }
 }
 
 /// Everything the solver keeps about a node, side by side in 32 bytes (a node's visit touches half a cache
@@ -276,6 +309,8 @@ struct Node {
     /// of its children, which then needs no unlinking.
     first_child: u32,
     next: u32,
+    /// The sink tree's leaf of the node's first arc into the sink (its others follow), `NONE` without one.
+    sink_leaf: u32,
 }
 
 impl Node {
@@ -317,6 +352,7 @@ impl Default for Node {
             epoch: 1,
             first_child: NONE,
             next: NONE,
+            sink_leaf: NONE,
         }
     }
 }
@@ -343,9 +379,9 @@ impl Solver {
     fn from(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.slots[slot].tail
+            self.net.slots[slot].tail()
         } else {
-            self.net.slots[slot].head
+            self.net.slots[slot].head()
         }
     }
 
@@ -353,9 +389,9 @@ impl Solver {
     fn to(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.slots[slot].head
+            self.net.slots[slot].head()
         } else {
-            self.net.slots[slot].tail
+            self.net.slots[slot].tail()
         }
     }
 
@@ -393,7 +429,7 @@ impl Solver {
         alive[t as usize] = true;
         for &u in order.iter().rev() {
             if u != t {
-                alive[u as usize] = net.out(u).any(|slot| alive[net.slots[slot].head as usize]);
+                alive[u as usize] = net.out(u).any(|slot| alive[net.slots[slot].head() as usize]);
             }
         }
         self.nodes[s as usize].epoch = 0;
@@ -406,11 +442,11 @@ impl Solver {
             for k in net.in_start[v as usize]..net.in_start[v as usize + 1] {
                 let slot = net.in_slot[k as usize];
                 let a = &mut net.slots[slot as usize];
-                if !reaches || !alive[a.tail as usize] {
-                    a.state = DEAD;
+                if !reaches || !alive[a.tail() as usize] {
+                    a.set_dead();
                     continue;
                 }
-                let d = self.nodes[a.tail as usize].pi + a.cost;
+                let d = self.nodes[a.tail() as usize].pi + a.cost;
                 // The first slot by head (tail order, then arc order) among equal distances.
                 if d < best {
                     (best, best_slot) = (d, slot);
@@ -420,7 +456,7 @@ impl Solver {
                 alive[v as usize] = false;
                 continue;
             }
-            let tail = net.slots[best_slot as usize].tail;
+            let tail = net.slots[best_slot as usize].tail();
             let node = &mut self.nodes[v as usize];
             node.pi = best;
             node.set_tree_arc(best_slot << 1, tail);
@@ -435,10 +471,14 @@ impl Solver {
         let sink_slots = &net.in_slot[net.in_start[t as usize] as usize..net.in_start[t as usize + 1] as usize];
         let mut leaves = Vec::with_capacity(sink_slots.len());
         for (leaf, &slot) in sink_slots.iter().enumerate() {
-            let a = &mut net.slots[slot as usize];
-            a.leaf = leaf as u32;
-            leaves.push(if a.state == FREE {
-                (self.nodes[a.tail as usize].pi + a.cost, slot)
+            let a = &net.slots[slot as usize];
+            // A node's arcs into the sink are side by side among the sink's in-arcs, in the order of its row.
+            let tail = a.tail() as usize;
+            if self.nodes[tail].sink_leaf == NONE {
+                self.nodes[tail].sink_leaf = leaf as u32;
+            }
+            leaves.push(if a.free() {
+                (self.nodes[tail].pi + a.cost, slot)
             } else {
                 (f64::INFINITY, slot)
             });
@@ -467,11 +507,10 @@ impl Solver {
                 break;
             }
             for &r in &path {
-                self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
+                self.net.slots[(r >> 1) as usize].set_flow(r & 1 == 0);
             }
             // The arc into the sink now carries flow (its tail is reset below, unless it is the source).
-            self.sink
-                .set(self.net.slots[(path[0] >> 1) as usize].leaf, f64::INFINITY);
+            self.sink.set(self.sink_leaf((path[0] >> 1) as usize), f64::INFINITY);
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
             self.subtree(first, &mut affected);
@@ -494,24 +533,33 @@ impl Solver {
         }
     }
 
+    /// The sink tree's leaf of `slot`, an arc into the sink: its tail's first, plus its tail's arcs into the
+    /// sink before it.
+    fn sink_leaf(&self, slot: usize) -> u32 {
+        let u = self.net.slots[slot].tail();
+        let before = self.net.out(u).start..slot;
+        self.nodes[u as usize].sink_leaf + before.filter(|&k| self.net.slots[k].head() == self.t).count() as u32
+    }
+
     /// Pushes the residual arcs from tight nodes into the loose node `v` (just reset), and empties the sink's
     /// leaves of its free arcs into the sink.
     fn seed(&mut self, v: u32) {
         for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
             let slot = self.net.in_slot[k as usize];
-            if self.net.slots[slot as usize].state == FREE
-                && self.nodes[self.net.slots[slot as usize].tail as usize].tight()
+            if self.net.slots[slot as usize].free() && self.nodes[self.net.slots[slot as usize].tail() as usize].tight()
             {
                 self.push(slot << 1);
             }
         }
+        let mut leaf = self.nodes[v as usize].sink_leaf;
         for slot in self.net.out(v) {
             let a = &self.net.slots[slot];
-            if a.head == self.t {
-                if a.state == FREE {
-                    self.sink.set(a.leaf, f64::INFINITY);
+            if a.head() == self.t {
+                if a.free() {
+                    self.sink.set(leaf, f64::INFINITY);
                 }
-            } else if a.state == FLOW && self.nodes[a.head as usize].tight() {
+                leaf += 1;
+            } else if a.flow() && self.nodes[a.head() as usize].tight() {
                 self.push((slot as u32) << 1 | 1);
             }
         }
@@ -542,7 +590,7 @@ impl Solver {
         // the source (always tight), was tight then, that is, settled since the stamp.
         self.nodes[e.head as usize].epoch == e.node_epoch && {
             let valid = self.nodes[e.tail as usize].epoch == e.tail_epoch;
-            debug_assert!(!valid || self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8);
+            debug_assert!(!valid || self.net.slots[(e.arc >> 1) as usize].flow() == (e.arc & 1 == 1));
             valid
         }
     }
@@ -571,7 +619,7 @@ impl Solver {
             };
             let (r, key, u, v) = if take_sink {
                 let (_, slot) = best_exit.expect("looked at");
-                let tail = self.net.slots[slot as usize].tail;
+                let tail = self.net.slots[slot as usize].tail();
                 (slot << 1, sink_key.expect("looked at"), tail, self.t)
             } else {
                 let (key, e) = self.heap.pop().expect("the heap has a minimum");
@@ -591,22 +639,26 @@ impl Solver {
                 self.offset = key;
                 return;
             }
+            let mut leaf = self.nodes[v as usize].sink_leaf;
             for slot in self.net.out(v) {
-                if self.net.slots[slot].state != FREE {
+                let a = self.net.slots[slot];
+                let w = a.head();
+                if w == self.t {
+                    if a.free() {
+                        let key = self.nodes[v as usize].pi + a.cost;
+                        self.sink.set(leaf, key);
+                    }
+                    leaf += 1;
                     continue;
                 }
-                let w = self.net.slots[slot].head;
-                if w == self.t {
-                    let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
-                    self.sink.set(self.net.slots[slot].leaf, key);
-                } else if !self.nodes[w as usize].tight() {
+                if a.free() && !self.nodes[w as usize].tight() {
                     self.push((slot as u32) << 1);
                 }
             }
             for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
                 let slot = self.net.in_slot[k as usize];
-                if self.net.slots[slot as usize].state == FLOW
-                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight()
+                if self.net.slots[slot as usize].flow()
+                    && !self.nodes[self.net.slots[slot as usize].tail() as usize].tight()
                 {
                     self.push(slot << 1 | 1);
                 }
@@ -623,11 +675,11 @@ impl Solver {
         let slots = &self.net.slots;
         let mut paths = Vec::new();
         for first in self.net.out(self.s) {
-            if slots[first].state != FLOW {
+            if !slots[first].flow() {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = slots[first].head;
+            let mut v = slots[first].head();
             path.push(v);
             while v != self.t {
                 let (slot, head) = flow_out[v as usize];
@@ -635,14 +687,15 @@ impl Solver {
                     (slot | USED, head)
                 } else {
                     let mut slot = (slot & !USED) as usize + 1;
-                    while slots[slot].state != FLOW {
+                    while !slots[slot].flow() {
                         slot += 1;
                     }
                     debug_assert_eq!(
-                        slots[slot].tail, v,
+                        slots[slot].tail(),
+                        v,
                         "flow is conserved at every node but the source and the sink"
                     );
-                    (slot as u32 | USED, slots[slot].head)
+                    (slot as u32 | USED, slots[slot].head())
                 };
                 flow_out[v as usize] = next;
                 v = next.1;
