@@ -858,7 +858,9 @@ impl SinkTree {
 
     #[inline]
     fn node_mut(&mut self, j: usize) -> &mut (f64, u32) {
-        &mut self.groups[(j + 3) / 4].0[(j + 3) % 4]
+        // Node j sits at flat place j + 3 (see `groups`).
+        let flat = j + 3;
+        &mut self.groups[flat / 4].0[flat % 4]
     }
 
     /// The smallest key of four children, the leftmost among equal ones.
