@@ -27,7 +27,8 @@
 //!    nothing stale is ever popped.
 //! 5. **A monotone heap and compressed rows.** The keys of loose nodes never go below the last key taken, over
 //!    all runs, so they sit in a radix heap (O(1) push, cheap pops) instead of a binary heap; the arcs kept
-//!    are laid out by tail (ends, cost and state side by side) and indexed by head, built in three passes.
+//!    are laid out by tail (ends, cost and state side by side) and indexed by head: two passes over the arcs
+//!    (degrees, clipping) and one fill per direction, rows counted in place and filled from their ends.
 //!
 //! The k-th path's cost is non-decreasing in k, so the solver stops at the first path that would not lower the
 //! total cost (cost ≥ −1e−12 · Σ|arc cost| along it, the rounding allowance), or when no path is left.
@@ -76,22 +77,16 @@ pub struct SolveStats {
 
 const NONE: u32 = u32::MAX;
 
-/// An arc's state in the solver: free (residual along it), carrying flow (residual against it), or dead
-/// (an end on no source → sink path: never residual).
-const FREE: u8 = 0;
-const FLOW: u8 = 1;
-const DEAD: u8 = 2;
+/// The top bit of a slot's tail marks an arc with flow (residual against it), that of its head a dead arc
+/// (an end on no source → sink path: never residual); an arc with neither is free (residual along it).
+/// Node ids are below 2^31.
+const MARK: u32 = 1 << 31;
 
 /// Solves the network exactly; see the module documentation for the method.
 pub fn solve(graph: &Graph) -> Solution {
     let net = Network::new(graph);
     let n = graph.node_count();
     let (s, t) = (graph.source(), graph.sink());
-    let mut stats = SolveStats {
-        clipped_arcs: net.clipped_count,
-        pruned_nodes: net.alive.iter().filter(|&&a| !a).count(),
-        ..SolveStats::default()
-    };
     let mut solver = Solver {
         nodes: vec![Node::default(); n],
         heap: RadixHeap::new(),
@@ -101,14 +96,27 @@ pub fn solve(graph: &Graph) -> Solution {
         t,
         net,
     };
+    solver.initialise(graph.topological_order());
+    let mut stats = SolveStats {
+        clipped_arcs: solver.net.clipped_count,
+        pruned_nodes: solver.net.alive.iter().filter(|&&a| !a).count(),
+        ..SolveStats::default()
+    };
     if solver.net.alive[t as usize] {
-        solver.initialise(graph);
         solver.run(&mut stats);
     }
     let net = &solver.net;
     let mut arc_flow = vec![false; graph.arcs().len()];
-    for (slot, s) in net.slots.iter().enumerate() {
-        arc_flow[net.arc[slot] as usize] = s.state == FLOW;
+    let mut arc_usable = vec![false; graph.arcs().len()];
+    // Each node's first out-arc with flow, and its head, for reading the paths without visiting the slots.
+    let mut flow_out = vec![(NONE, NONE); n];
+    for (slot, a) in net.slots.iter().enumerate() {
+        let arc = net.arc[slot] as usize;
+        arc_flow[arc] = a.flow();
+        arc_usable[arc] = !a.dead();
+        if a.flow() && flow_out[a.tail() as usize].0 == NONE {
+            flow_out[a.tail() as usize] = (slot as u32, a.head());
+        }
     }
     let cost = graph
         .arcs()
@@ -117,12 +125,8 @@ pub fn solve(graph: &Graph) -> Solution {
         .filter(|(_, &f)| f)
         .map(|(a, _)| a.cost)
         .sum();
-    let paths = solver.paths();
+    let paths = solver.paths(flow_out);
     stats.paths = paths.len();
-    let mut arc_usable = vec![false; graph.arcs().len()];
-    for (slot, s) in net.slots.iter().enumerate() {
-        arc_usable[net.arc[slot] as usize] = s.state != DEAD;
-    }
     let potentials = (0..n).map(|v| solver.potential(v)).collect();
     Solution {
         cost,
@@ -148,18 +152,23 @@ struct Network {
 }
 
 impl Network {
+    /// Lays out the arcs that clipping keeps; every slot starts free, every node dead (see
+    /// [`Solver::initialise`]). Two passes over the arcs (degrees, then clipping) and one fill per direction:
+    /// the rows are counted in place and filled from their ends backwards, so that each ends in arc order (by
+    /// tail) and in slot order (by head) with its start left behind.
     fn new(graph: &Graph) -> Self {
         let n = graph.node_count();
         let arcs = graph.arcs();
         let (s, t) = (graph.source(), graph.sink());
-        // Degrees and the cheapest exit and entry of each node decide clipping.
-        let mut in_degree = vec![0u32; n];
-        let mut out_degree = vec![0u32; n];
+        // out_start[v] and in_start[v] first count v's out- and in-arcs; with the cheapest exit and entry of
+        // each node they decide clipping.
+        let mut out_start = vec![0u32; n + 1];
+        let mut in_start = vec![0u32; n + 1];
         let mut exit = vec![f64::INFINITY; n];
         let mut entry = vec![f64::INFINITY; n];
         for a in arcs {
-            out_degree[a.tail as usize] += 1;
-            in_degree[a.head as usize] += 1;
+            out_start[a.tail as usize] += 1;
+            in_start[a.head as usize] += 1;
             if a.head == t {
                 exit[a.tail as usize] = exit[a.tail as usize].min(a.cost);
             }
@@ -167,151 +176,183 @@ impl Network {
                 entry[a.head as usize] = entry[a.head as usize].min(a.cost);
             }
         }
-        let clipped = |a: &super::Arc| {
-            let (u, v) = (a.tail as usize, a.head as usize);
-            a.tail != s && a.head != t && in_degree[u] == 1 && out_degree[v] == 1 && a.cost > exit[u] + entry[v]
-        };
-        let mut keep = vec![false; arcs.len()];
-        let mut out_start = vec![0u32; n + 1];
-        let mut in_start = vec![0u32; n + 1];
-        let mut clipped_count = 0;
-        for (i, a) in arcs.iter().enumerate() {
-            if clipped(a) {
-                clipped_count += 1;
-            } else {
-                keep[i] = true;
-                out_start[a.tail as usize + 1] += 1;
-                in_start[a.head as usize + 1] += 1;
-            }
+        let clipped: Vec<u32> = (0..arcs.len() as u32)
+            .filter(|&i| {
+                let a = &arcs[i as usize];
+                let (u, v) = (a.tail as usize, a.head as usize);
+                a.tail != s && a.head != t && in_start[u] == 1 && out_start[v] == 1 && a.cost > exit[u] + entry[v]
+            })
+            .collect();
+        drop((exit, entry));
+        for &i in &clipped {
+            out_start[arcs[i as usize].tail as usize] -= 1;
+            in_start[arcs[i as usize].head as usize] -= 1;
         }
-        for v in 0..n {
-            out_start[v + 1] += out_start[v];
-            in_start[v + 1] += in_start[v];
+        // Counts to row ends (the extra entry n ends the last row).
+        let (mut out_end, mut in_end) = (0u32, 0u32);
+        for v in 0..=n {
+            out_end += out_start[v];
+            out_start[v] = out_end;
+            in_end += in_start[v];
+            in_start[v] = in_end;
         }
-        let m = out_start[n] as usize;
+        let m = out_end as usize;
         let empty = Slot {
-            tail: 0,
-            head: 0,
+            tail_flow: 0,
+            head_dead: 0,
             cost: 0.0,
-            state: FREE,
         };
         let mut slots = vec![empty; m];
         let mut arc = vec![0u32; m];
-        let mut out_fill = out_start.clone();
-        for (i, a) in arcs.iter().enumerate().filter(|(i, _)| keep[*i]) {
-            let slot = out_fill[a.tail as usize] as usize;
-            out_fill[a.tail as usize] += 1;
-            slots[slot] = Slot {
-                tail: a.tail,
-                head: a.head,
+        let mut next_clipped = clipped.len();
+        for (i, a) in arcs.iter().enumerate().rev() {
+            if next_clipped > 0 && clipped[next_clipped - 1] as usize == i {
+                next_clipped -= 1;
+                continue;
+            }
+            let row = &mut out_start[a.tail as usize];
+            *row -= 1;
+            slots[*row as usize] = Slot {
+                tail_flow: a.tail,
+                head_dead: a.head,
                 cost: a.cost,
-                state: FREE,
             };
-            arc[slot] = i as u32;
+            arc[*row as usize] = i as u32;
         }
-        drop(out_fill);
         let mut in_slot = vec![0u32; m];
-        let mut in_fill = in_start.clone();
-        for (k, slot) in slots.iter().enumerate() {
-            let h = slot.head as usize;
-            in_slot[in_fill[h] as usize] = k as u32;
-            in_fill[h] += 1;
+        for (k, slot) in slots.iter().enumerate().rev() {
+            let row = &mut in_start[slot.head() as usize];
+            *row -= 1;
+            in_slot[*row as usize] = k as u32;
         }
-        let mut net = Network {
+        Network {
             out_start,
             slots,
             arc,
             in_start,
             in_slot,
-            alive: Vec::new(),
-            clipped_count,
-        };
-        net.alive = net.alive_nodes(graph.topological_order(), s, t);
-        let alive = &net.alive;
-        for slot in &mut net.slots {
-            if !(alive[slot.tail as usize] && alive[slot.head as usize]) {
-                slot.state = DEAD;
-            }
+            alive: vec![false; n],
+            clipped_count: clipped.len(),
         }
-        net
     }
 
     #[inline]
     fn out(&self, v: u32) -> std::ops::Range<usize> {
         self.out_start[v as usize] as usize..self.out_start[v as usize + 1] as usize
     }
-
-    #[inline]
-    fn inc(&self, v: u32) -> &[u32] {
-        &self.in_slot[self.in_start[v as usize] as usize..self.in_start[v as usize + 1] as usize]
-    }
-
-    /// Nodes on some source → sink path of kept arcs: reached from the source (a pass in topological order)
-    /// and reaching the sink (a pass in reverse topological order), both over the rows by tail.
-    fn alive_nodes(&self, order: &[u32], s: u32, t: u32) -> Vec<bool> {
-        let n = self.out_start.len() - 1;
-        let mut from_source = vec![false; n];
-        from_source[s as usize] = true;
-        for &u in order {
-            if from_source[u as usize] {
-                for slot in self.out(u) {
-                    from_source[self.slots[slot].head as usize] = true;
-                }
-            }
-        }
-        let mut alive = vec![false; n];
-        alive[t as usize] = from_source[t as usize];
-        for &u in order.iter().rev() {
-            if from_source[u as usize] && u != t {
-                alive[u as usize] = self.out(u).any(|slot| alive[self.slots[slot].head as usize]);
-            }
-        }
-        alive
-    }
 }
 
-/// One kept arc.
+/// One kept arc in 16 bytes: its ends, with its state in their top bits (see `MARK`), and its cost.
 #[derive(Clone, Copy, Debug)]
 struct Slot {
-    tail: u32,
-    head: u32,
+    tail_flow: u32,
+    head_dead: u32,
     cost: f64,
-    /// FREE, FLOW or DEAD.
-    state: u8,
 }
 
-/// Everything the solver keeps about a node, side by side (a node's visit touches one cache line).
+impl Slot {
+    #[inline]
+    fn tail(&self) -> u32 {
+        self.tail_flow & !MARK
+    }
+
+    #[inline]
+    fn head(&self) -> u32 {
+        self.head_dead & !MARK
+    }
+
+    #[inline]
+    fn flow(&self) -> bool {
+        self.tail_flow & MARK != 0
+    }
+
+    #[inline]
+    fn dead(&self) -> bool {
+        self.head_dead & MARK != 0
+    }
+
+    /// Neither with flow nor dead: residual along the arc.
+    #[inline]
+    fn free(&self) -> bool {
+        (self.tail_flow | self.head_dead) & MARK == 0
+    }
+
+    #[inline]
+    fn set_flow(&mut self, flow: bool) {
+        self.tail_flow = if flow {
+            self.tail_flow | MARK
+        } else {
+            self.tail_flow & !MARK
+        };
+    }
+
+    #[inline]
+    fn set_dead(&mut self) {
+        self.head_dead |= MARK;
+    }
+}
+
+/// Everything the solver keeps about a node, side by side in 32 bytes (a node's visit touches half a cache
+/// line).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     /// A tight node's potential; a loose node's potential when it was made loose (its *base*).
     pi: f64,
-    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
-    offset0: f64,
-    /// Bumped whenever the node turns tight or loose; heap entries carry the stamps they were made with.
+    /// A loose node's `offset0`, or a tight node's tree arc and tree parent (see the accessors): a loose
+    /// node has no tree arc, and a tight node needs no offset.
+    link: u64,
+    /// Bumped whenever the node turns tight or loose, so even exactly when it is tight (nodes start loose);
+    /// heap entries carry the stamps they were made with.
     epoch: u32,
-    /// A tight node's tree arc (residual, into it); `NONE` for the source and loose nodes.
-    parent: Residual,
-    /// The shortest-path tree as child lists (first child, siblings both ways), so that a subtree is cut in
-    /// O(1) and listed in O(its size).
-    tree_parent: u32,
+    /// The shortest-path tree below the source's children as child lists (first child, next sibling), so that
+    /// a subtree is listed in O(its size). The source keeps no list: an augmentation cuts the subtree of one
+    /// of its children, which then needs no unlinking.
     first_child: u32,
     next: u32,
-    prev: u32,
-    tight: bool,
+    /// The sink tree's leaf of the node's first arc into the sink (its others follow), `NONE` without one.
+    sink_leaf: u32,
+}
+
+impl Node {
+    #[inline]
+    fn tight(&self) -> bool {
+        self.epoch & 1 == 0
+    }
+
+    /// For a loose node, `offset` when it was made loose: its potential is `pi + offset − offset0`.
+    #[inline]
+    fn offset0(&self) -> f64 {
+        f64::from_bits(self.link)
+    }
+
+    /// A tight node's tree arc (residual, into it); not the source's.
+    #[inline]
+    fn parent(&self) -> Residual {
+        (self.link >> 32) as u32
+    }
+
+    /// A tight node's parent in the tree (the tail of its tree arc, kept so that a walk up the tree does
+    /// not wait on the arcs); not the source's.
+    #[inline]
+    fn up(&self) -> u32 {
+        self.link as u32
+    }
+
+    #[inline]
+    fn set_tree_arc(&mut self, parent: Residual, up: u32) {
+        self.link = (parent as u64) << 32 | up as u64;
+    }
 }
 
 impl Default for Node {
     fn default() -> Self {
         Node {
             pi: 0.0,
-            offset0: 0.0,
-            epoch: 0,
-            parent: NONE,
-            tree_parent: NONE,
+            link: 0.0f64.to_bits(),
+            epoch: 1,
             first_child: NONE,
             next: NONE,
-            prev: NONE,
-            tight: false,
+            sink_leaf: NONE,
         }
     }
 }
@@ -338,9 +379,9 @@ impl Solver {
     fn from(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.slots[slot].tail
+            self.net.slots[slot].tail()
         } else {
-            self.net.slots[slot].head
+            self.net.slots[slot].head()
         }
     }
 
@@ -348,9 +389,9 @@ impl Solver {
     fn to(&self, r: Residual) -> u32 {
         let slot = (r >> 1) as usize;
         if r & 1 == 0 {
-            self.net.slots[slot].head
+            self.net.slots[slot].head()
         } else {
-            self.net.slots[slot].tail
+            self.net.slots[slot].tail()
         }
     }
 
@@ -367,95 +408,120 @@ impl Solver {
     /// A node's potential: its own when tight; when loose, its base plus what the sink's distances added
     /// since it was made loose.
     fn potential(&self, v: usize) -> f64 {
-        if self.nodes[v].tight {
+        if self.nodes[v].tight() {
             self.nodes[v].pi
         } else {
-            self.nodes[v].pi + self.offset - self.nodes[v].offset0
+            self.nodes[v].pi + self.offset - self.nodes[v].offset0()
         }
     }
 
-    /// Potentials = shortest distances from the source in topological order; every alive node tight.
-    fn initialise(&mut self, graph: &Graph) {
-        let s = self.s;
-        self.nodes[s as usize].tight = true;
-        for &v in graph.topological_order() {
-            if v == s || !self.net.alive[v as usize] {
+    /// Prunes and initialises: a node is alive when it is on some source → sink path of kept arcs; a slot
+    /// with a dead end is dead; potentials = shortest distances from the source, every alive node tight. A
+    /// pass in reverse topological order marks the nodes that reach the sink; one in topological order keeps
+    /// those an alive node enters, which are then alive (their in-arcs from alive nodes are exactly those
+    /// of the kept ones; the distances are taken over them at once, and the tree is hung in this order).
+    fn initialise(&mut self, order: &[u32]) {
+        let (s, t) = (self.s, self.t);
+        let net = &mut self.net;
+        let mut alive = std::mem::take(&mut net.alive);
+        // First `alive` means "reaches the sink"; from the forward pass on, nodes before the current one in
+        // topological order hold whether they are alive.
+        alive[t as usize] = true;
+        for &u in order.iter().rev() {
+            if u != t {
+                alive[u as usize] = net.out(u).any(|slot| alive[net.slots[slot].head() as usize]);
+            }
+        }
+        self.nodes[s as usize].epoch = 0;
+        for &v in order {
+            if v == s {
                 continue;
             }
             let (mut best, mut best_slot) = (f64::INFINITY, NONE);
-            for &slot in self.net.inc(v) {
-                let slot_index = slot as usize;
-                if self.net.slots[slot_index].state == DEAD {
+            let reaches = alive[v as usize];
+            for k in net.in_start[v as usize]..net.in_start[v as usize + 1] {
+                let slot = net.in_slot[k as usize];
+                let a = &mut net.slots[slot as usize];
+                if !reaches || !alive[a.tail() as usize] {
+                    a.set_dead();
                     continue;
                 }
-                let d = self.nodes[self.net.slots[slot_index].tail as usize].pi + self.net.slots[slot_index].cost;
-                // The lowest arc index among equal distances (slots by head are in arc order).
+                let d = self.nodes[a.tail() as usize].pi + a.cost;
+                // The first slot by head (tail order, then arc order) among equal distances.
                 if d < best {
                     (best, best_slot) = (d, slot);
                 }
             }
-            debug_assert!(best_slot != NONE, "an alive node has an in-arc from an alive node");
-            self.nodes[v as usize].pi = best;
-            self.nodes[v as usize].parent = best_slot << 1;
-            self.nodes[v as usize].tight = true;
-            self.attach(v, self.net.slots[best_slot as usize].tail);
+            if best_slot == NONE {
+                alive[v as usize] = false;
+                continue;
+            }
+            let tail = net.slots[best_slot as usize].tail();
+            let node = &mut self.nodes[v as usize];
+            node.pi = best;
+            node.set_tree_arc(best_slot << 1, tail);
+            node.epoch = 0;
+            attach(&mut self.nodes, v, tail, s);
         }
-        let leaves: Vec<f64> = self
-            .net
-            .inc(self.t)
-            .iter()
-            .map(|&slot| {
-                let a = &self.net.slots[slot as usize];
-                if a.state == FREE {
-                    self.nodes[a.tail as usize].pi + a.cost
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
-        self.sink = SinkTree::new(&leaves, self.net.inc(self.t), self.net.slots.len());
+        self.net.alive = alive;
+        if !self.net.alive[t as usize] {
+            return;
+        }
+        let net = &mut self.net;
+        let sink_slots = &net.in_slot[net.in_start[t as usize] as usize..net.in_start[t as usize + 1] as usize];
+        let mut leaves = Vec::with_capacity(sink_slots.len());
+        for (leaf, &slot) in sink_slots.iter().enumerate() {
+            let a = &net.slots[slot as usize];
+            // A node's arcs into the sink are side by side among the sink's in-arcs, in the order of its row.
+            let tail = a.tail() as usize;
+            if self.nodes[tail].sink_leaf == NONE {
+                self.nodes[tail].sink_leaf = leaf as u32;
+            }
+            leaves.push(if a.free() {
+                (self.nodes[tail].pi + a.cost, slot)
+            } else {
+                (f64::INFINITY, slot)
+            });
+        }
+        self.sink = SinkTree::new(&leaves);
     }
 
     fn run(&mut self, stats: &mut SolveStats) {
         let (s, t) = (self.s, self.t);
         let mut path: Vec<Residual> = Vec::new();
         let mut affected: Vec<u32> = Vec::new();
-        while self.nodes[t as usize].tight {
+        while self.nodes[t as usize].tight() {
             // The tree path to the sink is the cheapest augmenting path; its reduced cost is 0, its cost π(t).
             path.clear();
             let (mut cost, mut magnitude) = (0.0, 0.0);
             let mut v = t;
             while v != s {
-                let r = self.nodes[v as usize].parent;
+                let node = &self.nodes[v as usize];
+                let r = node.parent();
                 path.push(r);
                 cost += self.cost(r);
                 magnitude += self.cost(r).abs();
-                v = self.from(r);
+                v = node.up();
             }
             if cost >= -1e-12 * magnitude {
                 break;
             }
             for &r in &path {
-                self.net.slots[(r >> 1) as usize].state = if r & 1 == 0 { FLOW } else { FREE };
+                self.net.slots[(r >> 1) as usize].set_flow(r & 1 == 0);
             }
             // The arc into the sink now carries flow (its tail is reset below, unless it is the source).
-            self.sink.set((path[0] >> 1) as usize, f64::INFINITY);
+            self.sink.set(self.sink_leaf((path[0] >> 1) as usize), f64::INFINITY);
             // Every tree path through the reversed arcs starts with the path's first arc.
             let first = self.to(*path.last().expect("the sink is not the source"));
             self.subtree(first, &mut affected);
             for &v in &affected {
-                for slot in self.net.out(v) {
-                    if self.net.slots[slot].head == t {
-                        self.sink.set(slot, f64::INFINITY);
-                    }
-                }
-                let v = v as usize;
-                self.nodes[v].tight = false;
-                self.nodes[v].epoch += 1;
-                self.nodes[v].offset0 = self.offset;
-                self.nodes[v].parent = NONE;
+                let node = &mut self.nodes[v as usize];
+                debug_assert!(node.tight(), "the tree holds tight nodes");
+                node.epoch += 1;
+                node.link = self.offset.to_bits();
+                node.first_child = NONE;
+                node.next = NONE;
             }
-            self.clear_tree(&affected);
             stats.reset_nodes += affected.len() as u64;
             for &v in &affected {
                 if v != t {
@@ -467,18 +533,33 @@ impl Solver {
         }
     }
 
-    /// Pushes the residual arcs from tight nodes into the loose node `v`.
+    /// The sink tree's leaf of `slot`, an arc into the sink: its tail's first, plus its tail's arcs into the
+    /// sink before it.
+    fn sink_leaf(&self, slot: usize) -> u32 {
+        let u = self.net.slots[slot].tail();
+        let before = self.net.out(u).start..slot;
+        self.nodes[u as usize].sink_leaf + before.filter(|&k| self.net.slots[k].head() == self.t).count() as u32
+    }
+
+    /// Pushes the residual arcs from tight nodes into the loose node `v` (just reset), and empties the sink's
+    /// leaves of its free arcs into the sink.
     fn seed(&mut self, v: u32) {
         for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
             let slot = self.net.in_slot[k as usize];
-            if self.net.slots[slot as usize].state == FREE
-                && self.nodes[self.net.slots[slot as usize].tail as usize].tight
+            if self.net.slots[slot as usize].free() && self.nodes[self.net.slots[slot as usize].tail() as usize].tight()
             {
                 self.push(slot << 1);
             }
         }
+        let mut leaf = self.nodes[v as usize].sink_leaf;
         for slot in self.net.out(v) {
-            if self.net.slots[slot].state == FLOW && self.nodes[self.net.slots[slot].head as usize].tight {
+            let a = &self.net.slots[slot];
+            if a.head() == self.t {
+                if a.free() {
+                    self.sink.set(leaf, f64::INFINITY);
+                }
+                leaf += 1;
+            } else if a.flow() && self.nodes[a.head() as usize].tight() {
                 self.push((slot as u32) << 1 | 1);
             }
         }
@@ -489,11 +570,13 @@ impl Solver {
     #[inline]
     fn push(&mut self, r: Residual) {
         let (u, v) = (self.from(r) as usize, self.to(r) as usize);
-        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0;
+        let key = self.nodes[u].pi + self.cost(r) - self.nodes[v].pi + self.nodes[v].offset0();
         self.heap.push(
             key,
             Entry {
                 arc: r,
+                head: v as u32,
+                tail: u as u32,
                 node_epoch: self.nodes[v].epoch,
                 tail_epoch: self.nodes[u].epoch,
             },
@@ -502,13 +585,14 @@ impl Solver {
 
     #[inline]
     fn entry_valid(&self, e: &Entry) -> bool {
-        let u = self.from(e.arc) as usize;
-        let v = self.to(e.arc) as usize;
-        !self.nodes[v].tight
-            && self.nodes[v].epoch == e.node_epoch
-            && self.nodes[u].tight
-            && self.nodes[u].epoch == e.tail_epoch
-            && self.net.slots[(e.arc >> 1) as usize].state == (e.arc & 1) as u8
+        // The stamps were taken with the head loose and the tail tight, so equal stamps say both still are.
+        // The arc is then still residual: an augmentation through it resets both its ends, and its head, not
+        // the source (always tight), was tight then, that is, settled since the stamp.
+        self.nodes[e.head as usize].epoch == e.node_epoch && {
+            let valid = self.nodes[e.tail as usize].epoch == e.tail_epoch;
+            debug_assert!(!valid || self.net.slots[(e.arc >> 1) as usize].flow() == (e.arc & 1 == 1));
+            valid
+        }
     }
 
     /// Settles loose nodes in order of reduced distance until the sink is settled (or nothing is left).
@@ -517,7 +601,7 @@ impl Solver {
         let mut last_key = None;
         loop {
             let best_exit = self.sink.min();
-            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0);
+            let sink_key = best_exit.map(|(key, _)| key - self.nodes[t].pi + self.nodes[t].offset0());
             // The sink goes first unless a loose node is strictly closer (the heap's minimum may be stale; a
             // stale one is popped and dropped, which only raises the minimum).
             let take_sink = match (self.heap.min_key(), sink_key) {
@@ -533,46 +617,48 @@ impl Solver {
                 (Some(_), None) => false,
                 (Some(k), Some(sink)) => order_bits(sink) <= k,
             };
-            let (r, key) = if take_sink {
+            let (r, key, u, v) = if take_sink {
                 let (_, slot) = best_exit.expect("looked at");
-                (slot << 1, sink_key.expect("looked at"))
+                let tail = self.net.slots[slot as usize].tail();
+                (slot << 1, sink_key.expect("looked at"), tail, self.t)
             } else {
                 let (key, e) = self.heap.pop().expect("the heap has a minimum");
                 if !self.entry_valid(&e) {
                     continue;
                 }
-                (e.arc, key)
+                (e.arc, key, e.tail, e.head)
             };
             last_key = Some(key);
-            let u = self.from(r);
-            let v = self.to(r);
             self.nodes[v as usize].pi = self.nodes[u as usize].pi + self.cost(r);
-            self.nodes[v as usize].tight = true;
             self.nodes[v as usize].epoch += 1;
-            self.nodes[v as usize].parent = r;
-            self.attach(v, u);
+            self.nodes[v as usize].set_tree_arc(r, u);
+            attach(&mut self.nodes, v, u, self.s);
             stats.settled_nodes += 1;
             if v == self.t {
                 // Loose nodes left unsettled add the sink's reduced distance to their potentials.
                 self.offset = key;
                 return;
             }
+            let mut leaf = self.nodes[v as usize].sink_leaf;
             for slot in self.net.out(v) {
-                if self.net.slots[slot].state != FREE {
+                let a = self.net.slots[slot];
+                let w = a.head();
+                if w == self.t {
+                    if a.free() {
+                        let key = self.nodes[v as usize].pi + a.cost;
+                        self.sink.set(leaf, key);
+                    }
+                    leaf += 1;
                     continue;
                 }
-                let w = self.net.slots[slot].head;
-                if w == self.t {
-                    let key = self.nodes[v as usize].pi + self.net.slots[slot].cost;
-                    self.sink.set(slot, key);
-                } else if !self.nodes[w as usize].tight {
+                if a.free() && !self.nodes[w as usize].tight() {
                     self.push((slot as u32) << 1);
                 }
             }
             for k in self.net.in_start[v as usize]..self.net.in_start[v as usize + 1] {
                 let slot = self.net.in_slot[k as usize];
-                if self.net.slots[slot as usize].state == FLOW
-                    && !self.nodes[self.net.slots[slot as usize].tail as usize].tight
+                if self.net.slots[slot as usize].flow()
+                    && !self.nodes[self.net.slots[slot as usize].tail() as usize].tight()
                 {
                     self.push(slot << 1 | 1);
                 }
@@ -581,24 +667,38 @@ impl Solver {
     }
 
     /// The flow as paths, each out-arc of the source with flow starting one, out-arcs taken in index order.
-    fn paths(&self) -> Vec<Vec<u32>> {
-        let net = &self.net;
-        let mut next: Vec<u32> = net.out_start[..net.out_start.len() - 1].to_vec();
+    /// `flow_out` holds each node's first out-arc with flow (slot, head), and becomes the arc the next path
+    /// through the node takes, marked `USED` once taken: a later path through the node (which carries more
+    /// than one unit) looks further along its row.
+    fn paths(&self, mut flow_out: Vec<(u32, u32)>) -> Vec<Vec<u32>> {
+        const USED: u32 = 1 << 31;
+        let slots = &self.net.slots;
         let mut paths = Vec::new();
-        for first in net.out(self.s) {
-            if net.slots[first].state != FLOW {
+        for first in self.net.out(self.s) {
+            if !slots[first].flow() {
                 continue;
             }
             let mut path = vec![self.s];
-            let mut v = net.slots[first].head;
+            let mut v = slots[first].head();
             path.push(v);
             while v != self.t {
-                let end = net.out_start[v as usize + 1] as usize;
-                let slot = (next[v as usize] as usize..end)
-                    .find(|&slot| net.slots[slot].state == FLOW)
-                    .expect("flow is conserved at every node but the source and the sink");
-                next[v as usize] = slot as u32 + 1;
-                v = net.slots[slot].head;
+                let (slot, head) = flow_out[v as usize];
+                let next = if slot & USED == 0 {
+                    (slot | USED, head)
+                } else {
+                    let mut slot = (slot & !USED) as usize + 1;
+                    while !slots[slot].flow() {
+                        slot += 1;
+                    }
+                    debug_assert_eq!(
+                        slots[slot].tail(),
+                        v,
+                        "flow is conserved at every node but the source and the sink"
+                    );
+                    (slot as u32 | USED, slots[slot].head())
+                };
+                flow_out[v as usize] = next;
+                v = next.1;
                 path.push(v);
             }
             paths.push(path);
@@ -611,6 +711,10 @@ impl Solver {
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     arc: Residual,
+    /// The arc's ends, kept so that the checks of both and the settling look up the two nodes and the arc
+    /// at once rather than one after the other.
+    head: u32,
+    tail: u32,
     node_epoch: u32,
     tail_epoch: u32,
 }
@@ -692,13 +796,15 @@ impl RadixHeap {
             std::mem::swap(&mut self.spare, &mut self.buckets[b]);
             self.mins[b] = u64::MAX;
             self.occupied &= !(1 << b);
-            for k in 0..self.spare.len() {
-                let (key, entry) = self.spare[k];
-                let to = self.bucket(key);
+            // Every entry goes to a bucket below b (all empty), so b < 65 bits say which are occupied now.
+            let mut occupied = 0u64;
+            for &(key, entry) in &self.spare {
+                let to = (64 - (key ^ self.last).leading_zeros()) as usize;
                 self.buckets[to].push((key, entry));
                 self.mins[to] = self.mins[to].min(key);
-                self.occupied |= 1 << to;
+                occupied |= 1 << to;
             }
+            self.occupied |= occupied as u128;
             self.spare.clear();
         }
         let (key, entry) = self.buckets[0].pop().expect("bucket 0 holds the minimum");
@@ -713,103 +819,85 @@ impl RadixHeap {
 /// The sink's candidates, one per in-arc of the sink (muSSP's sink heap, as a tournament tree): a leaf holds
 /// potential of the tail + the arc's cost while the tail is tight and the arc free, +∞ otherwise. A node's
 /// settling or reset updates its leaves, walking up only while the minimum changes; the minimum is at the
-/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leaf of
-/// the lower arc index (leaves are in the order of the sink's in-arcs).
+/// root. No stale entries, and tracklet ends near in time share the upper levels. Ties go to the leftmost
+/// leaf, that of the lower slot (leaves are in the order of the sink's in-arcs). Four children to a node,
+/// the four in one cache line: a walk up reads one line per level, over half the levels of a binary tree.
 #[derive(Default)]
 struct SinkTree {
-    /// Leaves from `size`; node i has children 2i and 2i + 1; each holds (key, leaf index).
-    nodes: Vec<(f64, u32)>,
-    size: usize,
-    /// The slot of each leaf, and the leaf of each slot into the sink (`NONE` for the others).
-    leaf_slot: Vec<u32>,
-    slot_leaf: Vec<u32>,
+    /// Node j (the root 0; the children of j are 4j + 1 ..= 4j + 4; the leaves from `first_leaf`) at flat
+    /// place j + 3, so that the children of j fill group j + 1. Each holds (key, slot of the leaf).
+    groups: Vec<Group>,
+    first_leaf: usize,
 }
 
+/// Four tree nodes in one cache line.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Group([(f64, u32); 4]);
+
 impl SinkTree {
-    fn new(keys: &[f64], slots: &[u32], slot_count: usize) -> Self {
-        let size = keys.len().next_power_of_two().max(1);
-        let mut nodes = vec![(f64::INFINITY, NONE); 2 * size];
-        for (leaf, &key) in keys.iter().enumerate() {
-            nodes[size + leaf] = (key, leaf as u32);
+    /// The tree over leaves (key, slot into the sink), in the order of the sink's in-arcs.
+    fn new(leaves: &[(f64, u32)]) -> Self {
+        let mut width = 1;
+        while width < leaves.len() {
+            width *= 4;
         }
-        for i in (1..size).rev() {
-            nodes[i] = Self::better(nodes[2 * i], nodes[2 * i + 1]);
+        let first_leaf = (width - 1) / 3;
+        let mut tree = SinkTree {
+            groups: vec![Group([(f64::INFINITY, NONE); 4]); (first_leaf + width + 3).div_ceil(4)],
+            first_leaf,
+        };
+        for (i, &leaf) in leaves.iter().enumerate() {
+            *tree.node_mut(first_leaf + i) = leaf;
         }
-        let mut slot_leaf = vec![NONE; slot_count];
-        for (leaf, &slot) in slots.iter().enumerate() {
-            slot_leaf[slot as usize] = leaf as u32;
+        for j in (0..first_leaf).rev() {
+            *tree.node_mut(j) = Self::best_child(&tree.groups[j + 1]);
         }
-        SinkTree {
-            nodes,
-            size,
-            leaf_slot: slots.to_vec(),
-            slot_leaf,
-        }
+        tree
     }
 
     #[inline]
-    fn better(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
-        if b.0 < a.0 {
-            b
-        } else {
-            a
-        }
+    fn node_mut(&mut self, j: usize) -> &mut (f64, u32) {
+        // Node j sits at flat place j + 3 (see `groups`).
+        let flat = j + 3;
+        &mut self.groups[flat / 4].0[flat % 4]
     }
 
-    /// Sets the leaf of `slot` (an arc into the sink).
+    /// The smallest key of four children, the leftmost among equal ones.
     #[inline]
-    fn set(&mut self, slot: usize, key: f64) {
-        let leaf = self.slot_leaf[slot] as usize;
-        let mut i = self.size + leaf;
-        self.nodes[i] = (key, leaf as u32);
-        while i > 1 {
-            i /= 2;
-            let best = Self::better(self.nodes[2 * i], self.nodes[2 * i + 1]);
-            if best.0.to_bits() == self.nodes[i].0.to_bits() && best.1 == self.nodes[i].1 {
+    fn best_child(group: &Group) -> (f64, u32) {
+        let [a, b, c, d] = group.0;
+        let better = |x: (f64, u32), y: (f64, u32)| if y.0 < x.0 { y } else { x };
+        better(better(better(a, b), c), d)
+    }
+
+    /// Sets the key of `leaf` (its slot stays).
+    #[inline]
+    fn set(&mut self, leaf: u32, key: f64) {
+        let mut j = self.first_leaf + leaf as usize;
+        self.node_mut(j).0 = key;
+        while j > 0 {
+            j = (j - 1) / 4;
+            let best = Self::best_child(&self.groups[j + 1]);
+            let node = self.node_mut(j);
+            if best.0.to_bits() == node.0.to_bits() && best.1 == node.1 {
                 break;
             }
-            self.nodes[i] = best;
+            *node = best;
         }
     }
 
     /// The smallest finite key and its slot.
     #[inline]
     fn min(&self) -> Option<(f64, u32)> {
-        let (key, leaf) = *self.nodes.get(1)?;
-        key.is_finite().then(|| (key, self.leaf_slot[leaf as usize]))
+        let (key, slot) = self.groups.first()?.0[3];
+        key.is_finite().then_some((key, slot))
     }
 }
 
 impl Solver {
-    /// Hangs `child` under `parent` in the shortest-path tree.
-    fn attach(&mut self, child: u32, parent: u32) {
-        let head = self.nodes[parent as usize].first_child;
-        let c = &mut self.nodes[child as usize];
-        c.next = head;
-        c.prev = NONE;
-        c.tree_parent = parent;
-        if head != NONE {
-            self.nodes[head as usize].prev = child;
-        }
-        self.nodes[parent as usize].first_child = child;
-    }
-
-    /// Cuts `root` from its parent and lists `root` and every node below it into `out`.
+    /// Lists `root`, a child of the source, and every node below it into `out`.
     fn subtree(&mut self, root: u32, out: &mut Vec<u32>) {
-        let Node {
-            prev,
-            next,
-            tree_parent,
-            ..
-        } = self.nodes[root as usize];
-        if prev == NONE {
-            self.nodes[tree_parent as usize].first_child = next;
-        } else {
-            self.nodes[prev as usize].next = next;
-        }
-        if next != NONE {
-            self.nodes[next as usize].prev = prev;
-        }
         out.clear();
         out.push(root);
         let mut k = 0;
@@ -822,15 +910,15 @@ impl Solver {
             k += 1;
         }
     }
+}
 
-    /// Forgets the tree links of nodes cut out by [`Solver::subtree`].
-    fn clear_tree(&mut self, nodes: &[u32]) {
-        for &v in nodes {
-            let node = &mut self.nodes[v as usize];
-            node.tree_parent = NONE;
-            node.first_child = NONE;
-            node.next = NONE;
-            node.prev = NONE;
-        }
+/// Hangs `child` under `parent` in the shortest-path tree (in front of its siblings), unless `parent` is the
+/// source `s`, which keeps no list.
+#[inline]
+fn attach(nodes: &mut [Node], child: u32, parent: u32, s: u32) {
+    if parent == s {
+        return;
     }
+    nodes[child as usize].next = nodes[parent as usize].first_child;
+    nodes[parent as usize].first_child = child;
 }
