@@ -148,5 +148,6 @@ pub fn replay_problem(
         weight_exploration: 1.0,
         exact_max_cameras: 10,
         false_alarm_per_cell: 0.0,
+        layout: None,
     }
 }

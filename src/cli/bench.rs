@@ -31,6 +31,10 @@ enum What {
     /// Time per decision of the replay's controller: greedy on (cameras, settings, targets, cells) =
     /// (2, 108, 5, 2500), (8, 144, 50, 10000), (32, 144, 200, 40000), exact on (3, 25, 3, 100) beside
     /// exhaustive search (the branch and bound's reference: same choice, fewer evaluations); one core.
+    /// As the replay decides: the slot layout (the settings' cells numbered, fixed for a run) built once
+    /// outside the timed decision and the decision's buffers kept from the one before (warm); the cold
+    /// time (layout numbered and fresh buffers in every decision) is printed beside it, and both must
+    /// decide the same bit for bit.
     Replay(ReplayBenchArgs),
     /// What the stage contract costs per detection on one core (parse the CSV, encode the JSON messages, zstd
     /// them), each step alone over a NOCrossCamera-style folder in memory: the floor under `argus ingest nocross`.
@@ -274,7 +278,7 @@ fn bench_tracklets(args: TrackletsBenchArgs) -> anyhow::Result<Outcome> {
 /// The decision's time in ms (median over `repeat` runs) and the decision.
 fn time_decision(
     repeat: u32,
-    decide: impl Fn() -> anyhow::Result<argus::replay::search::Decision>,
+    mut decide: impl FnMut() -> anyhow::Result<argus::replay::search::Decision>,
 ) -> anyhow::Result<(f64, argus::replay::search::Decision)> {
     let mut times = Vec::new();
     let mut last = None;
@@ -303,10 +307,26 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
     for (i, &(c, a, t, k)) in cases.iter().enumerate() {
         let problem = replay_problem(c, a, t, k, 1 + i as u64);
         let repeat = if c >= 32 { args.repeat.min(3) } else { args.repeat };
-        let (ms, d) = pool.install(|| time_decision(repeat, || Ok(search::greedy(&problem, 20)?)))?;
+        // Cold: every decision numbers its cells into slots and allocates its buffers.
+        let (cold_ms, cold) = pool.install(|| time_decision(repeat, || Ok(search::greedy(&problem, 20)?)))?;
+        // Warm, as the replay decides: the layout built once for the run, the scratch kept.
+        let layout = std::sync::Arc::new(search::SlotLayout::of_problem(&problem));
+        let laid = search::Problem {
+            layout: Some(search::LayoutUse {
+                cameras: (0..c).collect(),
+                settings: layout.settings().iter().map(|&n| (0..n).collect()).collect(),
+                layout,
+            }),
+            ..problem
+        };
+        let mut scratch = search::Scratch::default();
+        let (ms, d) = pool.install(|| time_decision(repeat, || Ok(search::greedy_in(&laid, 20, &mut scratch)?)))?;
+        if d != cold {
+            anyhow::bail!("greedy ({c}, {a}, {t}, {k}) decides differently with the run's layout and kept buffers");
+        }
         rows.push(json!({
             "search": "greedy", "cameras": c, "settings": a, "targets": t, "cells": k,
-            "ms_per_decision": ms, "evaluations": d.evaluations,
+            "ms_per_decision": ms, "cold_ms_per_decision": cold_ms, "evaluations": d.evaluations,
             "total_nats": d.total_nats, "bound_nats": d.bound_nats,
         }));
     }
@@ -361,21 +381,28 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
         println!("{}", json!({ "cases": rows }));
     } else {
         println!(
-            "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14} {:>12}",
-            "search", "cameras", "settings", "targets", "cells", "ms/decision", "evaluations"
+            "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14} {:>12} {:>12}",
+            "search", "cameras", "settings", "targets", "cells", "ms/decision", "evaluations", "cold ms"
         );
         for r in &rows {
             println!(
-                "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14.3} {:>12}",
+                "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14.3} {:>12} {:>12}",
                 r["search"].as_str().unwrap_or(""),
                 r["cameras"],
                 r["settings"],
                 r["targets"],
                 r["cells"],
                 r["ms_per_decision"].as_f64().unwrap_or(f64::NAN),
-                r["evaluations"]
+                r["evaluations"],
+                r["cold_ms_per_decision"]
+                    .as_f64()
+                    .map_or_else(|| "-".to_string(), |v| format!("{v:.3}"))
             );
         }
+        println!(
+            "greedy: ms/decision as the replay decides (the run's slot layout built once outside the timed \
+             decision, the buffers kept from the decision before); cold ms: layout and fresh buffers in every decision"
+        );
         println!(
             "exact: branch and bound {} evaluations in {exact_ms:.3} ms, exhaustive search {} in {exhaustive_ms:.3} ms \
              ({}); evaluations count the gains computed, so fewer is less work",

@@ -55,6 +55,9 @@ pub struct Problem {
     pub exact_max_cameras: usize,
     /// The detector's false-alarm probability per look at a cell (0: none).
     pub false_alarm_per_cell: f64,
+    /// The looks' cells numbered once for the whole run (they must be the layout's settings' cells), or
+    /// `None`: each decision numbers them itself (the same values).
+    pub layout: Option<LayoutUse>,
 }
 
 /// The terms of the objective, nats (unweighted).
@@ -91,13 +94,86 @@ impl Problem {
 
     /// The terms of a set of looks `(camera, setting)` (a camera may appear more than once).
     pub fn evaluate(&self, looks: &[(usize, usize)]) -> Result<Terms, KalmanError> {
-        let prep = Prepared::new(self)?;
+        let prep = Prepared::new(self, &mut Scratch::default())?;
         let mut acc = Accumulator::new(self, &prep);
         for &(c, a) in looks {
             acc.add(c, a);
         }
         Ok(acc.terms())
     }
+}
+
+/// Each camera's settings' (cell, detection chance) pairs numbered into slots, and each setting's cells as
+/// runs of consecutive slots. The grid and what a setting sees of it do not change between frames (only
+/// the cells' existence and the targets do), so the replay builds this once per run and every decision
+/// shares it ([`Problem::layout`]); a problem without one numbers its looks' cells itself, the same way.
+#[derive(Clone)]
+pub struct SlotLayout {
+    cameras: Vec<CameraSlots>,
+}
+
+/// One camera's part of a [`SlotLayout`].
+#[derive(Clone)]
+struct CameraSlots {
+    /// Per setting, its cells in order as runs `first..end` of slot numbers.
+    runs: Ragged<(u32, u32)>,
+    /// Per slot: the pair's cell and detection chance.
+    cells: Vec<(usize, f64)>,
+    /// Per slot: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
+    odds: Vec<f64>,
+}
+
+impl std::fmt::Debug for SlotLayout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let slots: Vec<usize> = self.cameras.iter().map(|c| c.cells.len()).collect();
+        f.debug_struct("SlotLayout").field("slots_per_camera", &slots).finish()
+    }
+}
+
+impl SlotLayout {
+    /// The layout of `cells[camera][setting]`: each setting's (cell, detection chance) pairs, sorted by
+    /// cell.
+    pub fn new(cells: &[Vec<Vec<(usize, f64)>>]) -> SlotLayout {
+        let cell_count = cells.iter().flatten().flatten().map(|&(k, _)| k + 1).max().unwrap_or(0);
+        let mut last_slot: Vec<(u64, u32)> = vec![(0, NO_SLOT); cell_count];
+        let cameras = cells
+            .iter()
+            .map(|settings| {
+                let looks: Vec<&[(usize, f64)]> = settings.iter().map(|s| s.as_slice()).collect();
+                CameraSlots::number(&looks, &mut last_slot)
+            })
+            .collect();
+        SlotLayout { cameras }
+    }
+
+    /// The layout of a problem's looks' cells (what a problem without a layout numbers per decision).
+    pub fn of_problem(problem: &Problem) -> SlotLayout {
+        let cell_count = problem.cells.len();
+        let mut last_slot: Vec<(u64, u32)> = vec![(0, NO_SLOT); cell_count];
+        let cameras = problem
+            .looks
+            .iter()
+            .map(|settings| {
+                let looks: Vec<&[(usize, f64)]> = settings.iter().map(|l| l.cells.as_slice()).collect();
+                CameraSlots::number(&looks, &mut last_slot)
+            })
+            .collect();
+        SlotLayout { cameras }
+    }
+
+    /// The number of cameras and, per camera, of settings.
+    pub fn settings(&self) -> Vec<usize> {
+        self.cameras.iter().map(|c| c.runs.range.len()).collect()
+    }
+}
+
+/// Which part of a [`SlotLayout`] a problem's looks are: problem camera i is the layout's camera
+/// `cameras[i]`, and its setting a the layout's setting `settings[i][a]` (slew limits offer a subset).
+#[derive(Clone, Debug)]
+pub struct LayoutUse {
+    pub layout: std::sync::Arc<SlotLayout>,
+    pub cameras: Vec<usize>,
+    pub settings: Vec<Vec<usize>>,
 }
 
 /// What a decision computes once: each target's prior factor, and each look's gain on an empty set of
@@ -123,21 +199,24 @@ struct Prepared {
     lone_targets: Vec<Vec<Vec<f64>>>,
     /// `[camera][setting]`: the look's cells' information on their own, summed.
     lone_cells: Vec<Vec<f64>>,
-    /// `[camera]`, per setting: the slots of the look's cells in order, as runs of consecutive slot
-    /// numbers `first..end`. A camera's (cell, detection chance) pairs are numbered once, so that what a
-    /// pair is worth on a set of looks is computed once however many of the camera's settings see the
-    /// cell with that chance (with a virtual zoom the chance depends on the cell and the zoom only, not
-    /// on pan and tilt); runs let a gain read the pairs in order from the camera's compact table and
+    /// The cameras' slots: each camera's (cell, detection chance) pairs numbered once (the problem's
+    /// layout, or one numbered for this decision), so that what a pair is worth on a set of looks is
+    /// computed once however many of the camera's settings see the cell with that chance (with a virtual
+    /// zoom the chance depends on the cell and the zoom only, not on pan and tilt); a setting's runs of
+    /// slots let a gain read the pairs in order from the camera's compact table and
     /// [`Accumulator::upper_gain`] sum per-slot bounds through prefix sums.
-    runs: Vec<Ragged<(u32, u32)>>,
-    /// `[camera][slot]`: the pair's cell and detection chance.
-    slot_cells: Vec<Vec<(usize, f64)>>,
-    /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms).
+    layout: std::sync::Arc<SlotLayout>,
+    /// Per problem camera, its camera in `layout`.
+    layout_cameras: Vec<usize>,
+    /// Per problem camera and setting, its setting in `layout` (`None`: the same numbers).
+    layout_settings: Option<Vec<Vec<usize>>>,
+    /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms; 0 for a slot no
+    /// offered setting sees).
     lone_slot: Vec<Vec<f64>>,
-    /// `[camera][slot]`: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
-    slot_odds: Vec<Vec<f64>>,
     /// `[camera]`: what its slots add, as last computed in this decision.
     memos: Vec<std::cell::RefCell<SlotMemo>>,
+    /// Whether an offered setting sees the slot (kept for the next decision's [`Scratch`]).
+    needed: Vec<bool>,
     /// Per cell, without false alarms: its last two (Π (1 − p_d,c) bits, term) computed by `Accumulator::add`
     /// in this decision (`u64::MAX`, a NaN, when none).
     cell_term_memo: std::cell::RefCell<Vec<[(u64, f64); 2]>>,
@@ -187,8 +266,41 @@ impl std::hash::Hasher for WordHasher {
 /// visibility. They determine the target's subsets and term bit for bit (`Accumulator::add`).
 type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 
+/// What one decision's preparation writes, kept by the caller for the next decision (cleared, not
+/// freed, so that no decision pays for fresh pages): the slots' lone information, the decision's memos.
+#[derive(Default)]
+pub struct Scratch {
+    lone_slot: Vec<Vec<f64>>,
+    memos: Vec<SlotMemo>,
+    cell_term_memo: Vec<[(u64, f64); 2]>,
+    target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
+    h_exist: Vec<f64>,
+    needed: Vec<bool>,
+}
+
 impl Prepared {
-    fn new(problem: &Problem) -> Result<Prepared, KalmanError> {
+    /// The buffers back into `scratch`, for the next decision.
+    fn recycle(self, scratch: &mut Scratch) {
+        scratch.lone_slot = self.lone_slot;
+        scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
+        scratch.cell_term_memo = self.cell_term_memo.into_inner();
+        scratch.target_memo = self.target_memo.into_inner();
+        scratch.h_exist = self.h_exist;
+        scratch.needed = self.needed;
+    }
+
+    /// Problem camera c's slots.
+    fn slots(&self, c: usize) -> &CameraSlots {
+        &self.layout.cameras[self.layout_cameras[c]]
+    }
+
+    /// Setting a of camera c's runs of slots.
+    fn runs(&self, c: usize, a: usize) -> &[(u32, u32)] {
+        let a = self.layout_settings.as_ref().map_or(a, |s| s[c][a]);
+        self.slots(c).runs.of(a)
+    }
+
+    fn new(problem: &Problem, scratch: &mut Scratch) -> Result<Prepared, KalmanError> {
         let factors = problem
             .targets
             .iter()
@@ -231,57 +343,83 @@ impl Prepared {
             sensors.push(sensors_c);
             lone_targets.push(lone_c);
         }
-        let pf = problem.false_alarm_per_cell;
-        let h_pf = binary_entropy(pf);
-        let mut last_slot: Vec<(u64, u32)> = vec![(0, NO_SLOT); problem.cells.len()];
+        let (layout, layout_cameras, layout_settings) = match &problem.layout {
+            Some(u) => {
+                let identity = u.settings.iter().zip(&u.cameras).all(|(offered, &lc)| {
+                    offered.len() == u.layout.cameras[lc].runs.range.len()
+                        && offered.iter().enumerate().all(|(a, &la)| a == la)
+                });
+                (
+                    u.layout.clone(),
+                    u.cameras.clone(),
+                    (!identity).then(|| u.settings.clone()),
+                )
+            }
+            None => (
+                std::sync::Arc::new(SlotLayout::of_problem(problem)),
+                (0..problem.looks.len()).collect(),
+                None,
+            ),
+        };
         let cameras = problem.looks.len();
-        let mut runs = Vec::with_capacity(cameras);
-        let (mut lone_cells, mut slot_cells, mut lone_slot, mut slot_odds) = (
-            Vec::with_capacity(cameras),
-            Vec::with_capacity(cameras),
-            Vec::with_capacity(cameras),
-            Vec::with_capacity(cameras),
-        );
+        let mut lone_slot = std::mem::take(&mut scratch.lone_slot);
+        lone_slot.resize_with(cameras, Vec::new);
+        let mut needed = std::mem::take(&mut scratch.needed);
+        let mut lone_cells = Vec::with_capacity(cameras);
         for (c, settings) in problem.looks.iter().enumerate() {
-            let numbered = number_slots(problem, settings, &rep[c], &mut last_slot, h_pf);
-            lone_cells.push(numbered.lone_summed);
-            slot_odds.push(
-                numbered
-                    .cells
-                    .iter()
-                    .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
-                    .collect(),
-            );
-            runs.push(numbered.runs);
-            slot_cells.push(numbered.cells);
-            lone_slot.push(numbered.lone);
+            let slots = &layout.cameras[layout_cameras[c]];
+            let offered = |a: usize| layout_settings.as_ref().map_or(a, |s| s[c][a]);
+            lone_cells.push(lone_information(
+                problem,
+                settings,
+                &rep[c],
+                slots,
+                offered,
+                layout_settings.is_none(),
+                &mut lone_slot[c],
+                &mut needed,
+            ));
         }
+        let mut memos = std::mem::take(&mut scratch.memos);
+        memos.resize_with(cameras, Default::default);
+        memos.truncate(cameras);
+        memos.iter_mut().for_each(|m| m.ready = false);
+        let mut cell_term_memo = std::mem::take(&mut scratch.cell_term_memo);
+        cell_term_memo.clear();
+        cell_term_memo.resize(problem.cells.len(), [(u64::MAX, 0.0); 2]);
+        let mut target_memo = std::mem::take(&mut scratch.target_memo);
+        target_memo.clear();
+        let mut h_exist = std::mem::take(&mut scratch.h_exist);
+        h_exist.clear();
+        h_exist.extend(problem.cells.iter().map(|&p| binary_entropy(p)));
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
         let submodular = bounded
             && problem.false_alarm_per_cell == 0.0
             && (problem.objective == Objective::Paper || problem.looks.len() <= problem.exact_max_cameras);
         Ok(Prepared {
-            h_exist: problem.cells.iter().map(|&p| binary_entropy(p)).collect(),
+            h_exist,
             rep,
             bounded,
             submodular,
             sensors,
             lone_targets,
             lone_cells,
-            runs,
-            memos: (0..cameras).map(|_| Default::default()).collect(),
-            cell_term_memo: std::cell::RefCell::new(vec![[(u64::MAX, 0.0); 2]; problem.cells.len()]),
+            layout,
+            layout_cameras,
+            layout_settings,
+            memos: memos.into_iter().map(std::cell::RefCell::new).collect(),
+            needed,
+            cell_term_memo: std::cell::RefCell::new(cell_term_memo),
             sensor_ids,
-            target_memo: Default::default(),
-            slot_cells,
+            target_memo: std::cell::RefCell::new(target_memo),
             lone_slot,
-            slot_odds,
         })
     }
 }
 
 /// Rows in one array: row `a` is `values[range[a].0..range[a].1]`.
+#[derive(Clone)]
 struct Ragged<T> {
     range: Vec<(u32, u32)>,
     values: Vec<T>,
@@ -297,94 +435,119 @@ impl<T> Ragged<T> {
 /// No slot (the end of a cell's chain of slots).
 const NO_SLOT: u32 = u32::MAX;
 
-/// One camera's (cell, detection chance) pairs, numbered: each setting's slots as runs (empty for a
-/// setting that is not its look's representative), its cells' lone information summed in the look's
-/// order, and each slot's pair and its information on its own.
-struct NumberedSlots {
-    runs: Ragged<(u32, u32)>,
-    lone_summed: Vec<f64>,
-    cells: Vec<(usize, f64)>,
-    lone: Vec<f64>,
+impl CameraSlots {
+    /// Numbers one camera's (cell, detection chance) pairs, `looks[setting]` each setting's pairs. Each
+    /// cell keeps a chain of its slots, newest first; the settings are visited in the order of their
+    /// first cell's detection chance (a stable sort), so that settings that see with the same chances
+    /// (with a virtual zoom, those of one zoom) come one after another and a cell's slot is mostly found
+    /// at the head of its chain. The numbering changes no value: a slot's information is the same
+    /// function of the same pair wherever it is numbered, and a setting's cells are read in its look's
+    /// order. `last_slot` (per cell: its newest slot and that slot's chance's bits) is `(0, NO_SLOT)` for
+    /// every cell on entry and on return.
+    fn number(looks: &[&[(usize, f64)]], last_slot: &mut [(u64, u32)]) -> CameraSlots {
+        let mut order: Vec<usize> = (0..looks.len()).filter(|&a| !looks[a].is_empty()).collect();
+        order.sort_by_key(|&a| looks[a][0].1.to_bits());
+        let mut range = vec![(0u32, 0u32); looks.len()];
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        // Per slot: its detection chance's bits and the cell's slot before it.
+        let mut chain: Vec<(u64, u32)> = Vec::new();
+        let mut cells: Vec<(usize, f64)> = Vec::new();
+        for &a in &order {
+            let first_run = runs.len() as u32;
+            let mut run = (NO_SLOT, NO_SLOT);
+            for &(k, pd) in looks[a] {
+                let bits = pd.to_bits();
+                // The head's chance is kept beside it: most cells find their slot there.
+                let (head_bits, head) = last_slot[k];
+                let mut slot = head;
+                if head != NO_SLOT && head_bits != bits {
+                    slot = chain[head as usize].1;
+                    while slot != NO_SLOT && chain[slot as usize].0 != bits {
+                        slot = chain[slot as usize].1;
+                    }
+                }
+                if slot == NO_SLOT {
+                    slot = cells.len() as u32;
+                    chain.push((bits, head));
+                    last_slot[k] = (bits, slot);
+                    cells.push((k, pd));
+                }
+                if run.1 == slot {
+                    run.1 += 1;
+                } else {
+                    if run.0 != NO_SLOT {
+                        runs.push(run);
+                    }
+                    run = (slot, slot + 1);
+                }
+            }
+            runs.push(run);
+            range[a] = (first_run, runs.len() as u32);
+        }
+        for &(k, _) in &cells {
+            last_slot[k] = (0, NO_SLOT);
+        }
+        let odds = cells
+            .iter()
+            .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
+            .collect();
+        CameraSlots {
+            runs: Ragged { range, values: runs },
+            cells,
+            odds,
+        }
+    }
 }
 
-/// Numbers one camera's (cell, detection chance) pairs. Each cell keeps a chain of its slots, newest
-/// first; the settings are visited in the order of their first cell's detection chance (a stable
-/// sort), so that settings that see with the same chances (with a virtual zoom, those of one zoom) come
-/// one after another and a cell's slot is mostly found at the head of its chain. The numbering order
-/// changes no value: a slot's lone information is the same function of the same pair wherever it is
-/// numbered, and a setting's sum adds its cells' in the look's order as `Iterator::sum` would (from its
-/// empty sum). `last_slot` (per cell: its newest slot and that slot's chance's bits) is `(0, NO_SLOT)`
-/// for every cell on entry and on return.
-fn number_slots(
+/// One camera's slots' information on their own in this decision (eq. (10) with false alarms, into
+/// `lone`: every slot when `all` settings are offered, else the offered representatives' slots, the others
+/// 0), and per offered setting its cells' lone information summed in the look's order as
+/// `Iterator::sum` would (from its empty sum; for representatives only). `offered(a)` is setting a's
+/// setting in the layout.
+#[allow(clippy::too_many_arguments)]
+fn lone_information(
     problem: &Problem,
     settings: &[Look],
     rep: &[usize],
-    last_slot: &mut [(u64, u32)],
-    h_pf: f64,
-) -> NumberedSlots {
+    slots: &CameraSlots,
+    offered: impl Fn(usize) -> usize,
+    all: bool,
+    lone: &mut Vec<f64>,
+    needed: &mut Vec<bool>,
+) -> Vec<f64> {
     let pf = problem.false_alarm_per_cell;
+    let h_pf = binary_entropy(pf);
     let empty_sum: f64 = std::iter::empty::<f64>().sum();
-    let mut order: Vec<usize> = (0..settings.len())
+    let order: Vec<usize> = (0..settings.len())
         .filter(|&a| rep[a] == a && !settings[a].cells.is_empty())
         .collect();
-    order.sort_by_key(|&a| settings[a].cells[0].1.to_bits());
-    let entries: usize = order.iter().map(|&a| settings[a].cells.len()).sum();
-    let mut range = vec![(0u32, 0u32); settings.len()];
-    let mut lone_summed = vec![empty_sum; settings.len()];
-    let mut runs: Vec<(u32, u32)> = Vec::new();
-    // Per slot: its detection chance's bits and the cell's slot before it (capacity for the most slots
-    // there can be: untouched capacity costs nothing, growing copies).
-    let mut chain: Vec<(u64, u32)> = Vec::with_capacity(entries);
-    let mut cells: Vec<(usize, f64)> = Vec::with_capacity(entries);
-    for &a in &order {
-        let first_run = runs.len() as u32;
-        let mut run = (NO_SLOT, NO_SLOT);
-        for &(k, pd) in &settings[a].cells {
-            let bits = pd.to_bits();
-            // The head's chance is kept beside it: most cells find their slot there.
-            let (head_bits, head) = last_slot[k];
-            let mut slot = head;
-            if head != NO_SLOT && head_bits != bits {
-                slot = chain[head as usize].1;
-                while slot != NO_SLOT && chain[slot as usize].0 != bits {
-                    slot = chain[slot as usize].1;
+    let mut h_detect = EntropyMemo::new();
+    let mut information = |(k, pd): (usize, f64)| {
+        let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
+        cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
+    };
+    lone.clear();
+    if all {
+        lone.extend(slots.cells.iter().map(|&pair| information(pair)));
+    } else {
+        lone.resize(slots.cells.len(), 0.0);
+        needed.clear();
+        needed.resize(slots.cells.len(), false);
+        for &a in &order {
+            for &(first, end) in slots.runs.of(offered(a)) {
+                for s in first as usize..end as usize {
+                    if !needed[s] {
+                        needed[s] = true;
+                        lone[s] = information(slots.cells[s]);
+                    }
                 }
-            }
-            if slot == NO_SLOT {
-                slot = cells.len() as u32;
-                chain.push((bits, head));
-                last_slot[k] = (bits, slot);
-                cells.push((k, pd));
-            }
-            if run.1 == slot {
-                run.1 += 1;
-            } else {
-                if run.0 != NO_SLOT {
-                    runs.push(run);
-                }
-                run = (slot, slot + 1);
             }
         }
-        runs.push(run);
-        range[a] = (first_run, runs.len() as u32);
     }
-    // As `lone_cells`.
-    let mut h_detect = EntropyMemo::new();
-    let lone: Vec<f64> = cells
-        .iter()
-        .map(|&(k, pd)| {
-            let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-            cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
-        })
-        .collect();
+    let mut lone_summed = vec![empty_sum; settings.len()];
     // Each sum is a chain of dependent additions: four settings' chains advance together, each in its
     // look's order.
-    let slots_of = |a: usize| {
-        let (start, end) = range[a];
-        runs[start as usize..end as usize]
-            .iter()
-            .flat_map(|&(first, end)| first..end)
-    };
+    let slots_of = |a: usize| slots.runs.of(offered(a)).iter().flat_map(|&(first, end)| first..end);
     for group in order.chunks(4) {
         let mut rows: Vec<_> = group.iter().map(|&a| slots_of(a)).collect();
         let mut sums = [empty_sum; 4];
@@ -402,15 +565,7 @@ fn number_slots(
             lone_summed[a] = sum;
         }
     }
-    for &(k, _) in &cells {
-        last_slot[k] = (0, NO_SLOT);
-    }
-    NumberedSlots {
-        runs: Ragged { range, values: runs },
-        lone_summed,
-        cells,
-        lone,
-    }
+    lone_summed
 }
 
 /// Each setting's representative: the first setting whose look is bit for bit the same.
@@ -522,14 +677,22 @@ struct SlotMemo {
     entries: Vec<(u64, f64)>,
     /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
     state: Vec<[u64; 2]>,
+    /// Whether `entries` and `state` are this decision's (a [`Scratch`]'s memo is a former decision's).
+    ready: bool,
 }
 
 impl SlotMemo {
-    /// Room for `slots` slots (allocated on first use: most decisions use few cameras' memos).
+    /// Room for `slots` slots, none known (on first use in a decision: most decisions use few cameras'
+    /// memos; the buffers are a former decision's when there was one).
     fn ensure(&mut self, slots: usize, false_alarms: bool) {
-        if self.entries.len() != slots {
-            self.entries = vec![(u64::MAX, 0.0); slots];
-            self.state = if false_alarms { vec![[0; 2]; slots] } else { Vec::new() };
+        if !self.ready {
+            self.entries.clear();
+            self.entries.resize(slots, (u64::MAX, 0.0));
+            self.state.clear();
+            if false_alarms {
+                self.state.resize(slots, [0; 2]);
+            }
+            self.ready = true;
         }
     }
 
@@ -677,7 +840,7 @@ impl<'a> Accumulator<'a> {
         // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
         // entropies are remembered, the same function of the same value (the same bits).
         let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
-        let (lone_slot, slot_cells) = (&self.prep.lone_slot[c], &self.prep.slot_cells[c]);
+        let (lone_slot, slot_cells) = (&self.prep.lone_slot[c], &self.prep.slots(c).cells);
         let mut memo = memoize.then(|| {
             let mut memo = self.prep.memos[c].borrow_mut();
             memo.ensure(lone_slot.len(), pf != 0.0);
@@ -685,7 +848,7 @@ impl<'a> Accumulator<'a> {
         });
         // The look's cells in order are its runs of slots in order, each slot's pair read from the
         // camera's compact table rather than from the look.
-        for &(first, end) in self.prep.runs[c].of(a) {
+        for &(first, end) in self.prep.runs(c, a) {
             let run = first as usize..end as usize;
             for (slot, (&(k, pd), &lone)) in run.clone().zip(slot_cells[run.clone()].iter().zip(&lone_slot[run])) {
                 let cell = &self.cells[k];
@@ -741,9 +904,9 @@ impl<'a> Accumulator<'a> {
     fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds {
         let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
         let (cells, lone_slot, odds) = (
-            &self.prep.slot_cells[c],
+            &self.prep.slots(c).cells,
             &self.prep.lone_slot[c],
-            &self.prep.slot_odds[c],
+            &self.prep.slots(c).odds,
         );
         let mut prefix = Vec::with_capacity(cells.len() + 1);
         let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
@@ -802,7 +965,7 @@ impl<'a> Accumulator<'a> {
         let scale_cells = 2.0 * exploration.abs() + bounds.scale;
         let mut rounding = 0.0;
         if self.any_covered {
-            let runs = self.prep.runs[c].of(a);
+            let runs = self.prep.runs(c, a);
             let prefix = &slot_bounds.prefix;
             for &(first, end) in runs {
                 exploration += prefix[end as usize] - prefix[first as usize];
@@ -972,20 +1135,50 @@ pub enum SearchError {
     TooLarge { joint: u64, limit: u64 },
     #[error("camera {camera} has no settings")]
     NoSettings { camera: usize },
+    #[error("camera {camera}'s setting {setting} sees {cells} cells, its slot layout's setting another number")]
+    LayoutMismatch {
+        camera: usize,
+        setting: usize,
+        cells: usize,
+    },
 }
 
 fn check(problem: &Problem) -> Result<(), SearchError> {
-    match problem.looks.iter().position(|l| l.is_empty()) {
-        Some(camera) => Err(SearchError::NoSettings { camera }),
-        None => Ok(()),
+    if let Some(camera) = problem.looks.iter().position(|l| l.is_empty()) {
+        return Err(SearchError::NoSettings { camera });
     }
+    if let Some(u) = &problem.layout {
+        for (camera, settings) in problem.looks.iter().enumerate() {
+            for (setting, look) in settings.iter().enumerate() {
+                let runs = u
+                    .cameras
+                    .get(camera)
+                    .and_then(|&lc| u.layout.cameras.get(lc))
+                    .zip(u.settings.get(camera).and_then(|s| s.get(setting)))
+                    .and_then(|(slots, &la)| slots.runs.range.get(la).map(|_| slots.runs.of(la)));
+                let seen = runs.map(|r| r.iter().map(|&(first, end)| (end - first) as usize).sum::<usize>());
+                if seen != Some(look.cells.len()) {
+                    let cells = look.cells.len();
+                    return Err(SearchError::LayoutMismatch { camera, setting, cells });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The terms, the cameras' parts and the bound of a fixed joint setting.
 pub fn assess(problem: &Problem, settings: &[usize]) -> Result<Decision, SearchError> {
+    assess_in(problem, settings, &mut Scratch::default())
+}
+
+/// [`assess`] with the buffers of `scratch` (a former decision's, or fresh), left there for the next.
+pub fn assess_in(problem: &Problem, settings: &[usize], scratch: &mut Scratch) -> Result<Decision, SearchError> {
     check(problem)?;
-    let prep = Prepared::new(problem)?;
-    Ok(assess_prepared(problem, &prep, settings, &mut []))
+    let prep = Prepared::new(problem, scratch)?;
+    let d = assess_prepared(problem, &prep, settings, &mut []);
+    prep.recycle(scratch);
+    Ok(d)
 }
 
 /// One camera's sweep of its settings given the other cameras' (coordinate ascent): the joint setting
@@ -1152,7 +1345,12 @@ fn assess_prepared<'a>(
 /// an allowance for rounding, is below the best objective found, so the optimum and its tie-breaking
 /// are those of exhaustive search.
 pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
-    exact_search(problem, limit, true)
+    exact_search(problem, limit, true, &mut Scratch::default())
+}
+
+/// [`exact`] with the buffers of `scratch` (a former decision's, or fresh), left there for the next.
+pub fn exact_in(problem: &Problem, limit: u64, scratch: &mut Scratch) -> Result<Decision, SearchError> {
+    exact_search(problem, limit, true, scratch)
 }
 
 /// Exhaustive search over every joint setting, depth first: each camera's setting is added to the
@@ -1160,16 +1358,16 @@ pub fn exact(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
 /// ties go to the first in lexicographic order of the settings' indices (camera 0 most significant).
 /// [`exact`]'s reference.
 pub fn exact_exhaustive(problem: &Problem, limit: u64) -> Result<Decision, SearchError> {
-    exact_search(problem, limit, false)
+    exact_search(problem, limit, false, &mut Scratch::default())
 }
 
-fn exact_search(problem: &Problem, limit: u64, prune: bool) -> Result<Decision, SearchError> {
+fn exact_search(problem: &Problem, limit: u64, prune: bool, scratch: &mut Scratch) -> Result<Decision, SearchError> {
     check(problem)?;
     let joint = problem.joint_settings();
     if joint > limit {
         return Err(SearchError::TooLarge { joint, limit });
     }
-    let prep = Prepared::new(problem)?;
+    let prep = Prepared::new(problem, scratch)?;
     let mut best: Best = None;
     let mut current = vec![0usize; problem.looks.len()];
     let mut evaluations = 0u64;
@@ -1196,6 +1394,8 @@ fn exact_search(problem: &Problem, limit: u64, prune: bool) -> Result<Decision, 
     let (_, settings) = best.expect("at least one joint setting was evaluated");
     let mut d = assess_prepared(problem, &prep, &settings, &mut []);
     d.evaluations += evaluations;
+    drop(root);
+    prep.recycle(scratch);
     Ok(d)
 }
 
@@ -1372,17 +1572,28 @@ impl PartialOrd for Candidate {
 /// raise the logged bound or be the runner-up are not computed: the decision is that of
 /// [`greedy_unbounded`], bit for bit.
 pub fn greedy(problem: &Problem, max_passes: usize) -> Result<Decision, SearchError> {
-    greedy_search(problem, max_passes, true)
+    greedy_search(problem, max_passes, true, &mut Scratch::default())
+}
+
+/// [`greedy`] with the buffers of `scratch` (a former decision's, or fresh), left there for the next:
+/// the replay keeps one for the run.
+pub fn greedy_in(problem: &Problem, max_passes: usize, scratch: &mut Scratch) -> Result<Decision, SearchError> {
+    greedy_search(problem, max_passes, true, scratch)
 }
 
 /// [`greedy`] computing every gain it weighs: its reference.
 pub fn greedy_unbounded(problem: &Problem, max_passes: usize) -> Result<Decision, SearchError> {
-    greedy_search(problem, max_passes, false)
+    greedy_search(problem, max_passes, false, &mut Scratch::default())
 }
 
-fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<Decision, SearchError> {
+fn greedy_search(
+    problem: &Problem,
+    max_passes: usize,
+    bounded: bool,
+    scratch: &mut Scratch,
+) -> Result<Decision, SearchError> {
     check(problem)?;
-    let mut prep = Prepared::new(problem)?;
+    let mut prep = Prepared::new(problem, scratch)?;
     prep.bounded &= bounded;
     let n = problem.looks.len();
     let mut evaluations = 0u64;
@@ -1474,5 +1685,7 @@ fn greedy_search(problem: &Problem, max_passes: usize, bounded: bool) -> Result<
     }
     let mut d = assess_prepared(problem, &prep, &settings, &mut sweeps);
     d.evaluations += evaluations;
+    drop((sweeps, acc));
+    prep.recycle(scratch);
     Ok(d)
 }

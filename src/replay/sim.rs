@@ -198,20 +198,21 @@ fn decide(
     problem: &Problem,
     allowed: &[Vec<usize>],
     rng: &mut ChaCha8Rng,
+    scratch: &mut search::Scratch,
 ) -> Result<Decision, SearchError> {
     match params.strategy {
         Strategy::Mi | Strategy::MiSingle | Strategy::MiZoomout => match params.search {
-            Search::Greedy => search::greedy(problem, 20),
-            Search::Exact => search::exact(problem, params.limits.exact_max_joint_settings),
+            Search::Greedy => search::greedy_in(problem, 20, scratch),
+            Search::Exact => search::exact_in(problem, params.limits.exact_max_joint_settings, scratch),
         },
         Strategy::Wide => {
             // The widest reachable setting (setting 0 when there are no slew limits).
             let settings: Vec<usize> = allowed.iter().map(|_| 0).collect();
-            search::assess(problem, &settings)
+            search::assess_in(problem, &settings, scratch)
         }
         Strategy::Random => {
             let settings: Vec<usize> = allowed.iter().map(|a| rng.random_range(0..a.len())).collect();
-            search::assess(problem, &settings)
+            search::assess_in(problem, &settings, scratch)
         }
     }
 }
@@ -333,6 +334,10 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 .collect()
         })
         .collect();
+    // Those cells numbered into slots once for the run, and the decisions' buffers kept from one decision
+    // to the next (search::SlotLayout, search::Scratch).
+    let slot_layout = std::sync::Arc::new(search::SlotLayout::new(&cell_looks));
+    let mut scratch = search::Scratch::default();
 
     let motion = GroundCv::new([params.tracking.process_noise_m2ps3; 2]);
     let sigma = params.camera.pixel_noise_px;
@@ -476,8 +481,13 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 weight_exploration,
                 exact_max_cameras: params.limits.exact_max_cameras,
                 false_alarm_per_cell: pf,
+                layout: Some(search::LayoutUse {
+                    layout: slot_layout.clone(),
+                    cameras: team.cameras.clone(),
+                    settings: allowed.clone(),
+                }),
             };
-            let decision = decide(params, &problem, &allowed, &mut rng_control)
+            let decision = decide(params, &problem, &allowed, &mut rng_control, &mut scratch)
                 .map_err(|source| ReplayError::Search { frame, t_ns: t, source })?;
             frame_record.targets_nats += decision.terms.targets_nats;
             frame_record.exploration_nats += decision.terms.exploration_nats;

@@ -77,6 +77,7 @@ fn random_problem(rng: &mut ChaCha8Rng, cameras: usize, settings: usize, explora
         weight_exploration: 1.0,
         exact_max_cameras: 10,
         false_alarm_per_cell: 0.0,
+        layout: None,
     }
 }
 
@@ -121,6 +122,82 @@ fn greedy_against_exact_with_the_bound() {
 /// Guards the searches' shortcuts: branch and bound returns exhaustive search's choice (with its
 /// tie-breaking) and value, and greedy with bounded gains returns the decision of greedy computing every
 /// gain, bit for bit; with false alarms too (where exact search falls back to exhaustive).
+#[test]
+fn decisions_with_a_run_layout_and_kept_scratch_are_the_fresh_ones() {
+    // As the replay decides: the cells numbered once for all settings, a slew-limited subset offered, one
+    // scratch kept across decisions of different sizes; every field bit for bit as a decision alone.
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut scratch = search::Scratch::default();
+    let mut subsets = 0;
+    for case in 0..60 {
+        let cameras = rng.random_range(1..=4);
+        let settings = rng.random_range(3..=7);
+        let mut full = random_problem(&mut rng, cameras, settings, case % 5 != 0);
+        if case % 4 == 3 {
+            full.false_alarm_per_cell = 0.05;
+        }
+        if case % 6 == 1 {
+            for looks in &mut full.looks {
+                looks[2] = looks[0].clone();
+            }
+        }
+        let cells: Vec<Vec<Vec<(usize, f64)>>> = full
+            .looks
+            .iter()
+            .map(|s| s.iter().map(|l| l.cells.clone()).collect())
+            .collect();
+        let layout = std::sync::Arc::new(search::SlotLayout::new(&cells));
+        // Camera order reversed and, on odd cases, a subset of each camera's settings.
+        let order: Vec<usize> = (0..cameras).rev().collect();
+        let offered: Vec<Vec<usize>> = order
+            .iter()
+            .map(|_| {
+                (0..settings)
+                    .filter(|&a| case % 2 == 0 || a == 0 || rng.random_bool(0.6))
+                    .collect()
+            })
+            .collect();
+        subsets += offered.iter().filter(|o| o.len() < settings).count();
+        let mut plain = full.clone();
+        plain.looks = order
+            .iter()
+            .zip(&offered)
+            .map(|(&c, o)| o.iter().map(|&a| full.looks[c][a].clone()).collect())
+            .collect();
+        let mut laid = plain.clone();
+        laid.layout = Some(search::LayoutUse {
+            layout: layout.clone(),
+            cameras: order.clone(),
+            settings: offered.clone(),
+        });
+        assert_eq!(
+            search::greedy_in(&laid, 20, &mut scratch).unwrap(),
+            search::greedy(&plain, 20).unwrap(),
+            "case {case}"
+        );
+        assert_eq!(
+            search::exact_in(&laid, 1_000_000, &mut scratch).unwrap(),
+            search::exact(&plain, 1_000_000).unwrap(),
+            "case {case}"
+        );
+        let fixed: Vec<usize> = plain.looks.iter().map(|l| l.len() - 1).collect();
+        assert_eq!(
+            search::assess_in(&laid, &fixed, &mut scratch).unwrap(),
+            search::assess(&plain, &fixed).unwrap(),
+            "case {case}"
+        );
+        // A layout that does not fit the looks is refused.
+        if let Some(look) = laid.looks[0].iter_mut().find(|l| !l.cells.is_empty()) {
+            look.cells.pop();
+            assert!(matches!(
+                search::greedy_in(&laid, 20, &mut scratch),
+                Err(search::SearchError::LayoutMismatch { .. })
+            ));
+        }
+    }
+    assert!(subsets >= 20, "only {subsets} cameras offered a subset");
+}
+
 #[test]
 fn bounded_searches_decide_as_the_plain_ones() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
