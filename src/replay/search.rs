@@ -306,7 +306,35 @@ impl Prepared {
             .iter()
             .map(prior_factor)
             .collect::<Result<Vec<_>, _>>()?;
-        let rep: Vec<Vec<usize>> = problem.looks.iter().map(|settings| representatives(settings)).collect();
+        let (layout, layout_cameras, layout_settings) = match &problem.layout {
+            Some(u) => {
+                let identity = u.settings.iter().zip(&u.cameras).all(|(offered, &lc)| {
+                    offered.len() == u.layout.cameras[lc].runs.range.len()
+                        && offered.iter().enumerate().all(|(a, &la)| a == la)
+                });
+                (
+                    u.layout.clone(),
+                    u.cameras.clone(),
+                    (!identity).then(|| u.settings.clone()),
+                )
+            }
+            None => (
+                std::sync::Arc::new(SlotLayout::of_problem(problem)),
+                (0..problem.looks.len()).collect(),
+                None,
+            ),
+        };
+        // Two settings of a camera see the same cells exactly when they have the same runs of slots.
+        let rep: Vec<Vec<usize>> = problem
+            .looks
+            .iter()
+            .enumerate()
+            .map(|(c, settings)| {
+                let slots = &layout.cameras[layout_cameras[c]];
+                let runs = |a: usize| slots.runs.of(layout_settings.as_ref().map_or(a, |s| s[c][a]));
+                representatives(settings, |x, y| runs(x) == runs(y))
+            })
+            .collect();
         let is_rep = |c: usize, a: usize| rep[c][a] == a;
         // A camera sees a target with the same information at every pan and tilt of a zoom: each
         // distinct (target, information) is whitened, and its lone information computed, once.
@@ -343,24 +371,6 @@ impl Prepared {
             sensors.push(sensors_c);
             lone_targets.push(lone_c);
         }
-        let (layout, layout_cameras, layout_settings) = match &problem.layout {
-            Some(u) => {
-                let identity = u.settings.iter().zip(&u.cameras).all(|(offered, &lc)| {
-                    offered.len() == u.layout.cameras[lc].runs.range.len()
-                        && offered.iter().enumerate().all(|(a, &la)| a == la)
-                });
-                (
-                    u.layout.clone(),
-                    u.cameras.clone(),
-                    (!identity).then(|| u.settings.clone()),
-                )
-            }
-            None => (
-                std::sync::Arc::new(SlotLayout::of_problem(problem)),
-                (0..problem.looks.len()).collect(),
-                None,
-            ),
-        };
         let cameras = problem.looks.len();
         let mut lone_slot = std::mem::take(&mut scratch.lone_slot);
         lone_slot.resize_with(cameras, Vec::new);
@@ -568,8 +578,9 @@ fn lone_information(
     lone_summed
 }
 
-/// Each setting's representative: the first setting whose look is bit for bit the same.
-fn representatives(settings: &[Look]) -> Vec<usize> {
+/// Each setting's representative: the first setting whose look is bit for bit the same; `same_cells(x, y)`
+/// tells whether settings x and y see the same cells with the same chances.
+fn representatives(settings: &[Look], same_cells: impl Fn(usize, usize) -> bool) -> Vec<usize> {
     let key = |l: &Look| {
         (
             l.targets.len(),
@@ -583,7 +594,10 @@ fn representatives(settings: &[Look]) -> Vec<usize> {
     (0..settings.len())
         .map(|a| {
             let same = seen.entry(key(&settings[a])).or_default();
-            match same.iter().find(|&&r| same_look(&settings[r], &settings[a])) {
+            match same
+                .iter()
+                .find(|&&r| same_look(&settings[r], &settings[a]) && same_cells(r, a))
+            {
                 Some(&r) => r,
                 None => {
                     same.push(a);
@@ -594,16 +608,13 @@ fn representatives(settings: &[Look]) -> Vec<usize> {
         .collect()
 }
 
-/// Whether two looks are bit for bit the same (so every value computed from them is).
+/// Whether two looks are bit for bit the same but for their cells (which [`representatives`] compares
+/// through their runs of slots).
 fn same_look(x: &Look, y: &Look) -> bool {
     let bits = |m: &Matrix4<f64>| m.iter().map(|v| v.to_bits()).collect::<smallvec::SmallVec<[u64; 16]>>();
     x.bonus_nats.to_bits() == y.bonus_nats.to_bits()
         && x.cells.len() == y.cells.len()
         && x.targets.len() == y.targets.len()
-        && x.cells
-            .iter()
-            .zip(&y.cells)
-            .all(|(a, b)| a.0 == b.0 && a.1.to_bits() == b.1.to_bits())
         && x.targets.iter().zip(&y.targets).all(|(a, b)| {
             a.target == b.target && a.w.to_bits() == b.w.to_bits() && bits(&a.information) == bits(&b.information)
         })
