@@ -41,6 +41,18 @@ impl<T> Channel<T> {
     pub fn topic(&self) -> &str {
         &self.topic
     }
+
+    /// The header of the channel's next message at `log_time_ns` (its data time, also its publish time).
+    fn next_header(&mut self, log_time_ns: u64) -> mcap::records::MessageHeader {
+        let header = mcap::records::MessageHeader {
+            channel_id: self.id,
+            sequence: self.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        header
+    }
 }
 
 /// How a writer runs MCAP's chunking and zstd compression. Both give the same bytes: the same calls reach
@@ -373,20 +385,9 @@ impl LogWriter {
     /// Writes one record at `log_time_ns` (its data time). Non-finite numbers are refused with their path.
     pub fn write<T: Record>(&mut self, channel: &mut Channel<T>, log_time_ns: u64, record: &T) -> Result<(), LogError> {
         if let Err(json_path) = finite::check(record) {
-            return Err(LogError::Encode {
-                path: self.target.clone(),
-                topic: channel.topic.clone(),
-                log_time_ns,
-                message: format!("non-finite number at /{json_path} (NaN and infinity are not JSON)"),
-            });
+            return Err(self.non_finite(channel, log_time_ns, &json_path));
         }
-        let header = mcap::records::MessageHeader {
-            channel_id: channel.id,
-            sequence: channel.sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
-        channel.sequence = channel.sequence.wrapping_add(1);
+        let header = channel.next_header(log_time_ns);
         let result = match self.sink.as_mut().expect("the MCAP writer lives until finish") {
             Sink::Inline(mcap) => {
                 self.buffer.clear();
@@ -433,12 +434,8 @@ impl LogWriter {
                 })
                 .collect();
             for (group, encoded) in window.chunks(GROUP).zip(groups) {
-                let (data, ends) = encoded.map_err(|(log_time_ns, json_path)| LogError::Encode {
-                    path: self.target.clone(),
-                    topic: channel.topic.clone(),
-                    log_time_ns,
-                    message: format!("non-finite number at /{json_path} (NaN and infinity are not JSON)"),
-                })?;
+                let (data, ends) =
+                    encoded.map_err(|(log_time_ns, json_path)| self.non_finite(channel, log_time_ns, &json_path))?;
                 let mut start = 0;
                 for (&(log_time_ns, _), &end) in group.iter().zip(&ends) {
                     self.write_encoded(channel, log_time_ns, &data[start..end])?;
@@ -451,13 +448,7 @@ impl LogWriter {
 
     /// Writes one message already checked and encoded.
     fn write_encoded<T>(&mut self, channel: &mut Channel<T>, log_time_ns: u64, data: &[u8]) -> Result<(), LogError> {
-        let header = mcap::records::MessageHeader {
-            channel_id: channel.id,
-            sequence: channel.sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
-        channel.sequence = channel.sequence.wrapping_add(1);
+        let header = channel.next_header(log_time_ns);
         let result = match self.sink.as_mut().expect("the MCAP writer lives until finish") {
             Sink::Inline(mcap) => mcap.write_to_known_channel(&header, data).map_err(|e| e.to_string()),
             Sink::Background(b) => {
@@ -466,6 +457,16 @@ impl LogWriter {
             }
         };
         result.map_err(|e| self.write_error(e))
+    }
+
+    /// The error of a record with a non-finite number at `json_path`.
+    fn non_finite<T>(&self, channel: &Channel<T>, log_time_ns: u64, json_path: &str) -> LogError {
+        LogError::Encode {
+            path: self.target.clone(),
+            topic: channel.topic.clone(),
+            log_time_ns,
+            message: format!("non-finite number at /{json_path} (NaN and infinity are not JSON)"),
+        }
     }
 
     /// Writes the provenance, completes the file and renames it into place.
