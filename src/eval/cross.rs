@@ -495,6 +495,14 @@ mod tests {
         }
     }
 
+    fn image_truth(cameras: BTreeMap<String, Vec<TruthBox>>) -> SceneTruth {
+        SceneTruth {
+            source: TruthSource::ImageTruth,
+            cameras,
+            diagnostics: Vec::new(),
+        }
+    }
+
     const PARAMS: CrossParams = CrossParams {
         matching: MatchParams {
             max_iou_distance: 0.5,
@@ -521,11 +529,7 @@ mod tests {
             tracklet("b2", "B", 100.0, 30, 31),
             tracklet("fa", "B", 500.0, 5, 6),
         ];
-        let truth = SceneTruth {
-            source: TruthSource::ImageTruth,
-            cameras,
-            diagnostics: Vec::new(),
-        };
+        let truth = image_truth(cameras);
         (truth, tracklets)
     }
 
@@ -589,11 +593,7 @@ mod tests {
         truth(&mut cameras, "A", 3, 0.0, 0, 3);
         truth(&mut cameras, "C", 3, 0.0, 2, 5);
         truth(&mut cameras, "B", 3, 0.0, 4, 8);
-        let truth = SceneTruth {
-            source: TruthSource::ImageTruth,
-            cameras,
-            diagnostics: Vec::new(),
-        };
+        let truth = image_truth(cameras);
         let t = vec![
             tracklet("a", "A", 0.0, 0, 3),
             tracklet("c", "C", 0.0, 2, 5),
@@ -616,11 +616,7 @@ mod tests {
         let mut cameras = BTreeMap::new();
         truth(&mut cameras, "A", 1, 0.0, 0, 3);
         truth(&mut cameras, "B", 1, 0.0, 10, 12);
-        let truth = SceneTruth {
-            source: TruthSource::ImageTruth,
-            cameras,
-            diagnostics: Vec::new(),
-        };
+        let truth = image_truth(cameras);
         let t = vec![tracklet("a", "A", 0.0, 0, 3), tracklet("b", "B", 0.0, 10, 12)];
         let split = vec![trajectory(0, &[&t[0]]), trajectory(1, &[&t[1]])];
         let e = evaluate_cross_camera(&truth, &t, &split, &PARAMS).unwrap();
