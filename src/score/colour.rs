@@ -262,7 +262,17 @@ pub fn learn(
         })
         .collect();
     if params.colour_normalisation == ColourNormalisation::Transfer {
-        learn_transfers(tracklets, training, &index, &mut models, histogram, diagnostics);
+        learn_transfers(tracklets, training, &index, &mut models, histogram);
+        // A camera without any histogram has no colour to normalise (the scene's `colour_factor_neutral` or
+        // the camera's missing links say so); only cameras with colours fall back.
+        let fallback = (0..cameras.len())
+            .filter(|&c| sums[c].2 > 0 && models[c].method != ColourNormalisation::Transfer)
+            .count();
+        diagnostics.add(
+            "colour_transfer_fallback",
+            fallback as u64,
+            format!("cameras with colour histograms but fewer than {MIN_TRANSFER_VEHICLES} probe vehicles also seen elsewhere: brightness normalisation used instead of a transfer"),
+        );
     }
     ColourModels { cameras: models, index }
 }
@@ -295,7 +305,6 @@ fn learn_transfers(
     index: &BTreeMap<String, usize>,
     models: &mut [CameraColour],
     histogram: impl Fn(&Tracklet) -> Option<[f64; BINS]>,
-    diagnostics: &mut Diagnostics,
 ) {
     // vehicle → camera → mean histogram of its tracklets there.
     let mut seen: BTreeMap<u64, BTreeMap<usize, ([f64; BINS], u64)>> = BTreeMap::new();
@@ -369,29 +378,13 @@ fn learn_transfers(
             }
         }
     }
-    let mut with_histograms = vec![false; models.len()];
-    for t in tracklets.iter().filter(|t| histogram(t).is_some()) {
-        if let Some(&c) = index.get(&t.camera_id) {
-            with_histograms[c] = true;
-        }
-    }
-    let mut fallback = 0;
     for (c, m) in models.iter_mut().enumerate() {
         m.vehicles = vehicles[c];
         if vehicles[c] >= MIN_TRANSFER_VEHICLES {
             m.method = ColourNormalisation::Transfer;
             m.transfer = Some(transfer[c]);
-        } else if with_histograms[c] {
-            fallback += 1;
         }
     }
-    // A camera without any histogram has no colour to normalise (the scene's `colour_factor_neutral` or the
-    // camera's missing links say so); only cameras with colours fall back.
-    diagnostics.add(
-        "colour_transfer_fallback",
-        fallback,
-        format!("cameras with colour histograms but fewer than {MIN_TRANSFER_VEHICLES} probe vehicles also seen elsewhere: brightness normalisation used instead of a transfer"),
-    );
 }
 
 /// Minimises tr(M A Mᵀ) − 2 tr(M Bᵀ) over matrices whose columns lie on the simplex, by projected gradient
