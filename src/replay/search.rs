@@ -857,6 +857,9 @@ impl<'a> Accumulator<'a> {
             memo.ensure(lone_slot.len(), pf != 0.0);
             memo
         });
+        // The sum lives in a register (not in `g`, whose address the memo's borrow lets escape): each
+        // addition waits only for the one before.
+        let mut exploration = g.exploration_nats;
         // The look's cells in order are its runs of slots in order, each slot's pair read from the
         // camera's compact table rather than from the look.
         for &(first, end) in self.prep.runs(c, a) {
@@ -868,7 +871,7 @@ impl<'a> Accumulator<'a> {
                 }
                 if let Some(memo) = memo.as_deref() {
                     if let Some(more) = memo.get(slot, cell) {
-                        g.exploration_nats += more;
+                        exploration += more;
                         continue;
                     }
                 }
@@ -883,9 +886,10 @@ impl<'a> Accumulator<'a> {
                 if let Some(memo) = memo.as_deref_mut() {
                     memo.set(slot, cell, more);
                 }
-                g.exploration_nats += more;
+                exploration += more;
             }
         }
+        g.exploration_nats = exploration;
         g
     }
 
