@@ -119,8 +119,8 @@ struct CameraSlots {
     runs: Ragged<(u32, u32)>,
     /// Per slot: the pair's cell and detection chance.
     cells: Vec<(usize, f64)>,
-    /// Per slot: p_d / (1 − p_d) ≥ −ln(1 − p_d) of the pair (`f64::MAX` for p_d = 1).
-    odds: Vec<f64>,
+    /// Per slot: ln(1 − p_d) of the pair (−∞ for p_d = 1), what a look adds to a cell's ln Π (1 − p_d,c).
+    log_miss: Vec<f64>,
 }
 
 impl std::fmt::Debug for SlotLayout {
@@ -176,9 +176,10 @@ pub struct LayoutUse {
     pub settings: Vec<Vec<usize>>,
 }
 
-/// What a decision computes once: each target's prior factor, and each look's gain on an empty set of
-/// looks — per target it may see, and summed over its cells — so that a gain needs fresh work only for
-/// the targets and cells that looks already chosen also cover. A camera's settings that see exactly the
+/// What a decision computes once: each target's prior factor, each look's gain per target it may see on
+/// an empty set of looks, and per cell what its term needs of its existence, so that a gain needs fresh
+/// work only for the targets that looks already chosen also see; a cell's information on its own is
+/// computed the first time a gain needs it ([`SlotMemo::lone`]). A camera's settings that see exactly the
 /// same (at zoom 1 every pan and tilt is the full frame) share one representative, whose values stand for
 /// all of them (the same inputs, so the same bits); the per-look vectors are filled for representatives.
 struct Prepared {
@@ -186,6 +187,8 @@ struct Prepared {
     rep: Vec<Vec<usize>>,
     /// Per cell h(p_exist): no look can tell more about a cell than its existence's entropy.
     h_exist: Vec<f64>,
+    /// Per cell p_exist·ln p_exist (0 at p_exist = 0), for [`cell_term`].
+    p_log_p: Vec<f64>,
     /// Whether gains may be bounded from above without computing them (the weights are not negative):
     /// the searches then skip settings whose bound shows they cannot be chosen.
     bounded: bool,
@@ -197,8 +200,6 @@ struct Prepared {
     sensors: Vec<Vec<Vec<Sensor>>>,
     /// `[camera][setting][i]`: the gain of the look's i-th target on its own.
     lone_targets: Vec<Vec<Vec<f64>>>,
-    /// `[camera][setting]`: the look's cells' information on their own, summed.
-    lone_cells: Vec<Vec<f64>>,
     /// The cameras' slots: each camera's (cell, detection chance) pairs numbered once (the problem's
     /// layout, or one numbered for this decision), so that what a pair is worth on a set of looks is
     /// computed once however many of the camera's settings see the cell with that chance (with a virtual
@@ -210,16 +211,12 @@ struct Prepared {
     layout_cameras: Vec<usize>,
     /// Per problem camera and setting, its setting in `layout` (`None`: the same numbers).
     layout_settings: Option<Vec<Vec<usize>>>,
-    /// `[camera][slot]`: the pair's information on its own (eq. (10) with false alarms; 0 for a slot no
-    /// offered setting sees).
-    lone_slot: Vec<Vec<f64>>,
-    /// `[camera]`: what its slots add, as last computed in this decision.
+    /// `[camera]`: its slots' information on their own and what they add, as last computed in this
+    /// decision.
     memos: Vec<std::cell::RefCell<SlotMemo>>,
-    /// Whether an offered setting sees the slot (kept for the next decision's [`Scratch`]).
-    needed: Vec<bool>,
-    /// Per cell, without false alarms: its last two (Π (1 − p_d,c) bits, term) computed by `Accumulator::add`
-    /// in this decision (`u64::MAX`, a NaN, when none).
-    cell_term_memo: std::cell::RefCell<Vec<[(u64, f64); 2]>>,
+    /// Per cell, without false alarms: its last two ((Π (1 − p_d,c), Σ ln(1 − p_d,c)) bits, term) computed by
+    /// `Accumulator::add` in this decision (`u64::MAX`, a NaN, when none).
+    cell_term_memo: std::cell::RefCell<Vec<TermWays>>,
     /// `[camera][setting][i]`: the number of the look's i-th target's whitened information (the same
     /// number for the same target and information).
     sensor_ids: Vec<Vec<Vec<u32>>>,
@@ -227,6 +224,9 @@ struct Prepared {
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
 }
+
+/// A cell's last two (state bits, term) in `Prepared::cell_term_memo`.
+type TermWays = [([u64; 2], f64); 2];
 
 /// A hash map for keys made of exact bits within one decision (no adversary: a multiply-rotate hash, as
 /// rustc's FxHasher, instead of SipHash). Nothing is ever iterated in the map's order.
@@ -267,26 +267,24 @@ impl std::hash::Hasher for WordHasher {
 type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 
 /// What one decision's preparation writes, kept by the caller for the next decision (cleared, not
-/// freed, so that no decision pays for fresh pages): the slots' lone information, the decision's memos.
+/// freed, so that no decision pays for fresh pages): the decision's memos, the cells' entropies.
 #[derive(Default)]
 pub struct Scratch {
-    lone_slot: Vec<Vec<f64>>,
     memos: Vec<SlotMemo>,
-    cell_term_memo: Vec<[(u64, f64); 2]>,
+    cell_term_memo: Vec<TermWays>,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     h_exist: Vec<f64>,
-    needed: Vec<bool>,
+    p_log_p: Vec<f64>,
 }
 
 impl Prepared {
     /// The buffers back into `scratch`, for the next decision.
     fn recycle(self, scratch: &mut Scratch) {
-        scratch.lone_slot = self.lone_slot;
         scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.target_memo = self.target_memo.into_inner();
         scratch.h_exist = self.h_exist;
-        scratch.needed = self.needed;
+        scratch.p_log_p = self.p_log_p;
     }
 
     /// Problem camera c's slots.
@@ -372,36 +370,21 @@ impl Prepared {
             lone_targets.push(lone_c);
         }
         let cameras = problem.looks.len();
-        let mut lone_slot = std::mem::take(&mut scratch.lone_slot);
-        lone_slot.resize_with(cameras, Vec::new);
-        let mut needed = std::mem::take(&mut scratch.needed);
-        let mut lone_cells = Vec::with_capacity(cameras);
-        for (c, settings) in problem.looks.iter().enumerate() {
-            let slots = &layout.cameras[layout_cameras[c]];
-            let offered = |a: usize| layout_settings.as_ref().map_or(a, |s| s[c][a]);
-            lone_cells.push(lone_information(
-                problem,
-                settings,
-                &rep[c],
-                slots,
-                offered,
-                layout_settings.is_none(),
-                &mut lone_slot[c],
-                &mut needed,
-            ));
-        }
         let mut memos = std::mem::take(&mut scratch.memos);
         memos.resize_with(cameras, Default::default);
         memos.truncate(cameras);
         memos.iter_mut().for_each(|m| m.ready = false);
         let mut cell_term_memo = std::mem::take(&mut scratch.cell_term_memo);
         cell_term_memo.clear();
-        cell_term_memo.resize(problem.cells.len(), [(u64::MAX, 0.0); 2]);
+        cell_term_memo.resize(problem.cells.len(), [([u64::MAX; 2], 0.0); 2]);
         let mut target_memo = std::mem::take(&mut scratch.target_memo);
         target_memo.clear();
         let mut h_exist = std::mem::take(&mut scratch.h_exist);
         h_exist.clear();
         h_exist.extend(problem.cells.iter().map(|&p| binary_entropy(p)));
+        let mut p_log_p = std::mem::take(&mut scratch.p_log_p);
+        p_log_p.clear();
+        p_log_p.extend(problem.cells.iter().map(|&p| if p > 0.0 { p * p.ln() } else { 0.0 }));
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
         let submodular = bounded
@@ -409,21 +392,19 @@ impl Prepared {
             && (problem.objective == Objective::Paper || problem.looks.len() <= problem.exact_max_cameras);
         Ok(Prepared {
             h_exist,
+            p_log_p,
             rep,
             bounded,
             submodular,
             sensors,
             lone_targets,
-            lone_cells,
             layout,
             layout_cameras,
             layout_settings,
             memos: memos.into_iter().map(std::cell::RefCell::new).collect(),
-            needed,
             cell_term_memo: std::cell::RefCell::new(cell_term_memo),
             sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
-            lone_slot,
         })
     }
 }
@@ -497,85 +478,23 @@ impl CameraSlots {
         for &(k, _) in &cells {
             last_slot[k] = (0, NO_SLOT);
         }
-        let odds = cells
+        // Slots come mostly in runs of one chance: its logarithm is computed once per run.
+        let mut last = (f64::NAN.to_bits(), f64::NAN);
+        let log_miss = cells
             .iter()
-            .map(|&(_, pd)| if pd < 1.0 { pd / (1.0 - pd) } else { f64::MAX })
+            .map(|&(_, pd)| {
+                if pd.to_bits() != last.0 {
+                    last = (pd.to_bits(), (1.0 - pd).ln());
+                }
+                last.1
+            })
             .collect();
         CameraSlots {
             runs: Ragged { range, values: runs },
             cells,
-            odds,
+            log_miss,
         }
     }
-}
-
-/// One camera's slots' information on their own in this decision (eq. (10) with false alarms, into
-/// `lone`: every slot when `all` settings are offered, else the offered representatives' slots, the others
-/// 0), and per offered setting its cells' lone information summed in the look's order as
-/// `Iterator::sum` would (from its empty sum; for representatives only). `offered(a)` is setting a's
-/// setting in the layout.
-#[allow(clippy::too_many_arguments)]
-fn lone_information(
-    problem: &Problem,
-    settings: &[Look],
-    rep: &[usize],
-    slots: &CameraSlots,
-    offered: impl Fn(usize) -> usize,
-    all: bool,
-    lone: &mut Vec<f64>,
-    needed: &mut Vec<bool>,
-) -> Vec<f64> {
-    let pf = problem.false_alarm_per_cell;
-    let h_pf = binary_entropy(pf);
-    let empty_sum: f64 = std::iter::empty::<f64>().sum();
-    let order: Vec<usize> = (0..settings.len())
-        .filter(|&a| rep[a] == a && !settings[a].cells.is_empty())
-        .collect();
-    let mut h_detect = EntropyMemo::new();
-    let mut information = |(k, pd): (usize, f64)| {
-        let detect = 1.0 - (1.0 - pd) * (1.0 - pf);
-        cell_information_given(problem.cells[k], detect, pf, h_detect.get(detect), h_pf)
-    };
-    lone.clear();
-    if all {
-        lone.extend(slots.cells.iter().map(|&pair| information(pair)));
-    } else {
-        lone.resize(slots.cells.len(), 0.0);
-        needed.clear();
-        needed.resize(slots.cells.len(), false);
-        for &a in &order {
-            for &(first, end) in slots.runs.of(offered(a)) {
-                for s in first as usize..end as usize {
-                    if !needed[s] {
-                        needed[s] = true;
-                        lone[s] = information(slots.cells[s]);
-                    }
-                }
-            }
-        }
-    }
-    let mut lone_summed = vec![empty_sum; settings.len()];
-    // Each sum is a chain of dependent additions: four settings' chains advance together, each in its
-    // look's order.
-    let slots_of = |a: usize| slots.runs.of(offered(a)).iter().flat_map(|&(first, end)| first..end);
-    for group in order.chunks(4) {
-        let mut rows: Vec<_> = group.iter().map(|&a| slots_of(a)).collect();
-        let mut sums = [empty_sum; 4];
-        let mut live = group.len();
-        while live > 0 {
-            live = 0;
-            for (row, sum) in rows.iter_mut().zip(&mut sums) {
-                if let Some(slot) = row.next() {
-                    *sum += lone[slot as usize];
-                    live += 1;
-                }
-            }
-        }
-        for (&a, &sum) in group.iter().zip(&sums) {
-            lone_summed[a] = sum;
-        }
-    }
-    lone_summed
 }
 
 /// Each setting's representative: the first setting whose look is bit for bit the same; `same_cells(x, y)`
@@ -651,6 +570,18 @@ fn cell_information_given(p_exist: f64, p_detect: f64, p_false: f64, h_detect: f
     (binary_entropy(d) - p_exist * h_detect - (1.0 - p_exist) * h_false).max(0.0)
 }
 
+/// A cell's term without false alarms (eq. (10)), given its existence p, p·ln p, and its looks' miss
+/// chance m = Π (1 − p_d,c) with ln m = Σ ln(1 − p_d,c): with D = 1 − m,
+/// I = h(p·D) − p·h(D) = −D·p·ln p − (1 − p·D)·ln(1 − p·D) + p·m·ln m (the two p·D·ln D cancel), one
+/// logarithm where [`crate::replay::information::cell_information`] takes four.
+fn cell_term(p: f64, p_log_p: f64, miss: f64, log_miss: f64) -> f64 {
+    let detect = 1.0 - miss;
+    let quiet = 1.0 - p * detect;
+    let quiet_log = if quiet > 0.0 { quiet * quiet.ln() } else { 0.0 };
+    let miss_log = if miss > 0.0 { miss * log_miss } else { 0.0 };
+    (-detect * p_log_p - quiet_log + p * miss_log).max(0.0)
+}
+
 /// The binary entropy of the last value asked, kept.
 struct EntropyMemo {
     x: u64,
@@ -674,59 +605,65 @@ impl EntropyMemo {
     }
 }
 
-/// What one camera's slots were last found to add on some set of looks, with the state of their cell they
-/// were computed from, for the whole decision: a slot's gain on a covered cell is a function of the slot
-/// and of the cell's (Π (1 − p_d,c), Π (1 − p_f), current term) alone, so a value computed on any set of
-/// looks — another greedy round, another camera's sweep, the assessment — holds wherever the cell's state
-/// is bit for bit the same, and is the same bits as computing it again. Without false alarms the first
-/// factor alone is the state: the second is then 1 and the term is eq. (10) at detection 1 − Π (1 − p_d,c)
-/// (see `Accumulator::add`), so `state` is empty.
+/// One camera's slots in this decision: each slot's information on its own, computed when first needed,
+/// and what it was last found to add on some set of looks, with the state of its cell it was computed
+/// from. A slot's gain on a covered cell is a function of the slot and of the cell's (Π (1 − p_d,c),
+/// Σ ln(1 − p_d,c), Π (1 − p_f), current term) alone, so a value computed on any set of looks — another
+/// greedy round, another camera's sweep, the assessment — holds wherever the cell's state is bit for bit
+/// the same, and is the same bits as computing it again. Without false alarms the first two alone are the
+/// state: the third is then 1 and the term is [`cell_term`] of them (see `Accumulator::add`), so `state`
+/// is empty.
 #[derive(Default)]
 struct SlotMemo {
-    /// Per slot: the bits of the cell's Π (1 − p_d,c) it was computed at (`u64::MAX`, a NaN, when never)
-    /// and the value.
-    entries: Vec<(u64, f64)>,
+    /// Per slot: the bits of the cell's Π (1 − p_d,c) and Σ ln(1 − p_d,c) it was computed at (`u64::MAX`,
+    /// a NaN, when never) and the value.
+    entries: Vec<([u64; 2], f64)>,
     /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
     state: Vec<[u64; 2]>,
-    /// Whether `entries` and `state` are this decision's (a [`Scratch`]'s memo is a former decision's).
+    /// Per slot: its pair's information on its own (eq. (10) with false alarms), NaN until computed.
+    lone: Vec<f64>,
+    /// Whether the buffers are this decision's (a [`Scratch`]'s memo is a former decision's).
     ready: bool,
 }
 
 impl SlotMemo {
-    /// Room for `slots` slots, none known (on first use in a decision: most decisions use few cameras'
-    /// memos; the buffers are a former decision's when there was one).
+    /// Room for `slots` slots, none known (on first use in a decision: the buffers are a former
+    /// decision's when there was one).
     fn ensure(&mut self, slots: usize, false_alarms: bool) {
         if !self.ready {
             self.entries.clear();
-            self.entries.resize(slots, (u64::MAX, 0.0));
+            self.entries.resize(slots, ([u64::MAX; 2], 0.0));
             self.state.clear();
             if false_alarms {
                 self.state.resize(slots, [0; 2]);
             }
+            self.lone.clear();
+            self.lone.resize(slots, f64::NAN);
             self.ready = true;
         }
     }
 
     fn get(&self, slot: usize, cell: &CellState) -> Option<f64> {
-        let (miss, value) = self.entries[slot];
-        let same = miss == cell.miss.to_bits()
+        let (key, value) = self.entries[slot];
+        let same = key == [cell.miss.to_bits(), cell.log_miss.to_bits()]
             && (self.state.is_empty() || self.state[slot] == [cell.quiet.to_bits(), cell.term.to_bits()]);
         same.then_some(value)
     }
 
     fn set(&mut self, slot: usize, cell: &CellState, value: f64) {
-        self.entries[slot] = (cell.miss.to_bits(), value);
+        self.entries[slot] = ([cell.miss.to_bits(), cell.log_miss.to_bits()], value);
         if !self.state.is_empty() {
             self.state[slot] = [cell.quiet.to_bits(), cell.term.to_bits()];
         }
     }
 }
 
-/// A cell's part of f(S): Π (1 − p_d,c) and Π (1 − p_f) over the looks of S that cover it, its term, and
-/// whether one does.
+/// A cell's part of f(S): over the looks of S that cover it Π (1 − p_d,c)·(1 − p_f), Σ ln(1 − p_d,c) and
+/// Π (1 − p_f), its term, and whether one does.
 #[derive(Clone, Copy, Debug)]
 struct CellState {
     miss: f64,
+    log_miss: f64,
     quiet: f64,
     term: f64,
     covered: bool,
@@ -735,10 +672,59 @@ struct CellState {
 impl CellState {
     const UNSEEN: CellState = CellState {
         miss: 1.0,
+        log_miss: 0.0,
         quiet: 1.0,
         term: 0.0,
         covered: false,
     };
+
+    /// The state after one more look of detection chance `pd`, ln(1 − pd) = `log_miss`, that may also raise
+    /// a false alarm with chance `pf`; its term is left to be computed.
+    fn after(&self, pd: f64, log_miss: f64, pf: f64) -> CellState {
+        CellState {
+            miss: self.miss * (1.0 - pd) * (1.0 - pf),
+            log_miss: self.log_miss + log_miss,
+            quiet: self.quiet * (1.0 - pf),
+            term: self.term,
+            covered: true,
+        }
+    }
+}
+
+impl Prepared {
+    /// Cell k's term at `state`: [`cell_term`] without false alarms, else eq. (10) with false alarms
+    /// (`entropies` remember the last detection and false-alarm chances' entropies).
+    fn term(&self, problem: &Problem, k: usize, state: &CellState, entropies: &mut [EntropyMemo; 2]) -> f64 {
+        let p = problem.cells[k];
+        if problem.false_alarm_per_cell == 0.0 {
+            return cell_term(p, self.p_log_p[k], state.miss, state.log_miss);
+        }
+        let (detect, false_alarm) = (1.0 - state.miss, 1.0 - state.quiet);
+        let [h_detect, h_false] = entropies;
+        cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm))
+    }
+
+    /// Camera c's slot's information on its own (its cell's term after that one look), from `memo` or
+    /// computed into it.
+    fn lone(&self, problem: &Problem, c: usize, slot: usize, memo: &mut SlotMemo, e: &mut [EntropyMemo; 2]) -> f64 {
+        let known = memo.lone[slot];
+        if !known.is_nan() {
+            return known;
+        }
+        let slots = self.slots(c);
+        let (k, pd) = slots.cells[slot];
+        let state = CellState::UNSEEN.after(pd, slots.log_miss[slot], problem.false_alarm_per_cell);
+        let lone = self.term(problem, k, &state, e);
+        memo.lone[slot] = lone;
+        lone
+    }
+
+    /// Camera c's memo, ready for this decision.
+    fn memo(&self, problem: &Problem, c: usize) -> std::cell::RefMut<'_, SlotMemo> {
+        let mut memo = self.memos[c].borrow_mut();
+        memo.ensure(self.slots(c).cells.len(), problem.false_alarm_per_cell != 0.0);
+        memo
+    }
 }
 
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
@@ -792,8 +778,6 @@ struct Accumulator<'a> {
     subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
     cells: Vec<CellState>,
-    /// Whether some look covers some cell.
-    any_covered: bool,
     bonus: f64,
 }
 
@@ -811,7 +795,6 @@ impl<'a> Accumulator<'a> {
             ],
             target_terms: vec![0.0; problem.targets.len()],
             cells: vec![CellState::UNSEEN; problem.cells.len()],
-            any_covered: false,
             bonus: 0.0,
         }
     }
@@ -829,7 +812,6 @@ impl<'a> Accumulator<'a> {
         let look = &self.problem.looks[c][a];
         let mut g = Terms {
             bonus_nats: look.bonus_nats,
-            exploration_nats: self.prep.lone_cells[c][a],
             ..Terms::default()
         };
         for (i, l) in look.targets.iter().enumerate() {
@@ -844,46 +826,33 @@ impl<'a> Accumulator<'a> {
                     - self.target_terms[l.target]
             };
         }
-        if !self.any_covered {
-            return g;
-        }
-        let pf = self.problem.false_alarm_per_cell;
-        // Along a look's cells the detection chance and the cells' false-alarm history repeat: their
-        // entropies are remembered, the same function of the same value (the same bits).
-        let (mut h_quiet, mut h_detect) = (EntropyMemo::new(), EntropyMemo::new());
-        let (lone_slot, slot_cells) = (&self.prep.lone_slot[c], &self.prep.slots(c).cells);
-        let mut memo = memoize.then(|| {
-            let mut memo = self.prep.memos[c].borrow_mut();
-            memo.ensure(lone_slot.len(), pf != 0.0);
-            memo
-        });
-        // The sum lives in a register (not in `g`, whose address the memo's borrow lets escape): each
-        // addition waits only for the one before.
-        let mut exploration = g.exploration_nats;
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let slots = prep.slots(c);
+        let mut memo = prep.memo(problem, c);
+        let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
+        // The sum lives in a register (not in `g`): each addition waits only for the one before.
+        let mut exploration = 0.0;
         // The look's cells in order are its runs of slots in order, each slot's pair read from the
-        // camera's compact table rather than from the look.
-        for &(first, end) in self.prep.runs(c, a) {
-            let run = first as usize..end as usize;
-            for (slot, (&(k, pd), &lone)) in run.clone().zip(slot_cells[run.clone()].iter().zip(&lone_slot[run])) {
+        // camera's compact table rather than from the look. A cell no look of S covers adds its lone
+        // information; a covered one its term with the look minus its term without.
+        for &(first, end) in prep.runs(c, a) {
+            for slot in first as usize..end as usize {
+                let (k, pd) = slots.cells[slot];
                 let cell = &self.cells[k];
                 if !cell.covered {
+                    exploration += prep.lone(problem, c, slot, &mut memo, &mut entropies);
                     continue;
                 }
-                if let Some(memo) = memo.as_deref() {
+                if memoize {
                     if let Some(more) = memo.get(slot, cell) {
                         exploration += more;
                         continue;
                     }
                 }
-                let p = self.problem.cells[k];
-                // A cell's term with one more look of detection chance `pd` (which may also raise a false
-                // alarm): eq. (10) with false alarms, with the entropies of repeated chances remembered.
-                let detect = 1.0 - cell.miss * (1.0 - pd) * (1.0 - pf);
-                let false_alarm = 1.0 - cell.quiet * (1.0 - pf);
-                let with =
-                    cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_quiet.get(false_alarm));
-                let more = with - cell.term - lone;
-                if let Some(memo) = memo.as_deref_mut() {
+                let with = prep.term(problem, k, &cell.after(pd, slots.log_miss[slot], pf), &mut entropies);
+                let more = with - cell.term;
+                if memoize {
                     memo.set(slot, cell, more);
                 }
                 exploration += more;
@@ -895,8 +864,8 @@ impl<'a> Accumulator<'a> {
 
     /// What bounds every look's gain on this set of looks ([`Accumulator::upper_gain`]): per covered cell
     /// how far its term is from the entropy of its existence and, without false alarms, the slope of its
-    /// term in x = Σ −ln(1 − p_d) (eq. (10) is concave in x, so one more look adds at most its −ln(1 − p_d),
-    /// itself at most p_d / (1 − p_d), times the slope).
+    /// term in x = Σ −ln(1 − p_d) (eq. (10) is concave in x, so one more look adds at most its −ln(1 − p_d)
+    /// times the slope).
     fn bounds(&self) -> Bounds {
         let n = self.problem.cells.len();
         let mut cells = vec![(f64::NAN, 0.0); n];
@@ -914,35 +883,46 @@ impl<'a> Accumulator<'a> {
         Bounds { cells, scale }
     }
 
-    /// Camera c's per-slot bounds on this set of looks, summed: what a covered cell's slot may add beyond
-    /// its lone information (see [`Accumulator::upper_gain`]; 0 for a cell nothing covers).
+    /// Camera c's per-slot bounds on this set of looks, summed (see [`Accumulator::upper_gain`]).
     fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds {
-        let submodular_cells = self.problem.false_alarm_per_cell == 0.0;
-        let (cells, lone_slot, odds) = (
-            &self.prep.slots(c).cells,
-            &self.prep.lone_slot[c],
-            &self.prep.slots(c).odds,
-        );
-        let mut prefix = Vec::with_capacity(cells.len() + 1);
+        let (problem, prep) = (self.problem, self.prep);
+        let no_false_alarms = problem.false_alarm_per_cell == 0.0;
+        let slots = prep.slots(c);
+        let mut memo = prep.memo(problem, c);
+        let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
+        let mut prefix = Vec::with_capacity(slots.cells.len() + 1);
         let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
         prefix.push(sum);
-        for (s, &(k, _)) in cells.iter().enumerate() {
+        for (s, (&(k, _), &log_miss)) in slots.cells.iter().zip(&slots.log_miss).enumerate() {
             let (room, slope) = bounds.cells[k];
-            if !room.is_nan() {
-                let lone = lone_slot[s];
-                let most = if submodular_cells {
-                    room.min(lone).min(slope * odds[s])
+            let lone = memo.lone[s];
+            let most = if !room.is_nan() {
+                if no_false_alarms {
+                    // The look adds −ln(1 − p_d) to x; f is submodular, so it adds at most its lone value.
+                    let most = room.min(-log_miss * slope);
+                    if lone.is_nan() {
+                        most
+                    } else {
+                        most.min(lone)
+                    }
                 } else {
                     room
-                };
-                sum += most - lone;
-                magnitude += (most - lone).abs();
-            }
+                }
+            } else if !lone.is_nan() {
+                lone
+            } else if no_false_alarms {
+                // Eq. (10) is concave in x, with slope −p·ln p at x = 0, and at most h(p).
+                prep.h_exist[k].min(log_miss * prep.p_log_p[k])
+            } else {
+                prep.lone(problem, c, s, &mut memo, &mut entropies)
+            };
+            sum += most;
+            magnitude += most.abs();
             prefix.push(sum);
         }
         // Each prefix sum is within n·ε·Σ|v| of its exact value (recursive summation of n terms); a
         // run's difference is within twice that, and adding it to the total rounds once more.
-        let rounding_per_run = 4.0 * (cells.len() as f64 + 1.0) * f64::EPSILON * magnitude;
+        let rounding_per_run = 4.0 * (slots.cells.len() as f64 + 1.0) * f64::EPSILON * magnitude;
         SlotBounds {
             prefix,
             rounding_per_run,
@@ -950,9 +930,10 @@ impl<'a> Accumulator<'a> {
     }
 
     /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
-    /// logarithm: a cell nothing covers yet and a target nothing sees yet contribute their lone gains (as
-    /// in `gain`), a covered cell the least of its lone gain (when f is submodular), its room and its
-    /// slope bound, a seen target its lone gain (its term is submodular wherever the exact expectation
+    /// logarithm per cell: a target nothing sees yet contributes its lone gain (as in `gain`), a cell
+    /// nothing covers yet its lone gain when computed, else (without false alarms) the least of h(p) and
+    /// −ln(1 − p_d) times the slope −p·ln p of eq. (10) at x = 0, a covered cell the least of its room, its
+    /// slope bound and (when f is submodular, and computed) its lone gain, a seen target its lone gain (its term is submodular wherever the exact expectation
     /// enumerates its looks, and modular for the paper's objective) or else, where the expectation folds
     /// the least likely looks in, ½·ln|I + Σ K + K_x| minus its current term (every term of the
     /// expectation, folded or not, is ½·ln|I + J| for some J ⪯ Σ K + K_x).
@@ -975,18 +956,16 @@ impl<'a> Accumulator<'a> {
             targets += g;
             scale += g.abs() + self.target_terms[t].abs();
         }
-        let mut exploration = self.prep.lone_cells[c][a];
-        // The cells' values enter a gain through sums of the look's lone values and of the set's terms.
-        let scale_cells = 2.0 * exploration.abs() + bounds.scale;
-        let mut rounding = 0.0;
-        if self.any_covered {
-            let runs = self.prep.runs(c, a);
-            let prefix = &slot_bounds.prefix;
-            for &(first, end) in runs {
-                exploration += prefix[end as usize] - prefix[first as usize];
-            }
-            rounding = runs.len() as f64 * slot_bounds.rounding_per_run;
+        let mut exploration = 0.0;
+        let runs = self.prep.runs(c, a);
+        let prefix = &slot_bounds.prefix;
+        for &(first, end) in runs {
+            exploration += prefix[end as usize] - prefix[first as usize];
         }
+        let rounding = runs.len() as f64 * slot_bounds.rounding_per_run;
+        // The cells' values enter a gain through sums of lone values, of terms with the look and of the
+        // set's terms.
+        let scale_cells = 2.0 * exploration.abs() + bounds.scale;
         let p = self.problem;
         let upper = p.weight_targets * targets + p.weight_exploration * exploration + look.bonus_nats;
         upper
@@ -1048,37 +1027,33 @@ impl<'a> Accumulator<'a> {
                 add_to_subsets(subsets, &s);
             }
         }
-        let pf = self.problem.false_alarm_per_cell;
-        let (mut h_detect, mut h_false) = (EntropyMemo::new(), EntropyMemo::new());
-        let mut term_memo = self.prep.cell_term_memo.borrow_mut();
-        for &(k, pd) in &look.cells {
-            let cell = &mut self.cells[k];
-            // A cell's term with one more look of detection chance `pd` (which may also raise a false alarm):
-            // eq. (10) with false alarms, with the entropies of repeated chances remembered.
-            let (miss, quiet) = (cell.miss * (1.0 - pd) * (1.0 - pf), cell.quiet * (1.0 - pf));
-            let (detect, false_alarm) = (1.0 - miss, 1.0 - quiet);
-            let p = self.problem.cells[k];
-            let mut term =
-                || cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm));
-            // Without false alarms the term is a function of the cell's Π (1 − p_d,c) alone (see
-            // `SlotMemo`): recalled from the decision's last two at this cell.
-            cell.term = if pf == 0.0 {
-                let ways = &mut term_memo[k];
-                match ways.iter().position(|&(bits, _)| bits == miss.to_bits()) {
-                    Some(i) => ways[i].1,
-                    None => {
-                        let t = term();
-                        *ways = [(miss.to_bits(), t), ways[0]];
-                        t
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let slots = prep.slots(c);
+        let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
+        let mut term_memo = prep.cell_term_memo.borrow_mut();
+        for &(first, end) in prep.runs(c, a) {
+            for slot in first as usize..end as usize {
+                let (k, pd) = slots.cells[slot];
+                let mut next = self.cells[k].after(pd, slots.log_miss[slot], pf);
+                // Without false alarms the term is a function of the cell's Π (1 − p_d,c) and
+                // Σ ln(1 − p_d,c) alone (see `SlotMemo`): recalled from the decision's last two at this cell.
+                next.term = if pf == 0.0 {
+                    let key = [next.miss.to_bits(), next.log_miss.to_bits()];
+                    let ways = &mut term_memo[k];
+                    match ways.iter().position(|&(bits, _)| bits == key) {
+                        Some(i) => ways[i].1,
+                        None => {
+                            let t = prep.term(problem, k, &next, &mut entropies);
+                            *ways = [(key, t), ways[0]];
+                            t
+                        }
                     }
-                }
-            } else {
-                term()
-            };
-            cell.miss *= (1.0 - pd) * (1.0 - pf);
-            cell.quiet *= 1.0 - pf;
-            cell.covered = true;
-            self.any_covered = true;
+                } else {
+                    prep.term(problem, k, &next, &mut entropies)
+                };
+                self.cells[k] = next;
+            }
         }
         self.bonus += look.bonus_nats;
     }
@@ -1545,15 +1520,18 @@ fn descend(
     }
 }
 
-/// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed), then
-/// the lower camera and setting first on ties; `round` is the number of looks chosen when it was computed
-/// (the order ignores it).
+/// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed, or
+/// [`NOT_COMPUTED`] a bound on its gain on the empty set), then the lower camera and setting first on ties;
+/// `round` is the number of looks chosen when it was computed (the order ignores it).
 struct Candidate {
     gain: f64,
     camera: usize,
     setting: usize,
     round: usize,
 }
+
+/// The round of a candidate whose gain is not computed yet: its key bounds its gain on the empty set.
+const NOT_COMPUTED: usize = usize::MAX;
 
 impl PartialEq for Candidate {
     fn eq(&self, other: &Self) -> bool {
@@ -1609,20 +1587,33 @@ fn greedy_search(
 ) -> Result<Decision, SearchError> {
     check(problem)?;
     let mut prep = Prepared::new(problem, scratch)?;
+    // Where f is submodular, any upper bound on a gain is a lazy key that leaves the greedy's choices as
+    // they are (see below); the plain search starts from the same keys, so that the two differ only in
+    // the bounds that spare computing gains in the sweeps and the assessment.
+    let bound_keys = prep.bounded && prep.submodular;
     prep.bounded &= bounded;
     let n = problem.looks.len();
     let mut evaluations = 0u64;
     let mut acc = Accumulator::new(problem, &prep);
     let mut heap = BinaryHeap::new();
+    // Each setting starts with its gain on the empty set, or (f submodular) with a bound on it that needs
+    // no logarithm per cell, its gain computed when the bound reaches the top of the queue: every key
+    // bounds its candidate's gain from above, so the gain taken is the largest (the first on ties), as
+    // with every gain computed at the start.
+    let empty_bounds = bound_keys.then(|| acc.bounds());
     for (camera, looks) in problem.looks.iter().enumerate() {
+        let slot_bounds = empty_bounds.as_ref().map(|b| (b, acc.slot_bounds(b, camera)));
         for setting in 0..looks.len() {
-            let gain = problem.total(acc.gain(camera, setting));
             evaluations += 1;
+            let (gain, round) = match &slot_bounds {
+                Some((b, s)) => (acc.upper_gain(b, s, camera, setting), NOT_COMPUTED),
+                None => (problem.total(acc.gain(camera, setting)), 0),
+            };
             heap.push(Candidate {
                 gain,
                 camera,
                 setting,
-                round: 0,
+                round,
             });
         }
     }
@@ -1650,6 +1641,10 @@ fn greedy_search(
             }
         };
         evaluations += 1;
+        // The settings of cameras already set are out of the running.
+        while heap.peek().is_some_and(|next| settings[next.camera].is_some()) {
+            heap.pop();
+        }
         if heap.peek().is_none_or(|next| fresh >= *next) {
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
@@ -1703,4 +1698,33 @@ fn greedy_search(
     drop((sweeps, acc));
     prep.recycle(scratch);
     Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::information::cell_information;
+
+    /// The one-logarithm form of eq. (10) is the four-logarithm one, to rounding, over existence and miss
+    /// chances from 0 to 1 (ln m given as the sum of the looks' ln(1 − p_d), as `Accumulator::add` keeps it).
+    #[test]
+    fn cell_term_is_eq_10() {
+        let ps: [f64; 8] = [0.0, 1e-9, 0.01, 0.15, 0.5, 0.9, 1.0 - 1e-9, 1.0];
+        let looks: [f64; 8] = [0.0, 1e-6, 0.05, 0.3, 0.5, 0.9, 0.999, 1.0];
+        for &p in &ps {
+            let p_log_p = if p > 0.0 { p * p.ln() } else { 0.0 };
+            for &first in &looks {
+                for &second in &looks {
+                    let miss = (1.0 - first) * (1.0 - second);
+                    let log_miss = (1.0 - first).ln() + (1.0 - second).ln();
+                    let fast = cell_term(p, p_log_p, miss, log_miss);
+                    let four = cell_information(p, 1.0 - miss);
+                    assert!(
+                        (fast - four).abs() <= 1e-14 * (1.0 + four),
+                        "p {p}, looks {first} and {second}: {fast} vs {four}"
+                    );
+                }
+            }
+        }
+    }
 }
