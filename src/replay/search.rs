@@ -223,6 +223,8 @@ struct Prepared {
     /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
+    /// Per (target, its looks): [`Accumulator::tangent`], computed in this decision.
+    tangent_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), Matrix4<f64>>>,
 }
 
 /// A cell's last two (state bits, term) in `Prepared::cell_term_memo`.
@@ -273,6 +275,7 @@ pub struct Scratch {
     memos: Vec<SlotMemo>,
     cell_term_memo: Vec<TermWays>,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
+    tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
     h_exist: Vec<f64>,
     p_log_p: Vec<f64>,
 }
@@ -283,6 +286,7 @@ impl Prepared {
         scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.target_memo = self.target_memo.into_inner();
+        scratch.tangent_memo = self.tangent_memo.into_inner();
         scratch.h_exist = self.h_exist;
         scratch.p_log_p = self.p_log_p;
     }
@@ -379,6 +383,8 @@ impl Prepared {
         cell_term_memo.resize(problem.cells.len(), [([u64::MAX; 2], 0.0); 2]);
         let mut target_memo = std::mem::take(&mut scratch.target_memo);
         target_memo.clear();
+        let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
+        tangent_memo.clear();
         let mut h_exist = std::mem::take(&mut scratch.h_exist);
         h_exist.clear();
         h_exist.extend(problem.cells.iter().map(|&p| binary_entropy(p)));
@@ -405,6 +411,7 @@ impl Prepared {
             cell_term_memo: std::cell::RefCell::new(cell_term_memo),
             sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
+            tangent_memo: std::cell::RefCell::new(tangent_memo),
         })
     }
 }
@@ -732,6 +739,9 @@ impl Prepared {
 struct Bounds {
     /// Per cell: (room, slope); a cell nothing covers has a room of NaN.
     cells: Vec<(f64, f64)>,
+    /// Per target, where its exact expectation enumerates the subsets D of its looks that detect and a
+    /// look sees it: Σ_D w_D (I + J_D)⁻¹ ([`Accumulator::tangent`]).
+    tangents: Vec<Option<Matrix4<f64>>>,
     /// Σ over cells of h(p_exist) + |term|: the magnitude of what a gain's cell part sums, for the
     /// rounding margin.
     scale: f64,
@@ -880,7 +890,30 @@ impl<'a> Accumulator<'a> {
             cells[k] = (self.prep.h_exist[k] - cell.term, slope);
             scale += self.prep.h_exist[k] + cell.term.abs();
         }
-        Bounds { cells, scale }
+        let tangents = (0..self.problem.targets.len()).map(|t| self.tangent(t)).collect();
+        Bounds { cells, tangents, scale }
+    }
+
+    /// Σ_D w_D (I + J_D)⁻¹ over target t's subsets of detecting looks, where they are enumerated and some
+    /// look sees it (recalled from the decision's memo when the target has the same looks). A look of
+    /// whitened information K adds q·Σ_D w_D ½·ln|I + (I + J_D)⁻¹K| to the target's term, and
+    /// ln|I + A| ≤ tr A for A ⪰ 0, so it adds at most q·½·tr(that sum times K).
+    fn tangent(&self, t: usize) -> Option<Matrix4<f64>> {
+        let subsets = self.subsets[t].as_ref()?;
+        if self.sensors[t].is_empty() || self.problem.objective == Objective::Paper {
+            return None;
+        }
+        let key = (t, self.sensor_keys[t].clone());
+        let mut memo = self.prep.tangent_memo.borrow_mut();
+        if let Some(m) = memo.get(&key) {
+            return Some(*m);
+        }
+        let mut sum = Matrix4::zeros();
+        for (w, j) in subsets {
+            sum += (Matrix4::identity() + j).cholesky()?.inverse() * *w;
+        }
+        memo.insert(key, sum);
+        Some(sum)
     }
 
     /// Camera c's per-slot bounds on this set of looks, summed (see [`Accumulator::upper_gain`]).
@@ -944,7 +977,10 @@ impl<'a> Accumulator<'a> {
         for (i, l) in look.targets.iter().enumerate() {
             let lone = self.prep.lone_targets[c][a][i];
             let t = l.target;
-            let g = if self.sensors[t].is_empty()
+            let s = &self.prep.sensors[c][a][i];
+            let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| s.q > 0.0) {
+                lone.min(s.q.min(1.0) * 0.5 * m.dot(&s.information))
+            } else if self.sensors[t].is_empty()
                 || self.problem.objective == Objective::Paper
                 || self.subsets[t].is_some()
             {
