@@ -225,10 +225,12 @@ struct Prepared {
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
     /// Per (target, its looks): [`Accumulator::tangent`], computed in this decision.
     tangent_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), Matrix4<f64>>>,
+    /// The buffer of [`SlotBounds`]' prefix sums (one camera's at a time).
+    prefix: std::cell::RefCell<Vec<f64>>,
 }
 
-/// A cell's last two (state bits, term) in `Prepared::cell_term_memo`.
-type TermWays = [([u64; 2], f64); 2];
+/// A cell's last two (state bits, term, ln(1 − p·D)) in `Prepared::cell_term_memo`.
+type TermWays = [([u64; 2], f64, f64); 2];
 
 /// A hash map for keys made of exact bits within one decision (no adversary: a multiply-rotate hash, as
 /// rustc's FxHasher, instead of SipHash). Nothing is ever iterated in the map's order.
@@ -276,6 +278,7 @@ pub struct Scratch {
     cell_term_memo: Vec<TermWays>,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
+    prefix: Vec<f64>,
     h_exist: Vec<f64>,
     p_log_p: Vec<f64>,
 }
@@ -287,6 +290,7 @@ impl Prepared {
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.target_memo = self.target_memo.into_inner();
         scratch.tangent_memo = self.tangent_memo.into_inner();
+        scratch.prefix = self.prefix.into_inner();
         scratch.h_exist = self.h_exist;
         scratch.p_log_p = self.p_log_p;
     }
@@ -380,7 +384,7 @@ impl Prepared {
         memos.iter_mut().for_each(|m| m.ready = false);
         let mut cell_term_memo = std::mem::take(&mut scratch.cell_term_memo);
         cell_term_memo.clear();
-        cell_term_memo.resize(problem.cells.len(), [([u64::MAX; 2], 0.0); 2]);
+        cell_term_memo.resize(problem.cells.len(), [([u64::MAX; 2], 0.0, 0.0); 2]);
         let mut target_memo = std::mem::take(&mut scratch.target_memo);
         target_memo.clear();
         let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
@@ -412,6 +416,7 @@ impl Prepared {
             sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
+            prefix: std::cell::RefCell::new(std::mem::take(&mut scratch.prefix)),
         })
     }
 }
@@ -582,11 +587,17 @@ fn cell_information_given(p_exist: f64, p_detect: f64, p_false: f64, h_detect: f
 /// I = h(p·D) − p·h(D) = −D·p·ln p − (1 − p·D)·ln(1 − p·D) + p·m·ln m (the two p·D·ln D cancel), one
 /// logarithm where [`crate::replay::information::cell_information`] takes four.
 fn cell_term(p: f64, p_log_p: f64, miss: f64, log_miss: f64) -> f64 {
+    cell_term_and_log_quiet(p, p_log_p, miss, log_miss).0
+}
+
+/// [`cell_term`] and the logarithm it takes, ln(1 − p·D) (for [`cell_slope`]).
+fn cell_term_and_log_quiet(p: f64, p_log_p: f64, miss: f64, log_miss: f64) -> (f64, f64) {
     let detect = 1.0 - miss;
     let quiet = 1.0 - p * detect;
-    let quiet_log = if quiet > 0.0 { quiet * quiet.ln() } else { 0.0 };
+    let log_quiet = quiet.ln();
+    let quiet_log = if quiet > 0.0 { quiet * log_quiet } else { 0.0 };
     let miss_log = if miss > 0.0 { miss * log_miss } else { 0.0 };
-    (-detect * p_log_p - quiet_log + p * miss_log).max(0.0)
+    ((-detect * p_log_p - quiet_log + p * miss_log).max(0.0), log_quiet)
 }
 
 /// The binary entropy of the last value asked, kept.
@@ -671,6 +682,8 @@ impl SlotMemo {
 struct CellState {
     miss: f64,
     log_miss: f64,
+    /// Without false alarms: ln(1 − p·D) at the cell's term.
+    log_quiet: f64,
     quiet: f64,
     term: f64,
     covered: bool,
@@ -680,6 +693,7 @@ impl CellState {
     const UNSEEN: CellState = CellState {
         miss: 1.0,
         log_miss: 0.0,
+        log_quiet: 0.0,
         quiet: 1.0,
         term: 0.0,
         covered: false,
@@ -691,6 +705,7 @@ impl CellState {
         CellState {
             miss: self.miss * (1.0 - pd) * (1.0 - pf),
             log_miss: self.log_miss + log_miss,
+            log_quiet: self.log_quiet,
             quiet: self.quiet * (1.0 - pf),
             term: self.term,
             covered: true,
@@ -737,7 +752,8 @@ impl Prepared {
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
 /// in x = Σ −ln(1 − p_d) (0 where nothing covers it, or with false alarms).
 struct Bounds {
-    /// Per cell: (room, slope); a cell nothing covers has a room of NaN.
+    /// Per cell: (room, slope). Without false alarms a cell nothing covers has the room h(p) and the
+    /// slope −p·ln p of eq. (10) at x = 0; with false alarms a room of NaN.
     cells: Vec<(f64, f64)>,
     /// Per target, where its exact expectation enumerates the subsets D of its looks that detect and a
     /// look sees it: Σ_D w_D (I + J_D)⁻¹ ([`Accumulator::tangent`]).
@@ -749,21 +765,22 @@ struct Bounds {
 
 /// One camera's per-slot bounds on one set of looks ([`Accumulator::slot_bounds`]): `prefix[s]` is the
 /// sum of the bounds of slots `0..s`, so that a run of slots sums in one subtraction; a margin per run for
-/// the prefix sums' rounding.
-struct SlotBounds {
-    prefix: Vec<f64>,
+/// the prefix sums' rounding. The prefix sums are the decision's one buffer (`Prepared::prefix`), borrowed.
+struct SlotBounds<'a> {
+    prefix: std::cell::RefMut<'a, Vec<f64>>,
     rounding_per_run: f64,
 }
 
 /// dI/dx of eq. (10) without false alarms at existence p and miss chance m = 1 − D = e^(−x):
 /// I = h(p·D) − p·h(D), dI/dD = p·ln((1 − p·D) / (p·(1 − D))), dx = dD / (1 − D), so
 /// dI/dx = m·p·ln((1 − p + p·m) / (p·m)). It falls as x grows (I is concave in x), so
-/// I(x + δ) − I(x) ≤ δ·dI/dx.
-fn cell_slope(p: f64, m: f64) -> f64 {
+/// I(x + δ) − I(x) ≤ δ·dI/dx. Given p·ln p, ln m and ln(1 − p + p·m) (which the cell's term took), it is
+/// m·(p·ln(1 − p + p·m) − p·ln p − p·ln m), with no logarithm of its own.
+fn cell_slope(p: f64, p_log_p: f64, m: f64, log_miss: f64, log_quiet: f64) -> f64 {
     if p <= 0.0 || p >= 1.0 || p * m <= 0.0 {
         return 0.0;
     }
-    m * p * ((1.0 - p + p * m) / (p * m)).ln()
+    m * (p * log_quiet - p_log_p - p * log_miss)
 }
 
 /// A target's subsets of detecting looks: each with its probability and summed whitened information.
@@ -881,14 +898,22 @@ impl<'a> Accumulator<'a> {
         let mut cells = vec![(f64::NAN, 0.0); n];
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
         let mut scale = 0.0;
-        for (k, cell) in self.cells.iter().enumerate().filter(|(_, cell)| cell.covered) {
-            let slope = if no_false_alarms {
-                cell_slope(self.problem.cells[k], cell.miss)
-            } else {
-                0.0
-            };
-            cells[k] = (self.prep.h_exist[k] - cell.term, slope);
-            scale += self.prep.h_exist[k] + cell.term.abs();
+        for (k, cell) in self.cells.iter().enumerate() {
+            if no_false_alarms {
+                let slope = cell_slope(
+                    self.problem.cells[k],
+                    self.prep.p_log_p[k],
+                    cell.miss,
+                    cell.log_miss,
+                    cell.log_quiet,
+                );
+                cells[k] = (self.prep.h_exist[k] - cell.term, slope);
+            } else if cell.covered {
+                cells[k] = (self.prep.h_exist[k] - cell.term, 0.0);
+            }
+            if cell.covered {
+                scale += self.prep.h_exist[k] + cell.term.abs();
+            }
         }
         let tangents = (0..self.problem.targets.len()).map(|t| self.tangent(t)).collect();
         Bounds { cells, tangents, scale }
@@ -917,45 +942,46 @@ impl<'a> Accumulator<'a> {
     }
 
     /// Camera c's per-slot bounds on this set of looks, summed (see [`Accumulator::upper_gain`]).
-    fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds {
+    fn slot_bounds(&self, bounds: &Bounds, c: usize) -> SlotBounds<'a> {
         let (problem, prep) = (self.problem, self.prep);
         let no_false_alarms = problem.false_alarm_per_cell == 0.0;
         let slots = prep.slots(c);
         let mut memo = prep.memo(problem, c);
         let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
-        let mut prefix = Vec::with_capacity(slots.cells.len() + 1);
+        let n = slots.cells.len();
+        let mut prefix = prep.prefix.borrow_mut();
+        prefix.clear();
+        prefix.resize(n + 1, 0.0);
         let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
-        prefix.push(sum);
-        for (s, (&(k, _), &log_miss)) in slots.cells.iter().zip(&slots.log_miss).enumerate() {
-            let (room, slope) = bounds.cells[k];
-            let lone = memo.lone[s];
-            let most = if !room.is_nan() {
-                if no_false_alarms {
-                    // The look adds −ln(1 − p_d) to x; f is submodular, so it adds at most its lone value.
-                    let most = room.min(-log_miss * slope);
-                    if lone.is_nan() {
-                        most
-                    } else {
-                        most.min(lone)
-                    }
+        let sums = &mut prefix[1..];
+        if no_false_alarms {
+            // The look adds −ln(1 − p_d) to the cell's x; f is submodular, so it adds at most its lone
+            // value (exactly that on a cell nothing covers); a lone value not computed is a NaN, which
+            // `min` passes over (as it does −ln(1 − p_d)·slope = ∞·0 at p_d = 1).
+            let (cells, log_miss, lone) = (&slots.cells[..n], &slots.log_miss[..n], &memo.lone[..n]);
+            for s in 0..n {
+                let (room, slope) = bounds.cells[cells[s].0];
+                let most = room.min(-log_miss[s] * slope).min(lone[s]);
+                sum += most;
+                magnitude += most.abs();
+                sums[s] = sum;
+            }
+        } else {
+            for (s, out) in sums.iter_mut().enumerate() {
+                let (room, _) = bounds.cells[slots.cells[s].0];
+                let most = if room.is_nan() {
+                    prep.lone(problem, c, s, &mut memo, &mut entropies)
                 } else {
                     room
-                }
-            } else if !lone.is_nan() {
-                lone
-            } else if no_false_alarms {
-                // Eq. (10) is concave in x, with slope −p·ln p at x = 0, and at most h(p).
-                prep.h_exist[k].min(log_miss * prep.p_log_p[k])
-            } else {
-                prep.lone(problem, c, s, &mut memo, &mut entropies)
-            };
-            sum += most;
-            magnitude += most.abs();
-            prefix.push(sum);
+                };
+                sum += most;
+                magnitude += most.abs();
+                *out = sum;
+            }
         }
         // Each prefix sum is within n·ε·Σ|v| of its exact value (recursive summation of n terms); a
         // run's difference is within twice that, and adding it to the total rounds once more.
-        let rounding_per_run = 4.0 * (slots.cells.len() as f64 + 1.0) * f64::EPSILON * magnitude;
+        let rounding_per_run = 4.0 * (n as f64 + 1.0) * f64::EPSILON * magnitude;
         SlotBounds {
             prefix,
             rounding_per_run,
@@ -1074,20 +1100,21 @@ impl<'a> Accumulator<'a> {
                 let mut next = self.cells[k].after(pd, slots.log_miss[slot], pf);
                 // Without false alarms the term is a function of the cell's Π (1 − p_d,c) and
                 // Σ ln(1 − p_d,c) alone (see `SlotMemo`): recalled from the decision's last two at this cell.
-                next.term = if pf == 0.0 {
+                if pf == 0.0 {
                     let key = [next.miss.to_bits(), next.log_miss.to_bits()];
                     let ways = &mut term_memo[k];
-                    match ways.iter().position(|&(bits, _)| bits == key) {
-                        Some(i) => ways[i].1,
+                    (next.term, next.log_quiet) = match ways.iter().position(|&(bits, ..)| bits == key) {
+                        Some(i) => (ways[i].1, ways[i].2),
                         None => {
-                            let t = prep.term(problem, k, &next, &mut entropies);
-                            *ways = [(key, t), ways[0]];
-                            t
+                            let p = problem.cells[k];
+                            let (t, log_quiet) = cell_term_and_log_quiet(p, prep.p_log_p[k], next.miss, next.log_miss);
+                            *ways = [(key, t, log_quiet), ways[0]];
+                            (t, log_quiet)
                         }
-                    }
+                    };
                 } else {
-                    prep.term(problem, k, &next, &mut entropies)
-                };
+                    next.term = prep.term(problem, k, &next, &mut entropies);
+                }
                 self.cells[k] = next;
             }
         }
@@ -1224,8 +1251,19 @@ struct Sweep<'a> {
 impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`.
     fn new(problem: &'a Problem, prep: &'a Prepared, settings: &[usize], c: usize) -> Sweep<'a> {
-        let mut others_acc = Accumulator::new(problem, prep);
-        for (c2, &a2) in settings.iter().enumerate().filter(|(c2, _)| *c2 != c) {
+        let mut before = Accumulator::new(problem, prep);
+        for (c2, &a2) in settings.iter().enumerate().take(c) {
+            before.add(c2, a2);
+        }
+        Sweep::after(before, settings, c)
+    }
+
+    /// Camera `c`'s sweep given the others of `settings`, from `before`, the looks of the cameras before
+    /// it (the others are added in the cameras' order either way: the same bits).
+    fn after(before: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
+        let (problem, prep) = (before.problem, before.prep);
+        let mut others_acc = before;
+        for (c2, &a2) in settings.iter().enumerate().skip(c + 1) {
             others_acc.add(c2, a2);
         }
         let n = problem.looks[c].len();
@@ -1697,9 +1735,17 @@ fn greedy_search(
     let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
     for _ in 0..max_passes {
         let mut changed = false;
+        // The looks of the cameras before the one sweeping (their settings are this pass's), added as the
+        // sweeps need them.
+        let mut before = Accumulator::new(problem, &prep);
+        let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
-                sweeps[c] = Some(Sweep::new(problem, &prep, &settings, c));
+                for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
+                    before.add(c2, a2);
+                }
+                cameras_before = c;
+                sweeps[c] = Some(Sweep::after(before.clone(), &settings, c));
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             let mut best = (sweep.gain(settings[c]), settings[c]);
