@@ -1322,7 +1322,9 @@ impl<'a> Sweep<'a> {
 
 /// max(0, max_a Δ((c, a) | S)) for the set of looks `full`, weighted: settings in order of their upper
 /// bounds, stopping at the first bound that cannot beat the best (the same maximum as over all of them).
-fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) -> f64 {
+/// Where f is submodular a setting's gain given the other cameras, when camera c's sweep computed it,
+/// bounds its gain on S too (S without c is a subset of S), with a margin for rounding.
+fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sweep: &Sweep<'_>) -> f64 {
     let problem = full.problem;
     let rep = &full.prep.rep[c];
     let reps: Vec<usize> = (0..rep.len()).filter(|&a| rep[a] == a).collect();
@@ -1330,9 +1332,13 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize) ->
     match bounds {
         Some(bounds) => {
             let slot_bounds = full.slot_bounds(bounds, c);
+            let given_others = |a: usize| match sweep.gains[a] {
+                Some(g) if full.prep.submodular => g + 1e-9 * (1.0 + g.abs()),
+                _ => f64::INFINITY,
+            };
             let mut order: Vec<(f64, usize)> = reps
                 .iter()
-                .map(|&a| (full.upper_gain(bounds, &slot_bounds, c, a), a))
+                .map(|&a| (full.upper_gain(bounds, &slot_bounds, c, a).min(given_others(a)), a))
                 .collect();
             order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
             for (upper, a) in order {
@@ -1376,8 +1382,9 @@ fn assess_prepared<'a>(
             _ => fresh.insert(Sweep::new(problem, prep, settings, c)),
         };
         let marginal = terms.minus(sweep.others);
-        let best_extra = best_extra_gain(&full, bounds.as_ref(), c);
+        // The runner-up first: the gains it computes bound the extra gains.
         let runner_up = sweep.runner_up(a);
+        let best_extra = best_extra_gain(&full, bounds.as_ref(), c, sweep);
         // Every setting is weighed twice (its extra gain on S, its objective given the others), computed
         // or ruled out by its bound.
         evaluations += 2 * problem.looks[c].len() as u64;
