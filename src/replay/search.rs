@@ -223,6 +223,10 @@ struct Prepared {
     /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
+    /// Per (target, whitened information number, visibility bits): the last target term with that look
+    /// computed in this decision where the expectation folds looks in, with the target's looks it was
+    /// computed on ([`Accumulator::folded_target_gain`]).
+    folded_memo: std::cell::RefCell<FastMap<(usize, u32, u64), (SensorKeys, f64)>>,
     /// Per (target, its looks): [`Accumulator::tangent`], computed in this decision.
     tangent_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), Matrix4<f64>>>,
     /// The buffer of [`SlotBounds`]' prefix sums (one camera's at a time).
@@ -278,6 +282,7 @@ pub struct Scratch {
     cell_term_memo: Vec<TermWays>,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
+    folded_memo: FastMap<(usize, u32, u64), (SensorKeys, f64)>,
     prefix: Vec<f64>,
     h_exist: Vec<f64>,
     p_log_p: Vec<f64>,
@@ -290,6 +295,7 @@ impl Prepared {
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.target_memo = self.target_memo.into_inner();
         scratch.tangent_memo = self.tangent_memo.into_inner();
+        scratch.folded_memo = self.folded_memo.into_inner();
         scratch.prefix = self.prefix.into_inner();
         scratch.h_exist = self.h_exist;
         scratch.p_log_p = self.p_log_p;
@@ -389,6 +395,8 @@ impl Prepared {
         target_memo.clear();
         let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
         tangent_memo.clear();
+        let mut folded_memo = std::mem::take(&mut scratch.folded_memo);
+        folded_memo.clear();
         let mut h_exist = std::mem::take(&mut scratch.h_exist);
         h_exist.clear();
         h_exist.extend(problem.cells.iter().map(|&p| binary_entropy(p)));
@@ -416,6 +424,7 @@ impl Prepared {
             sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
+            folded_memo: std::cell::RefCell::new(folded_memo),
             prefix: std::cell::RefCell::new(std::mem::take(&mut scratch.prefix)),
         })
     }
@@ -849,8 +858,8 @@ impl<'a> Accumulator<'a> {
                 let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
                 self.target_gain(l.target, subsets, extra, id)
             } else {
-                target_term(self.problem, &self.sensors[l.target], Some(&self.prep.sensors[c][a][i]))
-                    - self.target_terms[l.target]
+                let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
+                self.folded_target_gain(l.target, extra, id)
             };
         }
         let (problem, prep) = (self.problem, self.prep);
@@ -1068,6 +1077,30 @@ impl<'a> Accumulator<'a> {
         } else {
             extra.q * (with - current)
         }
+    }
+
+    /// Target t's gain from one more (whitened) look where its expectation folds the least likely looks
+    /// in (it is computed afresh from all its looks); with the look's information number `id`, recalled
+    /// from the decision's memo when the target has the same looks and the look the same visibility (at
+    /// every pan and tilt of a zoom that holds the target inside the view: the same number, a visibility of 1).
+    fn folded_target_gain(&self, t: usize, extra: &Sensor, id: Option<u32>) -> f64 {
+        let compute = || target_term(self.problem, &self.sensors[t], Some(extra));
+        let with = match id {
+            None => compute(),
+            Some(id) => {
+                let mut memo = self.prep.folded_memo.borrow_mut();
+                let key = (t, id, extra.q.to_bits());
+                match memo.get(&key) {
+                    Some((keys, with)) if *keys == self.sensor_keys[t] => *with,
+                    _ => {
+                        let with = compute();
+                        memo.insert(key, (self.sensor_keys[t].clone(), with));
+                        with
+                    }
+                }
+            }
+        };
+        with - self.target_terms[t]
     }
 
     fn add(&mut self, c: usize, a: usize) {
