@@ -226,12 +226,16 @@ struct Prepared {
     /// Per (target, whitened information number, visibility bits): the last target term with that look
     /// computed in this decision where the expectation folds looks in, with the target's looks it was
     /// computed on ([`Accumulator::folded_target_gain`]).
-    folded_memo: std::cell::RefCell<FastMap<(usize, u32, u64), (SensorKeys, f64)>>,
+    folded_memo: std::cell::RefCell<FoldedMemo>,
     /// Per (target, its looks): [`Accumulator::tangent`], computed in this decision.
     tangent_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), Matrix4<f64>>>,
     /// The buffer of [`SlotBounds`]' prefix sums (one camera's at a time).
     prefix: std::cell::RefCell<Vec<f64>>,
 }
+
+/// `Prepared::folded_memo`: per (target, whitened information number, visibility bits), the target's
+/// looks and its term with that look.
+type FoldedMemo = FastMap<(usize, u32, u64), (SensorKeys, f64)>;
 
 /// A cell's last two (state bits, term, ln(1 − p·D)) in `Prepared::cell_term_memo`.
 type TermWays = [([u64; 2], f64, f64); 2];
@@ -282,7 +286,7 @@ pub struct Scratch {
     cell_term_memo: Vec<TermWays>,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
-    folded_memo: FastMap<(usize, u32, u64), (SensorKeys, f64)>,
+    folded_memo: FoldedMemo,
     prefix: Vec<f64>,
     h_exist: Vec<f64>,
     p_log_p: Vec<f64>,
