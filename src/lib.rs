@@ -13,6 +13,7 @@ pub mod config;
 pub mod eval;
 pub mod flow;
 pub mod geometry;
+pub mod hash;
 pub mod ingest;
 pub mod kalman;
 pub mod log;

@@ -13,32 +13,8 @@
 //! measures).
 
 use crate::eval::assignment::assignment_with_forbidden_pairs;
-use std::hash::{BuildHasherDefault, Hasher};
-
-/// Maps and sets keyed by ids. Only looked up, never iterated into an order that reaches an output, so a
-/// fast unkeyed hash is enough (ids come from files, not from an adversary).
-type HashMap<K, V> = std::collections::HashMap<K, V, BuildHasherDefault<IdHasher>>;
-type HashSet<K> = std::collections::HashSet<K, BuildHasherDefault<IdHasher>>;
-
-/// A multiplicative hash of whole `u64` words (the Fx hash of rustc).
-#[derive(Default)]
-pub(crate) struct IdHasher(u64);
-
-impl Hasher for IdHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.write_u64(u64::from_le_bytes(word));
-        }
-    }
-    fn write_u64(&mut self, n: u64) {
-        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
+// Maps and sets keyed by ids (from files, not from an adversary), only looked up.
+use crate::hash::{FastMap as HashMap, FastSet as HashSet};
 
 /// Per ground-truth object: how often it was seen and tracked, and its fragmentations so far.
 #[derive(Clone, Copy, Debug, Default)]

@@ -10,6 +10,7 @@
 //! general, so with exploration the bound is the standard one, reported, not a guarantee; the tests check
 //! it against exhaustive search.
 
+use crate::hash::FastMap;
 use crate::kalman::KalmanError;
 use crate::replay::information::{
     binary_entropy, expected_target_information_whitened, paper_target_information, prior_factor, whiten,
@@ -239,40 +240,6 @@ type FoldedMemo = FastMap<(usize, u32, u64), (SensorKeys, f64)>;
 
 /// A cell's last two (state bits, term, ln(1 − p·D)) in `Prepared::cell_term_memo`.
 type TermWays = [([u64; 2], f64, f64); 2];
-
-/// A hash map for keys made of exact bits within one decision (no adversary: a multiply-rotate hash, as
-/// rustc's FxHasher, instead of SipHash). Nothing is ever iterated in the map's order.
-type FastMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<WordHasher>>;
-
-/// FxHasher's word-at-a-time hash.
-#[derive(Default)]
-struct WordHasher(u64);
-
-impl std::hash::Hasher for WordHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.write_u64(u64::from_le_bytes(word));
-        }
-    }
-
-    fn write_u64(&mut self, word: u64) {
-        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-
-    fn write_u32(&mut self, word: u32) {
-        self.write_u64(word as u64);
-    }
-
-    fn write_usize(&mut self, word: usize) {
-        self.write_u64(word as u64);
-    }
-}
 
 /// A target's looks in the order added: per look its whitened information's number and the bits of its
 /// visibility. They determine the target's subsets and term bit for bit (`Accumulator::add`).
