@@ -969,11 +969,12 @@ impl<'a> Accumulator<'a> {
     }
 
     /// An upper bound on `problem.total(self.gain(c, a))`, with a margin for rounding, that needs no
-    /// logarithm per cell: a target nothing sees yet contributes its lone gain (as in `gain`), a cell
-    /// nothing covers yet its lone gain when computed, else (without false alarms) the least of h(p) and
-    /// −ln(1 − p_d) times the slope −p·ln p of eq. (10) at x = 0, a covered cell the least of its room, its
-    /// slope bound and (when f is submodular, and computed) its lone gain, a seen target its lone gain (its term is submodular wherever the exact expectation
-    /// enumerates its looks, and modular for the paper's objective) or else, where the expectation folds
+    /// logarithm per cell: the look's cells through `slot_bounds` ([`Accumulator::slot_bounds`]: without
+    /// false alarms the least of a cell's room, the x the look adds times the slope of its term, and its
+    /// lone gain when computed; a cell nothing covers has the room h(p) and the slope −p·ln p), a target
+    /// nothing sees yet its lone gain (as in `gain`), a seen target the least of its lone gain (its term is
+    /// submodular wherever the exact expectation enumerates its looks, and modular for the paper's
+    /// objective) and its tangent bound ([`Accumulator::tangent`]), or else, where the expectation folds
     /// the least likely looks in, ½·ln|I + Σ K + K_x| minus its current term (every term of the
     /// expectation, folded or not, is ½·ln|I + J| for some J ⪯ Σ K + K_x).
     fn upper_gain(&self, bounds: &Bounds, slot_bounds: &SlotBounds, c: usize, a: usize) -> f64 {
@@ -1031,17 +1032,7 @@ impl<'a> Accumulator<'a> {
         };
         let with = match id {
             None => compute(),
-            Some(id) => {
-                let mut memo = self.prep.target_memo.borrow_mut();
-                match memo.get_mut(&(t, id)) {
-                    Some((keys, with)) if *keys == self.sensor_keys[t] => *with,
-                    _ => {
-                        let with = compute();
-                        memo.insert((t, id), (self.sensor_keys[t].clone(), with));
-                        with
-                    }
-                }
-            }
+            Some(id) => self.recall(&self.prep.target_memo, (t, id), t, compute),
         };
         if extra.q >= 1.0 {
             with - current
@@ -1058,20 +1049,29 @@ impl<'a> Accumulator<'a> {
         let compute = || target_term(self.problem, &self.sensors[t], Some(extra));
         let with = match id {
             None => compute(),
-            Some(id) => {
-                let mut memo = self.prep.folded_memo.borrow_mut();
-                let key = (t, id, extra.q.to_bits());
-                match memo.get(&key) {
-                    Some((keys, with)) if *keys == self.sensor_keys[t] => *with,
-                    _ => {
-                        let with = compute();
-                        memo.insert(key, (self.sensor_keys[t].clone(), with));
-                        with
-                    }
-                }
-            }
+            Some(id) => self.recall(&self.prep.folded_memo, (t, id, extra.q.to_bits()), t, compute),
         };
         with - self.target_terms[t]
+    }
+
+    /// A target t's value recalled from `memo` under `key` when it was computed on the target's present
+    /// looks, else computed and kept.
+    fn recall<K: std::hash::Hash + Eq>(
+        &self,
+        memo: &std::cell::RefCell<FastMap<K, (SensorKeys, f64)>>,
+        key: K,
+        t: usize,
+        compute: impl FnOnce() -> f64,
+    ) -> f64 {
+        let mut memo = memo.borrow_mut();
+        match memo.get(&key) {
+            Some((keys, value)) if *keys == self.sensor_keys[t] => *value,
+            _ => {
+                let value = compute();
+                memo.insert(key, (self.sensor_keys[t].clone(), value));
+                value
+            }
+        }
     }
 
     fn add(&mut self, c: usize, a: usize) {
