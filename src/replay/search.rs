@@ -215,9 +215,12 @@ struct Prepared {
     /// `[camera]`: its slots' information on their own and what they add, as last computed in this
     /// decision.
     memos: Vec<std::cell::RefCell<SlotMemo>>,
-    /// Per cell, without false alarms: its last two ((Π (1 − p_d,c), Σ ln(1 − p_d,c)) bits, term) computed by
-    /// `Accumulator::add` in this decision (`u64::MAX`, a NaN, when none).
+    /// Per cell: its last two states made by `Accumulator::add` in this decision, with their terms and
+    /// numbers ([`CellWay`]).
     cell_term_memo: std::cell::RefCell<Vec<TermWays>>,
+    /// The number the next new cell state gets: numbers go on from one decision to the next (kept in
+    /// [`Scratch`]), so that a number names one cell's one state of one decision.
+    next_state: std::cell::Cell<u64>,
     /// `[camera][setting][i]`: the number of the look's i-th target's whitened information (the same
     /// number for the same target and information).
     sensor_ids: Vec<Vec<Vec<u32>>>,
@@ -238,8 +241,28 @@ struct Prepared {
 /// looks and its term with that look.
 type FoldedMemo = FastMap<(usize, u32, u64), (SensorKeys, f64)>;
 
-/// A cell's last two (state bits, term, ln(1 − p·D)) in `Prepared::cell_term_memo`.
-type TermWays = [([u64; 2], f64, f64); 2];
+/// A cell's last two states in `Prepared::cell_term_memo`, newest first.
+type TermWays = [CellWay; 2];
+
+/// A cell state made by `Accumulator::add`: the bits of its Π (1 − p_d,c)·(1 − p_f), Σ ln(1 − p_d,c) and
+/// Π (1 − p_f) (`u64::MAX`, a NaN, when none), which determine its term, with that term, ln(1 − p·D)
+/// (without false alarms) and the state's number (`Accumulator::cell_ids`).
+#[derive(Clone, Copy)]
+struct CellWay {
+    key: [u64; 3],
+    term: f64,
+    log_quiet: f64,
+    id: u64,
+}
+
+impl CellWay {
+    const NONE: CellWay = CellWay {
+        key: [u64::MAX; 3],
+        term: 0.0,
+        log_quiet: 0.0,
+        id: 0,
+    };
+}
 
 /// A target's looks in the order added: per look its whitened information's number and the bits of its
 /// visibility. They determine the target's subsets and term bit for bit (`Accumulator::add`).
@@ -251,6 +274,7 @@ type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 pub struct Scratch {
     memos: Vec<SlotMemo>,
     cell_term_memo: Vec<TermWays>,
+    next_state: u64,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
     folded_memo: FoldedMemo,
@@ -264,6 +288,7 @@ impl Prepared {
     fn recycle(self, scratch: &mut Scratch) {
         scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
+        scratch.next_state = self.next_state.get();
         scratch.target_memo = self.target_memo.into_inner();
         scratch.tangent_memo = self.tangent_memo.into_inner();
         scratch.folded_memo = self.folded_memo.into_inner();
@@ -361,7 +386,7 @@ impl Prepared {
         memos.iter_mut().for_each(|m| m.ready = false);
         let mut cell_term_memo = std::mem::take(&mut scratch.cell_term_memo);
         cell_term_memo.clear();
-        cell_term_memo.resize(problem.cells.len(), [([u64::MAX; 2], 0.0, 0.0); 2]);
+        cell_term_memo.resize(problem.cells.len(), [CellWay::NONE; 2]);
         let mut target_memo = std::mem::take(&mut scratch.target_memo);
         target_memo.clear();
         let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
@@ -392,6 +417,7 @@ impl Prepared {
             layout_settings,
             memos: memos.into_iter().map(std::cell::RefCell::new).collect(),
             cell_term_memo: std::cell::RefCell::new(cell_term_memo),
+            next_state: std::cell::Cell::new(scratch.next_state.max(1)),
             sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
@@ -604,20 +630,17 @@ impl EntropyMemo {
 }
 
 /// One camera's slots in this decision: each slot's information on its own, computed when first needed,
-/// and what it was last found to add on some set of looks, with the state of its cell it was computed
-/// from. A slot's gain on a covered cell is a function of the slot and of the cell's (Π (1 − p_d,c),
-/// Σ ln(1 − p_d,c), Π (1 − p_f), current term) alone, so a value computed on any set of looks — another
-/// greedy round, another camera's sweep, the assessment — holds wherever the cell's state is bit for bit
-/// the same, and is the same bits as computing it again. Without false alarms the first two alone are the
-/// state: the third is then 1 and the term is [`cell_term`] of them (see `Accumulator::add`), so `state`
-/// is empty.
+/// and what it was last found to add on some set of looks, with the number of its cell's state it was
+/// computed at (`Accumulator::cell_ids`). A slot's gain on a covered cell is a function of the slot and of the
+/// cell's state alone, so a value computed on any set of looks — another greedy round, another camera's
+/// sweep, the assessment — holds wherever the cell's state has the same number, and is the same bits as
+/// computing it again. Numbers are not reused across decisions, so a former decision's entries never
+/// match and need no clearing.
 #[derive(Default)]
 struct SlotMemo {
-    /// Per slot: the bits of the cell's Π (1 − p_d,c) and Σ ln(1 − p_d,c) it was computed at (`u64::MAX`,
-    /// a NaN, when never) and the value.
-    entries: Vec<([u64; 2], f64)>,
-    /// Per slot, with false alarms: the bits of the cell's Π (1 − p_f) and term.
-    state: Vec<[u64; 2]>,
+    /// Per slot: the number of the cell state it was computed at (0, no state's, when never) and the
+    /// value.
+    entries: Vec<(u64, f64)>,
     /// Per slot: its pair's information on its own (eq. (10) with false alarms), NaN until computed.
     lone: Vec<f64>,
     /// Whether the buffers are this decision's (a [`Scratch`]'s memo is a former decision's).
@@ -625,39 +648,30 @@ struct SlotMemo {
 }
 
 impl SlotMemo {
-    /// Room for `slots` slots, none known (on first use in a decision: the buffers are a former
-    /// decision's when there was one).
-    fn ensure(&mut self, slots: usize, false_alarms: bool) {
+    /// Room for `slots` slots, no lone value known (on first use in a decision: the buffers are a former
+    /// decision's when there was one; its entries' state numbers are not this decision's).
+    fn ensure(&mut self, slots: usize) {
         if !self.ready {
-            self.entries.clear();
-            self.entries.resize(slots, ([u64::MAX; 2], 0.0));
-            self.state.clear();
-            if false_alarms {
-                self.state.resize(slots, [0; 2]);
-            }
+            self.entries.resize(slots, (0, 0.0));
             self.lone.clear();
             self.lone.resize(slots, f64::NAN);
             self.ready = true;
         }
     }
 
-    fn get(&self, slot: usize, cell: &CellState) -> Option<f64> {
-        let (key, value) = self.entries[slot];
-        let same = key == [cell.miss.to_bits(), cell.log_miss.to_bits()]
-            && (self.state.is_empty() || self.state[slot] == [cell.quiet.to_bits(), cell.term.to_bits()]);
-        same.then_some(value)
+    /// The slot's value at the cell state numbered `id`, when known.
+    fn get(&self, slot: usize, id: u64) -> Option<f64> {
+        let (known, value) = self.entries[slot];
+        (known == id).then_some(value)
     }
 
-    fn set(&mut self, slot: usize, cell: &CellState, value: f64) {
-        self.entries[slot] = ([cell.miss.to_bits(), cell.log_miss.to_bits()], value);
-        if !self.state.is_empty() {
-            self.state[slot] = [cell.quiet.to_bits(), cell.term.to_bits()];
-        }
+    fn set(&mut self, slot: usize, id: u64, value: f64) {
+        self.entries[slot] = (id, value);
     }
 }
 
 /// A cell's part of f(S): over the looks of S that cover it Π (1 − p_d,c)·(1 − p_f), Σ ln(1 − p_d,c) and
-/// Π (1 − p_f), its term, and whether one does.
+/// Π (1 − p_f), and its term.
 #[derive(Clone, Copy, Debug)]
 struct CellState {
     miss: f64,
@@ -666,7 +680,6 @@ struct CellState {
     log_quiet: f64,
     quiet: f64,
     term: f64,
-    covered: bool,
 }
 
 impl CellState {
@@ -676,7 +689,6 @@ impl CellState {
         log_quiet: 0.0,
         quiet: 1.0,
         term: 0.0,
-        covered: false,
     };
 
     /// The state after one more look of detection chance `pd`, ln(1 − pd) = `log_miss`, that may also raise
@@ -688,7 +700,6 @@ impl CellState {
             log_quiet: self.log_quiet,
             quiet: self.quiet * (1.0 - pf),
             term: self.term,
-            covered: true,
         }
     }
 }
@@ -722,9 +733,9 @@ impl Prepared {
     }
 
     /// Camera c's memo, ready for this decision.
-    fn memo(&self, problem: &Problem, c: usize) -> std::cell::RefMut<'_, SlotMemo> {
+    fn memo(&self, c: usize) -> std::cell::RefMut<'_, SlotMemo> {
         let mut memo = self.memos[c].borrow_mut();
-        memo.ensure(self.slots(c).cells.len(), problem.false_alarm_per_cell != 0.0);
+        memo.ensure(self.slots(c).cells.len());
         memo
     }
 }
@@ -785,6 +796,10 @@ struct Accumulator<'a> {
     subsets: Vec<Option<Subsets>>,
     target_terms: Vec<f64>,
     cells: Vec<CellState>,
+    /// Per cell, its state's number ([`CellWay`]; two states of a cell with the same number are the
+    /// same bits), or 0 while no look covers it: apart from `cells`, so that a gain's pass over its
+    /// cells reads 8 bytes per cell where the memo knows the cell's value.
+    cell_ids: Vec<u64>,
     bonus: f64,
 }
 
@@ -802,6 +817,7 @@ impl<'a> Accumulator<'a> {
             ],
             target_terms: vec![0.0; problem.targets.len()],
             cells: vec![CellState::UNSEEN; problem.cells.len()],
+            cell_ids: vec![0; problem.cells.len()],
             bonus: 0.0,
         }
     }
@@ -836,7 +852,7 @@ impl<'a> Accumulator<'a> {
         let (problem, prep) = (self.problem, self.prep);
         let pf = problem.false_alarm_per_cell;
         let slots = prep.slots(c);
-        let mut memo = prep.memo(problem, c);
+        let mut memo = prep.memo(c);
         let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
         // The sum lives in a register (not in `g`): each addition waits only for the one before.
         let mut exploration = 0.0;
@@ -846,21 +862,22 @@ impl<'a> Accumulator<'a> {
         for &(first, end) in prep.runs(c, a) {
             for slot in first as usize..end as usize {
                 let (k, pd) = slots.cells[slot];
-                let cell = &self.cells[k];
-                if !cell.covered {
+                let id = self.cell_ids[k];
+                if id == 0 {
                     exploration += prep.lone(problem, c, slot, &mut memo, &mut entropies);
                     continue;
                 }
                 if memoize {
-                    if let Some(more) = memo.get(slot, cell) {
+                    if let Some(more) = memo.get(slot, id) {
                         exploration += more;
                         continue;
                     }
                 }
+                let cell = &self.cells[k];
                 let with = prep.term(problem, k, &cell.after(pd, slots.log_miss[slot], pf), &mut entropies);
                 let more = with - cell.term;
                 if memoize {
-                    memo.set(slot, cell, more);
+                    memo.set(slot, id, more);
                 }
                 exploration += more;
             }
@@ -878,7 +895,8 @@ impl<'a> Accumulator<'a> {
         let mut cells = vec![(f64::NAN, 0.0); n];
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
         let mut scale = 0.0;
-        for (k, cell) in self.cells.iter().enumerate() {
+        for (k, (cell, &id)) in self.cells.iter().zip(&self.cell_ids).enumerate() {
+            let covered = id != 0;
             if no_false_alarms {
                 let slope = cell_slope(
                     self.problem.cells[k],
@@ -888,10 +906,10 @@ impl<'a> Accumulator<'a> {
                     cell.log_quiet,
                 );
                 cells[k] = (self.prep.h_exist[k] - cell.term, slope);
-            } else if cell.covered {
+            } else if covered {
                 cells[k] = (self.prep.h_exist[k] - cell.term, 0.0);
             }
-            if cell.covered {
+            if covered {
                 scale += self.prep.h_exist[k] + cell.term.abs();
             }
         }
@@ -926,12 +944,13 @@ impl<'a> Accumulator<'a> {
         let (problem, prep) = (self.problem, self.prep);
         let no_false_alarms = problem.false_alarm_per_cell == 0.0;
         let slots = prep.slots(c);
-        let mut memo = prep.memo(problem, c);
+        let mut memo = prep.memo(c);
         let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
         let n = slots.cells.len();
         let mut prefix = prep.prefix.borrow_mut();
-        prefix.clear();
+        // Every sum is written below: the buffer is only sized (the last camera's sums are not cleared).
         prefix.resize(n + 1, 0.0);
+        prefix[0] = 0.0;
         let (mut sum, mut magnitude) = (0.0f64, 0.0f64);
         let sums = &mut prefix[1..];
         if no_false_alarms {
@@ -1102,24 +1121,33 @@ impl<'a> Accumulator<'a> {
             for slot in first as usize..end as usize {
                 let (k, pd) = slots.cells[slot];
                 let mut next = self.cells[k].after(pd, slots.log_miss[slot], pf);
-                // Without false alarms the term is a function of the cell's Π (1 − p_d,c) and
-                // Σ ln(1 − p_d,c) alone (see `SlotMemo`): recalled from the decision's last two at this cell.
-                if pf == 0.0 {
-                    let key = [next.miss.to_bits(), next.log_miss.to_bits()];
-                    let ways = &mut term_memo[k];
-                    (next.term, next.log_quiet) = match ways.iter().position(|&(bits, ..)| bits == key) {
-                        Some(i) => (ways[i].1, ways[i].2),
-                        None => {
-                            let p = problem.cells[k];
-                            let (t, log_quiet) = cell_term_and_log_quiet(p, prep.p_log_p[k], next.miss, next.log_miss);
-                            *ways = [(key, t, log_quiet), ways[0]];
-                            (t, log_quiet)
-                        }
-                    };
-                } else {
-                    next.term = prep.term(problem, k, &next, &mut entropies);
-                }
+                // The term is a function of the state's three products alone: recalled, with the state's
+                // number, from the decision's last two states of this cell, or computed and numbered anew.
+                let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
+                let ways = &mut term_memo[k];
+                let way = match ways.iter().find(|w| w.key == key) {
+                    Some(w) => *w,
+                    None => {
+                        let (term, log_quiet) = if pf == 0.0 {
+                            cell_term_and_log_quiet(problem.cells[k], prep.p_log_p[k], next.miss, next.log_miss)
+                        } else {
+                            (prep.term(problem, k, &next, &mut entropies), 0.0)
+                        };
+                        let id = prep.next_state.get();
+                        prep.next_state.set(id + 1);
+                        let w = CellWay {
+                            key,
+                            term,
+                            log_quiet,
+                            id,
+                        };
+                        *ways = [w, ways[0]];
+                        w
+                    }
+                };
+                (next.term, next.log_quiet) = (way.term, way.log_quiet);
                 self.cells[k] = next;
+                self.cell_ids[k] = way.id;
             }
         }
         self.bonus += look.bonus_nats;
