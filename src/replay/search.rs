@@ -118,15 +118,17 @@ pub struct SlotLayout {
 struct CameraSlots {
     /// Per setting, its cells in order as runs `first..end` of slot numbers.
     runs: Ragged<(u32, u32)>,
-    /// Per slot: the pair's cell and detection chance.
-    cells: Vec<(usize, f64)>,
+    /// Per slot: the pair's cell (a grid has fewer cells than a slot has numbers).
+    cell: Vec<u32>,
+    /// Per slot: the pair's detection chance.
+    pd: Vec<f64>,
     /// Per slot: ln(1 − p_d) of the pair (−∞ for p_d = 1), what a look adds to a cell's ln Π (1 − p_d,c).
     log_miss: Vec<f64>,
 }
 
 impl std::fmt::Debug for SlotLayout {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let slots: Vec<usize> = self.cameras.iter().map(|c| c.cells.len()).collect();
+        let slots: Vec<usize> = self.cameras.iter().map(|c| c.cell.len()).collect();
         f.debug_struct("SlotLayout").field("slots_per_camera", &slots).finish()
     }
 }
@@ -509,7 +511,8 @@ impl CameraSlots {
             .collect();
         CameraSlots {
             runs: Ragged { range, values: runs },
-            cells,
+            cell: cells.iter().map(|&(k, _)| k as u32).collect(),
+            pd: cells.iter().map(|&(_, pd)| pd).collect(),
             log_miss,
         }
     }
@@ -725,7 +728,7 @@ impl Prepared {
             return known;
         }
         let slots = self.slots(c);
-        let (k, pd) = slots.cells[slot];
+        let (k, pd) = (slots.cell[slot] as usize, slots.pd[slot]);
         let state = CellState::UNSEEN.after(pd, slots.log_miss[slot], problem.false_alarm_per_cell);
         let lone = self.term(problem, k, &state, e);
         memo.lone[slot] = lone;
@@ -735,7 +738,7 @@ impl Prepared {
     /// Camera c's memo, ready for this decision.
     fn memo(&self, c: usize) -> std::cell::RefMut<'_, SlotMemo> {
         let mut memo = self.memos[c].borrow_mut();
-        memo.ensure(self.slots(c).cells.len());
+        memo.ensure(self.slots(c).cell.len());
         memo
     }
 }
@@ -861,7 +864,7 @@ impl<'a> Accumulator<'a> {
         // information; a covered one its term with the look minus its term without.
         for &(first, end) in prep.runs(c, a) {
             for slot in first as usize..end as usize {
-                let (k, pd) = slots.cells[slot];
+                let k = slots.cell[slot] as usize;
                 let id = self.cell_ids[k];
                 if id == 0 {
                     exploration += prep.lone(problem, c, slot, &mut memo, &mut entropies);
@@ -874,7 +877,8 @@ impl<'a> Accumulator<'a> {
                     }
                 }
                 let cell = &self.cells[k];
-                let with = prep.term(problem, k, &cell.after(pd, slots.log_miss[slot], pf), &mut entropies);
+                let after = cell.after(slots.pd[slot], slots.log_miss[slot], pf);
+                let with = prep.term(problem, k, &after, &mut entropies);
                 let more = with - cell.term;
                 if memoize {
                     memo.set(slot, id, more);
@@ -946,7 +950,7 @@ impl<'a> Accumulator<'a> {
         let slots = prep.slots(c);
         let mut memo = prep.memo(c);
         let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
-        let n = slots.cells.len();
+        let n = slots.cell.len();
         let mut prefix = prep.prefix.borrow_mut();
         // Every sum is written below: the buffer is only sized (the last camera's sums are not cleared).
         prefix.resize(n + 1, 0.0);
@@ -957,9 +961,9 @@ impl<'a> Accumulator<'a> {
             // The look adds −ln(1 − p_d) to the cell's x; f is submodular, so it adds at most its lone
             // value (exactly that on a cell nothing covers); a lone value not computed is a NaN, which
             // `min` passes over (as it does −ln(1 − p_d)·slope = ∞·0 at p_d = 1).
-            let (cells, log_miss, lone) = (&slots.cells[..n], &slots.log_miss[..n], &memo.lone[..n]);
+            let (cells, log_miss, lone) = (&slots.cell[..n], &slots.log_miss[..n], &memo.lone[..n]);
             for s in 0..n {
-                let (room, slope) = bounds.cells[cells[s].0];
+                let (room, slope) = bounds.cells[cells[s] as usize];
                 let most = room.min(-log_miss[s] * slope).min(lone[s]);
                 sum += most;
                 magnitude += most.abs();
@@ -967,7 +971,7 @@ impl<'a> Accumulator<'a> {
             }
         } else {
             for (s, out) in sums.iter_mut().enumerate() {
-                let (room, _) = bounds.cells[slots.cells[s].0];
+                let (room, _) = bounds.cells[slots.cell[s] as usize];
                 let most = if room.is_nan() {
                     prep.lone(problem, c, s, &mut memo, &mut entropies)
                 } else {
@@ -1119,8 +1123,8 @@ impl<'a> Accumulator<'a> {
         let mut term_memo = prep.cell_term_memo.borrow_mut();
         for &(first, end) in prep.runs(c, a) {
             for slot in first as usize..end as usize {
-                let (k, pd) = slots.cells[slot];
-                let mut next = self.cells[k].after(pd, slots.log_miss[slot], pf);
+                let k = slots.cell[slot] as usize;
+                let mut next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
                 // The term is a function of the state's three products alone: recalled, with the state's
                 // number, from the decision's last two states of this cell, or computed and numbered anew.
                 let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
