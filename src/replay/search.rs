@@ -199,10 +199,9 @@ struct Prepared {
     /// cell's term is concave in Σ −ln(1 − p_d); the targets' exact expectation enumerates every camera, or
     /// the paper's objective, which is modular), so that Δ(x | S) ≤ Δ(x | S') for S' ⊆ S.
     submodular: bool,
-    /// `[camera][setting][i]`: the look's i-th target's visibility and whitened information Lᵀ J L.
-    sensors: Vec<Vec<Vec<Sensor>>>,
-    /// `[camera][setting][i]`: the gain of the look's i-th target on its own.
-    lone_targets: Vec<Vec<Vec<f64>>>,
+    /// `[camera]`, row per setting (filled for representatives): the look's targets, whitened
+    /// ([`LookTarget`]).
+    look_targets: Vec<Ragged<LookTarget>>,
     /// The cameras' slots: each camera's (cell, detection chance) pairs numbered once (the problem's
     /// layout, or one numbered for this decision), so that what a pair is worth on a set of looks is
     /// computed once however many of the camera's settings see the cell with that chance (with a virtual
@@ -217,15 +216,12 @@ struct Prepared {
     /// `[camera]`: its slots' information on their own and what they add, as last computed in this
     /// decision.
     memos: Vec<std::cell::RefCell<SlotMemo>>,
-    /// Per cell: its last two states made by `Accumulator::add` in this decision, with their terms and
+    /// Per cell: its last `CELL_WAYS` states made by `Accumulator::add` in this decision, with their terms and
     /// numbers ([`CellWay`]).
     cell_term_memo: std::cell::RefCell<Vec<TermWays>>,
     /// The number the next new cell state gets: numbers go on from one decision to the next (kept in
     /// [`Scratch`]), so that a number names one cell's one state of one decision.
     next_state: std::cell::Cell<u64>,
-    /// `[camera][setting][i]`: the number of the look's i-th target's whitened information (the same
-    /// number for the same target and information).
-    sensor_ids: Vec<Vec<Vec<u32>>>,
     /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
@@ -239,12 +235,30 @@ struct Prepared {
     prefix: std::cell::RefCell<Vec<f64>>,
 }
 
+/// A look's target as the gains use it: its visibility and whitened information Lᵀ J L, the gain of
+/// that look on its own, and the number of the whitened information (the same number for the same
+/// target and information).
+#[derive(Clone, Copy)]
+struct LookTarget {
+    sensor: Sensor,
+    lone: f64,
+    id: u32,
+}
+
+/// Per (target, information bits): the whitened information, its lone information, its number.
+type Whitened = FastMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)>;
+
 /// `Prepared::folded_memo`: per (target, whitened information number, visibility bits), the target's
 /// looks and its term with that look.
 type FoldedMemo = FastMap<(usize, u32, u64), (SensorKeys, f64)>;
 
-/// A cell's last two states in `Prepared::cell_term_memo`, newest first.
-type TermWays = [CellWay; 2];
+/// A cell's last `CELL_WAYS` states in `Prepared::cell_term_memo`, newest first.
+type TermWays = [CellWay; CELL_WAYS];
+
+/// How many states of a cell `Prepared::cell_term_memo` keeps: the sweeps and the assessment make a
+/// cell's states anew from other sets of cameras, and a state found again keeps its number (so that the
+/// slots' memo knows its values).
+const CELL_WAYS: usize = 4;
 
 /// A cell state made by `Accumulator::add`: the bits of its Π (1 − p_d,c)·(1 − p_f), Σ ln(1 − p_d,c) and
 /// Π (1 − p_f) (`u64::MAX`, a NaN, when none), which determine its term, with that term, ln(1 − p·D)
@@ -275,6 +289,8 @@ type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 #[derive(Default)]
 pub struct Scratch {
     memos: Vec<SlotMemo>,
+    look_targets: Vec<Ragged<LookTarget>>,
+    whitened: Whitened,
     cell_term_memo: Vec<TermWays>,
     next_state: u64,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
@@ -289,6 +305,7 @@ impl Prepared {
     /// The buffers back into `scratch`, for the next decision.
     fn recycle(self, scratch: &mut Scratch) {
         scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
+        scratch.look_targets = self.look_targets;
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.next_state = self.next_state.get();
         scratch.target_memo = self.target_memo.into_inner();
@@ -297,6 +314,11 @@ impl Prepared {
         scratch.prefix = self.prefix.into_inner();
         scratch.h_exist = self.h_exist;
         scratch.p_log_p = self.p_log_p;
+    }
+
+    /// Setting a of camera c's targets (a representative's).
+    fn targets(&self, c: usize, a: usize) -> &[LookTarget] {
+        self.look_targets[c].of(a)
     }
 
     /// Problem camera c's slots.
@@ -348,17 +370,20 @@ impl Prepared {
         let is_rep = |c: usize, a: usize| rep[c][a] == a;
         // A camera sees a target with the same information at every pan and tilt of a zoom: each
         // distinct (target, information) is whitened, and its lone information computed, once.
-        let mut sensors: Vec<Vec<Vec<Sensor>>> = Vec::with_capacity(problem.looks.len());
-        let mut lone_targets: Vec<Vec<Vec<f64>>> = Vec::with_capacity(problem.looks.len());
-        // Per (target, information bits): the whitened information, its lone information, its number.
-        type Whitened = (Matrix4<f64>, f64, u32);
-        let mut whitened: FastMap<(usize, [u64; 16]), Whitened> = FastMap::default();
-        let mut sensor_ids: Vec<Vec<Vec<u32>>> = Vec::with_capacity(problem.looks.len());
-        for (c, settings) in problem.looks.iter().enumerate() {
-            let (mut sensors_c, mut lone_c) = (Vec::with_capacity(settings.len()), Vec::with_capacity(settings.len()));
-            let mut ids_c = Vec::with_capacity(settings.len());
+        let cameras = problem.looks.len();
+        let mut whitened = std::mem::take(&mut scratch.whitened);
+        whitened.clear();
+        let mut look_targets = std::mem::take(&mut scratch.look_targets);
+        look_targets.resize_with(cameras, || Ragged {
+            range: Vec::new(),
+            values: Vec::new(),
+        });
+        look_targets.truncate(cameras);
+        for (c, (settings, table)) in problem.looks.iter().zip(&mut look_targets).enumerate() {
+            table.range.clear();
+            table.values.clear();
             for (a, look) in settings.iter().enumerate() {
-                let (mut s_a, mut lone_a, mut ids_a) = (Vec::new(), Vec::new(), Vec::new());
+                let first = table.values.len() as u32;
                 if is_rep(c, a) {
                     for l in &look.targets {
                         let key = (l.target, std::array::from_fn(|i| l.information.as_slice()[i].to_bits()));
@@ -367,28 +392,22 @@ impl Prepared {
                             let k = whiten(&factors[l.target], &l.information);
                             (k, whitened_information(&k), next_id)
                         });
-                        let s = Sensor { q: l.w, information };
-                        lone_a.push(lone_target_term(problem, &s, phi));
-                        s_a.push(s);
-                        ids_a.push(id);
+                        let sensor = Sensor { q: l.w, information };
+                        let lone = lone_target_term(problem, &sensor, phi);
+                        table.values.push(LookTarget { sensor, lone, id });
                     }
                 }
-                sensors_c.push(s_a);
-                lone_c.push(lone_a);
-                ids_c.push(ids_a);
+                table.range.push((first, table.values.len() as u32));
             }
-            sensor_ids.push(ids_c);
-            sensors.push(sensors_c);
-            lone_targets.push(lone_c);
         }
-        let cameras = problem.looks.len();
+        scratch.whitened = whitened;
         let mut memos = std::mem::take(&mut scratch.memos);
         memos.resize_with(cameras, Default::default);
         memos.truncate(cameras);
         memos.iter_mut().for_each(|m| m.ready = false);
         let mut cell_term_memo = std::mem::take(&mut scratch.cell_term_memo);
         cell_term_memo.clear();
-        cell_term_memo.resize(problem.cells.len(), [CellWay::NONE; 2]);
+        cell_term_memo.resize(problem.cells.len(), [CellWay::NONE; CELL_WAYS]);
         let mut target_memo = std::mem::take(&mut scratch.target_memo);
         target_memo.clear();
         let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
@@ -412,15 +431,13 @@ impl Prepared {
             rep,
             bounded,
             submodular,
-            sensors,
-            lone_targets,
+            look_targets,
             layout,
             layout_cameras,
             layout_settings,
             memos: memos.into_iter().map(std::cell::RefCell::new).collect(),
             cell_term_memo: std::cell::RefCell::new(cell_term_memo),
             next_state: std::cell::Cell::new(scratch.next_state.max(1)),
-            sensor_ids,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
             folded_memo: std::cell::RefCell::new(folded_memo),
@@ -840,16 +857,14 @@ impl<'a> Accumulator<'a> {
             bonus_nats: look.bonus_nats,
             ..Terms::default()
         };
-        for (i, l) in look.targets.iter().enumerate() {
-            let extra = &self.prep.sensors[c][a][i];
+        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
+            let id = memoize.then_some(x.id);
             g.targets_nats += if self.sensors[l.target].is_empty() {
-                self.prep.lone_targets[c][a][i]
+                x.lone
             } else if let Some(subsets) = &self.subsets[l.target] {
-                let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
-                self.target_gain(l.target, subsets, extra, id)
+                self.target_gain(l.target, subsets, &x.sensor, id)
             } else {
-                let id = memoize.then(|| self.prep.sensor_ids[c][a][i]);
-                self.folded_target_gain(l.target, extra, id)
+                self.folded_target_gain(l.target, &x.sensor, id)
             };
         }
         let (problem, prep) = (self.problem, self.prep);
@@ -1004,10 +1019,8 @@ impl<'a> Accumulator<'a> {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
-        for (i, l) in look.targets.iter().enumerate() {
-            let lone = self.prep.lone_targets[c][a][i];
-            let t = l.target;
-            let s = &self.prep.sensors[c][a][i];
+        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
+            let (lone, t, s) = (x.lone, l.target, &x.sensor);
             let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| s.q > 0.0) {
                 lone.min(s.q.min(1.0) * 0.5 * m.dot(&s.information))
             } else if self.sensors[t].is_empty()
@@ -1016,8 +1029,7 @@ impl<'a> Accumulator<'a> {
             {
                 lone
             } else {
-                let extra = &self.prep.sensors[c][a][i].information;
-                whitened_information(&(self.all_information[t] + extra)) - self.target_terms[t]
+                whitened_information(&(self.all_information[t] + s.information)) - self.target_terms[t]
             };
             targets += g;
             scale += g.abs() + self.target_terms[t].abs();
@@ -1100,11 +1112,11 @@ impl<'a> Accumulator<'a> {
     fn add(&mut self, c: usize, a: usize) {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
-        for (i, l) in look.targets.iter().enumerate() {
-            let s = self.prep.sensors[c][a][i];
+        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
+            let s = x.sensor;
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
-            self.sensor_keys[l.target].push((self.prep.sensor_ids[c][a][i], s.q.to_bits()));
+            self.sensor_keys[l.target].push((x.id, s.q.to_bits()));
             if s.q > 0.0 {
                 self.all_information[l.target] += s.information;
             }
@@ -1126,7 +1138,7 @@ impl<'a> Accumulator<'a> {
                 let k = slots.cell[slot] as usize;
                 let mut next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
                 // The term is a function of the state's three products alone: recalled, with the state's
-                // number, from the decision's last two states of this cell, or computed and numbered anew.
+                // number, from the decision's last states of this cell, or computed and numbered anew.
                 let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
                 let ways = &mut term_memo[k];
                 let way = match ways.iter().find(|w| w.key == key) {
@@ -1145,7 +1157,8 @@ impl<'a> Accumulator<'a> {
                             log_quiet,
                             id,
                         };
-                        *ways = [w, ways[0]];
+                        ways.copy_within(0..CELL_WAYS - 1, 1);
+                        ways[0] = w;
                         w
                     }
                 };
