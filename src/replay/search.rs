@@ -202,6 +202,9 @@ struct Prepared {
     /// `[camera]`, row per setting (filled for representatives): the look's targets, whitened
     /// ([`LookTarget`]).
     look_targets: Vec<Ragged<LookTarget>>,
+    /// Per whitened information number, the matrix (far fewer than the looks' targets: a camera sees a
+    /// target with the same information at every pan and tilt of a zoom).
+    whitened: Vec<Matrix4<f64>>,
     /// The cameras' slots: each camera's (cell, detection chance) pairs numbered once (the problem's
     /// layout, or one numbered for this decision), so that what a pair is worth on a set of looks is
     /// computed once however many of the camera's settings see the cell with that chance (with a virtual
@@ -235,18 +238,18 @@ struct Prepared {
     prefix: std::cell::RefCell<Vec<f64>>,
 }
 
-/// A look's target as the gains use it: its visibility and whitened information Lᵀ J L, the gain of
-/// that look on its own, and the number of the whitened information (the same number for the same
-/// target and information).
+/// A look's target as the gains use it: its visibility, the gain of that look on its own, and the
+/// number of its whitened information Lᵀ J L (the same number for the same target and information;
+/// `Prepared::whitened`).
 #[derive(Clone, Copy)]
 struct LookTarget {
-    sensor: Sensor,
+    q: f64,
     lone: f64,
     id: u32,
 }
 
-/// Per (target, information bits): the whitened information, its lone information, its number.
-type Whitened = FastMap<(usize, [u64; 16]), (Matrix4<f64>, f64, u32)>;
+/// Per (target, information bits): the whitened information's lone information and number.
+type Whitened = FastMap<(usize, [u64; 16]), (f64, u32)>;
 
 /// `Prepared::folded_memo`: per (target, whitened information number, visibility bits), the target's
 /// looks and its term with that look.
@@ -290,7 +293,8 @@ type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 pub struct Scratch {
     memos: Vec<SlotMemo>,
     look_targets: Vec<Ragged<LookTarget>>,
-    whitened: Whitened,
+    whitened_numbers: Whitened,
+    whitened: Vec<Matrix4<f64>>,
     cell_term_memo: Vec<TermWays>,
     next_state: u64,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
@@ -306,6 +310,7 @@ impl Prepared {
     fn recycle(self, scratch: &mut Scratch) {
         scratch.memos = self.memos.into_iter().map(|m| m.into_inner()).collect();
         scratch.look_targets = self.look_targets;
+        scratch.whitened = self.whitened;
         scratch.cell_term_memo = self.cell_term_memo.into_inner();
         scratch.next_state = self.next_state.get();
         scratch.target_memo = self.target_memo.into_inner();
@@ -319,6 +324,14 @@ impl Prepared {
     /// Setting a of camera c's targets (a representative's).
     fn targets(&self, c: usize, a: usize) -> &[LookTarget] {
         self.look_targets[c].of(a)
+    }
+
+    /// A look's target as a sensor.
+    fn sensor(&self, x: &LookTarget) -> Sensor {
+        Sensor {
+            q: x.q,
+            information: self.whitened[x.id as usize],
+        }
     }
 
     /// Problem camera c's slots.
@@ -371,6 +384,8 @@ impl Prepared {
         // A camera sees a target with the same information at every pan and tilt of a zoom: each
         // distinct (target, information) is whitened, and its lone information computed, once.
         let cameras = problem.looks.len();
+        let mut numbers = std::mem::take(&mut scratch.whitened_numbers);
+        numbers.clear();
         let mut whitened = std::mem::take(&mut scratch.whitened);
         whitened.clear();
         let mut look_targets = std::mem::take(&mut scratch.look_targets);
@@ -387,20 +402,23 @@ impl Prepared {
                 if is_rep(c, a) {
                     for l in &look.targets {
                         let key = (l.target, std::array::from_fn(|i| l.information.as_slice()[i].to_bits()));
-                        let next_id = whitened.len() as u32;
-                        let &mut (information, phi, id) = whitened.entry(key).or_insert_with(|| {
+                        let &mut (phi, id) = numbers.entry(key).or_insert_with(|| {
                             let k = whiten(&factors[l.target], &l.information);
-                            (k, whitened_information(&k), next_id)
+                            whitened.push(k);
+                            (whitened_information(&k), whitened.len() as u32 - 1)
                         });
-                        let sensor = Sensor { q: l.w, information };
+                        let sensor = Sensor {
+                            q: l.w,
+                            information: whitened[id as usize],
+                        };
                         let lone = lone_target_term(problem, &sensor, phi);
-                        table.values.push(LookTarget { sensor, lone, id });
+                        table.values.push(LookTarget { q: l.w, lone, id });
                     }
                 }
                 table.range.push((first, table.values.len() as u32));
             }
         }
-        scratch.whitened = whitened;
+        scratch.whitened_numbers = numbers;
         let mut memos = std::mem::take(&mut scratch.memos);
         memos.resize_with(cameras, Default::default);
         memos.truncate(cameras);
@@ -432,6 +450,7 @@ impl Prepared {
             bounded,
             submodular,
             look_targets,
+            whitened,
             layout,
             layout_cameras,
             layout_settings,
@@ -547,7 +566,7 @@ fn representatives(settings: &[Look], same_cells: impl Fn(usize, usize) -> bool)
             l.bonus_nats.to_bits(),
         )
     };
-    let mut seen: std::collections::HashMap<_, Vec<usize>> = std::collections::HashMap::new();
+    let mut seen: FastMap<_, smallvec::SmallVec<[usize; 4]>> = FastMap::default();
     (0..settings.len())
         .map(|a| {
             let same = seen.entry(key(&settings[a])).or_default();
@@ -568,12 +587,13 @@ fn representatives(settings: &[Look], same_cells: impl Fn(usize, usize) -> bool)
 /// Whether two looks are bit for bit the same but for their cells (which [`representatives`] compares
 /// through their runs of slots).
 fn same_look(x: &Look, y: &Look) -> bool {
-    let bits = |m: &Matrix4<f64>| m.iter().map(|v| v.to_bits()).collect::<smallvec::SmallVec<[u64; 16]>>();
+    let same_bits =
+        |m: &Matrix4<f64>, n: &Matrix4<f64>| m.iter().zip(n.iter()).all(|(u, v)| u.to_bits() == v.to_bits());
     x.bonus_nats.to_bits() == y.bonus_nats.to_bits()
         && x.cells.len() == y.cells.len()
         && x.targets.len() == y.targets.len()
         && x.targets.iter().zip(&y.targets).all(|(a, b)| {
-            a.target == b.target && a.w.to_bits() == b.w.to_bits() && bits(&a.information) == bits(&b.information)
+            a.target == b.target && a.w.to_bits() == b.w.to_bits() && same_bits(&a.information, &b.information)
         })
 }
 
@@ -862,9 +882,9 @@ impl<'a> Accumulator<'a> {
             g.targets_nats += if self.sensors[l.target].is_empty() {
                 x.lone
             } else if let Some(subsets) = &self.subsets[l.target] {
-                self.target_gain(l.target, subsets, &x.sensor, id)
+                self.target_gain(l.target, subsets, &self.prep.sensor(x), id)
             } else {
-                self.folded_target_gain(l.target, &x.sensor, id)
+                self.folded_target_gain(l.target, &self.prep.sensor(x), id)
             };
         }
         let (problem, prep) = (self.problem, self.prep);
@@ -1020,7 +1040,7 @@ impl<'a> Accumulator<'a> {
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
         for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let (lone, t, s) = (x.lone, l.target, &x.sensor);
+            let (lone, t, s) = (x.lone, l.target, &self.prep.sensor(x));
             let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| s.q > 0.0) {
                 lone.min(s.q.min(1.0) * 0.5 * m.dot(&s.information))
             } else if self.sensors[t].is_empty()
@@ -1113,7 +1133,7 @@ impl<'a> Accumulator<'a> {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let s = x.sensor;
+            let s = self.prep.sensor(x);
             self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
             self.sensors[l.target].push(s);
             self.sensor_keys[l.target].push((x.id, s.q.to_bits()));
