@@ -249,7 +249,7 @@ struct LookTarget {
 }
 
 /// Per (target, information bits): the whitened information's lone information and number.
-type Whitened = FastMap<(usize, [u64; 16]), (f64, u32)>;
+type WhitenedNumbers = FastMap<(usize, [u64; 16]), (f64, u32)>;
 
 /// `Prepared::folded_memo`: per (target, whitened information number, visibility bits), the target's
 /// looks and its term with that look.
@@ -293,7 +293,7 @@ type SensorKeys = smallvec::SmallVec<[(u32, u64); 8]>;
 pub struct Scratch {
     memos: Vec<SlotMemo>,
     look_targets: Vec<Ragged<LookTarget>>,
-    whitened_numbers: Whitened,
+    whitened_numbers: WhitenedNumbers,
     whitened: Vec<Matrix4<f64>>,
     cell_term_memo: Vec<TermWays>,
     next_state: u64,
@@ -326,11 +326,16 @@ impl Prepared {
         self.look_targets[c].of(a)
     }
 
+    /// A look's target's whitened information.
+    fn information(&self, x: &LookTarget) -> &Matrix4<f64> {
+        &self.whitened[x.id as usize]
+    }
+
     /// A look's target as a sensor.
     fn sensor(&self, x: &LookTarget) -> Sensor {
         Sensor {
             q: x.q,
-            information: self.whitened[x.id as usize],
+            information: *self.information(x),
         }
     }
 
@@ -1040,16 +1045,16 @@ impl<'a> Accumulator<'a> {
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
         for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let (lone, t, s) = (x.lone, l.target, &self.prep.sensor(x));
-            let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| s.q > 0.0) {
-                lone.min(s.q.min(1.0) * 0.5 * m.dot(&s.information))
+            let (lone, t, information) = (x.lone, l.target, self.prep.information(x));
+            let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| x.q > 0.0) {
+                lone.min(x.q.min(1.0) * 0.5 * m.dot(information))
             } else if self.sensors[t].is_empty()
                 || self.problem.objective == Objective::Paper
                 || self.subsets[t].is_some()
             {
                 lone
             } else {
-                whitened_information(&(self.all_information[t] + s.information)) - self.target_terms[t]
+                whitened_information(&(self.all_information[t] + information)) - self.target_terms[t]
             };
             targets += g;
             scale += g.abs() + self.target_terms[t].abs();
