@@ -192,6 +192,11 @@ struct Prepared {
     h_exist: Vec<f64>,
     /// Per cell p_exist·ln p_exist (0 at p_exist = 0), for [`cell_term`].
     p_log_p: Vec<f64>,
+    /// Σ over cells of h(p_exist): what a look's cells' values sum in magnitude at the most, twice
+    /// (for the rounding margin of [`Accumulator::gain_unless_below`]).
+    h_total: f64,
+    /// Per cell, its room and slope where no look covers it ([`Accumulator::room_and_slope`]).
+    unseen_room_slope: Vec<(f64, f64)>,
     /// Whether gains may be bounded from above without computing them (the weights are not negative):
     /// the searches then skip settings whose bound shows they cannot be chosen.
     bounded: bool,
@@ -225,6 +230,9 @@ struct Prepared {
     /// The number the next new cell state gets: numbers go on from one decision to the next (kept in
     /// [`Scratch`]), so that a number names one cell's one state of one decision.
     next_state: std::cell::Cell<u64>,
+    /// This decision's number of the state of a cell no look covers (`Accumulator::cell_ids`), under
+    /// which the slots' memo keeps their information on their own.
+    unseen: u64,
     /// Per (target, whitened information number): the last Σ_D w_D·½·ln|I + J_D + K| computed in this
     /// decision, with the target's looks it was computed on ([`Accumulator::target_gain`]).
     target_memo: std::cell::RefCell<FastMap<(usize, u32), (SensorKeys, f64)>>,
@@ -303,6 +311,7 @@ pub struct Scratch {
     prefix: Vec<f64>,
     h_exist: Vec<f64>,
     p_log_p: Vec<f64>,
+    unseen_room_slope: Vec<(f64, f64)>,
 }
 
 impl Prepared {
@@ -319,6 +328,7 @@ impl Prepared {
         scratch.prefix = self.prefix.into_inner();
         scratch.h_exist = self.h_exist;
         scratch.p_log_p = self.p_log_p;
+        scratch.unseen_room_slope = self.unseen_room_slope;
     }
 
     /// Setting a of camera c's targets (a representative's).
@@ -443,6 +453,26 @@ impl Prepared {
         let mut p_log_p = std::mem::take(&mut scratch.p_log_p);
         p_log_p.clear();
         p_log_p.extend(problem.cells.iter().map(|&p| if p > 0.0 { p * p.ln() } else { 0.0 }));
+        let unseen = scratch.next_state.max(1);
+        let h_total = h_exist.iter().sum();
+        let no_false_alarms = problem.false_alarm_per_cell == 0.0;
+        let mut unseen_room_slope = std::mem::take(&mut scratch.unseen_room_slope);
+        unseen_room_slope.clear();
+        unseen_room_slope.extend(
+            problem
+                .cells
+                .iter()
+                .zip(&h_exist)
+                .zip(&p_log_p)
+                .map(|((&p, &h), &p_log_p)| {
+                    let slope = if no_false_alarms {
+                        cell_slope(p, p_log_p, 1.0, 0.0, 0.0)
+                    } else {
+                        0.0
+                    };
+                    (h - CellState::UNSEEN.term, slope)
+                }),
+        );
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
         let submodular = bounded
@@ -451,6 +481,8 @@ impl Prepared {
         Ok(Prepared {
             h_exist,
             p_log_p,
+            h_total,
+            unseen_room_slope,
             rep,
             bounded,
             submodular,
@@ -461,7 +493,8 @@ impl Prepared {
             layout_settings,
             memos: memos.into_iter().map(std::cell::RefCell::new).collect(),
             cell_term_memo: std::cell::RefCell::new(cell_term_memo),
-            next_state: std::cell::Cell::new(scratch.next_state.max(1)),
+            next_state: std::cell::Cell::new(unseen + 1),
+            unseen,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
             folded_memo: std::cell::RefCell::new(folded_memo),
@@ -683,8 +716,9 @@ impl EntropyMemo {
 /// match and need no clearing.
 #[derive(Default)]
 struct SlotMemo {
-    /// Per slot: the number of the cell state it was computed at (0, no state's, when never) and the
-    /// value.
+    /// Per slot: the number of the cell state it was computed at (`u64::MAX`, no state's, when never)
+    /// and the value: its information on its own at the decision's unseen state (`Prepared::unseen`),
+    /// what it adds at a covered one.
     entries: Vec<(u64, f64)>,
     /// Per slot: its pair's information on its own (eq. (10) with false alarms), NaN until computed.
     lone: Vec<f64>,
@@ -697,21 +731,11 @@ impl SlotMemo {
     /// decision's when there was one; its entries' state numbers are not this decision's).
     fn ensure(&mut self, slots: usize) {
         if !self.ready {
-            self.entries.resize(slots, (0, 0.0));
+            self.entries.resize(slots, (u64::MAX, f64::NAN));
             self.lone.clear();
             self.lone.resize(slots, f64::NAN);
             self.ready = true;
         }
-    }
-
-    /// The slot's value at the cell state numbered `id`, when known.
-    fn get(&self, slot: usize, id: u64) -> Option<f64> {
-        let (known, value) = self.entries[slot];
-        (known == id).then_some(value)
-    }
-
-    fn set(&mut self, slot: usize, id: u64, value: f64) {
-        self.entries[slot] = (id, value);
     }
 }
 
@@ -762,19 +786,19 @@ impl Prepared {
         cell_information_given(p, detect, false_alarm, h_detect.get(detect), h_false.get(false_alarm))
     }
 
-    /// Camera c's slot's information on its own (its cell's term after that one look), from `memo` or
-    /// computed into it.
-    fn lone(&self, problem: &Problem, c: usize, slot: usize, memo: &mut SlotMemo, e: &mut [EntropyMemo; 2]) -> f64 {
-        let known = memo.lone[slot];
+    /// Camera c's slot's information on its own (its cell's term after that one look), from `lone` (the
+    /// camera's [`SlotMemo::lone`]) or computed into it.
+    fn lone(&self, problem: &Problem, c: usize, slot: usize, lone: &mut [f64], e: &mut [EntropyMemo; 2]) -> f64 {
+        let known = lone[slot];
         if !known.is_nan() {
             return known;
         }
         let slots = self.slots(c);
         let (k, pd) = (slots.cell[slot] as usize, slots.pd[slot]);
         let state = CellState::UNSEEN.after(pd, slots.log_miss[slot], problem.false_alarm_per_cell);
-        let lone = self.term(problem, k, &state, e);
-        memo.lone[slot] = lone;
-        lone
+        let value = self.term(problem, k, &state, e);
+        lone[slot] = value;
+        value
     }
 
     /// Camera c's memo, ready for this decision.
@@ -842,9 +866,11 @@ struct Accumulator<'a> {
     target_terms: Vec<f64>,
     cells: Vec<CellState>,
     /// Per cell, its state's number ([`CellWay`]; two states of a cell with the same number are the
-    /// same bits), or 0 while no look covers it: apart from `cells`, so that a gain's pass over its
-    /// cells reads 8 bytes per cell where the memo knows the cell's value.
+    /// same bits), or `Prepared::unseen` while no look covers it: apart from `cells`, so that a gain's
+    /// pass over its cells reads 8 bytes per cell where the memo knows the cell's value.
     cell_ids: Vec<u64>,
+    /// Per cell, its room and slope at its state ([`Accumulator::room_and_slope`]).
+    room_slope: Vec<(f64, f64)>,
     bonus: f64,
 }
 
@@ -862,7 +888,8 @@ impl<'a> Accumulator<'a> {
             ],
             target_terms: vec![0.0; problem.targets.len()],
             cells: vec![CellState::UNSEEN; problem.cells.len()],
-            cell_ids: vec![0; problem.cells.len()],
+            cell_ids: vec![prep.unseen; problem.cells.len()],
+            room_slope: prep.unseen_room_slope.clone(),
             bonus: 0.0,
         }
     }
@@ -877,57 +904,162 @@ impl<'a> Accumulator<'a> {
     /// memo ([`SlotMemo`]) when `memoize`.
     fn gain_with(&self, c: usize, a: usize, memoize: bool) -> Terms {
         let a = self.prep.rep[c][a];
-        let look = &self.problem.looks[c][a];
-        let mut g = Terms {
-            bonus_nats: look.bonus_nats,
-            ..Terms::default()
-        };
-        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let id = memoize.then_some(x.id);
-            g.targets_nats += if self.sensors[l.target].is_empty() {
-                x.lone
-            } else if let Some(subsets) = &self.subsets[l.target] {
-                self.target_gain(l.target, subsets, &self.prep.sensor(x), id)
+        Terms {
+            targets_nats: self.targets_gain(c, a, memoize),
+            exploration_nats: if memoize {
+                self.exploration_gain::<true>(c, a)
             } else {
-                self.folded_target_gain(l.target, &self.prep.sensor(x), id)
-            };
+                self.exploration_gain::<false>(c, a)
+            },
+            bonus_nats: self.problem.looks[c][a].bonus_nats,
         }
+    }
+
+    /// `problem.total(self.gain_with(c, a, true))`, unless a bound on it shows it is below `beat`: then
+    /// `Err` with that bound. The bound takes the values of the look's slots that the memo knows as they
+    /// are and bounds the others as [`Accumulator::slot_bounds`] does, from the cell's state, with no
+    /// logarithm; it bounds the targets' gain as [`Accumulator::upper_gain`] does without tangents, then
+    /// takes it as it is. Where it rules the look out, what the memo does not know is not computed.
+    fn gain_unless_below(&self, c: usize, a: usize, beat: f64) -> Result<f64, f64> {
+        let (problem, prep) = (self.problem, self.prep);
+        let a = prep.rep[c][a];
+        let bonus = problem.looks[c][a].bonus_nats;
+        // With false alarms the slope is 0 and the lone value not a bound, but NaN·0 is no bound either:
+        // the room alone.
+        let no_false_alarms = problem.false_alarm_per_cell == 0.0;
+        let least = |x: f64, y: f64| if x < y { x } else { y };
+        let slots = prep.slots(c);
+        let memo = prep.memo(c);
+        let mut exploration = 0.0f64;
+        for &(first, end) in prep.runs(c, a) {
+            let run = first as usize..end as usize;
+            let cells = slots.cell[run.clone()].iter().zip(&memo.entries[run.clone()]);
+            for ((&k, entry), (&log_miss, &lone)) in cells.zip(slots.log_miss[run.clone()].iter().zip(&memo.lone[run]))
+            {
+                let k = k as usize;
+                if entry.0 == self.cell_ids[k] {
+                    exploration += entry.1;
+                    continue;
+                }
+                let (room, slope) = self.room_slope[k];
+                exploration += if no_false_alarms {
+                    least(lone, least(-log_miss * slope, room))
+                } else {
+                    room
+                };
+            }
+        }
+        drop(memo);
+        // Both sums are within a relative 10⁻¹⁰ of their exact values (fewer than 10⁶ terms); a slot's
+        // computed value is within rounding of its term with the look minus its term without, each
+        // at most h(p_exist) (the look sees each cell once); a target's gain within rounding of its
+        // terms with and without the look.
+        let below = |targets: f64, target_scale: f64| {
+            let upper = problem.weight_targets * targets + problem.weight_exploration * exploration + bonus;
+            let margin = 1e-9
+                * (1.0
+                    + problem.weight_targets * target_scale
+                    + problem.weight_exploration * 2.0 * prep.h_total
+                    + bonus.abs());
+            (upper + margin < beat).then_some(upper + margin)
+        };
+        let (targets, target_scale) = self.targets_gain_and_scale(c, a);
+        if let Some(bound) = below(targets, target_scale) {
+            return Err(bound);
+        }
+        Ok(problem.total(Terms {
+            targets_nats: targets,
+            exploration_nats: self.exploration_gain::<true>(c, a),
+            bonus_nats: bonus,
+        }))
+    }
+
+    /// The targets' part of the gain of representative look a of camera c, the sums over their subsets
+    /// recalled from and kept in the decision's memo when `memoize`.
+    fn targets_gain(&self, c: usize, a: usize, memoize: bool) -> f64 {
+        let mut gain = 0.0;
+        for (l, x) in self.problem.looks[c][a].targets.iter().zip(self.prep.targets(c, a)) {
+            gain += self.target_part(l.target, x, memoize);
+        }
+        gain
+    }
+
+    /// [`Accumulator::targets_gain`] (memoized) and the magnitude of the terms it is the difference of,
+    /// for a rounding margin.
+    fn targets_gain_and_scale(&self, c: usize, a: usize) -> (f64, f64) {
+        let (mut gain, mut scale) = (0.0, 0.0);
+        for (l, x) in self.problem.looks[c][a].targets.iter().zip(self.prep.targets(c, a)) {
+            let g = self.target_part(l.target, x, true);
+            gain += g;
+            scale += g.abs() + self.target_terms[l.target].abs();
+        }
+        (gain, scale)
+    }
+
+    /// Target t's gain from the look's target x.
+    fn target_part(&self, t: usize, x: &LookTarget, memoize: bool) -> f64 {
+        let id = memoize.then_some(x.id);
+        if self.sensors[t].is_empty() {
+            x.lone
+        } else if let Some(subsets) = &self.subsets[t] {
+            self.target_gain(t, subsets, &self.prep.sensor(x), id)
+        } else {
+            self.folded_target_gain(t, &self.prep.sensor(x), id)
+        }
+    }
+
+    /// Cell k's room (h(p_exist) minus its term: no look adds more) and, without false alarms, the slope
+    /// of its term in x = Σ −ln(1 − p_d) ([`cell_slope`]; 0 with false alarms).
+    fn room_and_slope(&self, k: usize) -> (f64, f64) {
+        let cell = &self.cells[k];
+        let room = self.prep.h_exist[k] - cell.term;
+        if self.problem.false_alarm_per_cell != 0.0 {
+            return (room, 0.0);
+        }
+        let p = self.problem.cells[k];
+        (
+            room,
+            cell_slope(p, self.prep.p_log_p[k], cell.miss, cell.log_miss, cell.log_quiet),
+        )
+    }
+
+    /// The exploration part of the gain of representative look a of camera c, what its slots add
+    /// recalled from and kept in the camera's memo when `MEMOIZE`.
+    fn exploration_gain<const MEMOIZE: bool>(&self, c: usize, a: usize) -> f64 {
         let (problem, prep) = (self.problem, self.prep);
         let pf = problem.false_alarm_per_cell;
         let slots = prep.slots(c);
         let mut memo = prep.memo(c);
+        let SlotMemo { entries, lone, .. } = &mut *memo;
         let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
-        // The sum lives in a register (not in `g`): each addition waits only for the one before.
+        // The sum lives in a register: each addition waits only for the one before.
         let mut exploration = 0.0;
         // The look's cells in order are its runs of slots in order, each slot's pair read from the
         // camera's compact table rather than from the look. A cell no look of S covers adds its lone
-        // information; a covered one its term with the look minus its term without.
+        // information; a covered one its term with the look minus its term without. Where the memo
+        // knows the slot's value at the cell's state, that is one comparison.
         for &(first, end) in prep.runs(c, a) {
-            for slot in first as usize..end as usize {
-                let k = slots.cell[slot] as usize;
-                let id = self.cell_ids[k];
-                if id == 0 {
-                    exploration += prep.lone(problem, c, slot, &mut memo, &mut entropies);
+            let run = first as usize..end as usize;
+            for (slot, (&k, entry)) in run.clone().zip(slots.cell[run.clone()].iter().zip(&mut entries[run])) {
+                let id = self.cell_ids[k as usize];
+                if MEMOIZE && entry.0 == id {
+                    exploration += entry.1;
                     continue;
                 }
-                if memoize {
-                    if let Some(more) = memo.get(slot, id) {
-                        exploration += more;
-                        continue;
-                    }
-                }
-                let cell = &self.cells[k];
-                let after = cell.after(slots.pd[slot], slots.log_miss[slot], pf);
-                let with = prep.term(problem, k, &after, &mut entropies);
-                let more = with - cell.term;
-                if memoize {
-                    memo.set(slot, id, more);
+                let more = if id == prep.unseen {
+                    prep.lone(problem, c, slot, lone, &mut entropies)
+                } else {
+                    let cell = &self.cells[k as usize];
+                    let after = cell.after(slots.pd[slot], slots.log_miss[slot], pf);
+                    prep.term(problem, k as usize, &after, &mut entropies) - cell.term
+                };
+                if MEMOIZE {
+                    *entry = (id, more);
                 }
                 exploration += more;
             }
         }
-        g.exploration_nats = exploration;
-        g
+        exploration
     }
 
     /// What bounds every look's gain on this set of looks ([`Accumulator::upper_gain`]): per covered cell
@@ -940,18 +1072,9 @@ impl<'a> Accumulator<'a> {
         let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
         let mut scale = 0.0;
         for (k, (cell, &id)) in self.cells.iter().zip(&self.cell_ids).enumerate() {
-            let covered = id != 0;
-            if no_false_alarms {
-                let slope = cell_slope(
-                    self.problem.cells[k],
-                    self.prep.p_log_p[k],
-                    cell.miss,
-                    cell.log_miss,
-                    cell.log_quiet,
-                );
-                cells[k] = (self.prep.h_exist[k] - cell.term, slope);
-            } else if covered {
-                cells[k] = (self.prep.h_exist[k] - cell.term, 0.0);
+            let covered = id != self.prep.unseen;
+            if no_false_alarms || covered {
+                cells[k] = self.room_slope[k];
             }
             if covered {
                 scale += self.prep.h_exist[k] + cell.term.abs();
@@ -999,21 +1122,23 @@ impl<'a> Accumulator<'a> {
         let sums = &mut prefix[1..];
         if no_false_alarms {
             // The look adds −ln(1 − p_d) to the cell's x; f is submodular, so it adds at most its lone
-            // value (exactly that on a cell nothing covers); a lone value not computed is a NaN, which
-            // `min` passes over (as it does −ln(1 − p_d)·slope = ∞·0 at p_d = 1).
-            let (cells, log_miss, lone) = (&slots.cell[..n], &slots.log_miss[..n], &memo.lone[..n]);
-            for s in 0..n {
-                let (room, slope) = bounds.cells[cells[s] as usize];
-                let most = room.min(-log_miss[s] * slope).min(lone[s]);
+            // value (exactly that on a cell nothing covers). A lone value not computed is a NaN, and so is
+            // −ln(1 − p_d)·slope = ∞·0 at p_d = 1: `least` passes over a NaN in its first argument.
+            let least = |x: f64, y: f64| if x < y { x } else { y };
+            let lone = &memo.lone[..n];
+            for (((&k, &log_miss), &lone), out) in slots.cell.iter().zip(&slots.log_miss).zip(lone).zip(sums) {
+                let (room, slope) = bounds.cells[k as usize];
+                let most = least(lone, least(-log_miss * slope, room));
                 sum += most;
                 magnitude += most.abs();
-                sums[s] = sum;
+                *out = sum;
             }
         } else {
+            let SlotMemo { lone, .. } = &mut *memo;
             for (s, out) in sums.iter_mut().enumerate() {
                 let (room, _) = bounds.cells[slots.cell[s] as usize];
                 let most = if room.is_nan() {
-                    prep.lone(problem, c, s, &mut memo, &mut entropies)
+                    prep.lone(problem, c, s, lone, &mut entropies)
                 } else {
                     room
                 };
@@ -1190,6 +1315,7 @@ impl<'a> Accumulator<'a> {
                 (next.term, next.log_quiet) = (way.term, way.log_quiet);
                 self.cells[k] = next;
                 self.cell_ids[k] = way.id;
+                self.room_slope[k] = self.room_and_slope(k);
             }
         }
         self.bonus += look.bonus_nats;
@@ -1317,8 +1443,10 @@ struct Sweep<'a> {
     settings: Vec<usize>,
     others_acc: Accumulator<'a>,
     others: Terms,
-    /// Per setting, an upper bound on its gain (`f64::INFINITY` when gains are not bounded).
+    /// Per representative setting, an upper bound on its gain (`f64::INFINITY` when gains are not
+    /// bounded), tightened where [`Sweep::gain_unless_below`] found a better one.
     upper: Vec<f64>,
+    /// Per representative setting, its gain when computed.
     gains: Vec<Option<f64>>,
 }
 
@@ -1374,20 +1502,55 @@ impl<'a> Sweep<'a> {
         g
     }
 
+    /// Setting `a`'s weighted gain given the others, unless a bound shows it is below `beat`: then `Err`
+    /// with that bound ([`Accumulator::gain_unless_below`]), kept as the setting's bound. Where gains are
+    /// not bounded, the gain.
+    fn gain_unless_below(&mut self, a: usize, beat: f64) -> Result<f64, f64> {
+        let r = self.others_acc.prep.rep[self.camera][a];
+        if let Some(g) = self.gains[r] {
+            return Ok(g);
+        }
+        if !self.others_acc.prep.bounded {
+            return Ok(self.gain(r));
+        }
+        if self.upper[r] < beat {
+            return Err(self.upper[r]);
+        }
+        let g = self.others_acc.gain_unless_below(self.camera, r, beat);
+        match g {
+            Ok(g) => self.gains[r] = Some(g),
+            Err(bound) => self.upper[r] = self.upper[r].min(bound),
+        }
+        g
+    }
+
+    /// An upper bound on setting `a`'s gain given the others.
+    fn upper(&self, a: usize) -> f64 {
+        self.upper[self.others_acc.prep.rep[self.camera][a]]
+    }
+
     /// The setting other than `chosen` of largest objective given the others (the first on ties) and that
     /// objective; settings whose bound is below the best so far are not computed.
     fn runner_up(&mut self, chosen: usize) -> Option<(usize, f64)> {
         let base = self.others_acc.problem.total(self.others);
         let mut order: Vec<usize> = (0..self.upper.len()).filter(|&a| a != chosen).collect();
-        order.sort_by(|&x, &y| self.upper[y].total_cmp(&self.upper[x]).then(x.cmp(&y)));
+        order.sort_by(|&x, &y| self.upper(y).total_cmp(&self.upper(x)).then(x.cmp(&y)));
         let mut best: Option<(usize, f64)> = None;
         for a in order {
-            if best.is_some_and(|(_, v)| base + self.upper[a] < v) {
+            let Some((b, v)) = best else {
+                best = Some((a, base + self.gain(a)));
+                continue;
+            };
+            if base + self.upper(a) < v {
                 break;
             }
-            let value = base + self.gain(a);
-            if best.is_none_or(|(b, v)| value > v || (value == v && a < b)) {
-                best = Some((a, value));
+            // A gain below this is, added to the base, below the best beyond rounding.
+            let beat = v - base - 1e-9 * (1.0 + v.abs() + base.abs());
+            if let Ok(g) = self.gain_unless_below(a, beat) {
+                let value = base + g;
+                if value > v || (value == v && a < b) {
+                    best = Some((a, value));
+                }
             }
         }
         best
@@ -1406,8 +1569,10 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
     match bounds {
         Some(bounds) => {
             let slot_bounds = full.slot_bounds(bounds, c);
+            // A bound on a gain given the others bounds it on S too.
             let given_others = |a: usize| match sweep.gains[a] {
                 Some(g) if full.prep.submodular => g + 1e-9 * (1.0 + g.abs()),
+                _ if full.prep.submodular => sweep.upper[a],
                 _ => f64::INFINITY,
             };
             let mut order: Vec<(f64, usize)> = reps
@@ -1419,7 +1584,9 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
                 if upper <= best {
                     break;
                 }
-                best = best.max(problem.total(full.gain_with(c, a, true)));
+                if let Ok(g) = full.gain_unless_below(c, a, best) {
+                    best = best.max(g);
+                }
             }
         }
         None => {
@@ -1676,8 +1843,8 @@ fn descend(
 }
 
 /// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed, or
-/// [`NOT_COMPUTED`] a bound on its gain on the empty set), then the lower camera and setting first on ties;
-/// `round` is the number of looks chosen when it was computed (the order ignores it).
+/// [`NOT_COMPUTED`] a bound on it), then the lower camera and setting first on ties; `round` is the
+/// number of looks chosen when it was computed (the order ignores it).
 struct Candidate {
     gain: f64,
     camera: usize,
@@ -1685,7 +1852,8 @@ struct Candidate {
     round: usize,
 }
 
-/// The round of a candidate whose gain is not computed yet: its key bounds its gain on the empty set.
+/// The round of a candidate whose key is a bound on its gain (on the empty set, or on a set of looks
+/// chosen so far), not its gain.
 const NOT_COMPUTED: usize = usize::MAX;
 
 impl PartialEq for Candidate {
@@ -1774,32 +1942,53 @@ fn greedy_search(
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
     let mut assigned = 0;
-    // This round's gains, per camera per representative look (the same look has the same gain).
-    let mut this_round: Vec<Vec<Option<f64>>> = problem.looks.iter().map(|l| vec![None; l.len()]).collect();
+    // This round's gains, or bounds on them, per camera per representative look (the same look has the
+    // same gain).
+    let mut this_round: Vec<Vec<Option<Result<f64, f64>>>> =
+        problem.looks.iter().map(|l| vec![None; l.len()]).collect();
     while assigned < n {
         let Some(top) = heap.pop() else { break };
         if settings[top.camera].is_some() {
             continue;
         }
-        // A gain computed since the last choice is current (and, at the top, taken): only stale ones are
-        // recomputed; the count is the search's, a current gain counting as its evaluation.
-        let fresh = if top.round == assigned {
-            top
-        } else {
-            let r = prep.rep[top.camera][top.setting];
-            let gain =
-                *this_round[top.camera][r].get_or_insert_with(|| problem.total(acc.gain_with(top.camera, r, true)));
-            Candidate {
-                gain,
-                round: assigned,
-                ..top
-            }
-        };
-        evaluations += 1;
         // The settings of cameras already set are out of the running.
         while heap.peek().is_some_and(|next| settings[next.camera].is_some()) {
             heap.pop();
         }
+        // A gain computed since the last choice is current (and, at the top, taken): only stale ones are
+        // recomputed, unless a bound shows the gain is below the next key (the candidate then goes back
+        // with that bound, its gain not computed); the count is the search's exact gains, a current gain
+        // counting as its evaluation.
+        let fresh = if top.round == assigned {
+            top
+        } else {
+            let r = prep.rep[top.camera][top.setting];
+            let beat = heap.peek().map_or(f64::NEG_INFINITY, |next| next.gain);
+            let known = &mut this_round[top.camera][r];
+            let gain = match *known {
+                Some(Ok(g)) => Ok(g),
+                Some(Err(bound)) if bound < beat => Err(bound),
+                _ if bound_keys => acc.gain_unless_below(top.camera, r, beat),
+                _ => Ok(problem.total(acc.gain_with(top.camera, r, true))),
+            };
+            *known = Some(gain);
+            match gain {
+                Ok(gain) => Candidate {
+                    gain,
+                    round: assigned,
+                    ..top
+                },
+                Err(bound) => {
+                    heap.push(Candidate {
+                        gain: bound,
+                        round: NOT_COMPUTED,
+                        ..top
+                    });
+                    continue;
+                }
+            }
+        };
+        evaluations += 1;
         if heap.peek().is_none_or(|next| fresh >= *next) {
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
@@ -1839,12 +2028,13 @@ fn greedy_search(
                 // A strict improvement beyond rounding, so that ascent ends; a setting whose bound is not
                 // one is not computed (its gain is at most its bound).
                 let threshold = best.0 + 1e-12 * best.0.abs().max(1.0);
-                if sweep.upper[a] <= threshold {
+                if sweep.upper(a) <= threshold {
                     continue;
                 }
-                let g = sweep.gain(a);
-                if g > threshold {
-                    best = (g, a);
+                if let Ok(g) = sweep.gain_unless_below(a, threshold) {
+                    if g > threshold {
+                        best = (g, a);
+                    }
                 }
             }
             if best.1 != settings[c] {
