@@ -246,14 +246,15 @@ struct Prepared {
     prefix: std::cell::RefCell<Vec<f64>>,
 }
 
-/// A look's target as the gains use it: its visibility, the gain of that look on its own, and the
-/// number of its whitened information Lᵀ J L (the same number for the same target and information;
-/// `Prepared::whitened`).
+/// A look's target as the gains use it: the target, its visibility, the gain of that look on its own,
+/// and the number of its whitened information Lᵀ J L (the same number for the same target and
+/// information; `Prepared::whitened`). The searches read these, not the problem's looks.
 #[derive(Clone, Copy)]
 struct LookTarget {
     q: f64,
     lone: f64,
     id: u32,
+    target: u32,
 }
 
 /// Per (target, information bits): the whitened information's lone information and number.
@@ -427,7 +428,12 @@ impl Prepared {
                             information: whitened[id as usize],
                         };
                         let lone = lone_target_term(problem, &sensor, phi);
-                        table.values.push(LookTarget { q: l.w, lone, id });
+                        table.values.push(LookTarget {
+                            q: l.w,
+                            lone,
+                            id,
+                            target: l.target as u32,
+                        });
                     }
                 }
                 table.range.push((first, table.values.len() as u32));
@@ -978,8 +984,8 @@ impl<'a> Accumulator<'a> {
     /// recalled from and kept in the decision's memo when `memoize`.
     fn targets_gain(&self, c: usize, a: usize, memoize: bool) -> f64 {
         let mut gain = 0.0;
-        for (l, x) in self.problem.looks[c][a].targets.iter().zip(self.prep.targets(c, a)) {
-            gain += self.target_part(l.target, x, memoize);
+        for x in self.prep.targets(c, a) {
+            gain += self.target_part(x, memoize);
         }
         gain
     }
@@ -988,17 +994,17 @@ impl<'a> Accumulator<'a> {
     /// for a rounding margin.
     fn targets_gain_and_scale(&self, c: usize, a: usize) -> (f64, f64) {
         let (mut gain, mut scale) = (0.0, 0.0);
-        for (l, x) in self.problem.looks[c][a].targets.iter().zip(self.prep.targets(c, a)) {
-            let g = self.target_part(l.target, x, true);
+        for x in self.prep.targets(c, a) {
+            let g = self.target_part(x, true);
             gain += g;
-            scale += g.abs() + self.target_terms[l.target].abs();
+            scale += g.abs() + self.target_terms[x.target as usize].abs();
         }
         (gain, scale)
     }
 
-    /// Target t's gain from the look's target x.
-    fn target_part(&self, t: usize, x: &LookTarget, memoize: bool) -> f64 {
-        let id = memoize.then_some(x.id);
+    /// The gain of the look's target x.
+    fn target_part(&self, x: &LookTarget, memoize: bool) -> f64 {
+        let (t, id) = (x.target as usize, memoize.then_some(x.id));
         if self.sensors[t].is_empty() {
             x.lone
         } else if let Some(subsets) = &self.subsets[t] {
@@ -1169,8 +1175,8 @@ impl<'a> Accumulator<'a> {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         let (mut targets, mut scale) = (0.0, 0.0);
-        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let (lone, t, information) = (x.lone, l.target, self.prep.information(x));
+        for x in self.prep.targets(c, a) {
+            let (lone, t, information) = (x.lone, x.target as usize, self.prep.information(x));
             let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| x.q > 0.0) {
                 lone.min(x.q.min(1.0) * 0.5 * m.dot(information))
             } else if self.sensors[t].is_empty()
@@ -1262,16 +1268,16 @@ impl<'a> Accumulator<'a> {
     fn add(&mut self, c: usize, a: usize) {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
-        for (l, x) in look.targets.iter().zip(self.prep.targets(c, a)) {
-            let s = self.prep.sensor(x);
-            self.target_terms[l.target] = target_term(self.problem, &self.sensors[l.target], Some(&s));
-            self.sensors[l.target].push(s);
-            self.sensor_keys[l.target].push((x.id, s.q.to_bits()));
+        for x in self.prep.targets(c, a) {
+            let (s, t) = (self.prep.sensor(x), x.target as usize);
+            self.target_terms[t] = target_term(self.problem, &self.sensors[t], Some(&s));
+            self.sensors[t].push(s);
+            self.sensor_keys[t].push((x.id, s.q.to_bits()));
             if s.q > 0.0 {
-                self.all_information[l.target] += s.information;
+                self.all_information[t] += s.information;
             }
-            let live = self.sensors[l.target].iter().filter(|s| s.q > 0.0).count();
-            let subsets = &mut self.subsets[l.target];
+            let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
+            let subsets = &mut self.subsets[t];
             if live >= self.problem.exact_max_cameras {
                 *subsets = None;
             } else if let Some(subsets) = subsets {
