@@ -818,16 +818,21 @@ impl Prepared {
 /// Per cell, for [`Accumulator::upper_gain`]: h(p_exist) minus its current term, and the slope of its term
 /// in x = Σ −ln(1 − p_d) (0 where nothing covers it, or with false alarms).
 struct Bounds {
-    /// Per cell: (room, slope). Without false alarms a cell nothing covers has the room h(p) and the
-    /// slope −p·ln p of eq. (10) at x = 0; with false alarms a room of NaN.
+    /// With false alarms, per cell: (room, 0), a room of NaN where nothing covers it. Without, empty:
+    /// the accumulator's `room_slope` are the cells' bounds (a cell nothing covers has the room h(p)
+    /// and the slope −p·ln p of eq. (10) at x = 0).
     cells: Vec<(f64, f64)>,
     /// Per target, where its exact expectation enumerates the subsets D of its looks that detect and a
     /// look sees it: Σ_D w_D (I + J_D)⁻¹ ([`Accumulator::tangent`]).
     tangents: Vec<Option<Matrix4<f64>>>,
-    /// Σ over cells of h(p_exist) + |term|: the magnitude of what a gain's cell part sums, for the
-    /// rounding margin.
+    /// At least Σ over covered cells of h(p_exist) + |term|: the magnitude of what a gain's cell part
+    /// sums, for the rounding margin (without false alarms 2·Σ h(p_exist), which needs no pass).
     scale: f64,
 }
+
+/// The weight below which a subset of detecting looks enters [`Accumulator::tangent`] as its weight times
+/// the identity.
+const TANGENT_UNLIKELY: f64 = 1e-9;
 
 /// One camera's per-slot bounds on one set of looks ([`Accumulator::slot_bounds`]): `prefix[s]` is the
 /// sum of the bounds of slots `0..s`, so that a run of slots sums in one subtraction; a margin per run for
@@ -1073,17 +1078,15 @@ impl<'a> Accumulator<'a> {
     /// term in x = Σ −ln(1 − p_d) (eq. (10) is concave in x, so one more look adds at most its −ln(1 − p_d)
     /// times the slope).
     fn bounds(&self) -> Bounds {
-        let n = self.problem.cells.len();
-        let mut cells = vec![(f64::NAN, 0.0); n];
-        let no_false_alarms = self.problem.false_alarm_per_cell == 0.0;
-        let mut scale = 0.0;
-        for (k, (cell, &id)) in self.cells.iter().zip(&self.cell_ids).enumerate() {
-            let covered = id != self.prep.unseen;
-            if no_false_alarms || covered {
-                cells[k] = self.room_slope[k];
-            }
-            if covered {
-                scale += self.prep.h_exist[k] + cell.term.abs();
+        let (mut cells, mut scale) = (Vec::new(), 2.0 * self.prep.h_total);
+        if self.problem.false_alarm_per_cell != 0.0 {
+            cells = vec![(f64::NAN, 0.0); self.problem.cells.len()];
+            scale = 0.0;
+            for (k, (cell, &id)) in self.cells.iter().zip(&self.cell_ids).enumerate() {
+                if id != self.prep.unseen {
+                    cells[k] = self.room_slope[k];
+                    scale += self.prep.h_exist[k] + cell.term.abs();
+                }
             }
         }
         let tangents = (0..self.problem.targets.len()).map(|t| self.tangent(t)).collect();
@@ -1104,10 +1107,18 @@ impl<'a> Accumulator<'a> {
         if let Some(m) = memo.get(&key) {
             return Some(*m);
         }
+        // (I + J)⁻¹ ⪯ I: a subset too unlikely to matter adds its weight times I, a bound no smaller
+        // than its term and with no inverse to take.
         let mut sum = Matrix4::zeros();
+        let mut unlikely = 0.0;
         for (w, j) in subsets {
-            sum += (Matrix4::identity() + j).cholesky()?.inverse() * *w;
+            if *w < TANGENT_UNLIKELY {
+                unlikely += w;
+            } else {
+                sum += (Matrix4::identity() + j).cholesky()?.inverse() * *w;
+            }
         }
+        sum += Matrix4::identity() * unlikely;
         memo.insert(key, sum);
         Some(sum)
     }
@@ -1133,7 +1144,7 @@ impl<'a> Accumulator<'a> {
             let least = |x: f64, y: f64| if x < y { x } else { y };
             let lone = &memo.lone[..n];
             for (((&k, &log_miss), &lone), out) in slots.cell.iter().zip(&slots.log_miss).zip(lone).zip(sums) {
-                let (room, slope) = bounds.cells[k as usize];
+                let (room, slope) = self.room_slope[k as usize];
                 let most = least(lone, least(-log_miss * slope, room));
                 sum += most;
                 magnitude += most.abs();
