@@ -242,6 +242,8 @@ struct Prepared {
     folded_memo: std::cell::RefCell<FoldedMemo>,
     /// Per (target, its looks): [`Accumulator::tangent`], computed in this decision.
     tangent_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), Matrix4<f64>>>,
+    /// Per (target, its looks, two or more): the target's term, computed in this decision.
+    term_memo: std::cell::RefCell<FastMap<(usize, SensorKeys), f64>>,
     /// The buffer of [`SlotBounds`]' prefix sums (one camera's at a time).
     prefix: std::cell::RefCell<Vec<f64>>,
 }
@@ -308,6 +310,7 @@ pub struct Scratch {
     next_state: u64,
     target_memo: FastMap<(usize, u32), (SensorKeys, f64)>,
     tangent_memo: FastMap<(usize, SensorKeys), Matrix4<f64>>,
+    term_memo: FastMap<(usize, SensorKeys), f64>,
     folded_memo: FoldedMemo,
     prefix: Vec<f64>,
     h_exist: Vec<f64>,
@@ -325,6 +328,7 @@ impl Prepared {
         scratch.next_state = self.next_state.get();
         scratch.target_memo = self.target_memo.into_inner();
         scratch.tangent_memo = self.tangent_memo.into_inner();
+        scratch.term_memo = self.term_memo.into_inner();
         scratch.folded_memo = self.folded_memo.into_inner();
         scratch.prefix = self.prefix.into_inner();
         scratch.h_exist = self.h_exist;
@@ -451,6 +455,8 @@ impl Prepared {
         target_memo.clear();
         let mut tangent_memo = std::mem::take(&mut scratch.tangent_memo);
         tangent_memo.clear();
+        let mut term_memo = std::mem::take(&mut scratch.term_memo);
+        term_memo.clear();
         let mut folded_memo = std::mem::take(&mut scratch.folded_memo);
         folded_memo.clear();
         let mut h_exist = std::mem::take(&mut scratch.h_exist);
@@ -503,6 +509,7 @@ impl Prepared {
             unseen,
             target_memo: std::cell::RefCell::new(target_memo),
             tangent_memo: std::cell::RefCell::new(tangent_memo),
+            term_memo: std::cell::RefCell::new(term_memo),
             folded_memo: std::cell::RefCell::new(folded_memo),
             prefix: std::cell::RefCell::new(std::mem::take(&mut scratch.prefix)),
         })
@@ -1281,9 +1288,18 @@ impl<'a> Accumulator<'a> {
         let look = &self.problem.looks[c][a];
         for x in self.prep.targets(c, a) {
             let (s, t) = (self.prep.sensor(x), x.target as usize);
-            self.target_terms[t] = target_term(self.problem, &self.sensors[t], Some(&s));
-            self.sensors[t].push(s);
             self.sensor_keys[t].push((x.id, s.q.to_bits()));
+            self.target_terms[t] = if self.sensors[t].is_empty() {
+                target_term(self.problem, &[], Some(&s))
+            } else {
+                // The sweeps and the assessment add the same looks of a target in the same order.
+                let mut memo = self.prep.term_memo.borrow_mut();
+                let key = (t, self.sensor_keys[t].clone());
+                *memo
+                    .entry(key)
+                    .or_insert_with(|| target_term(self.problem, &self.sensors[t], Some(&s)))
+            };
+            self.sensors[t].push(s);
             if s.q > 0.0 {
                 self.all_information[t] += s.information;
             }
@@ -1357,14 +1373,17 @@ fn add_to_subsets(subsets: &mut Subsets, s: &Sensor) {
         subsets.iter_mut().for_each(|(_, j)| *j += s.information);
         return;
     }
-    let detected: Vec<(f64, Matrix4<f64>)> = subsets
-        .iter()
-        .map(|(w, j)| (w * s.q, j + s.information))
-        .filter(|(w, _)| *w > 0.0)
-        .collect();
-    subsets.iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
+    // The subsets that miss it, then those that detect it (in the same order), each without weight left
+    // out.
+    let n = subsets.len();
+    for i in 0..n {
+        let (w, j) = subsets[i];
+        if w * s.q > 0.0 {
+            subsets.push((w * s.q, j + s.information));
+        }
+    }
+    subsets[..n].iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
     subsets.retain(|(w, _)| *w > 0.0);
-    subsets.extend(detected);
 }
 
 /// One camera's part of a decision.
