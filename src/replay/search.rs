@@ -981,9 +981,27 @@ impl<'a> Accumulator<'a> {
                     + bonus.abs());
             (upper + margin < beat).then_some(upper + margin)
         };
-        let (targets, target_scale) = self.targets_gain_and_scale(c, a);
+        // A target whose gain its lone gain bounds (its term is submodular, or modular) and whose lone
+        // gain is negligible beside `beat` enters the bound as that; the targets' exact sum is taken
+        // where the bound does not rule the look out.
+        let negligible = if beat.is_finite() { 1e-7 * (1.0 + beat.abs()) } else { -1.0 };
+        let (mut targets, mut target_scale, mut bounded) = (0.0, 0.0, false);
+        for x in prep.targets(c, a) {
+            let t = x.target as usize;
+            let g = if x.lone <= negligible && (problem.objective == Objective::Paper || self.subsets[t].is_some()) {
+                bounded = true;
+                x.lone
+            } else {
+                self.target_part(x, true)
+            };
+            targets += g;
+            target_scale += g.abs() + self.target_terms[t].abs();
+        }
         if let Some(bound) = below(targets, target_scale) {
             return Err(bound);
+        }
+        if bounded {
+            targets = self.targets_gain(c, a, true);
         }
         Ok(problem.total(Terms {
             targets_nats: targets,
@@ -1000,18 +1018,6 @@ impl<'a> Accumulator<'a> {
             gain += self.target_part(x, memoize);
         }
         gain
-    }
-
-    /// [`Accumulator::targets_gain`] (memoized) and the magnitude of the terms it is the difference of,
-    /// for a rounding margin.
-    fn targets_gain_and_scale(&self, c: usize, a: usize) -> (f64, f64) {
-        let (mut gain, mut scale) = (0.0, 0.0);
-        for x in self.prep.targets(c, a) {
-            let g = self.target_part(x, true);
-            gain += g;
-            scale += g.abs() + self.target_terms[x.target as usize].abs();
-        }
-        (gain, scale)
     }
 
     /// The gain of the look's target x.
