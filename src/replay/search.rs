@@ -936,14 +936,15 @@ impl<'a> Accumulator<'a> {
     /// `problem.total(self.gain_with(c, a, true))`, unless a bound on it shows it is below `beat`: then
     /// `Err` with that bound. The bound takes the values of the look's slots that the memo knows as they
     /// are and bounds the others as [`Accumulator::slot_bounds`] does, from the cell's state, with no
-    /// logarithm; it bounds the targets' gain as [`Accumulator::upper_gain`] does without tangents, then
-    /// takes it as it is. Where it rules the look out, what the memo does not know is not computed.
+    /// logarithm; it takes the targets' gain as it is, but for a target whose lone gain bounds its gain
+    /// and is negligible beside `beat` (that lone gain). Where it rules the look out, what the memo does
+    /// not know is not computed.
     fn gain_unless_below(&self, c: usize, a: usize, beat: f64) -> Result<f64, f64> {
         let (problem, prep) = (self.problem, self.prep);
         let a = prep.rep[c][a];
         let bonus = problem.looks[c][a].bonus_nats;
-        // With false alarms the slope is 0 and the lone value not a bound, but NaN·0 is no bound either:
-        // the room alone.
+        // With false alarms a cell's term is not concave in x and its gain not bounded by its lone value:
+        // the room alone bounds it.
         let no_false_alarms = problem.false_alarm_per_cell == 0.0;
         let least = |x: f64, y: f64| if x < y { x } else { y };
         let slots = prep.slots(c);
@@ -984,7 +985,11 @@ impl<'a> Accumulator<'a> {
         // A target whose gain its lone gain bounds (its term is submodular, or modular) and whose lone
         // gain is negligible beside `beat` enters the bound as that; the targets' exact sum is taken
         // where the bound does not rule the look out.
-        let negligible = if beat.is_finite() { 1e-7 * (1.0 + beat.abs()) } else { -1.0 };
+        let negligible = if beat.is_finite() {
+            1e-7 * (1.0 + beat.abs())
+        } else {
+            -1.0
+        };
         let (mut targets, mut target_scale, mut bounded) = (0.0, 0.0, false);
         for x in prep.targets(c, a) {
             let t = x.target as usize;
