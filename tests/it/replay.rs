@@ -119,6 +119,51 @@ fn greedy_against_exact_with_the_bound() {
     assert!(optimal >= 45, "greedy optimal on only {optimal} of 60 cases");
 }
 
+/// The lazy greedy, whose keys are bounds and whose gains are computed only where a bound cannot rule them
+/// out, chooses what plain greedy chooses: each round every remaining look's gain from the objective of
+/// the looks so far (`Problem::evaluate`), the largest taken, the first camera and setting on ties. On
+/// problems where f is submodular (no false alarms, every camera's look in the exact expectation), where
+/// the lazy keys are bounds.
+#[test]
+fn lazy_greedy_chooses_as_plain_greedy() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    for case in 0..80 {
+        let cameras = rng.random_range(1..=4);
+        let settings = rng.random_range(2..=7);
+        let mut problem = random_problem(&mut rng, cameras, settings, case % 4 != 0);
+        if case % 7 == 3 {
+            problem.objective = Objective::Paper;
+        }
+        if case % 6 == 1 {
+            // Repeated looks tie, and the first must be taken.
+            for looks in &mut problem.looks {
+                looks[1] = looks[0].clone();
+            }
+        }
+        let mut looks: Vec<(usize, usize)> = Vec::new();
+        while looks.len() < cameras {
+            let base = problem.total(problem.evaluate(&looks).unwrap());
+            let mut best: Option<(f64, (usize, usize))> = None;
+            for c in (0..cameras).filter(|c| looks.iter().all(|l| l.0 != *c)) {
+                for a in 0..problem.looks[c].len() {
+                    let mut with = looks.clone();
+                    with.push((c, a));
+                    let gain = problem.total(problem.evaluate(&with).unwrap()) - base;
+                    if best.is_none_or(|(g, _)| gain > g) {
+                        best = Some((gain, (c, a)));
+                    }
+                }
+            }
+            looks.push(best.unwrap().1);
+        }
+        looks.sort();
+        let plain: Vec<usize> = looks.iter().map(|l| l.1).collect();
+        let lazy = search::greedy(&problem, 0).unwrap();
+        let chosen: Vec<usize> = lazy.cameras.iter().map(|c| c.setting).collect();
+        assert_eq!(chosen, plain, "case {case}");
+    }
+}
+
 /// Guards the searches' shortcuts: branch and bound returns exhaustive search's choice (with its
 /// tie-breaking) and value, and greedy with bounded gains returns the decision of greedy computing every
 /// gain, bit for bit; with false alarms too (where exact search falls back to exhaustive).
