@@ -1490,8 +1490,9 @@ struct Sweep<'a> {
     settings: Vec<usize>,
     others_acc: Accumulator<'a>,
     others: Terms,
-    /// Per representative setting, an upper bound on its gain (`f64::INFINITY` when gains are not
-    /// bounded), tightened where [`Sweep::gain_unless_below`] found a better one.
+    /// Per setting (read at its representative's: [`Sweep::upper`]), an upper bound on its gain
+    /// (`f64::INFINITY` when gains are not bounded), tightened where [`Sweep::gain_unless_below`] found a
+    /// better one.
     upper: Vec<f64>,
     /// Per representative setting, its gain when computed.
     gains: Vec<Option<f64>>,
