@@ -195,7 +195,7 @@ struct Prepared {
     /// Σ over cells of h(p_exist): what a look's cells' values sum in magnitude at the most, twice
     /// (for the rounding margin of [`Accumulator::gain_unless_below`]).
     h_total: f64,
-    /// Per cell, its room and slope where no look covers it ([`Accumulator::room_and_slope`]).
+    /// Per cell, its room and slope where no look covers it ([`room_and_slope`]).
     unseen_room_slope: Vec<(f64, f64)>,
     /// Whether gains may be bounded from above without computing them (the weights are not negative):
     /// the searches then skip settings whose bound shows they cannot be chosen.
@@ -467,24 +467,12 @@ impl Prepared {
         p_log_p.extend(problem.cells.iter().map(|&p| if p > 0.0 { p * p.ln() } else { 0.0 }));
         let unseen = scratch.next_state.max(1);
         let h_total = h_exist.iter().sum();
-        let no_false_alarms = problem.false_alarm_per_cell == 0.0;
         let mut unseen_room_slope = std::mem::take(&mut scratch.unseen_room_slope);
         unseen_room_slope.clear();
-        unseen_room_slope.extend(
-            problem
-                .cells
-                .iter()
-                .zip(&h_exist)
-                .zip(&p_log_p)
-                .map(|((&p, &h), &p_log_p)| {
-                    let slope = if no_false_alarms {
-                        cell_slope(p, p_log_p, 1.0, 0.0, 0.0)
-                    } else {
-                        0.0
-                    };
-                    (h - CellState::UNSEEN.term, slope)
-                }),
-        );
+        let pf = problem.false_alarm_per_cell;
+        let cells = problem.cells.iter().zip(&h_exist).zip(&p_log_p);
+        unseen_room_slope
+            .extend(cells.map(|((&p, &h), &p_log_p)| room_and_slope(p, h, p_log_p, &CellState::UNSEEN, pf)));
         let weights = [problem.weight_targets, problem.weight_exploration];
         let bounded = weights.iter().all(|w| *w >= 0.0 && w.is_finite());
         let submodular = bounded
@@ -861,6 +849,19 @@ fn cell_slope(p: f64, p_log_p: f64, m: f64, log_miss: f64, log_quiet: f64) -> f6
     m * (p * log_quiet - p_log_p - p * log_miss)
 }
 
+/// A cell's room at `state` (h(p_exist) = `h` minus its term: no look adds more) and, without false alarms
+/// (`pf` = 0), the slope of its term in x = Σ −ln(1 − p_d) ([`cell_slope`]; 0 with false alarms).
+fn room_and_slope(p: f64, h: f64, p_log_p: f64, state: &CellState, pf: f64) -> (f64, f64) {
+    let room = h - state.term;
+    if pf != 0.0 {
+        return (room, 0.0);
+    }
+    (
+        room,
+        cell_slope(p, p_log_p, state.miss, state.log_miss, state.log_quiet),
+    )
+}
+
 /// A target's subsets of detecting looks: each with its probability and summed whitened information.
 type Subsets = Vec<(f64, Matrix4<f64>)>;
 
@@ -887,7 +888,7 @@ struct Accumulator<'a> {
     /// same bits), or `Prepared::unseen` while no look covers it: apart from `cells`, so that a gain's
     /// pass over its cells reads 8 bytes per cell where the memo knows the cell's value.
     cell_ids: Vec<u64>,
-    /// Per cell, its room and slope at its state ([`Accumulator::room_and_slope`]).
+    /// Per cell, its room and slope at its state ([`room_and_slope`]).
     room_slope: Vec<(f64, f64)>,
     bonus: f64,
 }
@@ -993,7 +994,7 @@ impl<'a> Accumulator<'a> {
         let (mut targets, mut target_scale, mut bounded) = (0.0, 0.0, false);
         for x in prep.targets(c, a) {
             let t = x.target as usize;
-            let g = if x.lone <= negligible && (problem.objective == Objective::Paper || self.subsets[t].is_some()) {
+            let g = if x.lone <= negligible && self.lone_bounds_gain(t) {
                 bounded = true;
                 x.lone
             } else {
@@ -1037,19 +1038,10 @@ impl<'a> Accumulator<'a> {
         }
     }
 
-    /// Cell k's room (h(p_exist) minus its term: no look adds more) and, without false alarms, the slope
-    /// of its term in x = Σ −ln(1 − p_d) ([`cell_slope`]; 0 with false alarms).
-    fn room_and_slope(&self, k: usize) -> (f64, f64) {
-        let cell = &self.cells[k];
-        let room = self.prep.h_exist[k] - cell.term;
-        if self.problem.false_alarm_per_cell != 0.0 {
-            return (room, 0.0);
-        }
-        let p = self.problem.cells[k];
-        (
-            room,
-            cell_slope(p, self.prep.p_log_p[k], cell.miss, cell.log_miss, cell.log_quiet),
-        )
+    /// Whether target t's lone gain from a look bounds its gain on this set of looks: its term is
+    /// submodular where the exact expectation enumerates its looks, and modular for the paper's objective.
+    fn lone_bounds_gain(&self, t: usize) -> bool {
+        self.problem.objective == Objective::Paper || self.subsets[t].is_some()
     }
 
     /// The exploration part of the gain of representative look a of camera c, what its slots add
@@ -1208,10 +1200,7 @@ impl<'a> Accumulator<'a> {
             let (lone, t, information) = (x.lone, x.target as usize, self.prep.information(x));
             let g = if let Some(m) = bounds.tangents[t].as_ref().filter(|_| x.q > 0.0) {
                 lone.min(x.q.min(1.0) * 0.5 * m.dot(information))
-            } else if self.sensors[t].is_empty()
-                || self.problem.objective == Objective::Paper
-                || self.subsets[t].is_some()
-            {
+            } else if self.sensors[t].is_empty() || self.lone_bounds_gain(t) {
                 lone
             } else {
                 whitened_information(&(self.all_information[t] + information)) - self.target_terms[t]
@@ -1359,7 +1348,7 @@ impl<'a> Accumulator<'a> {
                 (next.term, next.log_quiet) = (way.term, way.log_quiet);
                 self.cells[k] = next;
                 self.cell_ids[k] = way.id;
-                self.room_slope[k] = self.room_and_slope(k);
+                self.room_slope[k] = room_and_slope(problem.cells[k], prep.h_exist[k], prep.p_log_p[k], &next, pf);
             }
         }
         self.bonus += look.bonus_nats;
