@@ -25,8 +25,17 @@ pub fn resolve<P>(file: Option<(&str, &str)>, flags: Value) -> Result<P, ConfigE
 where
     P: Serialize + DeserializeOwned + Default,
 {
+    resolve_layers(file.as_slice(), flags)
+}
+
+/// As [`resolve`] with several TOML layers, each over the ones before it (a named protocol, then the
+/// user's file).
+pub fn resolve_layers<P>(files: &[(&str, &str)], flags: Value) -> Result<P, ConfigError>
+where
+    P: Serialize + DeserializeOwned + Default,
+{
     let mut merged = serde_json::to_value(P::default()).expect("defaults serialise");
-    if let Some((name, text)) = file {
+    for &(name, text) in files {
         let table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
             file: name.to_string(),
             message: e.to_string(),

@@ -13,10 +13,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
 Reads /replay/frames, /replay/cameras, /replay/tracks and /replay/targets (written by `argus replay`). \
-Relative size increase: per observed target, its largest observed box area in the zoomed image over the same \
-box's area at zoom 1, averaged over observed targets. Acquisition delay: frames from a target's first frame \
+Relative size increase (the paper's section 4): per recorded frame, a target's largest observed box area over \
+the cameras (zoomed image) over the same box in that camera at zoom 1, averaged over the observed target-frames \
+and, apart, per target then over targets; the lifetime maximum (each target's largest ratio, averaged over \
+targets) under its own name. Acquisition delay: frames from a target's first frame \
 inside some camera's maximal field of view (full frame, not occluded) to its first detection, averaged over \
-the targets detected; those never detected are counted apart (never_acquired).")]
+the targets detected, in frames and in seconds; those never detected are counted apart (never_acquired).")]
 pub struct Args {
     /// The replay (`argus replay` output).
     replay: PathBuf,
@@ -90,11 +92,7 @@ fn number(v: Option<f64>, digits: usize) -> String {
 
 /// The metrics as an aligned two-column table.
 pub fn table(m: &ReplayMetrics) -> String {
-    let strategy = m
-        .strategy
-        .and_then(|s| serde_json::to_value(s).ok())
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_else(|| "-".into());
+    let strategy = m.strategy.map_or_else(|| "-".into(), |s| s.label().to_string());
     let lost: Vec<String> = m
         .tracks_lost_by_reason
         .iter()
@@ -107,10 +105,22 @@ pub fn table(m: &ReplayMetrics) -> String {
             "targets (in view / acquired)",
             format!("{} ({} / {})", m.targets, m.targets_in_view, m.targets_acquired),
         ),
-        ("relative size increase", number(m.relative_size_increase, 3)),
         (
-            "mean acquisition delay, frames",
-            number(m.mean_acquisition_delay_frames, 3),
+            "size increase, per frame",
+            format!(
+                "{} over target-frames, {} over targets",
+                number(m.size_increase_per_frame, 3),
+                number(m.size_increase_per_target, 3)
+            ),
+        ),
+        ("size increase, lifetime max", number(m.lifetime_max_size_increase, 3)),
+        (
+            "mean acquisition delay",
+            format!(
+                "{} frames, {} s",
+                number(m.mean_acquisition_delay_frames, 3),
+                number(m.mean_acquisition_delay_s, 3)
+            ),
         ),
         ("never acquired", m.never_acquired.to_string()),
         (

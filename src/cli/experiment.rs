@@ -5,11 +5,10 @@
 use crate::cli::input::read_config;
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
-use argus::config;
 use argus::log::{LogReader, Record};
-use argus::replay::experiment::{self, Row, Sweep};
-use argus::replay::{ReplayParams, Strategy};
-use argus::report::{LineChart, Series};
+use argus::replay::experiment::{self, Sweep};
+use argus::replay::{Protocol, Strategy};
+use argus::report::active::{experiment_markdown, experiment_plots, experiment_table};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
 use std::path::{Path, PathBuf};
 
@@ -28,9 +27,11 @@ enum What {
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
-Writes into --out-dir: experiment.json (the parameters, every run with its targets and metrics, and the \
-means), experiment.md (the table), delay.svg (mean acquisition delay against actors), size.svg (relative \
-size increase against actors) and observed.svg (share of target-frames observed against actors).")]
+Writes into --out-dir: experiment.json (the parameters, every run with its targets and metrics, the means \
+with 95 % intervals over seeds, and the paired differences all-shared − one-per-camera on the same seeds), \
+experiment.md (the tables), delay.svg (Figure 5 (a): mean acquisition delay against actors), size.svg \
+(Figure 5 (b): relative size increase per frame against actors), observed.svg (share of target-frames \
+observed) and paired.svg (the paired differences), every point with its interval.")]
 struct ActiveArgs {
     /// The scene (`argus ingest ...` output) with calibrated cameras and ground truth.
     scene: PathBuf,
@@ -40,14 +41,17 @@ struct ActiveArgs {
     /// Seeds per number of actors (seeds 1..=K): the subset drawn, the detector's draws, `random`.
     #[arg(long, value_name = "K", default_value_t = 3)]
     seeds: u64,
-    /// Strategies to compare, comma-separated.
+    /// Strategies to compare, comma-separated (names as `argus replay --strategy`).
     #[arg(
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "mi,mi-single,mi-zoomout,wide,random"
+        default_value = "all-shared,all-per-camera,one-shared,one-per-camera,zoom-out,wide,random"
     )]
     strategy: Vec<Strategy>,
+    /// A named protocol under --config (as `argus replay --protocol`): `paper` [default: none].
+    #[arg(long, value_enum)]
+    protocol: Option<Protocol>,
     /// TOML file of the replay's parameters (as `argus replay --config`).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -113,10 +117,8 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
         flags["occluders"] = crate::cli::replay::occluders_from_json(path, &text)?;
     }
-    let params: ReplayParams = config::resolve(config_text.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
-    params
-        .validate()
-        .map_err(|e| anyhow::anyhow!("experiment active: parameter {e}"))?;
+    let params =
+        crate::cli::replay::resolve_params(args.protocol, config_text.as_ref(), flags).context("experiment active")?;
     let reader = LogReader::open(&args.scene)?;
     let cameras: Vec<Camera> = read(&reader, "/scene/cameras")?;
     let truth: Vec<GroundTruth> = read(&reader, "/scene/truth")?;
@@ -136,133 +138,34 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let runs = experiment::sweep(&cameras, &truth, &image_truth, &params, &sweep)
         .with_context(|| format!("experiment active on {}", args.scene.display()))?;
     let rows = experiment::rows(&runs, &sweep);
+    let paired = experiment::paired(&runs, &sweep, Strategy::Mi, Strategy::MiSingle);
     if args.json {
         for r in &rows {
             println!("{}", serde_json::to_string(r)?);
         }
     } else {
-        print!("{}", table(&rows));
+        print!("{}", experiment_table(&rows, &paired));
     }
     let doc = serde_json::json!({
         "scene": args.scene.file_name().map(|n| n.to_string_lossy().to_string()),
+        "protocol": args.protocol.map(|p| p.toml().0),
         "sweep": sweep,
         "params": params,
         "rows": rows,
+        "paired": paired,
         "runs": runs,
     });
-    write_all(
-        &args.out_dir,
-        &[
-            ("experiment.json", serde_json::to_string_pretty(&doc)? + "\n"),
-            (
-                "experiment.md",
-                format!("# argus experiment active\n\n{}", markdown(&rows)),
-            ),
-            (
-                "delay.svg",
-                plot(&rows, &sweep, "Mean delay of first acquisition", "frames", |r| {
-                    r.mean_acquisition_delay_frames
-                }),
-            ),
-            (
-                "size.svg",
-                plot(
-                    &rows,
-                    &sweep,
-                    "Relative size increase of observed targets",
-                    "area ratio",
-                    |r| r.relative_size_increase,
-                ),
-            ),
-            (
-                "observed.svg",
-                plot(&rows, &sweep, "Share of target-frames observed", "share", |r| {
-                    r.observed_share
-                }),
-            ),
-        ],
-    )?;
+    let mut files = vec![
+        ("experiment.json", serde_json::to_string_pretty(&doc)? + "\n"),
+        (
+            "experiment.md",
+            format!("# argus experiment active\n\n{}", experiment_markdown(&rows, &paired)),
+        ),
+    ];
+    files.extend(experiment_plots(&rows, &paired, &sweep));
+    write_all(&args.out_dir, &files)?;
     ui.note(&format!("wrote {}", args.out_dir.display()));
     Ok(Outcome::Success)
-}
-
-fn name(s: Strategy) -> String {
-    serde_json::to_value(s)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
-}
-
-fn cell(v: Option<f64>) -> String {
-    v.map_or("-".into(), |v| format!("{v:.3}"))
-}
-
-const HEADER: [&str; 7] = [
-    "actors",
-    "strategy",
-    "delay (frames)",
-    "size increase",
-    "observed",
-    "never acquired",
-    "lost",
-];
-
-fn cells(r: &Row) -> [String; 7] {
-    [
-        r.actors.to_string(),
-        name(r.strategy),
-        cell(r.mean_acquisition_delay_frames),
-        cell(r.relative_size_increase),
-        cell(r.observed_share),
-        format!("{:.2}", r.never_acquired),
-        format!("{:.2}", r.tracks_lost),
-    ]
-}
-
-fn table(rows: &[Row]) -> String {
-    let mut s = format!(
-        "{:>6} {:<11} {:>14} {:>13} {:>9} {:>14} {:>6}\n",
-        HEADER[0], HEADER[1], HEADER[2], HEADER[3], HEADER[4], HEADER[5], HEADER[6]
-    );
-    for r in rows {
-        let c = cells(r);
-        s += &format!(
-            "{:>6} {:<11} {:>14} {:>13} {:>9} {:>14} {:>6}\n",
-            c[0], c[1], c[2], c[3], c[4], c[5], c[6]
-        );
-    }
-    s
-}
-
-fn markdown(rows: &[Row]) -> String {
-    let mut s = format!("| {} |\n|{}\n", HEADER.join(" | "), "---|".repeat(HEADER.len()));
-    for r in rows {
-        s += &format!("| {} |\n", cells(r).join(" | "));
-    }
-    s
-}
-
-fn plot(rows: &[Row], sweep: &Sweep, title: &str, y_label: &str, value: impl Fn(&Row) -> Option<f64>) -> String {
-    let series = sweep
-        .strategies
-        .iter()
-        .map(|&k| Series {
-            name: name(k),
-            points: rows
-                .iter()
-                .filter(|r| r.strategy == k)
-                .map(|r| (r.actors as f64, value(r).unwrap_or(f64::NAN)))
-                .collect(),
-        })
-        .collect();
-    LineChart {
-        title: title.into(),
-        x_label: "actors".into(),
-        y_label: y_label.into(),
-        series,
-        y_range: None,
-    }
-    .render()
 }
 
 /// Each file beside its target and renamed, so that no half-written file is left behind.

@@ -7,7 +7,7 @@ use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
 use argus::log::{LogReader, LogWriter, Provenance};
-use argus::replay::{self, viz, Objective, ReplayInput, ReplayParams, Search, Strategy};
+use argus::replay::{self, viz, ExplorationCombine, Objective, Protocol, ReplayInput, ReplayParams, Search, Strategy};
 use argus::scene::viz::{ground_truth_scene, TruthStyle};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
 use std::path::PathBuf;
@@ -31,11 +31,21 @@ pub struct Args {
     /// TOML file of parameters; flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Controller: `mi` maximises expected information (all cameras share every target's filter),
-    /// `mi-single` gives each camera its own filters and one target, `mi-zoomout` counts targets only plus a
-    /// constant reward for zoom 1, `wide` keeps zoom 1, `random` draws settings [default: mi].
+    /// A named protocol laid over the defaults, under --config and the flags: `paper` (section 4: zoom
+    /// only 1-9, 1 px noise, process noise 0.05; fixtures/active/paper-protocol.toml) [default: none].
+    #[arg(long, value_enum)]
+    protocol: Option<Protocol>,
+    /// Controller: `all-shared` (alias `mi`) maximises expected information over all targets with one
+    /// filter per target shared by all cameras; `all-per-camera` counts all targets with filters per
+    /// camera; `one-shared` shares the filters but counts one target per camera; `one-per-camera` (alias
+    /// `mi-single`) one target and filters per camera; `zoom-out` (alias `mi-zoomout`) counts targets only
+    /// plus a constant reward for zoom 1; `wide` keeps zoom 1; `random` draws settings [default: all-shared].
     #[arg(long, value_enum)]
     strategy: Option<Strategy>,
+    /// How eq. (10) combines cameras looking at one cell: `union` (one detection chance
+    /// 1 - prod(1 - p_d)) or the paper's `sum` of each camera's information [default: union].
+    #[arg(long, value_enum)]
+    exploration_combine: Option<ExplorationCombine>,
     /// Target information: `exact` expectation over which cameras detect, or the `paper`'s eqs. (8)-(9)
     /// [default: exact].
     #[arg(long, value_enum)]
@@ -72,16 +82,16 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(z) = args.zoom_max {
         flags["camera"] = serde_json::json!({ "zoom_max": z });
     }
+    if let Some(c) = args.exploration_combine {
+        flags["exploration"] = serde_json::json!({ "combine": c });
+    }
     let mut occluder_input = None;
     if let Some(path) = &args.occluders {
         let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
         flags["occluders"] = occluders_from_json(path, &text)?;
         occluder_input = Some((path.clone(), text));
     }
-    let params: ReplayParams = config::resolve(config_text.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
-    params
-        .validate()
-        .map_err(|e| anyhow::anyhow!("replay: parameter {e}"))?;
+    let params = resolve_params(args.protocol, config_text.as_ref(), flags)?;
 
     let mut provenance = Provenance::new("replay", &params);
     if let Some((path, text)) = &occluder_input {
@@ -145,6 +155,22 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         out.cameras.len() / out.frames.len().max(1),
     ));
     Ok(Outcome::Success)
+}
+
+/// The replay's parameters: defaults, the protocol, the config file, the flags; validated.
+pub fn resolve_params(
+    protocol: Option<Protocol>,
+    config: Option<&(String, String)>,
+    flags: serde_json::Value,
+) -> anyhow::Result<ReplayParams> {
+    let layers: Vec<(&str, &str)> = protocol
+        .map(Protocol::toml)
+        .into_iter()
+        .chain(config.map(|(n, t)| (n.as_str(), t.as_str())))
+        .collect();
+    let params: ReplayParams = config::resolve_layers(&layers, flags)?;
+    params.validate().map_err(|e| anyhow::anyhow!("parameter {e}"))?;
+    Ok(params)
 }
 
 /// The occluders of a JSON file: `truth.json`'s `occluder` (null: none) or an `occluders` array, as the

@@ -33,23 +33,111 @@ pub struct Run {
     pub metrics: ReplayMetrics,
 }
 
-/// The mean over seeds of one (actors, strategy).
+/// A mean over seeds with its 95 % interval (Student's t over the seeds that define the value).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Summary {
+    pub mean: f64,
+    /// The interval's ends (equal to the mean for a single run).
+    pub low: f64,
+    pub high: f64,
+    /// Runs that define the value.
+    pub n: u64,
+}
+
+/// The two-sided 95 % quantile of Student's t with `df` degrees of freedom (table to 30, then the
+/// Cornish-Fisher expansion around 1.96, within 1e-3 of the exact value).
+fn t_975(df: u64) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        1..=30 => TABLE[df as usize - 1],
+        _ => {
+            let (z, n) = (1.959_964_f64, df as f64);
+            z + (z.powi(3) + z) / (4.0 * n) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)
+        }
+    }
+
+    #[test]
+    fn intervals_are_students_t() {
+        // 1, 2, 3: mean 2, sd 1, half-width t(2) / sqrt(3) = 4.303 / 1.732.
+        let s = summary([Some(1.0), None, Some(2.0), Some(3.0)].into_iter()).unwrap();
+        assert_eq!((s.mean, s.n), (2.0, 3));
+        assert!((s.high - s.mean - 4.303 / 3f64.sqrt()).abs() < 1e-12);
+        assert!((s.mean - s.low - (s.high - s.mean)).abs() < 1e-12);
+        let one = summary([Some(5.0)].into_iter()).unwrap();
+        assert_eq!((one.low, one.high), (5.0, 5.0));
+        assert_eq!(summary([None].into_iter()), None);
+        // The expansion beyond the table: t(40) = 2.0211, t(120) = 1.9799.
+        assert!((t_975(40) - 2.0211).abs() < 1e-3 && (t_975(120) - 1.9799).abs() < 1e-3);
+        assert!((t_975(31) - 2.0395).abs() < 1e-3);
+    }
+}
+
+/// The mean and 95 % interval of the defined values (absent when none is).
+pub fn summary(values: impl Iterator<Item = Option<f64>>) -> Option<Summary> {
+    let v: Vec<f64> = values.flatten().collect();
+    let n = v.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let half = if n < 2 {
+        0.0
+    } else {
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        t_975(n as u64 - 1) * (var / n as f64).sqrt()
+    };
+    Some(Summary {
+        mean,
+        low: mean - half,
+        high: mean + half,
+        n: n as u64,
+    })
+}
+
+/// One (actors, strategy) over the seeds: each metric's mean and 95 % interval.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Row {
     pub actors: usize,
     pub strategy: Strategy,
     pub runs: u64,
-    /// Means over the runs that define them (absent when none does).
+    /// Absent when no run defines the metric.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub mean_acquisition_delay_frames: Option<f64>,
+    pub mean_acquisition_delay_frames: Option<Summary>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub relative_size_increase: Option<f64>,
+    pub mean_acquisition_delay_s: Option<Summary>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub observed_share: Option<f64>,
-    pub never_acquired: f64,
-    pub tracks_lost: f64,
+    pub size_increase_per_frame: Option<Summary>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub mean_entropy_nats: Option<f64>,
+    pub size_increase_per_target: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lifetime_max_size_increase: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observed_share: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub never_acquired: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tracks_lost: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_entropy_nats: Option<Summary>,
+}
+
+/// The paired difference of two strategies on the same seeds, per number of actors: `a` − `b` for each
+/// seed where both define the metric, its mean and 95 % interval.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Paired {
+    pub actors: usize,
+    pub a: Strategy,
+    pub b: Strategy,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_acquisition_delay_frames: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size_increase_per_frame: Option<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub never_acquired: Option<Summary>,
 }
 
 /// The scene's target ids, sorted, and the `n` of them kept for a seed (a seeded shuffle).
@@ -142,35 +230,64 @@ pub fn sweep(
         .collect()
 }
 
-fn mean(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
-    let v: Vec<f64> = values.flatten().collect();
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-}
-
-/// The means over seeds, one row per (actors, strategy), in the sweep's order.
+/// One row per (actors, strategy), in the sweep's order.
 pub fn rows(runs: &[Run], sweep: &Sweep) -> Vec<Row> {
     let mut out = Vec::new();
     for &actors in &sweep.actors {
         for &strategy in &sweep.strategies {
-            let mine: Vec<&Run> = runs
+            let mine: Vec<&ReplayMetrics> = runs
                 .iter()
                 .filter(|r| r.actors == actors && r.strategy == strategy)
+                .map(|r| &r.metrics)
                 .collect();
-            let n = mine.len().max(1) as f64;
+            let of = |f: fn(&ReplayMetrics) -> Option<f64>| summary(mine.iter().map(|m| f(m)));
             out.push(Row {
                 actors,
                 strategy,
                 runs: mine.len() as u64,
-                mean_acquisition_delay_frames: mean(mine.iter().map(|r| r.metrics.mean_acquisition_delay_frames)),
-                relative_size_increase: mean(mine.iter().map(|r| r.metrics.relative_size_increase)),
-                observed_share: mean(mine.iter().map(|r| r.metrics.observed_share)),
-                never_acquired: mine.iter().map(|r| r.metrics.never_acquired as f64).sum::<f64>() / n,
-                tracks_lost: mine.iter().map(|r| r.metrics.tracks_lost as f64).sum::<f64>() / n,
-                mean_entropy_nats: mean(mine.iter().map(|r| r.metrics.mean_entropy_nats)),
+                mean_acquisition_delay_frames: of(|m| m.mean_acquisition_delay_frames),
+                mean_acquisition_delay_s: of(|m| m.mean_acquisition_delay_s),
+                size_increase_per_frame: of(|m| m.size_increase_per_frame),
+                size_increase_per_target: of(|m| m.size_increase_per_target),
+                lifetime_max_size_increase: of(|m| m.lifetime_max_size_increase),
+                observed_share: of(|m| m.observed_share),
+                never_acquired: of(|m| Some(m.never_acquired as f64)),
+                tracks_lost: of(|m| Some(m.tracks_lost as f64)),
+                mean_entropy_nats: of(|m| m.mean_entropy_nats),
             });
         }
     }
     out
+}
+
+/// `a` − `b` per number of actors, paired by seed (absent when the sweep lacks either strategy).
+pub fn paired(runs: &[Run], sweep: &Sweep, a: Strategy, b: Strategy) -> Vec<Paired> {
+    if !(sweep.strategies.contains(&a) && sweep.strategies.contains(&b)) {
+        return Vec::new();
+    }
+    let find = |actors: usize, seed: u64, k: Strategy| {
+        runs.iter()
+            .find(|r| r.actors == actors && r.seed == seed && r.strategy == k)
+            .map(|r| &r.metrics)
+    };
+    sweep
+        .actors
+        .iter()
+        .map(|&actors| {
+            let pairs: Vec<(&ReplayMetrics, &ReplayMetrics)> = (1..=sweep.seeds)
+                .filter_map(|seed| Some((find(actors, seed, a)?, find(actors, seed, b)?)))
+                .collect();
+            let diff = |f: fn(&ReplayMetrics) -> Option<f64>| summary(pairs.iter().map(|(x, y)| Some(f(x)? - f(y)?)));
+            Paired {
+                actors,
+                a,
+                b,
+                mean_acquisition_delay_frames: diff(|m| m.mean_acquisition_delay_frames),
+                size_increase_per_frame: diff(|m| m.size_increase_per_frame),
+                never_acquired: diff(|m| Some(m.never_acquired as f64)),
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -187,5 +304,20 @@ mod tests {
         // A larger subset of the same seed holds the smaller one.
         let b = subset(&ids, 9, 3);
         assert!(a.iter().all(|id| b.contains(id)));
+    }
+
+    #[test]
+    fn intervals_are_students_t() {
+        // 1, 2, 3: mean 2, sd 1, half-width t(2) / sqrt(3) = 4.303 / 1.732.
+        let s = summary([Some(1.0), None, Some(2.0), Some(3.0)].into_iter()).unwrap();
+        assert_eq!((s.mean, s.n), (2.0, 3));
+        assert!((s.high - s.mean - 4.303 / 3f64.sqrt()).abs() < 1e-12);
+        assert!((s.mean - s.low - (s.high - s.mean)).abs() < 1e-12);
+        let one = summary([Some(5.0)].into_iter()).unwrap();
+        assert_eq!((one.low, one.high), (5.0, 5.0));
+        assert_eq!(summary([None].into_iter()), None);
+        // The expansion beyond the table: t(40) = 2.0211, t(120) = 1.9799.
+        assert!((t_975(40) - 2.0211).abs() < 1e-3 && (t_975(120) - 1.9799).abs() < 1e-3);
+        assert!((t_975(31) - 2.0395).abs() < 1e-3);
     }
 }

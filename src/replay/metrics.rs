@@ -2,6 +2,12 @@
 //! the relative size increase of observed targets and the mean delay of first acquisition — plus the
 //! share of target-frames observed, the tracks started and lost (by reason) and the mean entropy of the
 //! tracks' estimates.
+//!
+//! The relative size increase as the paper's section 4 defines it is per recorded frame: a target's
+//! largest observed area over the cameras (in the zoomed image), over the same box in that camera without
+//! zoom control (zoom 1). It is averaged two ways: over the observed target-frames, and over targets (each
+//! target's mean over its observed frames, then the mean over targets). Each target's largest ratio over
+//! its whole life, what argus first reported, keeps its own name (`lifetime_max_size_increase`).
 
 use crate::log::record::Record;
 use crate::replay::params::Strategy;
@@ -25,14 +31,25 @@ pub struct ReplayMetrics {
     pub targets_in_view: u64,
     /// Targets observed (detected) at least once.
     pub targets_acquired: u64,
-    /// The paper's relative size increase: per observed target, its largest observed area (in the zoomed
-    /// image) over the same box's area at zoom 1, averaged over the observed targets (1 = never zoomed).
+    /// The paper's relative size increase per recorded frame: a target's largest observed area over the
+    /// cameras (zoomed image) over the same box at zoom 1, averaged over the observed target-frames
+    /// (1 = never zoomed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub relative_size_increase: Option<f64>,
+    pub size_increase_per_frame: Option<f64>,
+    /// The same per-frame ratio averaged per target over its observed frames, then over the targets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_increase_per_target: Option<f64>,
+    /// Per observed target, its largest per-frame ratio over its whole life, averaged over the observed
+    /// targets (read from files of older versions as `relative_size_increase`).
+    #[serde(default, alias = "relative_size_increase", skip_serializing_if = "Option::is_none")]
+    pub lifetime_max_size_increase: Option<f64>,
     /// The paper's mean delay of first acquisition: frames from a target's first frame inside some camera's
     /// maximal view to its first detection, averaged over the acquired targets.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mean_acquisition_delay_frames: Option<f64>,
+    /// The same delays in seconds (data time from the first frame in view to the first detection).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_acquisition_delay_s: Option<f64>,
     /// Targets in view at some time but never detected (not in the mean delay).
     pub never_acquired: u64,
     /// Target-frames inside some camera's maximal view, and how many of them were observed.
@@ -71,12 +88,13 @@ pub fn replay_metrics(
     tracks: &[ReplayTrack],
     targets: &[ReplayTarget],
 ) -> ReplayMetrics {
-    // Per target: first frame in view, first frame observed, largest area ratio.
+    // Per target: first frame (and time) in view, first frame (and time) observed, its per-frame area
+    // ratios.
     #[derive(Default)]
     struct Life {
-        first_in_view: Option<u64>,
-        first_observed: Option<u64>,
-        best_ratio: Option<f64>,
+        first_in_view: Option<(u64, u64)>,
+        first_observed: Option<(u64, u64)>,
+        ratios: Vec<f64>,
     }
     let mut lives: BTreeMap<u64, Life> = BTreeMap::new();
     let (mut in_view, mut observed) = (0u64, 0u64);
@@ -84,25 +102,35 @@ pub fn replay_metrics(
         let life = lives.entry(t.target_id).or_default();
         let visible = !t.visible_in.is_empty();
         let seen = !t.observed_by.is_empty();
+        let at = (t.frame, t.t_ns);
         if visible {
             in_view += 1;
-            life.first_in_view = Some(life.first_in_view.map_or(t.frame, |f| f.min(t.frame)));
+            life.first_in_view = Some(life.first_in_view.map_or(at, |f| f.min(at)));
         }
         if seen {
             observed += u64::from(visible);
-            life.first_observed = Some(life.first_observed.map_or(t.frame, |f| f.min(t.frame)));
+            life.first_observed = Some(life.first_observed.map_or(at, |f| f.min(at)));
         }
         if let (Some(a), Some(a1)) = (t.apparent_area_px2, t.area_at_zoom_1_px2) {
             if a1 > 0.0 {
-                let r = a / a1;
-                life.best_ratio = Some(life.best_ratio.map_or(r, |b: f64| b.max(r)));
+                life.ratios.push(a / a1);
             }
         }
     }
-    let ratios: Vec<f64> = lives.values().filter_map(|l| l.best_ratio).collect();
-    let delays: Vec<f64> = lives
+    let per_frame: Vec<f64> = lives.values().flat_map(|l| l.ratios.iter().copied()).collect();
+    let per_target: Vec<f64> = lives.values().filter_map(|l| mean(&l.ratios)).collect();
+    let lifetime_max: Vec<f64> = lives
         .values()
-        .filter_map(|l| Some(l.first_observed?.saturating_sub(l.first_in_view?) as f64))
+        .filter_map(|l| l.ratios.iter().copied().reduce(f64::max))
+        .collect();
+    let spans: Vec<((u64, u64), (u64, u64))> = lives
+        .values()
+        .filter_map(|l| Some((l.first_in_view?, l.first_observed?)))
+        .collect();
+    let delays: Vec<f64> = spans.iter().map(|(v, o)| o.0.saturating_sub(v.0) as f64).collect();
+    let delays_s: Vec<f64> = spans
+        .iter()
+        .map(|(v, o)| o.1.saturating_sub(v.1) as f64 * 1e-9)
         .collect();
     let never = lives
         .values()
@@ -122,8 +150,11 @@ pub fn replay_metrics(
         targets: lives.len() as u64,
         targets_in_view: lives.values().filter(|l| l.first_in_view.is_some()).count() as u64,
         targets_acquired: lives.values().filter(|l| l.first_observed.is_some()).count() as u64,
-        relative_size_increase: mean(&ratios),
+        size_increase_per_frame: mean(&per_frame),
+        size_increase_per_target: mean(&per_target),
+        lifetime_max_size_increase: mean(&lifetime_max),
         mean_acquisition_delay_frames: mean(&delays),
+        mean_acquisition_delay_s: mean(&delays_s),
         never_acquired: never,
         target_frames_in_view: in_view,
         target_frames_observed: observed,
@@ -145,8 +176,11 @@ impl Record for ReplayMetrics {
             targets: 4,
             targets_in_view: 4,
             targets_acquired: 3,
-            relative_size_increase: Some(17.5),
+            size_increase_per_frame: Some(9.2),
+            size_increase_per_target: Some(11.0),
+            lifetime_max_size_increase: Some(17.5),
             mean_acquisition_delay_frames: Some(1.3),
+            mean_acquisition_delay_s: Some(0.26),
             never_acquired: 1,
             target_frames_in_view: 150,
             target_frames_observed: 120,
@@ -197,7 +231,10 @@ mod tests {
         assert_eq!(m.targets_acquired, 2);
         assert_eq!(m.never_acquired, 1);
         assert_eq!(m.mean_acquisition_delay_frames, Some(1.0)); // (2 + 0) / 2
-        assert_eq!(m.relative_size_increase, Some(5.0)); // (9 + 1) / 2
+        assert_eq!(m.lifetime_max_size_increase, Some(5.0)); // (9 + 1) / 2
+        assert_eq!(m.size_increase_per_frame, Some(14.0 / 3.0)); // (4 + 9 + 1) / 3 target-frames
+        assert_eq!(m.size_increase_per_target, Some(3.5)); // ((4 + 9) / 2 + 1) / 2 targets
+        assert_eq!(m.mean_acquisition_delay_s, Some(0.2)); // (0.4 s + 0 s) / 2
         assert_eq!((m.target_frames_in_view, m.target_frames_observed), (6, 3));
         assert_eq!(m.observed_share, Some(0.5));
     }

@@ -29,6 +29,9 @@ pub mod sim;
 pub mod viz;
 
 pub use metrics::{replay_metrics, ReplayMetrics};
-pub use params::{AppearanceModel, Objective, OccluderParams, ReplayParams, Search, Strategy, TargetModel};
+pub use params::{
+    AppearanceModel, ExplorationCombine, Objective, OccluderParams, Protocol, ReplayParams, Search, Strategy,
+    TargetModel,
+};
 pub use record::{record_kinds, ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus};
 pub use sim::{replay, ReplayError, ReplayInput, ReplayOutput};

@@ -3,23 +3,99 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// Which controller chooses the settings.
+/// Which controller chooses the settings. The paper's four contrasts are {all targets, one target} per
+/// camera × {one shared filter per target, filters per camera}; their names say which. The three that
+/// existed first keep their old names in files (`mi`, `mi-single`, `mi-zoomout`: recorded replays and
+/// users' golden files stay valid) and accept the new ones as aliases; on the command line the new names
+/// are shown and the old ones accepted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Strategy {
-    /// Maximise the expected information of targets and exploration (the method).
+    /// All targets in every camera's objective, one filter per target shared by all cameras, one shared
+    /// exploration grid (the method; `mi`).
+    #[serde(alias = "all-shared")]
+    #[value(name = "all-shared", alias = "mi")]
     Mi,
     /// Every camera fixed at its wide view (zoom 1, centred).
     Wide,
     /// A setting drawn uniformly at random per camera and frame (seeded).
     Random,
-    /// The paper's contrast: every camera runs its own filters and its own exploration grid from its own
-    /// observations only (nothing shared), and its objective counts one target, the oldest it tracks.
+    /// One target per camera, filters per camera: every camera runs its own filters and its own exploration
+    /// grid from its own observations only (nothing shared), and its objective counts one target, the
+    /// oldest it tracks (`mi-single`).
+    #[serde(alias = "one-per-camera")]
+    #[value(name = "one-per-camera", alias = "mi-single")]
     MiSingle,
     /// Targets' information only, plus a constant reward (`zoom_out_reward_nats`) for any zoom-1 setting,
     /// so that a camera zooms out when what it expects to gain by zooming in is small (no exploration
-    /// grid in the objective).
+    /// grid in the objective; filters shared as `all-shared`; `mi-zoomout`).
+    #[serde(alias = "zoom-out")]
+    #[value(name = "zoom-out", alias = "mi-zoomout")]
     MiZoomout,
+    /// All targets in every camera's objective, filters and exploration grid per camera (as
+    /// `one-per-camera`, but counting every target the camera tracks).
+    AllPerCamera,
+    /// One target per camera, filters shared: one filter per target fed by all cameras, one shared grid,
+    /// but each camera's objective counts one target, the oldest live track that camera has observed
+    /// (none before its first observation: it then explores only).
+    OneShared,
+}
+
+impl Strategy {
+    /// The descriptive name (the command line's), for tables and plots.
+    pub fn label(self) -> &'static str {
+        match self {
+            Strategy::Mi => "all-shared",
+            Strategy::Wide => "wide",
+            Strategy::Random => "random",
+            Strategy::MiSingle => "one-per-camera",
+            Strategy::MiZoomout => "zoom-out",
+            Strategy::AllPerCamera => "all-per-camera",
+            Strategy::OneShared => "one-shared",
+        }
+    }
+
+    /// Whether every camera keeps its own filters and grid (nothing shared between cameras).
+    pub fn per_camera(self) -> bool {
+        matches!(self, Strategy::MiSingle | Strategy::AllPerCamera)
+    }
+
+    /// Whether each camera's objective counts one target only.
+    pub fn one_target(self) -> bool {
+        matches!(self, Strategy::MiSingle | Strategy::OneShared)
+    }
+}
+
+/// How eq. (10)'s exploration information combines the cameras that look at one cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExplorationCombine {
+    /// One detection event per cell with chance 1 − Π_c(1 − p_d,c) (cameras that look at the same cell do
+    /// not count it twice).
+    #[default]
+    Union,
+    /// The paper as written: each camera's eq. (10) from the same prior, summed over cameras.
+    Sum,
+}
+
+/// A named set of parameters laid over the defaults before `--config` and the flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Protocol {
+    /// Section 4 of the paper: zoom only, 1 to 9; 1 px noise; process noise 0.05 (1σ); the loss rules
+    /// (`fixtures/active/paper-protocol.toml`, documented line by line there and in docs/active.md).
+    Paper,
+}
+
+impl Protocol {
+    /// The protocol's name (for errors) and its TOML text.
+    pub fn toml(self) -> (&'static str, &'static str) {
+        match self {
+            Protocol::Paper => (
+                "--protocol paper (fixtures/active/paper-protocol.toml)",
+                include_str!("../../fixtures/active/paper-protocol.toml"),
+            ),
+        }
+    }
 }
 
 /// How a target's expected information is computed.
@@ -204,6 +280,15 @@ pub struct ExplorationParams {
     pub appearance: AppearanceModel,
     /// The regions of `appearance = "map"`.
     pub rate_regions: Vec<RateRegion>,
+    /// How the cameras that look at one cell combine in the objective (`union` or the paper's `sum`); the
+    /// grid's own update is Bayes' rule on what was detected either way. Absent from the provenance at its
+    /// default, `union`.
+    #[serde(skip_serializing_if = "is_union")]
+    pub combine: ExplorationCombine,
+}
+
+fn is_union(c: &ExplorationCombine) -> bool {
+    *c == ExplorationCombine::Union
 }
 
 /// Weights of the two terms of the objective (both in nats).
@@ -296,6 +381,7 @@ impl Default for ExplorationParams {
             extent_m: None,
             appearance: AppearanceModel::Uniform,
             rate_regions: Vec::new(),
+            combine: ExplorationCombine::Union,
         }
     }
 }

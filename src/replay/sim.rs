@@ -21,13 +21,14 @@ use crate::geometry::Projection;
 use crate::kalman::{self, combined_update, contribution, Contribution, GroundCv, KalmanError, State};
 use crate::replay::camera::{detection_probability, iou, ObservationModel, PtzCamera, Setting, TargetGeometry};
 use crate::replay::information::{
-    existence_after_detection, existence_after_miss_with_false_alarms, existence_predict,
+    cell_information_with_false_alarms, existence_after_detection, existence_after_miss_with_false_alarms,
+    existence_predict,
 };
-use crate::replay::params::{AppearanceModel, ReplayParams, Search, Strategy, TargetModel};
+use crate::replay::params::{AppearanceModel, ExplorationCombine, ReplayParams, Search, Strategy, TargetModel};
 use crate::replay::record::{
     Alternative, ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus, TrackVisibility,
 };
-use crate::replay::search::{self, Decision, Look, Problem, SearchError, TargetLook};
+use crate::replay::search::{self, Decision, Look, Problem, SearchError, TargetLook, Terms};
 use crate::scene::{BoxPx, Camera, GroundTruth, ImageTruth};
 use crate::synth::plaza::Occluder;
 use nalgebra::{Matrix4, SVector, Vector4};
@@ -201,10 +202,12 @@ fn decide(
     scratch: &mut search::Scratch,
 ) -> Result<Decision, SearchError> {
     match params.strategy {
-        Strategy::Mi | Strategy::MiSingle | Strategy::MiZoomout => match params.search {
-            Search::Greedy => search::greedy_in(problem, 20, scratch),
-            Search::Exact => search::exact_in(problem, params.limits.exact_max_joint_settings, scratch),
-        },
+        Strategy::Mi | Strategy::MiSingle | Strategy::MiZoomout | Strategy::AllPerCamera | Strategy::OneShared => {
+            match params.search {
+                Search::Greedy => search::greedy_in(problem, 20, scratch),
+                Search::Exact => search::exact_in(problem, params.limits.exact_max_joint_settings, scratch),
+            }
+        }
         Strategy::Wide => {
             // The widest reachable setting (setting 0 when there are no slew limits).
             let settings: Vec<usize> = allowed.iter().map(|_| 0).collect();
@@ -214,6 +217,16 @@ fn decide(
             let settings: Vec<usize> = allowed.iter().map(|a| rng.random_range(0..a.len())).collect();
             search::assess_in(problem, &settings, scratch)
         }
+    }
+}
+
+/// A decision's terms under the summed eq. (10): the looks' bonus is the weighted exploration (the
+/// zoom-out reward is never combined with it: `zoom-out` has no exploration term).
+fn summed_terms(t: Terms, weight_exploration: f64) -> Terms {
+    Terms {
+        targets_nats: t.targets_nats,
+        exploration_nats: t.bonus_nats / weight_exploration,
+        bonus_nats: 0.0,
     }
 }
 
@@ -347,7 +360,10 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
     rng_control.set_stream(1);
     let mut rng_false = ChaCha8Rng::seed_from_u64(params.seed);
     rng_false.set_stream(2);
-    let single = params.strategy == Strategy::MiSingle;
+    let single = params.strategy.per_camera();
+    let one_target = params.strategy.one_target();
+    // Per camera, the tracks it has observed or started (a one-target camera counts the oldest live one).
+    let mut observed_ever: Vec<BTreeSet<u64>> = vec![BTreeSet::new(); cameras.len()];
     let mut teams: Vec<Team> = if single {
         (0..cameras.len()).map(|c| vec![c]).collect::<Vec<_>>()
     } else {
@@ -364,6 +380,11 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         Strategy::MiZoomout => (0.0, params.zoom_out_reward_nats),
         _ => (params.weights.exploration, 0.0),
     };
+    // The paper's eq. (10) summed over cameras: each look's cells are worth their lone information from
+    // the same prior whatever the other cameras do, a constant of the look (carried as its bonus, the
+    // search's cell term left empty; the logged exploration term is that bonus unweighted).
+    let summed = (params.exploration.combine == ExplorationCombine::Sum && weight_exploration != 0.0)
+        .then_some(weight_exploration);
     let mut current: Vec<usize> = vec![0; cameras.len()];
     let mut next_track_id = 1u64;
     let mut out = ReplayOutput {
@@ -415,8 +436,6 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         };
         let mut visibilities: Vec<Vec<TrackVisibility>> = vec![Vec::new(); cameras.len()];
         for team in &teams {
-            // mi-single: the camera's objective counts its oldest track only.
-            let counted: Vec<bool> = (0..team.tracks.len()).map(|i| !single || i == 0).collect();
             let allowed: Vec<Vec<usize>> = team
                 .cameras
                 .iter()
@@ -428,6 +447,19 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 .zip(&allowed)
                 .map(|(&c, allowed)| {
                     let cam = &cameras[c];
+                    // One target per camera: the oldest live track this camera has observed (in a
+                    // per-camera team, its first track).
+                    let mine = team
+                        .tracks
+                        .iter()
+                        .map(|tr| tr.track_id)
+                        .filter(|id| observed_ever[c].contains(id))
+                        .min();
+                    let counted: Vec<bool> = team
+                        .tracks
+                        .iter()
+                        .map(|tr| !one_target || Some(tr.track_id) == mine)
+                        .collect();
                     let base: Vec<Option<_>> = team
                         .tracks
                         .iter()
@@ -463,10 +495,24 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                                     })
                                 })
                                 .collect();
-                            Look {
-                                targets,
-                                cells: cell_looks[c][a].clone(),
-                                bonus_nats: if s.zoom <= 1.0 { zoom_out_reward } else { 0.0 },
+                            let zoom_out = if s.zoom <= 1.0 { zoom_out_reward } else { 0.0 };
+                            match summed {
+                                None => Look {
+                                    targets,
+                                    cells: cell_looks[c][a].clone(),
+                                    bonus_nats: zoom_out,
+                                },
+                                Some(w) => Look {
+                                    targets,
+                                    cells: Vec::new(),
+                                    bonus_nats: zoom_out
+                                        + w * cell_looks[c][a]
+                                            .iter()
+                                            .map(|&(k, pd)| {
+                                                cell_information_with_false_alarms(team.existence[k], pd, pf)
+                                            })
+                                            .sum::<f64>(),
+                                },
                             }
                         })
                         .collect()
@@ -478,17 +524,23 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 looks,
                 objective: params.objective,
                 weight_targets: params.weights.targets,
-                weight_exploration,
+                weight_exploration: if summed.is_some() { 0.0 } else { weight_exploration },
                 exact_max_cameras: params.limits.exact_max_cameras,
                 false_alarm_per_cell: pf,
-                layout: Some(search::LayoutUse {
+                layout: summed.is_none().then(|| search::LayoutUse {
                     layout: slot_layout.clone(),
                     cameras: team.cameras.clone(),
                     settings: allowed.clone(),
                 }),
             };
-            let decision = decide(params, &problem, &allowed, &mut rng_control, &mut scratch)
+            let mut decision = decide(params, &problem, &allowed, &mut rng_control, &mut scratch)
                 .map_err(|source| ReplayError::Search { frame, t_ns: t, source })?;
+            if let Some(w) = summed {
+                decision.terms = summed_terms(decision.terms, w);
+                for part in &mut decision.cameras {
+                    part.marginal = summed_terms(part.marginal, w);
+                }
+            }
             frame_record.targets_nats += decision.terms.targets_nats;
             frame_record.exploration_nats += decision.terms.exploration_nats;
             frame_record.total_nats += decision.total_nats;
@@ -590,6 +642,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                         Ok(k) => {
                             contributions.push(k);
                             observed_by_camera[c].push(track.track_id);
+                            observed_ever[c].insert(track.track_id);
                             observed_by_track
                                 .entry(track.track_id)
                                 .or_default()
@@ -673,6 +726,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 next_track_id += 1;
                 for (c, _) in &detections {
                     started_by_camera[*c].push(track_id);
+                    observed_ever[*c].insert(track_id);
                     observed_by_track
                         .entry(track_id)
                         .or_default()

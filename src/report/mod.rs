@@ -1,6 +1,8 @@
 //! Small deterministic SVG charts for reports, written by hand: a line chart with several series and a legend
-//! ([`LineChart`]), a grouped bar chart ([`BarChart`]) and a per-target coverage timeline ([`Timeline`]: one
-//! row per target, the spans where it was tracked, one colour per identity or hypothesis).
+//! ([`LineChart`]), means with 95 % intervals with the series shifted apart ([`IntervalChart`]), a grouped bar
+//! chart ([`BarChart`]) and a per-target coverage timeline ([`Timeline`]: one row per target, the spans where
+//! it was tracked, one colour per identity or hypothesis); [`active`] holds the tables and plots of
+//! `argus experiment active`.
 //!
 //! Every chart is a plain value; `render()` returns the SVG document as a `String` (nothing here writes a
 //! file, the commands do). The output depends on the value only: coordinates are printed with two decimals,
@@ -22,14 +24,17 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("cam_1"));
 //! ```
 
+pub mod active;
 mod axis;
 mod bar;
+mod interval;
 mod line;
 mod svg;
 mod timeline;
 
 pub use axis::{format_tick, nice_ticks};
 pub use bar::{BarChart, BarSeries};
+pub use interval::{IntervalChart, IntervalPoint, IntervalSeries};
 pub use line::{LineChart, Series};
 pub use svg::{colour, escape, PALETTE};
 pub use timeline::{Span, Timeline, TimelineRow};

@@ -453,6 +453,94 @@ fn strategies_behave() {
     );
 }
 
+/// The four assignment × fusion contrasts: the old names and the new ones are the same controllers (the
+/// same bytes); `all-per-camera` keeps filters per camera and counts several tracks in one camera's
+/// objective; `one-shared` shares the filters and counts at most one per camera.
+#[test]
+fn the_four_contrasts_under_their_names() {
+    let dir = scratch();
+    let run = |name: &str, strategy: &str| {
+        let out = dir.path().join(format!("{name}.mcap"));
+        replay_to(&out, &["--max-frames", "25", "--strategy", strategy]);
+        out
+    };
+    for (old, new) in [
+        ("mi", "all-shared"),
+        ("mi-single", "one-per-camera"),
+        ("mi-zoomout", "zoom-out"),
+    ] {
+        let (a, b) = (run(old, old), run(new, new));
+        assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{old} and {new}");
+    }
+    // Most tracks one camera's objective counts in any frame (the visibilities it logs).
+    let most_counted = |path: &Path| {
+        let cameras: Vec<ReplayCamera> = read(path, "/replay/cameras");
+        cameras.iter().map(|c| c.visibility.len()).max().unwrap_or(0)
+    };
+    let all_shared = dir.path().join("all-shared.mcap");
+    let all_per_camera = run("all-per-camera", "all-per-camera");
+    let one_shared = run("one-shared", "one-shared");
+    assert!(
+        most_counted(&all_shared) > 1,
+        "the fixture needs two tracks in one view"
+    );
+    assert!(most_counted(&all_per_camera) > 1);
+    assert_eq!(most_counted(&one_shared), 1);
+    let tracks = |path: &Path| read::<ReplayTrack>(path, "/replay/tracks");
+    assert!(tracks(&all_per_camera).iter().all(|t| t.camera_id.is_some()));
+    assert!(tracks(&one_shared).iter().all(|t| t.camera_id.is_none()));
+    assert!(!tracks(&one_shared).is_empty());
+}
+
+/// `--protocol paper` is the shipped file fixtures/active/paper-protocol.toml laid under the flags: the
+/// same bytes as `--config` of that file; zoom only (the crop centred), 1 to 9.
+#[test]
+fn the_paper_protocol_is_the_shipped_file() {
+    let dir = scratch();
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    let file = root().join("fixtures/active/paper-protocol.toml");
+    replay_to(&a, &["--max-frames", "20", "--protocol", "paper"]);
+    replay_to(&b, &["--max-frames", "20", "--config", file.to_str().unwrap()]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let cameras: Vec<ReplayCamera> = read(&a, "/replay/cameras");
+    assert!(cameras.iter().any(|c| c.setting.zoom > 1.0));
+    for c in &cameras {
+        assert!((1.0..=9.0 + 1e-9).contains(&c.setting.zoom), "zoom {}", c.setting.zoom);
+        let centre = c.view_in_image.left_px + c.view_in_image.width_px / 2.0;
+        assert!((centre - 960.0).abs() < 1e-6, "the crop moved: centre {centre} px");
+    }
+}
+
+/// Eq. (10) summed over cameras (`--exploration-combine sum`) is another objective than the union: the
+/// exploration term is logged and differs, and the provenance names the switch (absent at its default).
+#[test]
+fn exploration_combine_sum_is_a_switch() {
+    let dir = scratch();
+    let (union, sum) = (dir.path().join("union.mcap"), dir.path().join("sum.mcap"));
+    replay_to(&union, &["--max-frames", "15"]);
+    replay_to(&sum, &["--max-frames", "15", "--exploration-combine", "sum"]);
+    let terms = |path: &Path| {
+        read::<ReplayFrame>(path, "/replay/frames")
+            .iter()
+            .map(|f| f.exploration_nats)
+            .collect::<Vec<f64>>()
+    };
+    let (u, s) = (terms(&union), terms(&sum));
+    assert!(
+        s.iter().all(|v| v.is_finite() && *v >= 0.0) && s.iter().any(|v| *v > 0.0),
+        "{s:?}"
+    );
+    assert_ne!(u, s);
+    let params = |path: &Path| {
+        let o = argus(["info".as_ref(), "--json".as_ref(), path.as_os_str()]);
+        ok(&o);
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["provenance"]["params"]["exploration"].clone()
+    };
+    assert_eq!(params(&sum)["combine"], json!("sum"));
+    assert!(params(&union).get("combine").is_none());
+}
+
 /// `mi-single`: every track belongs to one camera's own filter, and two cameras may follow the same target
 /// with separate tracks; `mi` shares one filter per target among all cameras.
 #[test]
@@ -578,9 +666,22 @@ fn eval_replay_metrics() {
         let m: Value = serde_json::from_slice(&o.stdout).unwrap();
         metrics.push(m);
     }
-    assert_eq!(metrics[0]["relative_size_increase"], json!(1.0));
+    for key in [
+        "size_increase_per_frame",
+        "size_increase_per_target",
+        "lifetime_max_size_increase",
+    ] {
+        assert_eq!(metrics[0][key], json!(1.0), "{key}");
+    }
     assert!(
-        metrics[1]["relative_size_increase"].as_f64().unwrap() > 4.0,
+        metrics[1]["lifetime_max_size_increase"].as_f64().unwrap() > 4.0,
+        "{}",
+        metrics[1]
+    );
+    // A per-frame mean is at most the mean of the lifetime maxima, and above 1 once the camera zooms.
+    let per_frame = metrics[1]["size_increase_per_target"].as_f64().unwrap();
+    assert!(
+        per_frame > 1.0 && per_frame <= metrics[1]["lifetime_max_size_increase"].as_f64().unwrap(),
         "{}",
         metrics[1]
     );
@@ -696,7 +797,7 @@ fn experiment_active_sweeps_actors() {
             "--seeds".as_ref(),
             "2".as_ref(),
             "--strategy".as_ref(),
-            "mi,wide".as_ref(),
+            "all-shared,one-per-camera,wide".as_ref(),
             "--max-frames".as_ref(),
             "30".as_ref(),
             "--json".as_ref(),
@@ -713,12 +814,19 @@ fn experiment_active_sweeps_actors() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 9);
     for r in &rows {
         assert_eq!(r["runs"], json!(2), "{r}");
+        let size = &r["size_increase_per_frame"];
+        let (mean, low, high) = (
+            size["mean"].as_f64().unwrap(),
+            size["low"].as_f64().unwrap(),
+            size["high"].as_f64().unwrap(),
+        );
+        assert!(low <= mean && mean <= high, "{r}");
         match r["strategy"].as_str().unwrap() {
-            "wide" => assert_eq!(r["relative_size_increase"], json!(1.0)),
-            _ => assert!(r["relative_size_increase"].as_f64().unwrap() > 1.0, "{r}"),
+            "wide" => assert_eq!((mean, low, high), (1.0, 1.0, 1.0), "{r}"),
+            _ => assert!(mean > 1.0, "{r}"),
         }
     }
     for f in [
@@ -734,6 +842,19 @@ fn experiment_active_sweeps_actors() {
         std::fs::read(a.join("experiment.json")).unwrap(),
         std::fs::read(b.join("experiment.json")).unwrap()
     );
+    // The paired difference all-shared − one-per-camera: one per number of actors, over both seeds.
+    let doc: Value = serde_json::from_slice(&std::fs::read(a.join("experiment.json")).unwrap()).unwrap();
+    let paired = doc["paired"].as_array().unwrap();
+    assert_eq!(paired.len(), 3);
+    for p in paired {
+        assert_eq!(
+            (p["a"].as_str(), p["b"].as_str()),
+            (Some("mi"), Some("mi-single")),
+            "{p}"
+        );
+        assert_eq!(p["size_increase_per_frame"]["n"], json!(2), "{p}");
+    }
+    assert!(a.join("paired.svg").exists());
     let o = argus([
         "experiment".as_ref(),
         "active".as_ref(),
