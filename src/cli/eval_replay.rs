@@ -28,8 +28,9 @@ pub struct Args {
     /// Also write the metrics as an `argus.ReplayMetrics` record (topic /metrics/replay) to this MCAP file.
     #[arg(short, long, value_name = "FILE")]
     out: Option<PathBuf>,
-    /// Also write a report folder: metrics.json, metrics.md and coverage.svg (per target, the frames it
-    /// was in view and observed).
+    /// Also write a report folder: metrics.json, metrics.md, coverage.svg (per target, the frames it
+    /// was in view and observed), likelihood.svg and zoom.svg (per camera over frames: the likelihood of an
+    /// observation under the chosen setting, and the zoom; the paper's Figure 3 (e) and (f)).
     #[arg(long, value_name = "DIR")]
     report: Option<PathBuf>,
 }
@@ -80,7 +81,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("wrote {}", path.display()));
     }
     if let Some(dir) = &args.report {
-        write_report(dir, &metrics, &r.targets)?;
+        write_report(dir, &metrics, &r.targets, &r.cameras)?;
         ui.note(&format!("wrote the report into {}", dir.display()));
     }
     Ok(Outcome::Success)
@@ -195,7 +196,12 @@ pub fn coverage_svg(targets: &[ReplayTarget]) -> String {
     .render()
 }
 
-fn write_report(dir: &Path, m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyhow::Result<()> {
+fn write_report(
+    dir: &Path,
+    m: &ReplayMetrics,
+    targets: &[ReplayTarget],
+    cameras: &[ReplayCamera],
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating report folder {}", dir.display()))?;
     let markdown = format!(
         "# Replay metrics\n\n| metric | value |\n|---|---|\n{}",
@@ -204,11 +210,13 @@ fn write_report(dir: &Path, m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyh
             .map(|l| format!("| {} | {} |\n", l[..32].trim_end(), l[32..].trim()))
             .collect::<String>()
     );
-    for (file, text) in [
+    let mut files = vec![
         ("metrics.json", serde_json::to_string_pretty(m)? + "\n"),
         ("metrics.md", markdown),
         ("coverage.svg", coverage_svg(targets)),
-    ] {
+    ];
+    files.extend(argus::report::active::camera_timelines(cameras));
+    for (file, text) in files {
         let path = dir.join(file);
         let tmp = dir.join(format!(".{file}.tmp"));
         std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;

@@ -202,3 +202,51 @@ pub fn experiment_plots(rows: &[Row], paired: &[Paired], sweep: &Sweep) -> Vec<(
     }
     out
 }
+
+/// The paper's Figure 3 (e) and (f) for any replay, (file name, SVG): per camera over frames, the
+/// likelihood of an observation (the largest visibility w of the tracks its objective counts under the
+/// chosen setting, 0 with none) in likelihood.svg, and its zoom in zoom.svg.
+pub fn camera_timelines(cameras: &[crate::replay::ReplayCamera]) -> Vec<(&'static str, String)> {
+    let mut ids: Vec<&str> = cameras.iter().map(|c| c.camera_id.as_str()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let series = |value: fn(&crate::replay::ReplayCamera) -> f64| -> Vec<crate::report::Series> {
+        ids.iter()
+            .map(|&id| {
+                let mut points: Vec<(f64, f64)> = cameras
+                    .iter()
+                    .filter(|c| c.camera_id == id)
+                    .map(|c| (c.frame as f64, value(c)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                crate::report::Series {
+                    name: id.to_string(),
+                    points,
+                }
+            })
+            .collect()
+    };
+    let chart = |title: &str, y_label: &str, series, y_range| crate::report::LineChart {
+        title: title.into(),
+        x_label: "frame".into(),
+        y_label: y_label.into(),
+        series,
+        y_range,
+    };
+    vec![
+        (
+            "likelihood.svg",
+            chart(
+                "Likelihood of an observation under the chosen setting, per camera",
+                "w",
+                series(|c| c.visibility.iter().map(|v| v.w).fold(0.0, f64::max)),
+                Some((0.0, 1.0)),
+            )
+            .render(),
+        ),
+        (
+            "zoom.svg",
+            chart("Zoom per camera", "zoom", series(|c| c.setting.zoom), None).render(),
+        ),
+    ]
+}

@@ -704,7 +704,13 @@ fn eval_replay_metrics() {
         "--report".as_ref(),
         report.as_os_str(),
     ]));
-    for f in ["metrics.json", "metrics.md", "coverage.svg"] {
+    for f in [
+        "metrics.json",
+        "metrics.md",
+        "coverage.svg",
+        "likelihood.svg",
+        "zoom.svg",
+    ] {
         assert!(report.join(f).exists(), "{f}");
     }
     let records: Vec<argus::replay::ReplayMetrics> = read(&mcap, "/metrics/replay");
