@@ -2,12 +2,12 @@
 //! (`trajectories.mcap`) by the exact min-cost flow.
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{file_name, read_config, records};
+use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::{self, AssociateParams};
 use argus::config;
-use argus::log::provenance::{sha256_hex, Input};
+use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::score::{LinkScore, TrackletScore};
 use std::path::{Path, PathBuf};
@@ -45,9 +45,11 @@ pub(crate) struct Scores {
     pub links: Vec<LinkScore>,
 }
 
-/// Reads /score/tracklets and /score/links; `digest` also returns the file's SHA-256 (computed meanwhile).
-pub(crate) fn read_scores(path: &Path, digest: bool) -> anyhow::Result<(Scores, Option<String>)> {
+/// Reads /score/tracklets and /score/links of a scores file, for `command`; `digest` also returns the file's
+/// SHA-256 (computed meanwhile).
+pub(crate) fn read_scores(path: &Path, command: &str, digest: bool) -> anyhow::Result<(Scores, Option<String>)> {
     let reader = LogReader::open(path)?;
+    expect_kind(&reader, command, Kind::Scores)?;
     let (sha256, read) = rayon::join(
         || digest.then(|| sha256_hex(reader.bytes())),
         || -> anyhow::Result<Scores> {
@@ -71,18 +73,15 @@ pub(crate) fn read_scores(path: &Path, digest: bool) -> anyhow::Result<(Scores, 
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
-    let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s };
+    let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s }?;
     let params: AssociateParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("associate: {e}"))?;
     let mut provenance = Provenance::new("associate", &params);
     if let Some((name, text)) = &file {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
-    let (scores, sha256) = read_scores(&args.scores, true)?;
-    provenance.inputs.push(Input {
-        name: file_name(&args.scores),
-        sha256: sha256.expect("asked for the digest"),
-    });
+    let (scores, sha256) = read_scores(&args.scores, "associate", true)?;
+    provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
 
     let start = Instant::now();
     let out = associate::associate(&scores.tracklets, &scores.links, &params)

@@ -8,7 +8,7 @@ use anyhow::{bail, Context};
 use argus::eval::record::Matching;
 use argus::eval::{self, Counts, MetricsRecord};
 use argus::ingest::mot::{self, MotParams};
-use argus::log::{LogWriter, Provenance};
+use argus::log::{LogWriter, OutputFolder, Provenance};
 use argus::report::{BarChart, BarSeries};
 use argus::scene::BoxPx;
 use rayon::prelude::*;
@@ -185,7 +185,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             ("metrics.md".to_string(), markdown(&rows)),
             ("metrics.svg".to_string(), bars_svg(&rows)),
         ];
-        write_report(dir, &files)?;
+        write_report(dir, &provenance.input_paths.0, &files)?;
         ui.note(&format!(
             "wrote {}: metrics.json, metrics.md, metrics.svg",
             dir.display()
@@ -439,19 +439,8 @@ fn bars_svg(rows: &[(String, Counts)]) -> String {
     .render()
 }
 
-/// Writes `(relative path, text)` files into `dir` (folders made as needed), each beside its target first
-/// and then renamed, so that no half-written file is left behind.
-fn write_report(dir: &Path, files: &[(String, String)]) -> anyhow::Result<()> {
-    for (file, text) in files {
-        let path = dir.join(file);
-        let parent = path.parent().unwrap_or(dir);
-        std::fs::create_dir_all(parent).with_context(|| format!("creating folder {}", parent.display()))?;
-        let name = path
-            .file_name()
-            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        let tmp = parent.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-    }
+/// Writes `(relative path, text)` files as the folder `dir`, whole or not at all (`OutputFolder`).
+fn write_report(dir: &Path, inputs: &[PathBuf], files: &[(String, String)]) -> anyhow::Result<()> {
+    OutputFolder::write_files(dir, inputs, files.iter().map(|(name, text)| (name, text)))?;
     Ok(())
 }

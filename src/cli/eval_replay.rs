@@ -2,10 +2,10 @@
 //! size increase and mean acquisition delay, the share of target-frames observed, tracks lost and mean
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
-use crate::cli::input::records;
+use crate::cli::input::{expect_kind, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
-use argus::log::{LogReader, LogWriter, Provenance};
+use argus::log::{LogReader, LogWriter, OutputFolder, Provenance};
 use argus::replay::{replay_metrics, ReplayCamera, ReplayFrame, ReplayMetrics, ReplayTarget, ReplayTrack};
 use argus::report::{Span, Timeline, TimelineRow};
 use std::path::{Path, PathBuf};
@@ -62,6 +62,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut provenance = Provenance::new("eval replay", &serde_json::json!({}));
     provenance.add_input(&args.replay, &bytes);
     let reader = LogReader::from_bytes(&args.replay, bytes)?;
+    expect_kind(&reader, "eval replay", Kind::Replay)?;
     let r = read_replay(&reader)?;
     let metrics = replay_metrics(&r.frames, &r.cameras, &r.tracks, &r.targets);
     if args.json {
@@ -78,7 +79,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("wrote {}", path.display()));
     }
     if let Some(dir) = &args.report {
-        write_report(dir, &metrics, &r.targets)?;
+        write_report(dir, &provenance.input_paths.0, &metrics, &r.targets)?;
         ui.note(&format!("wrote the report into {}", dir.display()));
     }
     Ok(Outcome::Success)
@@ -185,8 +186,7 @@ pub fn coverage_svg(targets: &[ReplayTarget]) -> String {
     .render()
 }
 
-fn write_report(dir: &Path, m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report folder {}", dir.display()))?;
+fn write_report(dir: &Path, inputs: &[PathBuf], m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyhow::Result<()> {
     let markdown = format!(
         "# Replay metrics\n\n| metric | value |\n|---|---|\n{}",
         table(m)
@@ -194,15 +194,14 @@ fn write_report(dir: &Path, m: &ReplayMetrics, targets: &[ReplayTarget]) -> anyh
             .map(|l| format!("| {} | {} |\n", l[..32].trim_end(), l[32..].trim()))
             .collect::<String>()
     );
-    for (file, text) in [
-        ("metrics.json", serde_json::to_string_pretty(m)? + "\n"),
-        ("metrics.md", markdown),
-        ("coverage.svg", coverage_svg(targets)),
-    ] {
-        let path = dir.join(file);
-        let tmp = dir.join(format!(".{file}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-    }
+    OutputFolder::write_files(
+        dir,
+        inputs,
+        [
+            ("metrics.json", serde_json::to_string_pretty(m)? + "\n"),
+            ("metrics.md", markdown),
+            ("coverage.svg", coverage_svg(targets)),
+        ],
+    )?;
     Ok(())
 }

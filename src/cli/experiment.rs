@@ -2,16 +2,16 @@
 //! increase against the number of actors, per strategy — on any scene (the plaza, PETS 2009, WILDTRACK),
 //! as a table (or JSON) and SVG plots.
 
-use crate::cli::input::read_config;
+use crate::cli::input::{expect_kind, read_config, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
 use argus::config;
-use argus::log::{LogReader, Record};
+use argus::log::{LogReader, OutputFolder, Record};
 use argus::replay::experiment::{self, Row, Sweep};
 use argus::replay::{ReplayParams, Strategy};
 use argus::report::{LineChart, Series};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -108,7 +108,7 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         bail!("--seeds must be at least 1");
     }
     let config_text = read_config(args.config.as_deref())?;
-    let mut flags = argus::flags! { "max_frames" => args.max_frames };
+    let mut flags = argus::flags! { "max_frames" => args.max_frames }?;
     if let Some(path) = &args.occluders {
         let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
         flags["occluders"] = crate::cli::replay::occluders_from_json(path, &text)?;
@@ -118,6 +118,7 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         .validate()
         .map_err(|e| anyhow::anyhow!("experiment active: parameter {e}"))?;
     let reader = LogReader::open(&args.scene)?;
+    expect_kind(&reader, "experiment active", Kind::Scene)?;
     let cameras: Vec<Camera> = read(&reader, "/scene/cameras")?;
     let truth: Vec<GroundTruth> = read(&reader, "/scene/truth")?;
     let image_truth: Vec<ImageTruth> = read(&reader, "/scene/image_truth")?;
@@ -150,9 +151,15 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "rows": rows,
         "runs": runs,
     });
-    write_all(
+    let inputs: Vec<PathBuf> = [Some(&args.scene), args.config.as_ref(), args.occluders.as_ref()]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
+    OutputFolder::write_files(
         &args.out_dir,
-        &[
+        &inputs,
+        [
             ("experiment.json", serde_json::to_string_pretty(&doc)? + "\n"),
             (
                 "experiment.md",
@@ -263,16 +270,4 @@ fn plot(rows: &[Row], sweep: &Sweep, title: &str, y_label: &str, value: impl Fn(
         y_range: None,
     }
     .render()
-}
-
-/// Each file beside its target and renamed, so that no half-written file is left behind.
-fn write_all(dir: &Path, files: &[(&str, String)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (file, text) in files {
-        let path = dir.join(file);
-        let tmp = dir.join(format!(".{file}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-    }
-    Ok(())
 }

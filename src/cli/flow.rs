@@ -9,6 +9,7 @@ use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate;
 use argus::flow::{self, dimacs, random::RandomParams};
+use argus::log::OutputFile;
 use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
@@ -156,7 +157,7 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
 fn export(args: ExportArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let (graph, what) = match (&args.scores, args.random) {
         (Some(path), _) => {
-            let (scores, _) = read_scores(path, false)?;
+            let (scores, _) = read_scores(path, "flow export", false)?;
             let network = associate::network(&scores.tracklets, &scores.links)
                 .with_context(|| format!("flow export: {}", path.display()))?;
             let what = format!("{} tracklets, {} links", scores.tracklets.len(), scores.links.len());
@@ -175,16 +176,8 @@ fn export(args: ExportArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         (None, None) => unreachable!("clap requires SCORES or --random"),
     };
     let text = dimacs::to_dimacs(&graph);
-    let dir = match args.out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut file = tempfile::NamedTempFile::new_in(&dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
-    file.write_all(text.as_bytes())
-        .with_context(|| format!("writing {}", args.out.display()))?;
-    file.persist(&args.out)
-        .with_context(|| format!("renaming the finished file to {}", args.out.display()))?;
+    let inputs: Vec<PathBuf> = args.scores.iter().cloned().collect();
+    OutputFile::write(&args.out, &inputs, text.as_bytes())?;
     ui.note(&format!(
         "wrote {}: {} nodes, {} arcs ({what})",
         args.out.display(),

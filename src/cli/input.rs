@@ -54,3 +54,143 @@ pub fn file_name(path: &Path) -> String {
 pub fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
     Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
 }
+
+/// What an MCAP input is: the output of which stage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Scene,
+    Tracklets,
+    Scores,
+    Trajectories,
+    Replay,
+}
+
+impl Kind {
+    const ALL: [Kind; 5] = [
+        Kind::Scene,
+        Kind::Tracklets,
+        Kind::Scores,
+        Kind::Trajectories,
+        Kind::Replay,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Kind::Scene => "scene",
+            Kind::Tracklets => "tracklets",
+            Kind::Scores => "scores",
+            Kind::Trajectories => "trajectories",
+            Kind::Replay => "replay",
+        }
+    }
+
+    fn made_by(self) -> &'static str {
+        match self {
+            Kind::Scene => "argus ingest's or argus synth's output",
+            Kind::Tracklets => "argus tracklets' output",
+            Kind::Scores => "argus score's output",
+            Kind::Trajectories => "argus associate's output",
+            Kind::Replay => "argus replay's output",
+        }
+    }
+
+    /// The kind of a file written by the stage `stage` (as its provenance names it).
+    fn of_stage(stage: &str) -> Option<Kind> {
+        match stage {
+            "tracklets" => Some(Kind::Tracklets),
+            "score" => Some(Kind::Scores),
+            "associate" => Some(Kind::Trajectories),
+            "replay" => Some(Kind::Replay),
+            "synth smoke" | "synth detections" => Some(Kind::Scene),
+            s if s.starts_with("ingest ") => Some(Kind::Scene),
+            _ => None,
+        }
+    }
+
+    /// The channel that marks a file of this kind that has no provenance (an older argus, another tool).
+    fn topic(self) -> &'static str {
+        match self {
+            Kind::Scene => "/scene/cameras",
+            Kind::Tracklets => "/tracklets",
+            Kind::Scores => "/score/tracklets",
+            Kind::Trajectories => "/trajectories",
+            Kind::Replay => "/replay/frames",
+        }
+    }
+}
+
+/// Refuses `reader`'s file unless it is a `kind` file, for `command`: by the argus stage in its provenance
+/// or, in a file without one (an older argus, another tool, a stage name argus does not know), by its
+/// channels. Returns the provenance of a file written by the argus stage, for [`expect_made_from`].
+pub fn expect_kind(reader: &LogReader, command: &str, kind: Kind) -> anyhow::Result<Option<Provenance>> {
+    let path = reader.path().display();
+    let wanted = format!("{command} reads {} ({})", kind.name(), kind.made_by());
+    let provenance = reader.provenance()?;
+    if let Some(p) = &provenance {
+        match Kind::of_stage(&p.stage) {
+            Some(found) if found == kind => return Ok(provenance),
+            Some(found) => anyhow::bail!(
+                "{path} is a {} file (written by argus {}); {wanted}",
+                found.name(),
+                p.stage
+            ),
+            None => {}
+        }
+    }
+    let topics: Vec<String> = reader.channels().iter().map(|c| c.topic.clone()).collect();
+    let has = |k: Kind| topics.iter().any(|t| t == k.topic());
+    if !has(kind) {
+        match Kind::ALL.into_iter().find(|&k| has(k)) {
+            Some(found) => anyhow::bail!(
+                "{path} is a {} file (it has {} and no argus stage in its provenance); {wanted}",
+                found.name(),
+                found.topic()
+            ),
+            None => anyhow::bail!(
+                "{path} has no {} channel and no argus stage in its provenance; {wanted}",
+                kind.topic()
+            ),
+        }
+    }
+    Ok(None)
+}
+
+/// Refuses to use `derived` (with its provenance) together with `source` (with its SHA-256) unless `derived`
+/// was made from `source`: `source`'s digest is among the inputs in `derived`'s provenance. `force` lets a
+/// mismatch through with a warning; a `derived` without an argus stage's provenance cannot be checked, and
+/// a warning says so.
+pub fn expect_made_from(
+    derived: &Path,
+    provenance: Option<&Provenance>,
+    source: &Path,
+    source_sha256: &str,
+    force: bool,
+    ui: &crate::cli::Ui,
+) -> anyhow::Result<()> {
+    let Some(p) = provenance else {
+        ui.note(&format!(
+            "warning: cannot check that {} was made from {}: no argus stage's provenance says what it was made from",
+            derived.display(),
+            source.display()
+        ));
+        return Ok(());
+    };
+    if p.inputs.iter().any(|i| i.sha256 == source_sha256) {
+        return Ok(());
+    }
+    let inputs: Vec<String> = p.inputs.iter().map(|i| i.name.clone()).collect();
+    let problem = format!(
+        "{} was not made from {}: its provenance lists the inputs [{}], none with {}'s content (SHA-256 {})",
+        derived.display(),
+        source.display(),
+        inputs.join(", "),
+        file_name(source),
+        &source_sha256[..source_sha256.len().min(12)],
+    );
+    if force {
+        ui.note(&format!("warning: {problem}; used together anyway (--force-mismatch)"));
+        Ok(())
+    } else {
+        anyhow::bail!("{problem}; pass --force-mismatch to use them together anyway")
+    }
+}

@@ -2,7 +2,7 @@
 //! every decision and its information terms, the tracks and the exploration grid into `replay.mcap`.
 
 use crate::cli::ingest::report_diagnostics;
-use crate::cli::input::{read_config, records};
+use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
@@ -68,9 +68,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "search" => args.search,
         "seed" => args.seed,
         "max_frames" => args.max_frames,
-    };
+    }?;
     if let Some(z) = args.zoom_max {
-        flags["camera"] = serde_json::json!({ "zoom_max": z });
+        flags["camera"] = serde_json::json!({ "zoom_max": argus::config::flag_value("zoom_max", &z)? });
     }
     let mut occluder_input = None;
     if let Some(path) = &args.occluders {
@@ -90,6 +90,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let bytes = std::fs::read(&args.scene).with_context(|| format!("reading {}", args.scene.display()))?;
     provenance.add_input(&args.scene, &bytes);
     let reader = LogReader::from_bytes(&args.scene, bytes)?;
+    expect_kind(&reader, "replay", Kind::Scene)?;
     let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
     let truth: Vec<GroundTruth> = records(&reader, "/scene/truth")?;
     let image_truth: Vec<ImageTruth> = records(&reader, "/scene/image_truth")?;

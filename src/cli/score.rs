@@ -2,10 +2,10 @@
 //! (`scores.mcap`).
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{file_name, read_config, records};
+use crate::cli::input::{expect_kind, expect_made_from, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::{sha256_hex, Input};
+use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
@@ -39,6 +39,9 @@ pub struct Args {
     /// Output scores file.
     #[arg(short, long, value_name = "FILE")]
     out: PathBuf,
+    /// Score tracklets that, by their provenance, were not made from the --scene file (refused otherwise).
+    #[arg(long)]
+    force_mismatch: bool,
     /// TOML file of parameters (the flags' names with underscores, and [confusion.CAMERA] tables with
     /// `classes` and `rows`); flags override it.
     #[arg(long, value_name = "FILE")]
@@ -99,7 +102,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "overlap_max_distance_m" => args.overlap_max_distance_m,
         "probe_match_distance_m" => args.probe_match_distance_m,
         "viz_lifetime_s" => args.viz_lifetime_s,
-    };
+    }?;
     let params: ScoreParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("score: {e}"))?;
 
@@ -121,6 +124,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "/scene/cameras",
         "the scene's argus.Camera records (what `argus ingest` writes)",
     )?;
+    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
+    expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
     let ((tracklets_sha, scene_sha), read) = rayon::join(
         || {
             rayon::join(
@@ -140,14 +145,16 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         },
     );
     let (tracklets, cameras, areas, links, transits, gps, identities) = read?;
-    provenance.inputs.push(Input {
-        name: file_name(&args.tracklets),
-        sha256: tracklets_sha,
-    });
-    provenance.inputs.push(Input {
-        name: file_name(&args.scene),
-        sha256: scene_sha,
-    });
+    expect_made_from(
+        &args.tracklets,
+        tracklets_provenance.as_ref(),
+        &args.scene,
+        &scene_sha,
+        args.force_mismatch,
+        ui,
+    )?;
+    provenance.add_input_digest(&args.tracklets, tracklets_sha);
+    provenance.add_input_digest(&args.scene, scene_sha);
     let input = ScoreInput {
         cameras: &cameras,
         tracklets: &tracklets,

@@ -65,7 +65,7 @@ fn run_smoke(args: SmokeArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "targets" => args.targets,
         "duration_s" => args.duration_s,
         "frame_rate_hz" => args.frame_rate_hz,
-    };
+    }?;
     let params: SmokeParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("synth smoke: {e}"))?;
     let scene = smoke::generate(&params);

@@ -2,10 +2,10 @@
 //! false alarms), written as the scene's copy with /scene/detections.
 
 use crate::cli::ingest::report_diagnostics;
-use crate::cli::input::{file_name, read_config, records};
+use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::{sha256_hex, Input};
+use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GeoArea, GpsFix, ImageArea, TransitEvent};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
@@ -75,7 +75,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "true_score" => args.true_score,
         "false_alarm_score" => args.false_alarm_score,
         "frame_numbers" => args.frame_numbers,
-    };
+    }?;
     let params: DetectorParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params
         .validate()
@@ -86,10 +86,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
     let reader = LogReader::open(&args.scene)?;
-    provenance.inputs.push(Input {
-        name: file_name(&args.scene),
-        sha256: sha256_hex(reader.bytes()),
-    });
+    expect_kind(&reader, "synth detections", Kind::Scene)?;
+    provenance.add_input_digest(&args.scene, sha256_hex(reader.bytes()));
     let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
     let truth: Vec<ImageTruth> = records(&reader, "/scene/image_truth")?;
     let identities: Vec<CrossCameraIdentity> = records(&reader, "/scene/identities")?;

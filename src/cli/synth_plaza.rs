@@ -5,6 +5,7 @@ use crate::cli::input::read_config;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::config;
+use argus::log::OutputFolder;
 use argus::synth::plaza::{self, OccluderShape, PlazaParams, View, GENERATOR, TRUTH_FILE};
 use std::path::{Path, PathBuf};
 
@@ -91,13 +92,14 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "image_width_px" => args.image_width_px,
         "image_height_px" => args.image_height_px,
         "focal_length_px" => args.focal_length_px,
-    };
+    }?;
     let params: PlazaParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("synth plaza: {e}"))?;
 
     let scene = plaza::generate(&params);
     let files = plaza::files(&scene);
-    replace_folder(&args.out_dir, &files)?;
+    let inputs: Vec<PathBuf> = args.config.iter().cloned().collect();
+    replace_folder(&args.out_dir, &inputs, &files)?;
 
     let samples: usize = scene.actors.iter().map(|a| a.track.len()).sum();
     let (mut boxes, mut occluded) = (0usize, 0usize);
@@ -117,68 +119,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// Writes `files` into a temporary folder beside `dir` and renames it into place, so that `dir` is either
-/// the old folder or the complete new one, never a mix (stale annotation files of a longer scene would be
-/// ingested). An existing `dir` is replaced only when it is empty or an earlier plaza scene.
-fn replace_folder(dir: &Path, files: &[(String, String)]) -> anyhow::Result<()> {
-    let name = dir
-        .file_name()
-        .with_context(|| format!("--out-dir {}: needs a folder name", dir.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
-    let existing = check_replaceable(dir)?;
-
-    let prefix = format!(".{name}.tmp-");
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix);
-    // An ordinary folder once renamed: 0777 less the umask (a temporary folder is private by default).
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o777));
-    let temp = builder
-        .tempdir_in(&parent)
-        .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
-    for (relative, text) in files {
-        let path = temp.path().join(relative);
-        if let Some(folder) = path.parent() {
-            std::fs::create_dir_all(folder).with_context(|| format!("creating {}", folder.display()))?;
-        }
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-
-    if existing {
-        // Move the old folder aside (onto an empty temporary folder: rename replaces an empty directory),
-        // put the new one in its place, then delete the old one.
-        let old = tempfile::Builder::new()
-            .prefix(&format!(".{name}.old-"))
-            .tempdir_in(&parent)
-            .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
-        std::fs::rename(dir, old.path()).with_context(|| format!("moving {} aside", dir.display()))?;
-        if let Err(e) = std::fs::rename(temp.path(), dir) {
-            // Put the old scene back; `temp` deletes the new files when dropped.
-            let restored = std::fs::rename(old.path(), dir);
-            return Err(e).with_context(|| {
-                format!(
-                    "renaming the new scene to {}{}",
-                    dir.display(),
-                    if restored.is_err() {
-                        " (and the old one could not be put back)"
-                    } else {
-                        ""
-                    }
-                )
-            });
-        }
-        drop(old); // deletes the old scene
-    } else {
-        std::fs::rename(temp.path(), dir).with_context(|| format!("renaming the new scene to {}", dir.display()))?;
-    }
-    // The folder now lives at `dir`; nothing is left to delete.
-    let _ = temp.keep();
+/// Writes `files` as the folder `dir`, whole ([`OutputFolder`]): `dir` is either the old folder or the
+/// complete new one, never a mix (stale annotation files of a longer scene would be ingested). An existing
+/// `dir` is replaced only when it is empty or an earlier plaza scene.
+fn replace_folder(dir: &Path, inputs: &[PathBuf], files: &[(String, String)]) -> anyhow::Result<()> {
+    check_replaceable(dir)?;
+    OutputFolder::write_files(dir, inputs, files.iter().map(|(name, text)| (name, text)))?;
     Ok(())
 }
 

@@ -7,6 +7,7 @@ use argus::config;
 use argus::ingest::nocross::{
     header_line, push_detection_row, push_gps_row, push_identity_row, DETECTION_COLUMNS, GPS_COLUMNS, IDENTITY_COLUMNS,
 };
+use argus::log::OutputFolder;
 use argus::synth::town::{self, TownParams};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -58,14 +59,14 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "probe_fraction" => args.probe_fraction,
         "gps_noise_m" => args.gps_noise_m,
         "poor_camera_every" => args.poor_camera_every,
-    };
+    }?;
     let params: TownParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("synth town: {e}"))?;
     let dir = &args.out_dir;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
 
     let scene = town::generate(&params);
-    let mut outputs = Outputs::new(dir);
+    let inputs: Vec<PathBuf> = args.config.iter().cloned().collect();
+    let mut outputs = Outputs::new(dir, &inputs)?;
     outputs.json("cameras.json", &scene.cameras_file())?;
     outputs.json("areas.json", &scene.areas_file())?;
 
@@ -126,16 +127,17 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// Output files written to hidden temporary files in the folder and renamed into place only when all of them
-/// are complete: a failed run leaves the folder as it was (a dropped temporary file deletes itself).
-struct Outputs<'a> {
-    dir: &'a Path,
-    done: Vec<(tempfile::NamedTempFile, &'static str)>,
+/// The output folder, written into a temporary folder beside it and renamed into place when every file is
+/// complete ([`OutputFolder`]): a failed or interrupted run leaves the old folder as it was.
+struct Outputs {
+    folder: OutputFolder,
 }
 
-impl<'a> Outputs<'a> {
-    fn new(dir: &'a Path) -> Self {
-        Outputs { dir, done: Vec::new() }
+impl Outputs {
+    fn new(dir: &Path, inputs: &[PathBuf]) -> anyhow::Result<Self> {
+        Ok(Outputs {
+            folder: OutputFolder::create(dir, inputs)?,
+        })
     }
 
     fn text(
@@ -143,24 +145,14 @@ impl<'a> Outputs<'a> {
         name: &'static str,
         write: impl FnOnce(&mut std::io::BufWriter<&std::fs::File>) -> std::io::Result<()>,
     ) -> anyhow::Result<()> {
-        let target = self.dir.join(name);
-        let context = || format!("writing {}", target.display());
-        let mut builder = tempfile::Builder::new();
-        // An ordinary file once renamed: 0666 less the umask (a temporary file is private by default).
-        #[cfg(unix)]
-        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-        let temp = builder
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(self.dir)
-            .with_context(context)?;
-        {
-            let mut w = std::io::BufWriter::with_capacity(1 << 16, temp.as_file());
-            write(&mut w).with_context(context)?;
-            w.flush().with_context(context)?;
-        }
-        temp.as_file().sync_all().with_context(context)?;
-        self.done.push((temp, name));
+        let shown = self.folder.shown(name);
+        let context = || format!("writing {}", shown.display());
+        let file = std::fs::File::create(self.folder.path().join(name)).with_context(context)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, &file);
+        write(&mut w).with_context(context)?;
+        w.flush().with_context(context)?;
+        drop(w);
+        file.sync_all().with_context(context)?;
         Ok(())
     }
 
@@ -171,12 +163,7 @@ impl<'a> Outputs<'a> {
     }
 
     fn persist(self) -> anyhow::Result<()> {
-        for (temp, name) in self.done {
-            let target = self.dir.join(name);
-            temp.persist(&target)
-                .map_err(|e| e.error)
-                .with_context(|| format!("writing {}", target.display()))?;
-        }
+        self.folder.finish()?;
         Ok(())
     }
 }

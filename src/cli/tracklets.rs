@@ -1,10 +1,10 @@
 //! `argus tracklets`: a scene's detections into conservative single-camera tracklets (`tracklets.mcap`).
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{file_name, read_config, records};
+use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::{sha256_hex, Input};
+use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record, Stamped};
 use argus::scene::traffic::ImageArea;
 use argus::scene::{BoxPx, Camera, Detection};
@@ -90,7 +90,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "margin_nats" => args.margin_nats,
         "max_missed_frames" => args.max_missed_frames,
         "viz_lifetime_s" => args.viz_lifetime_s,
-    };
+    }?;
     let params: TrackletParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("tracklets: {e}"))?;
 
@@ -99,6 +99,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
     let reader = LogReader::open(&args.scene)?;
+    expect_kind(&reader, "tracklets", Kind::Scene)?;
     // The input's digest is computed while its detections are decoded.
     let (sha256, read) = rayon::join(
         || sha256_hex(reader.bytes()),
@@ -112,10 +113,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let (cameras, areas, detections) = read?;
     // The file's bytes are not needed once decoded (the largest scenes are as large as their detections).
     drop(reader);
-    provenance.inputs.push(Input {
-        name: file_name(&args.scene),
-        sha256,
-    });
+    provenance.add_input_digest(&args.scene, sha256);
     if cameras.is_empty() {
         anyhow::bail!(
             "tracklets: {}: topic /scene/cameras has no argus.Camera records; expected the scene's cameras",

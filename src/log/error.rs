@@ -41,4 +41,7 @@ pub enum LogError {
     },
     #[error("{path}: writing MCAP: {detail}")]
     Write { path: PathBuf, detail: String },
+    /// An output that may not be written where it was asked for (an input, a missing folder, not a file).
+    #[error("{path}: {detail}")]
+    Output { path: PathBuf, detail: String },
 }

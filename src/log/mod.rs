@@ -5,7 +5,8 @@
 mod chunk;
 pub mod diff;
 pub mod error;
-mod finite;
+pub(crate) mod finite;
+pub mod output;
 pub mod provenance;
 pub mod reader;
 pub mod record;
@@ -13,6 +14,7 @@ pub mod validate;
 pub mod writer;
 
 pub use error::LogError;
+pub use output::{OutputFile, OutputFolder};
 pub use provenance::{Diagnostic, Diagnostics, Provenance};
 pub use reader::{ChannelInfo, ChannelStats, LogReader, RawMessage, Stamped};
 pub use record::{Record, RecordKind};

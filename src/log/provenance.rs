@@ -6,7 +6,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Name of the MCAP metadata record that carries the provenance.
 pub const METADATA_NAME: &str = "argus.provenance";
@@ -27,6 +27,20 @@ pub struct Provenance {
     pub inputs: Vec<Input>,
     /// What the stage dropped or repaired, counted per reason. Empty when nothing was lost.
     pub diagnostics: Vec<Diagnostic>,
+    /// Where the inputs are on this machine, for refusing an output that would replace one. Never written.
+    #[serde(skip)]
+    pub input_paths: InputPaths,
+}
+
+/// The paths of a provenance's inputs as the command was given them: not part of the record (they depend on
+/// where it ran), so two provenances are equal whatever their paths.
+#[derive(Clone, Debug, Default)]
+pub struct InputPaths(pub Vec<PathBuf>);
+
+impl PartialEq for InputPaths {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// One input file of a stage.
@@ -68,6 +82,7 @@ impl Record for Provenance {
                 count: 3,
                 detail: "first: camera 2, frame 17, box [1930, 10, 40, 80] right of width 1920".into(),
             }],
+            input_paths: InputPaths::default(),
         }]
     }
 }
@@ -101,18 +116,22 @@ impl Provenance {
             params: serde_json::to_value(params).expect("configs serialise to JSON"),
             inputs: Vec::new(),
             diagnostics: Vec::new(),
+            input_paths: InputPaths::default(),
         }
     }
 
     /// Records an input file by name and content digest.
     pub fn add_input(&mut self, path: &Path, bytes: &[u8]) {
+        self.add_input_digest(path, sha256_hex(bytes));
+    }
+
+    /// Records an input file by name and a digest already computed (`sha256_hex` of its bytes).
+    pub fn add_input_digest(&mut self, path: &Path, sha256: String) {
         let name = path
             .file_name()
             .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        self.inputs.push(Input {
-            name,
-            sha256: sha256_hex(bytes),
-        });
+        self.inputs.push(Input { name, sha256 });
+        self.input_paths.0.push(path.to_path_buf());
     }
 
     /// Adds `count` to the diagnostic `code`; the first detail given for a code is kept. Diagnostics stay

@@ -1,8 +1,8 @@
 //! The MCAP writer: typed channels, byte-identical output, atomic placement.
 //!
-//! Output goes to a hidden temporary file beside the target and is renamed into place by [`LogWriter::finish`];
-//! a writer dropped unfinished (an error, a panic) deletes its temporary file, so a failed stage leaves
-//! nothing behind. The MCAP options are fixed — library and profile strings, zstd on one thread at a fixed
+//! Output goes to a hidden temporary file beside the target ([`output::Temp`]) and is renamed into place by
+//! [`LogWriter::finish`], after checking that the target is none of the provenance's inputs; a writer dropped
+//! unfinished (an error, a panic) deletes its temporary file, so a failed stage leaves nothing behind. The MCAP options are fixed — library and profile strings, zstd on one thread at a fixed
 //! level, a fixed chunk size — so that the bytes depend only on the records written.
 //!
 //! With more than one core, chunking and zstd run on a compressing thread fed with batches of encoded
@@ -11,6 +11,7 @@
 
 use crate::log::error::LogError;
 use crate::log::finite;
+use crate::log::output::{self, Temp};
 use crate::log::provenance::{Provenance, METADATA_NAME};
 use crate::log::record::{schema_text, Record};
 use std::collections::BTreeMap;
@@ -137,7 +138,7 @@ fn compress_loop(
                 let mut failed = None;
                 for (header, end) in &batch.messages {
                     if let Err(e) = mcap.write_to_known_channel(header, &batch.data[start..*end]) {
-                        failed = Some(e.to_string());
+                        failed = Some(mcap_detail(&e));
                         break;
                     }
                     start = *end;
@@ -151,25 +152,38 @@ fn compress_loop(
                 let _ = recycle.try_send(batch);
                 continue;
             }
-            Command::Schema(name, text) => mcap.add_schema(name, "jsonschema", text.as_bytes()).map(Reply::Id),
+            Command::Schema(name, text) => mcap
+                .add_schema(name, "jsonschema", text.as_bytes())
+                .map(Reply::Id)
+                .map_err(|e| mcap_detail(&e)),
             Command::Channel(schema_id, topic) => mcap
                 .add_channel(schema_id, &topic, "json", &BTreeMap::new())
-                .map(Reply::Id),
+                .map(Reply::Id)
+                .map_err(|e| mcap_detail(&e)),
             Command::Finish(metadata) => {
                 let done = mcap.write_metadata(&metadata).and_then(|()| mcap.finish().map(|_| ()));
                 let reply = match done {
                     Ok(()) => Reply::Finished(mcap),
-                    Err(e) => Reply::Failed(e.to_string()),
+                    Err(e) => Reply::Failed(mcap_detail(&e)),
                 };
                 let _ = replies.send(reply);
                 return;
             }
         };
         let failed = reply.is_err();
-        let _ = replies.send(reply.unwrap_or_else(|e| Reply::Failed(e.to_string())));
+        let _ = replies.send(reply.unwrap_or_else(Reply::Failed));
         if failed {
             return;
         }
+    }
+}
+
+/// What went wrong in the MCAP writer, in the operating system's words when it was I/O ("No space left on
+/// device"), not the MCAP crate's.
+fn mcap_detail(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
     }
 }
 
@@ -259,8 +273,10 @@ pub struct LogWriter {
     // Field order matters: the MCAP writer (which finishes itself on drop) goes before the temporary path
     // (which deletes the file on drop).
     sink: Option<Sink>,
-    temp: Option<tempfile::TempPath>,
+    temp: Option<Temp>,
+    /// The path as given (for messages) and where it is renamed to (its symlinks followed).
     target: PathBuf,
+    destination: PathBuf,
     schemas: BTreeMap<&'static str, u16>,
     topics: BTreeMap<String, &'static str>,
     buffer: Vec<u8>,
@@ -275,25 +291,11 @@ impl LogWriter {
 
     /// Starts writing `target`, compressing as `compressing` says (the bytes are the same either way).
     pub fn create_with(target: &Path, compressing: Compressing) -> Result<Self, LogError> {
-        let dir = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let io = |source| LogError::Io {
+        let destination = output::destination(target, &[], false)?;
+        let (temp, file) = Temp::file(&destination).map_err(|source| LogError::Io {
             path: target.to_path_buf(),
             source,
-        };
-        let mut builder = tempfile::Builder::new();
-        // An output is an ordinary file: 0666 less the umask, as `File::create` would make it (a temporary
-        // file is private by default, and the rename would keep that).
-        #[cfg(unix)]
-        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-        let temp = builder
-            .prefix(".argus-")
-            .suffix(".mcap.tmp")
-            .tempfile_in(dir)
-            .map_err(io)?;
-        let (file, temp) = temp.into_parts();
+        })?;
         let options = mcap::WriteOptions::new()
             .library(LIBRARY)
             .profile(PROFILE)
@@ -303,7 +305,7 @@ impl LogWriter {
             .chunk_size(Some(CHUNK_SIZE_BYTES));
         let mcap = options.create(BufWriter::new(file)).map_err(|e| LogError::Write {
             path: target.to_path_buf(),
-            detail: e.to_string(),
+            detail: mcap_detail(&e),
         })?;
         let mcap = Box::new(mcap);
         let sink = match compressing {
@@ -317,6 +319,7 @@ impl LogWriter {
             sink: Some(sink),
             temp: Some(temp),
             target: target.to_path_buf(),
+            destination,
             schemas: BTreeMap::new(),
             topics: BTreeMap::new(),
             buffer: Vec::with_capacity(4096),
@@ -338,7 +341,7 @@ impl LogWriter {
         let id = match self.sink() {
             Sink::Inline(m) => m
                 .add_schema(name, "jsonschema", text.as_bytes())
-                .map_err(|e| e.to_string()),
+                .map_err(|e| mcap_detail(&e)),
             Sink::Background(b) => b.id(Command::Schema(name, text)),
         };
         id.map_err(|e| self.write_error(e))
@@ -348,7 +351,7 @@ impl LogWriter {
         let id = match self.sink() {
             Sink::Inline(m) => m
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
-                .map_err(|e| e.to_string()),
+                .map_err(|e| mcap_detail(&e)),
             Sink::Background(b) => b.id(Command::Channel(schema_id, topic.to_string())),
         };
         id.map_err(|e| self.write_error(e))
@@ -393,7 +396,7 @@ impl LogWriter {
                 self.buffer.clear();
                 serde_json::to_writer(&mut self.buffer, record).expect("records serialise to JSON into memory");
                 mcap.write_to_known_channel(&header, &self.buffer)
-                    .map_err(|e| e.to_string())
+                    .map_err(|e| mcap_detail(&e))
             }
             Sink::Background(b) => {
                 serde_json::to_writer(&mut b.batch.data, record).expect("records serialise to JSON into memory");
@@ -450,7 +453,7 @@ impl LogWriter {
     fn write_encoded<T>(&mut self, channel: &mut Channel<T>, log_time_ns: u64, data: &[u8]) -> Result<(), LogError> {
         let header = channel.next_header(log_time_ns);
         let result = match self.sink.as_mut().expect("the MCAP writer lives until finish") {
-            Sink::Inline(mcap) => mcap.write_to_known_channel(&header, data).map_err(|e| e.to_string()),
+            Sink::Inline(mcap) => mcap.write_to_known_channel(&header, data).map_err(|e| mcap_detail(&e)),
             Sink::Background(b) => {
                 b.batch.data.extend_from_slice(data);
                 b.end_message(header)
@@ -469,16 +472,19 @@ impl LogWriter {
         }
     }
 
-    /// Writes the provenance, completes the file and renames it into place.
+    /// Writes the provenance, completes the file and renames it into place, unless the target is one of the
+    /// provenance's inputs (then nothing is written and the input stays as it was).
     pub fn finish(mut self, provenance: &Provenance) -> Result<PathBuf, LogError> {
+        self.destination = output::destination(&self.target, &provenance.input_paths.0, false)?;
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: provenance.to_metadata(),
         };
         let mcap = match self.sink.take().expect("the MCAP writer lives until finish") {
             Sink::Inline(mut mcap) => {
-                mcap.write_metadata(&metadata).map_err(|e| self.write_error(e))?;
-                mcap.finish().map_err(|e| self.write_error(e))?;
+                mcap.write_metadata(&metadata)
+                    .map_err(|e| self.write_error(mcap_detail(&e)))?;
+                mcap.finish().map_err(|e| self.write_error(mcap_detail(&e)))?;
                 mcap
             }
             Sink::Background(mut b) => match b.ask(Command::Finish(metadata)) {
@@ -494,7 +500,10 @@ impl LogWriter {
         file.sync_all().map_err(|e| self.write_error(e))?;
         drop(file);
         let temp = self.temp.take().expect("the temporary path lives until finish");
-        temp.persist(&self.target).map_err(|e| self.write_error(e.error))?;
+        temp.persist(&self.destination).map_err(|source| LogError::Io {
+            path: self.target.clone(),
+            source,
+        })?;
         Ok(self.target.clone())
     }
 }

@@ -807,17 +807,19 @@ fn eval_tracklets_of_a_generated_town_for_the_referee() {
 #[test]
 fn eval_tracklets_refuses_a_scene_without_ground_truth() {
     let tracklets = root().join(TOWN_TRACKLETS);
+    // The smoke scene has cameras and ground positions, but no image boxes and no labelled detections.
+    let scene = root().join("fixtures/golden/smoke.mcap");
     let out = argus([
         "eval".as_ref(),
         "tracklets".as_ref(),
         tracklets.as_os_str(),
         "--scene".as_ref(),
-        tracklets.as_os_str(),
+        scene.as_os_str(),
     ]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
     assert!(
-        err.contains("town-tracklets.mcap: no ground truth: expected argus.ImageTruth on /scene/image_truth"),
+        err.contains("smoke.mcap: no ground truth: expected argus.ImageTruth on /scene/image_truth"),
         "{err}"
     );
     assert_eq!(err.lines().count(), 1, "{err}");

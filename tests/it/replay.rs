@@ -611,7 +611,11 @@ fn eval_replay_metrics() {
     assert_eq!(serde_json::to_value(&records[0]).unwrap(), metrics[1]);
     let o = argus(["eval".as_ref(), "replay".as_ref(), fixture_scene().as_os_str()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("/replay/"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("is a scene file (written by argus ingest wildtrack); eval replay reads replay"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// `--search exact` and `--objective paper` run on a coarse grid, and exact search is never below greedy.

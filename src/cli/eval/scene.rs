@@ -2,7 +2,7 @@
 //! per camera and across cameras.
 
 use super::{ground_table, json_number, metrics_json, table, write_report, OVERALL};
-use crate::cli::input::read_config;
+use crate::cli::input::{expect_kind, expect_made_from, read_config, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::Trajectory;
@@ -13,7 +13,7 @@ use argus::eval::record::Matching;
 use argus::eval::scene::{scene_truth, SceneTruth, TruthSource};
 use argus::eval::tracklets::{evaluate_tracklets, CameraTracklets, SceneEvalParams, TrackletEval};
 use argus::eval::{Counts, MetricsRecord, TrackletTruth};
-use argus::log::provenance::{sha256_hex, Input};
+use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::report::{BarChart, BarSeries, Span, Timeline, TimelineRow};
 use argus::tracklets::Tracklet;
@@ -51,6 +51,9 @@ pub struct SceneFlags {
     /// Also write a report folder: metrics.json, metrics.md and SVG plots.
     #[arg(long, value_name = "DIR")]
     report: Option<PathBuf>,
+    /// Evaluate tracklets that, by their provenance, were not made from the --scene file (refused otherwise).
+    #[arg(long)]
+    force_mismatch: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -118,16 +121,36 @@ pub struct TrajectoriesArgs {
     export_mot: Option<PathBuf>,
 }
 
-/// An input file, open, with its digest recorded.
-fn open(path: &Path, provenance: &mut Provenance) -> anyhow::Result<LogReader> {
+/// An input file of `kind`, open, with its digest recorded; with its own provenance.
+fn open(
+    path: &Path,
+    provenance: &mut Provenance,
+    command: &str,
+    kind: Kind,
+) -> anyhow::Result<(LogReader, Option<Provenance>)> {
     let reader = LogReader::open(path)?;
-    provenance.inputs.push(Input {
-        name: path
-            .file_name()
-            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
-        sha256: sha256_hex(reader.bytes()),
-    });
-    Ok(reader)
+    let own = expect_kind(&reader, command, kind)?;
+    provenance.add_input_digest(path, sha256_hex(reader.bytes()));
+    Ok((reader, own))
+}
+
+/// Refuses tracklets that were not made from the scene (`--force-mismatch` lets them through).
+fn expect_tracklets_of_scene(
+    flags: &SceneFlags,
+    tracklets: &Path,
+    tracklets_provenance: Option<&Provenance>,
+    provenance: &Provenance,
+    ui: &Ui,
+) -> anyhow::Result<()> {
+    let scene_sha256 = &provenance.inputs.last().expect("the scene was read last").sha256;
+    expect_made_from(
+        tracklets,
+        tracklets_provenance,
+        &flags.scene,
+        scene_sha256,
+        flags.force_mismatch,
+        ui,
+    )
 }
 
 fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> anyhow::Result<Vec<T>> {
@@ -148,7 +171,7 @@ fn params(
         "max_iou_distance" => flags.max_iou_distance,
         "max_ground_distance_m" => flags.max_ground_distance_m,
         "visit_gap_s" => visit_gap_s,
-    };
+    }?;
     let params: SceneEvalParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), given)?;
     params.validate().map_err(|e| anyhow::anyhow!("{command}: {e}"))?;
     let mut provenance = Provenance::new(command, &params);
@@ -160,7 +183,7 @@ fn params(
 
 /// Reads the scene's truth.
 fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow::Result<SceneTruth> {
-    let reader = open(path, provenance)?;
+    let (reader, _) = open(path, provenance, command, Kind::Scene)?;
     let image_truth = records(&reader, path, "/scene/image_truth")?;
     let ground = records(&reader, path, "/scene/truth")?;
     let (detections, identities) = if image_truth.is_empty() {
@@ -184,9 +207,14 @@ fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow
     Ok(truth)
 }
 
-fn read_tracklets(path: &Path, provenance: &mut Provenance) -> anyhow::Result<Vec<Tracklet>> {
-    let reader = open(path, provenance)?;
-    records(&reader, path, "/tracklets")
+/// The tracklets of a tracklets file, with the file's own provenance.
+fn read_tracklets(
+    path: &Path,
+    provenance: &mut Provenance,
+    command: &str,
+) -> anyhow::Result<(Vec<Tracklet>, Option<Provenance>)> {
+    let (reader, own) = open(path, provenance, command, Kind::Tracklets)?;
+    Ok((records(&reader, path, "/tracklets")?, own))
 }
 
 fn report_diagnostics(provenance: &Provenance, ui: &Ui, command: &str) {
@@ -288,8 +316,15 @@ fn identity_summary(truth: &[TrackletTruth]) -> serde_json::Value {
 pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval tracklets";
     let (params, mut provenance) = params(&args.flags, None, COMMAND)?;
-    let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
+    let (tracklets, tracklets_provenance) = read_tracklets(&args.tracklets, &mut provenance, COMMAND)?;
     let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
+    expect_tracklets_of_scene(
+        &args.flags,
+        &args.tracklets,
+        tracklets_provenance.as_ref(),
+        &provenance,
+        ui,
+    )?;
     let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
         anyhow::anyhow!(
             "{COMMAND}: {} against {}: {e}",
@@ -353,11 +388,11 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
                 coverage(c, e, gap_ns),
             ));
         }
-        write_report(dir, &files)?;
+        write_report(dir, &provenance.input_paths.0, &files)?;
         ui.note(&format!("wrote {}: {} files", dir.display(), files.len()));
     }
     if let Some(dir) = &args.export_mot {
-        export_mot(dir, &truth, &eval)?;
+        export_mot(dir, &provenance.input_paths.0, &truth, &eval)?;
         ui.note(&format!("wrote {}: MOTChallenge text per camera", dir.display()));
     }
     Ok(Outcome::Success)
@@ -509,7 +544,7 @@ fn coverage(c: &CameraTracklets, e: &CameraEval, gap_ns: u64) -> String {
 }
 
 /// Per camera, the MOTChallenge text the metrics were computed from.
-fn export_mot(dir: &Path, truth: &SceneTruth, eval: &TrackletEval) -> anyhow::Result<()> {
+fn export_mot(dir: &Path, inputs: &[PathBuf], truth: &SceneTruth, eval: &TrackletEval) -> anyhow::Result<()> {
     let empty = Vec::new();
     let mut files: Vec<(String, String)> = Vec::new();
     for (c, e) in &eval.cameras {
@@ -553,18 +588,25 @@ fn export_mot(dir: &Path, truth: &SceneTruth, eval: &TrackletEval) -> anyhow::Re
             files.push((format!("{name}/{file}"), text));
         }
     }
-    write_report(dir, &files)
+    write_report(dir, inputs, &files)
 }
 
 pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval trajectories";
     let (params, mut provenance) = params(&args.flags, args.visit_gap_s, COMMAND)?;
     let trajectories: Vec<Trajectory> = {
-        let reader = open(&args.trajectories, &mut provenance)?;
+        let (reader, _) = open(&args.trajectories, &mut provenance, COMMAND, Kind::Trajectories)?;
         records(&reader, &args.trajectories, "/trajectories")?
     };
-    let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
+    let (tracklets, tracklets_provenance) = read_tracklets(&args.tracklets, &mut provenance, COMMAND)?;
     let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
+    expect_tracklets_of_scene(
+        &args.flags,
+        &args.tracklets,
+        tracklets_provenance.as_ref(),
+        &provenance,
+        ui,
+    )?;
     let cross = CrossParams {
         matching: params.matching(),
         visit_gap_s: params.visit_gap_s,
@@ -640,11 +682,11 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
                 target_timeline(&eval, &trajectories, &tracklets),
             ),
         ];
-        write_report(dir, &files)?;
+        write_report(dir, &provenance.input_paths.0, &files)?;
         ui.note(&format!("wrote {}: {} files", dir.display(), files.len()));
     }
     if let Some(dir) = &args.export_mot {
-        export_trajectories_mot(dir, &truth, &eval)?;
+        export_trajectories_mot(dir, &provenance.input_paths.0, &truth, &eval)?;
         ui.note(&format!(
             "wrote {}: MOTChallenge text per camera and of all cameras",
             dir.display()
@@ -654,7 +696,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
 }
 
 /// The per-camera and the multi-camera sequences of the trajectory evaluation as MOTChallenge text.
-fn export_trajectories_mot(dir: &Path, truth: &SceneTruth, eval: &CrossEval) -> anyhow::Result<()> {
+fn export_trajectories_mot(dir: &Path, inputs: &[PathBuf], truth: &SceneTruth, eval: &CrossEval) -> anyhow::Result<()> {
     let empty = Vec::new();
     let (mut all_gt, mut all_res, mut offset) = (String::new(), String::new(), 0usize);
     let mut files: Vec<(String, String)> = Vec::new();
@@ -697,7 +739,7 @@ fn export_trajectories_mot(dir: &Path, truth: &SceneTruth, eval: &CrossEval) -> 
     }
     files.push(("ALL_CAMERAS/gt.txt".into(), all_gt));
     files.push(("ALL_CAMERAS/res.txt".into(), all_res));
-    write_report(dir, &files)
+    write_report(dir, inputs, &files)
 }
 
 const MULTI_CAMERA: &str = "MULTI_CAMERA";

@@ -53,7 +53,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "view" => args.view,
         "project_views" => project_views,
         "outside_image" => args.outside_image,
-    };
+    }?;
     let params: CvmlParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("ingest cvml: {e}"))?;
     let mut provenance = Provenance::new("ingest cvml", &params);

@@ -60,7 +60,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "image_width_px" => args.image_width_px,
         "image_height_px" => args.image_height_px,
         "outside_image" => args.outside_image,
-    };
+    }?;
     let params: MotParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("ingest mot: {e}"))?;
 

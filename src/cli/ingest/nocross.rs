@@ -9,7 +9,7 @@ use anyhow::Context;
 use argus::config;
 use argus::ingest::nocross::{self, Areas, DetectionOptions, DetectionReader, GpsReader, NocrossParams};
 use argus::ingest::outside::OutsideImage;
-use argus::log::provenance::{Input, Provenance};
+use argus::log::provenance::Provenance;
 use argus::log::{LogWriter, Record};
 use argus::scene::traffic::{self, TransitTracker};
 use argus::scene::viz::camera_entity;
@@ -104,9 +104,9 @@ fn open_streamed(path: &Path) -> anyhow::Result<(String, Digesting<std::io::BufR
     Ok((name, reader))
 }
 
-fn finish_streamed<R>(provenance: &mut Provenance, name: String, reader: Digesting<R>) {
+fn finish_streamed<R>(provenance: &mut Provenance, path: &Path, reader: Digesting<R>) {
     let sha256 = reader.hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
-    provenance.inputs.push(Input { name, sha256 });
+    provenance.add_input_digest(path, sha256);
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -114,7 +114,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let flags = argus::flags! {
         "outside_image" => args.outside_image,
         "gps_max_gap_s" => args.gps_max_gap_s,
-    };
+    }?;
     let params: NocrossParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("ingest nocross: {e}"))?;
     let cameras_path = pick(&args.cameras, &args.dir, "cameras.json", false)?.expect("required");
@@ -200,7 +200,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             );
         }
         vehicles = gps.vehicles();
-        finish_streamed(&mut provenance, name, gps.into_inner());
+        finish_streamed(&mut provenance, path, gps.into_inner());
     }
 
     // Detections, row by row.
@@ -222,7 +222,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     bar.finish_and_clear();
     let (stats, reader) = detections.into_parts();
-    finish_streamed(&mut provenance, name, reader);
+    finish_streamed(&mut provenance, &detections_path, reader);
 
     stats.outside.report(&mut provenance, "", "detection boxes");
     if stats.unknown_class.count > 0 {

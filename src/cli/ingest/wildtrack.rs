@@ -51,7 +51,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let flags = argus::flags! {
         "frame_step" => args.frame_step,
         "outside_image" => args.outside_image,
-    };
+    }?;
     let params: WildtrackParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params
         .validate()
