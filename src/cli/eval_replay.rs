@@ -2,10 +2,10 @@
 //! size increase and mean acquisition delay, the share of target-frames observed, tracks lost and mean
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
-use crate::cli::input::records;
+use crate::cli::input::{expect_kind, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
-use argus::log::{LogReader, LogWriter, Provenance};
+use argus::log::{LogReader, LogWriter, OutputFolder, Provenance};
 use argus::replay::{replay_metrics, ReplayCamera, ReplayFrame, ReplayMetrics, ReplayTarget, ReplayTrack};
 use argus::report::{Span, Timeline, TimelineRow};
 use std::path::{Path, PathBuf};
@@ -65,6 +65,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut provenance = Provenance::new("eval replay", &serde_json::json!({}));
     provenance.add_input(&args.replay, &bytes);
     let reader = LogReader::from_bytes(&args.replay, bytes)?;
+    expect_kind(&reader, "eval replay", Kind::Replay)?;
     let r = read_replay(&reader)?;
     let metrics = replay_metrics(&r.frames, &r.cameras, &r.tracks, &r.targets);
     if args.json {
@@ -81,7 +82,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("wrote {}", path.display()));
     }
     if let Some(dir) = &args.report {
-        write_report(dir, &metrics, &r.targets, &r.cameras)?;
+        write_report(dir, &provenance.input_paths.0, &metrics, &r.targets, &r.cameras)?;
         ui.note(&format!("wrote the report into {}", dir.display()));
     }
     Ok(Outcome::Success)
@@ -198,11 +199,11 @@ pub fn coverage_svg(targets: &[ReplayTarget]) -> String {
 
 fn write_report(
     dir: &Path,
+    inputs: &[PathBuf],
     m: &ReplayMetrics,
     targets: &[ReplayTarget],
     cameras: &[ReplayCamera],
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report folder {}", dir.display()))?;
     let markdown = format!(
         "# Replay metrics\n\n| metric | value |\n|---|---|\n{}",
         table(m)
@@ -216,11 +217,6 @@ fn write_report(
         ("coverage.svg", coverage_svg(targets)),
     ];
     files.extend(argus::report::active::camera_timelines(cameras));
-    for (file, text) in files {
-        let path = dir.join(file);
-        let tmp = dir.join(format!(".{file}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-    }
+    OutputFolder::write_files(dir, inputs, files)?;
     Ok(())
 }

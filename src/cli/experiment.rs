@@ -2,15 +2,15 @@
 //! increase against the number of actors, per strategy — on any scene (the plaza, PETS 2009, WILDTRACK),
 //! as a table (or JSON) and SVG plots.
 
-use crate::cli::input::read_config;
+use crate::cli::input::{expect_kind, read_config, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
-use argus::log::{LogReader, Record};
+use argus::log::{LogReader, OutputFolder, Record};
 use argus::replay::experiment::{self, Sweep};
 use argus::replay::{Protocol, Strategy};
 use argus::report::active::{experiment_markdown, experiment_plots, experiment_table};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -112,7 +112,7 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         bail!("--seeds must be at least 1");
     }
     let config_text = read_config(args.config.as_deref())?;
-    let mut flags = argus::flags! { "max_frames" => args.max_frames };
+    let mut flags = argus::flags! { "max_frames" => args.max_frames }?;
     if let Some(path) = &args.occluders {
         let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
         flags["occluders"] = crate::cli::replay::occluders_from_json(path, &text)?;
@@ -120,6 +120,7 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let params =
         crate::cli::replay::resolve_params(args.protocol, config_text.as_ref(), flags).context("experiment active")?;
     let reader = LogReader::open(&args.scene)?;
+    expect_kind(&reader, "experiment active", Kind::Scene)?;
     let cameras: Vec<Camera> = read(&reader, "/scene/cameras")?;
     let truth: Vec<GroundTruth> = read(&reader, "/scene/truth")?;
     let image_truth: Vec<ImageTruth> = read(&reader, "/scene/image_truth")?;
@@ -155,6 +156,11 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "paired": paired,
         "runs": runs,
     });
+    let inputs: Vec<PathBuf> = [Some(&args.scene), args.config.as_ref(), args.occluders.as_ref()]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
     let mut files = vec![
         ("experiment.json", serde_json::to_string_pretty(&doc)? + "\n"),
         (
@@ -163,19 +169,7 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         ),
     ];
     files.extend(experiment_plots(&rows, &paired, &sweep));
-    write_all(&args.out_dir, &files)?;
+    OutputFolder::write_files(&args.out_dir, &inputs, files)?;
     ui.note(&format!("wrote {}", args.out_dir.display()));
     Ok(Outcome::Success)
-}
-
-/// Each file beside its target and renamed, so that no half-written file is left behind.
-fn write_all(dir: &Path, files: &[(&str, String)]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (file, text) in files {
-        let path = dir.join(file);
-        let tmp = dir.join(format!(".{file}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
-    }
-    Ok(())
 }
