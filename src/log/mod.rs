@@ -6,6 +6,7 @@ mod chunk;
 pub mod diff;
 pub mod error;
 mod finite;
+mod layout;
 pub mod provenance;
 pub mod reader;
 pub mod record;

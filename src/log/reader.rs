@@ -7,15 +7,15 @@
 
 use crate::log::chunk;
 use crate::log::error::LogError;
+use crate::log::layout::{self, MAGIC};
 use crate::log::provenance::{Provenance, METADATA_NAME};
 use crate::log::record::Record;
 use mcap::sans_io::indexed_reader::{IndexedReadEvent, IndexedReader, IndexedReaderOptions};
 use std::collections::{BTreeMap, BTreeSet};
 use std::marker::PhantomData;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
 /// One channel of a file.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -52,14 +52,18 @@ pub struct ChannelStats {
 pub struct LogReader {
     path: PathBuf,
     bytes: Vec<u8>,
+    /// The data section's byte range, its layout checked by [`layout::check`].
+    data: Range<usize>,
     summary: Option<mcap::Summary>,
     /// Channels by id, sorted.
     channels: BTreeMap<u16, Arc<ChannelInfo>>,
 }
 
 impl LogReader {
-    /// Reads `path` and its summary. Fails on a missing file, a file that is not MCAP, and a file cut short
-    /// (no footer and closing magic).
+    /// Reads `path` and its summary. Fails on a missing file, a file that is not MCAP, a file cut short
+    /// (no footer and closing magic), and a corrupt one: a length, count or offset that does not fit in what
+    /// remains, a record that does not fit its kind, or a CRC of the data section or summary that does not
+    /// match.
     pub fn open(path: &Path) -> Result<Self, LogError> {
         let bytes = std::fs::read(path).map_err(|source| LogError::Io {
             path: path.to_path_buf(),
@@ -80,10 +84,17 @@ impl LogReader {
                 detail: format!("{} bytes, no closing magic", bytes.len()),
             });
         }
+        let data = layout::check(&bytes)
+            .map_err(|detail| LogError::Corrupt {
+                path: path.clone(),
+                detail,
+            })?
+            .data;
         let summary = mcap::Summary::read(&bytes).map_err(|e| classify(&path, e))?;
         let mut reader = LogReader {
             path,
             bytes,
+            data,
             summary,
             channels: BTreeMap::new(),
         };
@@ -114,14 +125,69 @@ impl LogReader {
     }
 
     fn scan_channels(&self) -> Result<BTreeMap<u16, Arc<ChannelInfo>>, LogError> {
-        let mut channels = BTreeMap::new();
-        let stream = mcap::MessageStream::new(&self.bytes).map_err(|e| classify(&self.path, e))?;
-        for message in stream {
-            let message = message.map_err(|e| classify(&self.path, e))?;
-            channels
-                .entry(message.channel.id)
-                .or_insert_with(|| Arc::new(channel_info(&message.channel)));
-        }
+        self.scan(|_, _| Ok(()))
+    }
+
+    /// Walks the data section in file order (chunks opened, their CRCs checked): the channels as they are
+    /// defined, each message handed to `on_message` with its channel. Returns every channel defined.
+    fn scan(
+        &self,
+        mut on_message: impl FnMut(&Arc<ChannelInfo>, layout::Message<'_>) -> Result<(), LogError>,
+    ) -> Result<BTreeMap<u16, Arc<ChannelInfo>>, LogError> {
+        let corrupt = |detail: String| LogError::Corrupt {
+            path: self.path.clone(),
+            detail,
+        };
+        let mut schemas: BTreeMap<u16, (String, String, Arc<[u8]>)> = BTreeMap::new();
+        let mut channels: BTreeMap<u16, Arc<ChannelInfo>> = BTreeMap::new();
+        layout::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, chunk_at| {
+            let at = match chunk_at {
+                Some(chunk) => format!("record at offset {} of the chunk at offset {chunk}", rec.offset),
+                None => format!("record at offset {}", rec.offset),
+            };
+            match rec.opcode {
+                layout::OP_SCHEMA | layout::OP_CHANNEL => {
+                    match mcap::parse_record(rec.opcode, rec.body).map_err(|e| corrupt(format!("{at}: {e}")))? {
+                        mcap::records::Record::Schema { header, data } => {
+                            schemas.insert(header.id, (header.name, header.encoding, Arc::from(&data[..])));
+                        }
+                        mcap::records::Record::Channel(c) => {
+                            let (schema_name, schema_encoding, schema_data) = match c.schema_id {
+                                0 => (String::new(), String::new(), Arc::from(&[][..])),
+                                id => schemas.get(&id).cloned().ok_or_else(|| {
+                                    corrupt(format!(
+                                        "{at}: channel {} refers to schema {id}, not defined before it",
+                                        c.id
+                                    ))
+                                })?,
+                            };
+                            let info = ChannelInfo {
+                                id: c.id,
+                                topic: c.topic,
+                                schema_name,
+                                schema_encoding,
+                                schema_data,
+                                message_encoding: c.message_encoding,
+                            };
+                            channels.insert(c.id, Arc::new(info));
+                        }
+                        _ => unreachable!("parse_record gives the record of the opcode it is given"),
+                    }
+                }
+                layout::OP_MESSAGE => {
+                    let m = layout::message(rec.body).map_err(|e| corrupt(format!("{at}: {e}")))?;
+                    let channel = channels.get(&m.channel_id).ok_or_else(|| {
+                        corrupt(format!(
+                            "{at}: a message on channel {}, which is not defined before it",
+                            m.channel_id
+                        ))
+                    })?;
+                    on_message(channel, m)?;
+                }
+                _ => {}
+            }
+            Ok(())
+        })?;
         Ok(channels)
     }
 
@@ -136,12 +202,20 @@ impl LogReader {
                 }
             }
             _ => {
-                let records = mcap::read::LinearReader::new(&self.bytes).map_err(|e| classify(&self.path, e))?;
-                for record in records {
-                    if let mcap::records::Record::Metadata(m) = record.map_err(|e| classify(&self.path, e))? {
-                        out.insert(m.name, m.metadata);
+                let corrupt = |detail| LogError::Corrupt {
+                    path: self.path.clone(),
+                    detail,
+                };
+                layout::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, _| {
+                    if rec.opcode == layout::OP_METADATA {
+                        if let mcap::records::Record::Metadata(m) =
+                            mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
+                        {
+                            out.insert(m.name, m.metadata);
+                        }
                     }
-                }
+                    Ok(())
+                })?;
             }
         }
         Ok(out)
@@ -164,47 +238,57 @@ impl LogReader {
     /// The strict pass: parses every record, checks every chunk's CRC and decompresses it, and counts the
     /// messages of each channel. Sorted by topic.
     pub fn verify(&self) -> Result<Vec<ChannelStats>, LogError> {
-        let options = mcap::read::Options::ValidateChunkCrcs.into();
-        let stream =
-            mcap::MessageStream::new_with_options(&self.bytes, options).map_err(|e| classify(&self.path, e))?;
-        let mut stats: BTreeMap<u16, ChannelStats> = self
-            .channels
-            .values()
-            .map(|c| {
-                (
-                    c.id,
-                    ChannelStats {
-                        channel: c.clone(),
-                        count: 0,
-                        first_ns: None,
-                        last_ns: None,
-                    },
-                )
-            })
-            .collect();
-        for message in stream {
-            let message = message.map_err(|e| classify(&self.path, e))?;
-            let entry = stats.entry(message.channel.id).or_insert_with(|| ChannelStats {
-                channel: Arc::new(channel_info(&message.channel)),
+        let mut stats: BTreeMap<u16, ChannelStats> = BTreeMap::new();
+        let defined = self.scan(|channel, m| {
+            let entry = stats.entry(channel.id).or_insert_with(|| ChannelStats {
+                channel: channel.clone(),
                 count: 0,
                 first_ns: None,
                 last_ns: None,
             });
             entry.count += 1;
-            let t = message.log_time;
+            let t = m.log_time_ns;
             entry.first_ns = Some(entry.first_ns.map_or(t, |f| f.min(t)));
             entry.last_ns = Some(entry.last_ns.map_or(t, |l| l.max(t)));
+            Ok(())
+        })?;
+        // Channels without messages count too: the summary's, and those the data section defines.
+        for c in self.channels.values().chain(defined.values()) {
+            stats.entry(c.id).or_insert_with(|| ChannelStats {
+                channel: c.clone(),
+                count: 0,
+                first_ns: None,
+                last_ns: None,
+            });
+        }
+        // The summary repeats what the data section says; where the two differ, one of them is damaged.
+        let corrupt = |detail| LogError::Corrupt {
+            path: self.path.clone(),
+            detail,
+        };
+        for (id, c) in &self.channels {
+            if defined.get(id).is_some_and(|d| d != c) {
+                return Err(corrupt(format!(
+                    "the summary's channel {id} ({}) differs from the data section's",
+                    c.topic
+                )));
+            }
         }
         if let Some(expected) = self.summary.as_ref().and_then(|s| s.stats.as_ref()) {
             let found: u64 = stats.values().map(|s| s.count).sum();
             if found != expected.message_count {
-                return Err(LogError::Corrupt {
-                    path: self.path.clone(),
-                    detail: format!(
-                        "statistics say {} messages, the data section holds {found}",
-                        expected.message_count
-                    ),
-                });
+                return Err(corrupt(format!(
+                    "statistics say {} messages, the data section holds {found}",
+                    expected.message_count
+                )));
+            }
+            for (id, &count) in &expected.channel_message_counts {
+                let found = stats.get(id).map_or(0, |s| s.count);
+                if found != count {
+                    return Err(corrupt(format!(
+                        "statistics say {count} messages on channel {id}, the data section holds {found}"
+                    )));
+                }
             }
         }
         let mut v: Vec<_> = stats.into_values().collect();
@@ -238,19 +322,17 @@ impl LogReader {
             }
             None => {
                 let mut all = Vec::new();
-                let stream = mcap::MessageStream::new(&self.bytes).map_err(|e| classify(&self.path, e))?;
-                for message in stream {
-                    let message = message.map_err(|e| classify(&self.path, e))?;
-                    if wanted.as_ref().is_some_and(|w| !w.contains(&message.channel.topic)) {
-                        continue;
+                self.scan(|channel, m| {
+                    if wanted.as_ref().is_none_or(|w| w.contains(&channel.topic)) {
+                        all.push(RawMessage {
+                            channel: channel.clone(),
+                            sequence: m.sequence,
+                            log_time_ns: m.log_time_ns,
+                            data: m.data.to_vec(),
+                        });
                     }
-                    all.push(RawMessage {
-                        channel: self.channel(message.channel.id)?,
-                        sequence: message.sequence,
-                        log_time_ns: message.log_time,
-                        data: message.data.into_owned(),
-                    });
-                }
+                    Ok(())
+                })?;
                 all.sort_by_key(|m| m.log_time_ns);
                 Source::Sorted(all.into_iter())
             }
@@ -353,33 +435,12 @@ impl LogReader {
                                 ci.chunk_start_offset
                             ),
                         })?;
-                match chunk::for_each_message(record, &ids, |m| decode_one(m, &mut out)) {
-                    Ok(result) => result?,
-                    Err(chunk::ChunkError::Corrupt(detail)) => {
-                        let detail = format!("chunk at offset {}: {detail}", ci.chunk_start_offset);
-                        return Err(LogError::Corrupt {
-                            path: self.path.clone(),
-                            detail,
-                        });
+                chunk::for_each_message(record, &ids, |m| decode_one(m, &mut out)).map_err(|detail| {
+                    LogError::Corrupt {
+                        path: self.path.clone(),
+                        detail: format!("chunk at offset {}: {detail}", ci.chunk_start_offset),
                     }
-                    // Compressions this decoder leaves to mcap.
-                    Err(chunk::ChunkError::Unsupported) => {
-                        let messages = summary
-                            .stream_chunk(&self.bytes, ci)
-                            .map_err(|e| classify(&self.path, e))?;
-                        for m in messages {
-                            let m = m.map_err(|e| classify(&self.path, e))?;
-                            if ids.contains(&m.channel.id) {
-                                let cm = chunk::ChunkMessage {
-                                    sequence: m.sequence,
-                                    log_time_ns: m.log_time,
-                                    data: &m.data,
-                                };
-                                decode_one(cm, &mut out)?;
-                            }
-                        }
-                    }
-                }
+                })??;
                 Ok(out)
             })
             .collect();

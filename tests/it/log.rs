@@ -237,6 +237,8 @@ fn read_all_reports_a_corrupt_chunk() {
     for b in &mut bytes[chunk + 200..chunk + 208] {
         *b ^= 0xff;
     }
+    // Past the data section's CRC, which `open` checks, to the chunk's own checks.
+    crate::support::without_file_crcs(&mut bytes);
     let r = LogReader::from_bytes(std::path::Path::new("corrupt.mcap"), bytes).unwrap();
     let err = r.read_all::<GroundTruth>("/scene/truth").unwrap_err().to_string();
     assert!(

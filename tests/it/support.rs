@@ -139,3 +139,15 @@ pub fn write_raw_mcap(path: &Path, schema_name: &str, schema: &[u8], topic: &str
     }
     w.finish().expect("finishing the raw MCAP file");
 }
+
+/// An MCAP file of argus's with its data-section and summary CRCs set to 0 ("not computed", as some writers
+/// leave them), so that a damaged byte gets past those two checks to the parsers and checks behind them.
+pub fn without_file_crcs(bytes: &mut [u8]) {
+    let footer = bytes.len() - 8 - 29;
+    bytes[footer + 25..footer + 29].fill(0);
+    let summary_start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().unwrap()) as usize;
+    // The data end record (opcode, length 4, CRC) closes the data section, just before the summary.
+    let data_end = summary_start - 13;
+    assert_eq!(bytes[data_end], 0x0f, "a data end record before the summary");
+    bytes[data_end + 9..data_end + 13].fill(0);
+}

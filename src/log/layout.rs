@@ -1,0 +1,499 @@
+//! The record layout of an MCAP file, checked before anything trusts it: every length, count and offset
+//! against what remains of the file, the record or the chunk, and the data section's and summary's CRCs.
+//!
+//! [`check`] runs when a file is opened, so mcap's parsers only ever see records whose fields fit in their
+//! record and indexes that point at records of the right kind; [`for_each_record`] walks the data section with
+//! its chunks opened (CRC checked before a chunk's records are read), for the strict pass and for files
+//! without a chunk index. Errors say where: the record's offset in the file (and in its chunk).
+
+use crate::log::chunk;
+use std::ops::Range;
+
+pub(crate) const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+pub(crate) const OP_HEADER: u8 = 0x01;
+const OP_FOOTER: u8 = 0x02;
+pub(crate) const OP_SCHEMA: u8 = 0x03;
+pub(crate) const OP_CHANNEL: u8 = 0x04;
+pub(crate) const OP_MESSAGE: u8 = 0x05;
+pub(crate) const OP_CHUNK: u8 = 0x06;
+const OP_MESSAGE_INDEX: u8 = 0x07;
+const OP_CHUNK_INDEX: u8 = 0x08;
+const OP_ATTACHMENT: u8 = 0x09;
+const OP_ATTACHMENT_INDEX: u8 = 0x0A;
+const OP_STATISTICS: u8 = 0x0B;
+pub(crate) const OP_METADATA: u8 = 0x0C;
+const OP_METADATA_INDEX: u8 = 0x0D;
+const OP_SUMMARY_OFFSET: u8 = 0x0E;
+const OP_DATA_END: u8 = 0x0F;
+
+/// Opcode and record length before every record's body.
+const RECORD_HEAD: usize = 9;
+/// The footer record: head, summary start, summary offset start, summary CRC.
+const FOOTER_LEN: usize = RECORD_HEAD + 8 + 8 + 4;
+
+/// zstd's largest expansion: a block of at most 128 KiB from a 3-byte header and one byte (an RLE block).
+/// A chunk that claims more than this many bytes per compressed byte cannot be telling the truth.
+const ZSTD_MAX_RATIO: usize = 128 * 1024 / 4;
+
+/// Bytes read field by field; every read is checked against what remains.
+pub(crate) struct Cursor<'a> {
+    pub(crate) bytes: &'a [u8],
+}
+
+impl<'a> Cursor<'a> {
+    pub(crate) fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+        if self.bytes.len() < n {
+            return Err(format!("{what} needs {n} bytes, {} remain", self.bytes.len()));
+        }
+        let (head, tail) = self.bytes.split_at(n);
+        self.bytes = tail;
+        Ok(head)
+    }
+    pub(crate) fn u64(&mut self, what: &str) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8, what)?.try_into().expect("8 bytes")))
+    }
+    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().expect("4 bytes")))
+    }
+    pub(crate) fn u16(&mut self, what: &str) -> Result<u16, String> {
+        Ok(u16::from_le_bytes(self.take(2, what)?.try_into().expect("2 bytes")))
+    }
+    /// A length field, checked against what remains before anything uses it.
+    fn len<T: Into<u64>>(&mut self, n: T, what: &str) -> Result<usize, String> {
+        let n: u64 = n.into();
+        match usize::try_from(n) {
+            Ok(n) if n <= self.bytes.len() => Ok(n),
+            _ => Err(format!("{what} is {n} bytes long, {} remain", self.bytes.len())),
+        }
+    }
+    fn bytes32(&mut self, what: &str) -> Result<&'a [u8], String> {
+        let n = self.u32(what)?;
+        let n = self.len(n, what)?;
+        self.take(n, what)
+    }
+    pub(crate) fn bytes64(&mut self, what: &str) -> Result<&'a [u8], String> {
+        let n = self.u64(what)?;
+        let n = self.len(n, what)?;
+        self.take(n, what)
+    }
+    pub(crate) fn string(&mut self, what: &str) -> Result<&'a str, String> {
+        std::str::from_utf8(self.bytes32(what)?).map_err(|_| format!("{what} is not UTF-8"))
+    }
+    /// A map of strings to strings, its byte length first.
+    fn string_map(&mut self, what: &str) -> Result<(), String> {
+        let mut map = Cursor {
+            bytes: self.bytes32(what)?,
+        };
+        while !map.bytes.is_empty() {
+            map.string(what)?;
+            map.string(what)?;
+        }
+        Ok(())
+    }
+    /// An array of fixed-size entries, its byte length first.
+    fn array(&mut self, entry: usize, what: &str) -> Result<(), String> {
+        let n = self.bytes32(what)?.len();
+        if n % entry != 0 {
+            return Err(format!(
+                "{what} is {n} bytes long, not a whole number of {entry}-byte entries"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A chunk record's header and its compressed records.
+pub(crate) struct Chunk<'a> {
+    /// Log times of the chunk's first and last message.
+    pub(crate) times_ns: (u64, u64),
+    pub(crate) uncompressed_size: usize,
+    pub(crate) crc: u32,
+    pub(crate) compression: &'a str,
+    pub(crate) compressed: &'a [u8],
+}
+
+/// Parses a chunk record's body, refusing an uncompressed size that its compressed bytes cannot hold and
+/// compressions that argus cannot read (zstd and none are what MCAP writers use).
+pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
+    let mut c = Cursor { bytes: body };
+    let times_ns = (c.u64("the start time")?, c.u64("the end time")?);
+    let uncompressed_size = c.u64("the uncompressed size")?;
+    let crc = c.u32("the CRC")?;
+    let compression = c.string("the compression name")?;
+    let compressed = c.bytes64("the records")?;
+    let most = match compression {
+        "" => compressed.len(),
+        "zstd" => compressed.len().saturating_mul(ZSTD_MAX_RATIO),
+        other => return Err(format!("compression {other:?} is not supported (zstd or none)")),
+    };
+    let uncompressed_size = usize::try_from(uncompressed_size)
+        .ok()
+        .filter(|&n| n == most || (n < most && !compression.is_empty()))
+        .ok_or_else(|| {
+            format!(
+                "its uncompressed size of {uncompressed_size} bytes does not fit its {} compressed bytes",
+                compressed.len()
+            )
+        })?;
+    Ok(Chunk {
+        times_ns,
+        uncompressed_size,
+        crc,
+        compression,
+        compressed,
+    })
+}
+
+/// A message record's header and data.
+pub(crate) struct Message<'a> {
+    pub(crate) channel_id: u16,
+    pub(crate) sequence: u32,
+    pub(crate) log_time_ns: u64,
+    pub(crate) data: &'a [u8],
+}
+
+pub(crate) fn message(body: &[u8]) -> Result<Message<'_>, String> {
+    let mut c = Cursor { bytes: body };
+    let channel_id = c.u16("the message's channel id")?;
+    let sequence = c.u32("the message's sequence")?;
+    let log_time_ns = c.u64("the message's log time")?;
+    c.u64("the message's publish time")?;
+    Ok(Message {
+        channel_id,
+        sequence,
+        log_time_ns,
+        data: c.bytes,
+    })
+}
+
+/// Checks that a record's fields fit in its body (trailing bytes are allowed, as the specification says;
+/// unknown opcodes are skipped).
+fn fields(opcode: u8, body: &[u8]) -> Result<(), String> {
+    let mut c = Cursor { bytes: body };
+    match opcode {
+        OP_HEADER => {
+            c.string("the profile")?;
+            c.string("the library")?;
+        }
+        OP_SCHEMA => {
+            c.u16("the schema id")?;
+            c.string("the schema name")?;
+            c.string("the schema encoding")?;
+            c.bytes32("the schema data")?;
+        }
+        OP_CHANNEL => {
+            c.u16("the channel id")?;
+            c.u16("the schema id")?;
+            c.string("the topic")?;
+            c.string("the message encoding")?;
+            c.string_map("the channel metadata")?;
+        }
+        OP_MESSAGE => {
+            message(body)?;
+        }
+        OP_CHUNK => {
+            chunk(body)?;
+        }
+        OP_MESSAGE_INDEX => {
+            c.u16("the channel id")?;
+            c.array(16, "the message index entries")?;
+        }
+        OP_CHUNK_INDEX => {
+            c.take(4 * 8, "the chunk index's times and offsets")?;
+            c.array(2 + 8, "the message index offsets")?;
+            c.u64("the message index length")?;
+            c.string("the compression name")?;
+            c.take(2 * 8, "the chunk sizes")?;
+        }
+        OP_ATTACHMENT => {
+            c.take(2 * 8, "the attachment times")?;
+            c.string("the attachment name")?;
+            c.string("the media type")?;
+            c.bytes64("the attachment data")?;
+            c.u32("the attachment CRC")?;
+        }
+        OP_ATTACHMENT_INDEX => {
+            c.take(5 * 8, "the attachment index's offsets, times and size")?;
+            c.string("the attachment name")?;
+            c.string("the media type")?;
+        }
+        OP_STATISTICS => {
+            c.take(8 + 2 + 4 * 4 + 2 * 8, "the statistics' counts and times")?;
+            c.array(2 + 8, "the channel message counts")?;
+        }
+        OP_METADATA => {
+            c.string("the metadata name")?;
+            c.string_map("the metadata")?;
+        }
+        OP_METADATA_INDEX => {
+            c.take(2 * 8, "the metadata index's offset and length")?;
+            c.string("the metadata name")?;
+        }
+        OP_SUMMARY_OFFSET => {
+            c.take(1 + 2 * 8, "the summary offset")?;
+        }
+        OP_DATA_END => {
+            c.u32("the data section CRC")?;
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// One record: where it starts (in the file, or in its chunk's records), its opcode and its body.
+#[derive(Clone, Copy)]
+pub(crate) struct Rec<'a> {
+    pub(crate) offset: usize,
+    pub(crate) opcode: u8,
+    pub(crate) body: &'a [u8],
+}
+
+/// The records of `bytes[range]`, each one's length and fields checked before it is handed out.
+pub(crate) fn records(bytes: &[u8], range: Range<usize>) -> impl Iterator<Item = Result<Rec<'_>, String>> {
+    let mut at = range.start;
+    let end = range.end;
+    std::iter::from_fn(move || {
+        if at >= end {
+            return None;
+        }
+        let record = (|| -> Result<Rec<'_>, String> {
+            let mut c = Cursor { bytes: &bytes[at..end] };
+            let opcode = c.take(1, "the opcode")?[0];
+            let len = c.u64("the record length")?;
+            let len = c.len(len, "the record")?;
+            let body = c.take(len, "the record")?;
+            fields(opcode, body)?;
+            Ok(Rec {
+                offset: at,
+                opcode,
+                body,
+            })
+        })();
+        match record {
+            Ok(rec) => {
+                at += RECORD_HEAD + rec.body.len();
+                Some(Ok(rec))
+            }
+            Err(detail) => {
+                let detail = format!("record at offset {at}: {detail}");
+                at = end;
+                Some(Err(detail))
+            }
+        }
+    })
+}
+
+/// Where the sections of a checked file are.
+pub(crate) struct Sections {
+    /// From the header record to the end of the data end record.
+    pub(crate) data: Range<usize>,
+}
+
+/// Checks the whole file's layout: the footer, every record of the data and summary sections (chunks' headers
+/// included, not their compressed records), both CRCs, and that every index points at a record of its kind.
+pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
+    let footer_at = bytes
+        .len()
+        .checked_sub(MAGIC.len() + FOOTER_LEN)
+        .filter(|&at| at >= MAGIC.len())
+        .ok_or_else(|| format!("{} bytes are too few for a header and a footer", bytes.len()))?;
+    let mut footer = Cursor {
+        bytes: &bytes[footer_at..bytes.len() - MAGIC.len()],
+    };
+    let (opcode, len) = (footer.take(1, "the footer")?[0], footer.u64("the footer")?);
+    if opcode != OP_FOOTER || len != (FOOTER_LEN - RECORD_HEAD) as u64 {
+        return Err(format!(
+            "no footer record at offset {footer_at} (opcode {opcode:#04x}, length {len})"
+        ));
+    }
+    let summary_start = footer.u64("the summary start")?;
+    let summary_offset_start = footer.u64("the summary offset start")?;
+    let summary_crc = footer.u32("the summary CRC")?;
+
+    let mut data_end = None;
+    let mut first = true;
+    for rec in records(bytes, MAGIC.len()..footer_at) {
+        let rec = rec?;
+        if first && rec.opcode != OP_HEADER {
+            return Err(format!(
+                "the first record (offset {}) is of opcode {:#04x}, not a header",
+                rec.offset, rec.opcode
+            ));
+        }
+        first = false;
+        if rec.opcode == OP_DATA_END {
+            let saved = u32::from_le_bytes(rec.body[..4].try_into().expect("checked by fields"));
+            let computed = crc32fast::hash(&bytes[..rec.offset]);
+            if saved != 0 && saved != computed {
+                return Err(format!(
+                    "data section CRC mismatch (bytes 0..{}: the data end record says {saved:#010x}, the bytes give {computed:#010x})",
+                    rec.offset
+                ));
+            }
+            data_end = Some(rec.offset + RECORD_HEAD + rec.body.len());
+            break;
+        }
+    }
+    let data_end = data_end.ok_or("the data section has no data end record")?;
+
+    let summary = data_end..footer_at;
+    if summary_start != 0 && summary_start != data_end as u64 {
+        return Err(format!(
+            "the footer says the summary starts at offset {summary_start}, the data section ends at {data_end}"
+        ));
+    }
+    if summary_start == 0 && !summary.is_empty() {
+        return Err(format!(
+            "the footer says there is no summary, yet {} bytes lie between the data section and the footer",
+            summary.len()
+        ));
+    }
+    if summary_offset_start != 0 && !(data_end as u64..=footer_at as u64).contains(&summary_offset_start) {
+        return Err(format!(
+            "the footer's summary offset start {summary_offset_start} is outside the summary (offsets {data_end}..{footer_at})"
+        ));
+    }
+    if summary_crc != 0 {
+        // The summary CRC covers the summary and the footer up to the CRC itself.
+        let computed = crc32fast::hash(&bytes[data_end..footer_at + FOOTER_LEN - 4]);
+        if computed != summary_crc {
+            return Err(format!(
+                "summary CRC mismatch (bytes {data_end}..{}: the footer says {summary_crc:#010x}, the bytes give {computed:#010x})",
+                footer_at + FOOTER_LEN - 4
+            ));
+        }
+    }
+    let data = MAGIC.len()..data_end;
+    let at_record = |offset: u64, length: u64, opcode: u8, what: &str| -> Result<Rec<'_>, String> {
+        let found = usize::try_from(offset)
+            .ok()
+            .filter(|o| data.contains(o))
+            .and_then(|o| records(bytes, o..data.end).next()?.ok())
+            .filter(|r| r.opcode == opcode && (RECORD_HEAD + r.body.len()) as u64 == length);
+        found.ok_or_else(|| format!("{what} points at offset {offset} ({length} bytes), where no such record is"))
+    };
+    for rec in records(bytes, summary.clone()) {
+        let rec = rec?;
+        let mut c = Cursor { bytes: rec.body };
+        let at = rec.offset;
+        match rec.opcode {
+            OP_CHUNK_INDEX => {
+                let times_ns = (c.u64("start time")?, c.u64("end time")?);
+                let (offset, length) = (c.u64("offset")?, c.u64("length")?);
+                let mut offsets = Cursor {
+                    bytes: c.bytes32("offsets")?,
+                };
+                let indexes_length = c.u64("length")?;
+                let compression = c.string("compression")?;
+                let sizes = (c.u64("size")?, c.u64("size")?);
+                let what = format!("the chunk index at offset {at}");
+                let chunk = chunk(at_record(offset, length, OP_CHUNK, &what)?.body)?;
+                let in_chunk = (
+                    chunk.times_ns,
+                    chunk.compression,
+                    (chunk.compressed.len() as u64, chunk.uncompressed_size as u64),
+                );
+                if in_chunk != (times_ns, compression, sizes) {
+                    return Err(format!(
+                        "{what} disagrees with the chunk at offset {offset} on its times, compression or sizes"
+                    ));
+                }
+                // Readers pick chunks by the channels of this map, so it must name exactly the message
+                // indexes that follow the chunk.
+                let indexes = offset
+                    .checked_add(length)
+                    .zip(offset.checked_add(length).and_then(|s| s.checked_add(indexes_length)))
+                    .and_then(|(s, e)| Some(usize::try_from(s).ok()?..usize::try_from(e).ok()?))
+                    .filter(|r| r.end <= data.end)
+                    .ok_or_else(|| format!("{what}: its message indexes lie outside the data section"))?;
+                let mut channels = Vec::new();
+                for rec in records(bytes, indexes.clone()) {
+                    let rec = rec?;
+                    if rec.opcode != OP_MESSAGE_INDEX {
+                        return Err(format!(
+                            "{what}: a record of opcode {:#04x} among its message indexes",
+                            rec.opcode
+                        ));
+                    }
+                    channels.push((Cursor { bytes: rec.body }.u16("channel")?, rec.offset as u64));
+                }
+                let mut named = Vec::new();
+                while !offsets.bytes.is_empty() {
+                    named.push((offsets.u16("channel")?, offsets.u64("offset")?));
+                }
+                named.sort_unstable();
+                channels.sort_unstable();
+                if named != channels {
+                    return Err(format!(
+                        "{what} names message indexes {named:?} (channel, offset); {channels:?} follow the chunk"
+                    ));
+                }
+            }
+            OP_METADATA_INDEX => {
+                let (offset, length) = (c.u64("offset")?, c.u64("length")?);
+                let name = c.string("name")?;
+                let what = format!("the metadata index at offset {at}");
+                let target = at_record(offset, length, OP_METADATA, &what)?;
+                let found = Cursor { bytes: target.body }.string("name")?;
+                if found != name {
+                    return Err(format!(
+                        "{what} names {name:?}, the record at offset {offset} {found:?}"
+                    ));
+                }
+            }
+            OP_ATTACHMENT_INDEX => {
+                let (offset, length) = (c.u64("offset")?, c.u64("length")?);
+                at_record(
+                    offset,
+                    length,
+                    OP_ATTACHMENT,
+                    &format!("the attachment index at offset {at}"),
+                )?;
+            }
+            OP_SUMMARY_OFFSET => {
+                c.take(1, "opcode")?;
+                let (start, length) = (c.u64("start")?, c.u64("length")?);
+                let fits = start
+                    .checked_add(length)
+                    .is_some_and(|end| start >= summary.start as u64 && end <= summary.end as u64);
+                if !fits {
+                    return Err(format!(
+                        "the summary offset at offset {at} points at {start} ({length} bytes), outside the summary"
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(Sections { data })
+}
+
+/// Every record of the data section in file order, chunks opened in place of chunk records (their CRC checked
+/// before their records are read). `f` gets each record and, for one inside a chunk, the chunk's offset.
+/// `corrupt` turns a description of the damage into `f`'s error type.
+pub(crate) fn for_each_record<E>(
+    bytes: &[u8],
+    data: Range<usize>,
+    corrupt: impl Fn(String) -> E,
+    mut f: impl FnMut(Rec<'_>, Option<usize>) -> Result<(), E>,
+) -> Result<(), E> {
+    for rec in records(bytes, data) {
+        let rec = rec.map_err(&corrupt)?;
+        if rec.opcode != OP_CHUNK {
+            f(rec, None)?;
+            continue;
+        }
+        let at = rec.offset;
+        let in_chunk = |detail: String| corrupt(format!("chunk at offset {at}: {detail}"));
+        let header = chunk(rec.body).map_err(in_chunk)?;
+        chunk::with_records(&header, |records_bytes| {
+            for inner in records(records_bytes, 0..records_bytes.len()) {
+                f(inner.map_err(in_chunk)?, Some(at))?;
+            }
+            Ok(())
+        })
+        .map_err(in_chunk)??;
+    }
+    Ok(())
+}
