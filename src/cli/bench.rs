@@ -3,6 +3,7 @@
 //! Benchmarks read the wall clock, which is why they are commands and not tests; their outputs are figures,
 //! never pipeline files.
 
+use crate::cli::out::outln;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::bench::{record, BenchRecord};
@@ -235,19 +236,22 @@ fn bench_tracklets(args: TrackletsBenchArgs) -> anyhow::Result<Outcome> {
     let (_, wall, cpu) = timed(|| write_output(&args.out, &out, &provenance))?;
     rows.push(("write (encode + zstd + MCAP)", wall, cpu));
 
-    println!(
+    outln!(
         "argus tracklets phases on {} ({n} detections, {threads} threads; output {:.0} MB of JSON, {:.0} MB compressed):",
         args.scene.display(),
         json_bytes as f64 / 1e6,
         compressed as f64 / 1e6
-    );
-    println!(
+    )?;
+    outln!(
         "  {:<34} {:>8} {:>8} {:>14}",
-        "phase", "wall s", "CPU s", "detections/s"
-    );
+        "phase",
+        "wall s",
+        "CPU s",
+        "detections/s"
+    )?;
     for (name, wall, cpu) in &rows {
         let cpu = cpu.map_or("-".to_string(), |c| format!("{c:.2}"));
-        println!("  {name:<34} {wall:>8.2} {cpu:>8} {:>14.0}", n as f64 / wall);
+        outln!("  {name:<34} {wall:>8.2} {cpu:>8} {:>14.0}", n as f64 / wall)?;
     }
     // What any tracker pays under the stage contract: the phases above but tracking and the writer's own.
     let floor_phases = [
@@ -260,17 +264,17 @@ fn bench_tracklets(args: TrackletsBenchArgs) -> anyhow::Result<Outcome> {
     ];
     let floor: Vec<_> = rows.iter().filter(|r| floor_phases.contains(&r.0)).collect();
     let wall: f64 = floor.iter().map(|r| r.1).sum();
-    println!(
+    outln!(
         "  contract floor (read, digest, decompress + decode, encode, compress; no tracking), one after another: \
          {wall:.2} s, {:.0} detections/s",
         n as f64 / wall
-    );
+    )?;
     if let Some(cpu) = floor.iter().map(|r| r.2).sum::<Option<f64>>() {
-        println!(
+        outln!(
             "  the same as CPU: {cpu:.2} s; spread perfectly over {threads} threads: {:.2} s, {:.0} detections/s",
             cpu / threads as f64,
             n as f64 * threads as f64 / cpu
-        );
+        )?;
     }
     Ok(Outcome::Success)
 }
@@ -378,14 +382,21 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
-        println!("{}", json!({ "cases": rows }));
+        outln!("{}", json!({ "cases": rows }))?;
     } else {
-        println!(
+        outln!(
             "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14} {:>12} {:>12}",
-            "search", "cameras", "settings", "targets", "cells", "ms/decision", "evaluations", "cold ms"
-        );
+            "search",
+            "cameras",
+            "settings",
+            "targets",
+            "cells",
+            "ms/decision",
+            "evaluations",
+            "cold ms"
+        )?;
         for r in &rows {
-            println!(
+            outln!(
                 "{:<7} {:>7} {:>8} {:>7} {:>6} {:>14.3} {:>12} {:>12}",
                 r["search"].as_str().unwrap_or(""),
                 r["cameras"],
@@ -397,19 +408,19 @@ fn bench_replay(args: ReplayBenchArgs) -> anyhow::Result<Outcome> {
                 r["cold_ms_per_decision"]
                     .as_f64()
                     .map_or_else(|| "-".to_string(), |v| format!("{v:.3}"))
-            );
+            )?;
         }
-        println!(
+        outln!(
             "greedy: ms/decision as the replay decides (the run's slot layout built once outside the timed \
              decision, the buffers kept from the decision before); cold ms: layout and fresh buffers in every decision"
-        );
-        println!(
+        )?;
+        outln!(
             "exact: branch and bound {} evaluations in {exact_ms:.3} ms, exhaustive search {} in {exhaustive_ms:.3} ms \
              ({}); evaluations count the gains computed, so fewer is less work",
             exact.evaluations,
             exhaustive.evaluations,
             if same_choice { "same choice and value" } else { "DIFFERENT CHOICE" }
-        );
+        )?;
     }
     if !same_choice {
         anyhow::bail!(
@@ -496,15 +507,15 @@ fn bench_log(args: LogArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "read_all_2_threads_records_per_s": args.records as f64 / parallel_s[1],
     });
     if args.json {
-        println!("{figures}");
+        outln!("{figures}")?;
     } else {
-        println!(
+        outln!(
             "{} records, {:.1} MB of JSON, file {:.1} MB ({})",
             args.records,
             mb,
             file_bytes as f64 / 1e6,
             args.out.display()
-        );
+        )?;
         let rows = [
             ("write", write_s),
             ("read + decode, streaming", read_s),
@@ -513,7 +524,7 @@ fn bench_log(args: LogArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         ];
         for (name, seconds) in rows {
             let rate = args.records as f64 / seconds;
-            println!("  {name:<26} {rate:>10.0} records/s {:>8.1} MB/s", mb / seconds);
+            outln!("  {name:<26} {rate:>10.0} records/s {:>8.1} MB/s", mb / seconds)?;
         }
     }
     Ok(Outcome::Success)
@@ -587,9 +598,9 @@ fn bench_associate(args: AssociateArgs) -> anyhow::Result<Outcome> {
         "runs": args.runs,
     });
     if args.json {
-        println!("{figures}");
+        outln!("{figures}")?;
     } else {
-        println!(
+        outln!(
             "{}: {} tracklets, {} candidate links -> {} trajectories ({} links used), {:.0} s at {} fps = {:.0} frames",
             scores_path.display(),
             out.stats.tracklets,
@@ -599,20 +610,20 @@ fn bench_associate(args: AssociateArgs) -> anyhow::Result<Outcome> {
             span_s,
             args.fps,
             frames
-        );
-        println!("  read scores           {:>9.4} s", read_s);
-        println!(
+        )?;
+        outln!("  read scores           {:>9.4} s", read_s)?;
+        outln!(
             "  network, solve, margins {:>7.4} s  ({:.4} ms per frame)",
             solve_s,
             1e3 * solve_s / frames
-        );
-        println!("  write trajectories    {:>9.4} s", write_s);
-        println!(
+        )?;
+        outln!("  write trajectories    {:>9.4} s", write_s)?;
+        outln!(
             "  total                 {:>9.4} s  ({:.4} ms per frame; medians of {} runs)",
             total_s,
             1e3 * total_s / frames,
             args.runs
-        );
+        )?;
     }
     Ok(Outcome::Success)
 }

@@ -4,6 +4,7 @@
 //! writer's size. Each step runs alone over data already in memory, timed in CPU time of its thread; their sum is the least time per detection
 //! any NOCrossCamera-to-MCAP ingest under the contract (JSON messages, zstd chunks) can take on one core.
 
+use crate::cli::out::outln;
 use anyhow::Context;
 use argus::ingest::nocross::{parse_cameras, DetectionOptions, DetectionReader};
 use argus::log::writer::{CHUNK_SIZE_BYTES, ZSTD_LEVEL};
@@ -94,10 +95,10 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
         "runs": args.runs,
     });
     if args.json {
-        println!("{figures}");
+        outln!("{figures}")?;
         return Ok(Outcome::Success);
     }
-    println!(
+    outln!(
         "{}: {n} detections, {:.1} MB of CSV -> {:.1} MB of JSON messages -> {:.1} MB zstd (level {ZSTD_LEVEL}, \
          {} KiB chunks)",
         args.dir.display(),
@@ -105,21 +106,21 @@ pub fn bench_ingest(args: IngestArgs) -> anyhow::Result<Outcome> {
         json_bytes.len() as f64 / 1e6,
         compressed as f64 / 1e6,
         CHUNK_SIZE_BYTES / 1024
-    );
-    println!("  parse CSV into records  {:>7.3} us of CPU per detection", us(parse_s));
-    println!(
+    )?;
+    outln!("  parse CSV into records  {:>7.3} us of CPU per detection", us(parse_s))?;
+    outln!(
         "  encode JSON messages    {:>7.3} us of CPU per detection",
         us(encode_s)
-    );
-    println!(
+    )?;
+    outln!(
         "  zstd the messages       {:>7.3} us of CPU per detection",
         us(compress_s)
-    );
-    println!(
+    )?;
+    outln!(
         "  sum (the contract's floor on one core) {:.3} us of CPU per detection = {:.0} detections/s (medians of {} runs)",
         us(floor_s),
         n as f64 / floor_s,
         args.runs
-    );
+    )?;
     Ok(Outcome::Success)
 }

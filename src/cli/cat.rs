@@ -22,7 +22,7 @@ pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<Outcome> {
     reader.verify()?;
     let topics: Vec<&str> = args.topics.iter().map(String::as_str).collect();
     let filter = (!topics.is_empty()).then_some(&topics[..]);
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut out = std::io::BufWriter::new(crate::cli::out::stdout());
     for message in reader.raw_messages(filter)? {
         let m = message?;
         let line = if m.channel.message_encoding == "json" {

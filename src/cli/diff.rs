@@ -1,5 +1,6 @@
 //! `argus diff`: are two MCAP files the same by meaning?
 
+use crate::cli::out::outln;
 use crate::cli::{Outcome, Ui};
 use argus::log::diff::{diff, DiffOptions};
 use argus::log::LogReader;
@@ -50,9 +51,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ui.note(&format!("{} and {} are equal", args.a.display(), args.b.display()));
         return Ok(Outcome::Success);
     }
-    println!("--- A {}\n+++ B {}", args.a.display(), args.b.display());
+    outln!("--- A {}\n+++ B {}", args.a.display(), args.b.display())?;
     for line in &report {
-        println!("{line}");
+        outln!("{line}")?;
     }
     Ok(Outcome::Failed)
 }

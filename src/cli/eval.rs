@@ -3,6 +3,7 @@
 //! overall; optionally it writes them to `metrics.mcap` and a report folder.
 
 use crate::cli::input::{read_input, read_input_undigested, Input};
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
 use argus::eval::record::Matching;
@@ -160,11 +161,6 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             eprintln!("eval mot: {}: {} ({}×)", d.code, d.detail, d.count);
         }
     }
-    if args.json {
-        println!("{}", json_text(&rows));
-    } else {
-        print!("{}", table(&rows));
-    }
     let matching = Matching::Iou {
         max_distance: args.max_iou_distance,
     };
@@ -190,6 +186,12 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             "wrote {}: metrics.json, metrics.md, metrics.svg",
             dir.display()
         ));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.json {
+        outln!("{}", json_text(&rows))?;
+    } else {
+        out!("{}", table(&rows))?;
     }
     Ok(Outcome::Success)
 }

@@ -3,6 +3,7 @@
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
 use crate::cli::input::records;
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::log::{LogReader, LogWriter, Provenance};
@@ -64,11 +65,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let reader = LogReader::from_bytes(&args.replay, bytes)?;
     let r = read_replay(&reader)?;
     let metrics = replay_metrics(&r.frames, &r.cameras, &r.tracks, &r.targets);
-    if args.json {
-        println!("{}", serde_json::to_string(&metrics)?);
-    } else {
-        print!("{}", table(&metrics));
-    }
     if let Some(out) = &args.out {
         let mut w = LogWriter::create(out)?;
         let mut channel = w.channel::<ReplayMetrics>("/metrics/replay")?;
@@ -80,6 +76,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(dir) = &args.report {
         write_report(dir, &metrics, &r.targets)?;
         ui.note(&format!("wrote the report into {}", dir.display()));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.json {
+        outln!("{}", serde_json::to_string(&metrics)?)?;
+    } else {
+        out!("{}", table(&metrics))?;
     }
     Ok(Outcome::Success)
 }

@@ -3,6 +3,7 @@
 //! as a table (or JSON) and SVG plots.
 
 use crate::cli::input::read_config;
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
 use argus::config;
@@ -136,13 +137,6 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let runs = experiment::sweep(&cameras, &truth, &image_truth, &params, &sweep)
         .with_context(|| format!("experiment active on {}", args.scene.display()))?;
     let rows = experiment::rows(&runs, &sweep);
-    if args.json {
-        for r in &rows {
-            println!("{}", serde_json::to_string(r)?);
-        }
-    } else {
-        print!("{}", table(&rows));
-    }
     let doc = serde_json::json!({
         "scene": args.scene.file_name().map(|n| n.to_string_lossy().to_string()),
         "sweep": sweep,
@@ -183,6 +177,14 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         ],
     )?;
     ui.note(&format!("wrote {}", args.out_dir.display()));
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.json {
+        for r in &rows {
+            outln!("{}", serde_json::to_string(r)?)?;
+        }
+    } else {
+        out!("{}", table(&rows))?;
+    }
     Ok(Outcome::Success)
 }
 

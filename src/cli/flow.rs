@@ -115,7 +115,7 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
     } else {
         Vec::new()
     };
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::cli::out::stdout();
     if args.json {
         let mut value = json!({
             "cost": solution.cost,

@@ -18,7 +18,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<Outcome> {
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::cli::out::stdout();
     for path in &args.files {
         let reader = LogReader::open(path)?;
         let stats = reader.verify()?;

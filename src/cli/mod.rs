@@ -12,6 +12,7 @@ mod flow;
 mod info;
 mod ingest;
 mod input;
+mod out;
 mod replay;
 mod score;
 mod synth;

@@ -1,5 +1,6 @@
 //! `argus validate`: every message against the JSON Schema embedded for its channel.
 
+use crate::cli::out::outln;
 use crate::cli::{Outcome, Ui};
 use argus::log::validate::validate;
 use argus::log::LogReader;
@@ -25,22 +26,24 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             ui.note(&format!("{}: {topic}: not checked: {why}", path.display()));
         }
         if v.invalid_count == 0 {
-            println!("{}: ok, {} messages valid", path.display(), v.checked);
+            outln!("{}: ok, {} messages valid", path.display(), v.checked)?;
             continue;
         }
         outcome = Outcome::Failed;
-        println!(
+        outln!(
             "{}: {} of {} messages invalid",
             path.display(),
             v.invalid_count,
             v.checked
-        );
+        )?;
         for m in &v.invalid {
             for (json_path, what) in &m.errors {
-                println!(
+                outln!(
                     "  {} message {} (log_time_ns {}): at {json_path}: {what}",
-                    m.topic, m.index, m.log_time_ns
-                );
+                    m.topic,
+                    m.index,
+                    m.log_time_ns
+                )?;
             }
         }
     }

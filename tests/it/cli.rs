@@ -220,3 +220,82 @@ fn help_documents_exit_codes_and_units() {
     ok(&o);
     assert!(stdout(&o).contains("--duration-s <S>"), "{}", stdout(&o));
 }
+
+/// Commands that print to stdout, with their inputs made in `dir`: info, cat, validate, diff (with
+/// differences), eval mot and eval replay.
+fn printing_commands(dir: &std::path::Path) -> Vec<Vec<std::ffi::OsString>> {
+    let a = dir.join("a.mcap");
+    smoke(&a);
+    let b = dir.join("b.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "synth".as_ref(),
+        "smoke".as_ref(),
+        "-o".as_ref(),
+        b.as_os_str(),
+    ]));
+    let replay = dir.join("replay.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "replay".as_ref(),
+        a.as_os_str(),
+        "-o".as_ref(),
+        replay.as_os_str(),
+    ]));
+    let gt = dir.join("gt.txt");
+    std::fs::write(&gt, "1,1,1,1,10,10,1,-1,-1,-1\n2,1,1,1,10,10,1,-1,-1,-1\n").unwrap();
+    let s = |p: &std::path::Path| p.as_os_str().to_owned();
+    vec![
+        vec!["info".into(), s(&a)],
+        vec!["cat".into(), s(&a)],
+        vec!["validate".into(), s(&a)],
+        vec!["diff".into(), s(&a), s(&b)],
+        vec![
+            "eval".into(),
+            "mot".into(),
+            "--gt".into(),
+            s(&gt),
+            "--res".into(),
+            s(&gt),
+        ],
+        vec!["eval".into(), "replay".into(), s(&replay)],
+    ]
+}
+
+/// Regression: eval, validate, diff and experiment panicked (exit 101) on a closed stdout. Now a closed pipe
+/// ends the command quietly with exit 0, as `head` expects, and a full disk (/dev/full) exits 2 naming stdout.
+#[test]
+fn a_closed_pipe_ends_quietly_and_a_full_disk_is_an_error() {
+    use std::process::{Command, Stdio};
+    let dir = scratch();
+    for args in printing_commands(dir.path()) {
+        // The reading end is closed before argus starts writing.
+        let mut child = Command::new(crate::support::ARGUS)
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{args:?} into a closed pipe: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+
+        let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+            eprintln!("skipped the full-disk half: no /dev/full on this system");
+            continue;
+        };
+        let o = Command::new(crate::support::ARGUS)
+            .args(&args)
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?} into /dev/full: {err}");
+        assert!(
+            err.starts_with("argus: error: writing to standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    }
+}

@@ -3,6 +3,7 @@
 
 use super::{ground_table, json_number, metrics_json, table, write_report, OVERALL};
 use crate::cli::input::read_config;
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::Trajectory;
@@ -309,11 +310,6 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = tracklets_text(&iou, ground.as_deref(), &params, truth.source, &eval.tracklet_truth);
-    if args.flags.json {
-        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
-    } else {
-        print!("{text}");
-    }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
         let n = write_metrics(&mut w, &iou, ground.as_deref(), &params)?;
@@ -359,6 +355,12 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(dir) = &args.export_mot {
         export_mot(dir, &truth, &eval)?;
         ui.note(&format!("wrote {}: MOTChallenge text per camera", dir.display()));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.flags.json {
+        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+    } else {
+        out!("{text}")?;
     }
     Ok(Outcome::Success)
 }
@@ -593,11 +595,6 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = trajectories_text(&eval, &pairs, &per_camera, &params, truth.source, trajectories.len());
-    if args.flags.json {
-        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
-    } else {
-        print!("{text}");
-    }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
         let n = write_metrics(&mut w, &per_camera, None, &params)?;
