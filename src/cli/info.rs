@@ -72,7 +72,7 @@ pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<Outcome> {
         for (name, map) in &metadata {
             writeln!(out, "metadata {name}:")?;
             for (key, value) in map {
-                writeln!(out, "  {key}: {value}")?;
+                writeln!(out, "  {key}: {}", summarised(value))?;
             }
         }
         if provenance.is_none() {
@@ -81,6 +81,29 @@ pub fn run(args: Args, _ui: &Ui) -> anyhow::Result<Outcome> {
         writeln!(out)?;
     }
     Ok(Outcome::Success)
+}
+
+/// A metadata value as a person reads it: a JSON list of more than a few entries as its count and the first
+/// few, each cut at 60 characters (the provenance's inputs run to thousands). `--json` gives every value whole.
+fn summarised(value: &str) -> String {
+    const FIRST: usize = 3;
+    const ENTRY: usize = 60;
+    match serde_json::from_str(value) {
+        Ok(serde_json::Value::Array(items)) if items.len() > FIRST => {
+            let first: Vec<String> = items[..FIRST]
+                .iter()
+                .map(|item| {
+                    let text = item.to_string();
+                    match text.char_indices().nth(ENTRY) {
+                        Some((cut, _)) => format!("{}…", &text[..cut]),
+                        None => text,
+                    }
+                })
+                .collect();
+            format!("{} entries: {}, … (all under --json)", items.len(), first.join(", "))
+        }
+        _ => value.to_string(),
+    }
 }
 
 /// A left-aligned text table; columns that hold only numbers are right-aligned.

@@ -64,7 +64,7 @@ impl SceneEvalParams {
 /// Why a scene's outputs cannot be evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SceneEvalError {
-    #[error("camera {camera_id} (frames are data times, ns): {source}")]
+    #[error("camera {camera_id} (frames are data times, ns)")]
     Camera { camera_id: String, source: EvalError },
     #[error("tracklet {tracklet_id} appears twice")]
     DuplicateTracklet { tracklet_id: String },

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("{path}: {source}")]
+    // The cause is the source, printed after the path by the error chain (`{:#}`), not twice.
+    #[error("{path}")]
     Io {
         path: PathBuf,
         #[source]

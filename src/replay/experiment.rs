@@ -68,7 +68,7 @@ pub fn subset(ids: &[u64], n: usize, seed: u64) -> Vec<u64> {
 pub enum ExperimentError {
     #[error("the scene has {available} targets; --actors asks for {asked}")]
     TooFewTargets { available: usize, asked: usize },
-    #[error("actors {actors}, seed {seed}, strategy {strategy:?}: {source}")]
+    #[error("actors {actors}, seed {seed}, strategy {strategy:?}")]
     Replay {
         actors: usize,
         seed: u64,

@@ -91,9 +91,9 @@ pub enum ReplayError {
     NoCalibratedCamera,
     #[error("the scene has no ground truth on the ground plane (/scene/truth)")]
     NoGroundTruth,
-    #[error("frame {frame} (t = {t_ns} ns): {source}")]
+    #[error("frame {frame} (t = {t_ns} ns)")]
     Search { frame: u64, t_ns: u64, source: SearchError },
-    #[error("frame {frame} (t = {t_ns} ns): prediction: {source}")]
+    #[error("frame {frame} (t = {t_ns} ns): prediction")]
     Kalman { frame: u64, t_ns: u64, source: KalmanError },
 }
 

@@ -299,3 +299,37 @@ fn a_closed_pipe_ends_quietly_and_a_full_disk_is_an_error() {
         assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
     }
 }
+
+/// Regression: a missing file said "No such file or directory (os error 2): No such file or directory (os
+/// error 2)"; the cause appears once in the chain.
+#[test]
+fn a_missing_input_names_its_cause_once() {
+    let dir = scratch();
+    let absent = dir.path().join("absent.mcap");
+    let out = dir.path().join("out.mcap");
+    for command in ["tracklets", "associate", "replay"] {
+        let o = argus([command.as_ref(), absent.as_os_str(), "-o".as_ref(), out.as_os_str()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert_eq!(err.matches("No such file or directory").count(), 1, "{command}: {err}");
+        assert!(err.contains(&absent.display().to_string()), "{command}: {err}");
+    }
+}
+
+/// Regression: `argus info` on the plaza scene printed one `inputs:` line of 30,821 characters. Long lists
+/// are summarised (the count and the first few); `--json` keeps them whole.
+#[test]
+fn info_summarises_long_lists_and_json_keeps_them() {
+    let scene = crate::support::root().join("fixtures/golden/plaza-scene.mcap");
+    let o = argus(["info".as_ref(), scene.as_os_str()]);
+    ok(&o);
+    let text = stdout(&o);
+    let inputs = text.lines().find(|l| l.trim_start().starts_with("inputs:")).expect("an inputs line");
+    let json = argus(["info".as_ref(), "--json".as_ref(), scene.as_os_str()]);
+    let v: serde_json::Value = serde_json::from_str(stdout(&json).trim()).unwrap();
+    let n = v["provenance"]["inputs"].as_array().unwrap().len();
+    assert!(n > 100, "{n} inputs");
+    assert!(inputs.contains(&format!("inputs: {n} entries: ")), "{inputs}");
+    assert!(inputs.ends_with(", … (all under --json)"), "{inputs}");
+    assert!(text.lines().all(|l| l.chars().count() < 300), "{text}");
+}

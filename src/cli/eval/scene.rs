@@ -291,9 +291,9 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let (params, mut provenance) = params(&args.flags, None, COMMAND)?;
     let tracklets = read_tracklets(&args.tracklets, &mut provenance)?;
     let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
-    let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
-        anyhow::anyhow!(
-            "{COMMAND}: {} against {}: {e}",
+    let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).with_context(|| {
+        format!(
+            "{COMMAND}: {} against {}",
             args.tracklets.display(),
             args.flags.scene.display()
         )
@@ -571,9 +571,9 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         matching: params.matching(),
         visit_gap_s: params.visit_gap_s,
     };
-    let eval = evaluate_cross_camera(&truth, &tracklets, &trajectories, &cross).map_err(|e| {
-        anyhow::anyhow!(
-            "{COMMAND}: {} (with {} against {}): {e}",
+    let eval = evaluate_cross_camera(&truth, &tracklets, &trajectories, &cross).with_context(|| {
+        format!(
+            "{COMMAND}: {} (with {} against {})",
             args.trajectories.display(),
             args.tracklets.display(),
             args.flags.scene.display()
@@ -646,6 +646,12 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
             "wrote {}: MOTChallenge text per camera and of all cameras",
             dir.display()
         ));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.flags.json {
+        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+    } else {
+        out!("{text}")?;
     }
     Ok(Outcome::Success)
 }
