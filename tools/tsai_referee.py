@@ -87,7 +87,8 @@ def project(c: dict[str, float], world_mm: np.ndarray) -> np.ndarray | None:
     return np.array([c["sx"] * xd / c["dpx"] + c["cx"], yd / c["dpy"] + c["cy"]])
 
 
-def check(projections: dict, tolerance_px: float) -> tuple[int, int]:
+def check(projections: dict, tolerance_px: float, say=print) -> tuple[int, int]:
+    """Compares every view's points; `say` prints each line (the self-test labels its deliberate failures)."""
     passed = failed = 0
     for view in projections["views"]:
         name = view["camera"]
@@ -108,12 +109,12 @@ def check(projections: dict, tolerance_px: float) -> tuple[int, int]:
                 bad.append(f"{point['world_m']}: numpy {ours.tolist()}, argus {point['pixel']} ({diff:.3e} px)")
         if bad:
             failed += 1
-            print(f"FAIL {name}: {len(bad)} of {len(view['points'])} points off by more than {tolerance_px} px")
+            say(f"FAIL {name}: {len(bad)} of {len(view['points'])} points off by more than {tolerance_px} px")
             for line in bad[:5]:
-                print(f"    {line}")
+                say(f"    {line}")
         else:
             passed += 1
-            print(f"ok   {name}: {len(view['points'])} points, max difference {worst:.2e} px")
+            say(f"ok   {name}: {len(view['points'])} points, max difference {worst:.2e} px")
     return passed, failed
 
 
@@ -142,7 +143,8 @@ def self_test() -> int:
         for shift, expected in ((0.0, (1, 0)), (1e-5, (0, 1))):
             doc = {"views": [{"camera": "View_999", "calibration_file": str(xml),
                               "points": [{"world_m": [1.0, 0.5, 0.0], "pixel": (good + shift).tolist()}]}]}
-            got = check(doc, 1e-6)
+            label = f"expected (a pixel moved {shift} px on purpose): " if shift else ""
+            got = check(doc, 1e-6, lambda line: print(label + line))  # noqa: B023 (called within the loop)
             assert got == expected, (shift, got)
     print("tsai-referee: self-test passed")
     return 0
