@@ -78,6 +78,7 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<CvmlBox>, ParseError> {
     let mut seen_in_frame = BTreeSet::new();
     let mut seen_frames = BTreeSet::new();
     let mut dataset_seen = false;
+    let mut dataset_closed = false;
     let mut lines = LineCounter {
         text: text.as_bytes(),
         offset: 0,
@@ -102,6 +103,7 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<CvmlBox>, ParseError> {
                 match e.name().as_ref() {
                     b"frame" => frame = None,
                     b"object" => object = None,
+                    b"dataset" => dataset_closed = true,
                     _ => {}
                 }
                 continue;
@@ -215,6 +217,16 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<CvmlBox>, ParseError> {
             "dataset",
             "",
             "a CVML document (<dataset> root element)",
+        ));
+    }
+    // A file cut between two elements is well-formed up to its end; only the missing close tells.
+    if !dataset_closed {
+        return Err(ParseError::at_line(
+            file,
+            line_of(text, text.len() as u64),
+            "dataset",
+            "",
+            "</dataset> closing the document (the file ends before it: cut short?)",
         ));
     }
     Ok(boxes)

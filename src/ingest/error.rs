@@ -61,13 +61,27 @@ impl ParseError {
     }
 }
 
-fn shorten(value: &str) -> String {
+/// A field's value as a message shows it: printable text as it is; control characters, bytes that were not
+/// UTF-8 (U+FFFD once read) and other non-text escaped; cut at 60 characters shown.
+pub(crate) fn shorten(value: &str) -> String {
     const MAX: usize = 60;
-    if value.chars().count() <= MAX {
-        value.to_string()
-    } else {
-        format!("{}…", value.chars().take(MAX).collect::<String>())
+    let mut out = String::new();
+    let mut shown = 0;
+    for c in value.chars() {
+        let text = c == ' ' || c.is_ascii_graphic() || (!c.is_ascii() && c.is_alphanumeric());
+        let piece: String = if text && c != '"' && c != '\\' {
+            c.to_string()
+        } else {
+            c.escape_default().collect()
+        };
+        shown += piece.chars().count();
+        if shown > MAX {
+            out.push('…');
+            break;
+        }
+        out.push_str(&piece);
     }
+    out
 }
 
 impl fmt::Display for ParseError {
@@ -81,7 +95,8 @@ impl fmt::Display for ParseError {
         if !self.field.is_empty() {
             write!(f, "{}: ", self.field)?;
         }
-        write!(f, "{:?}: expected {}", self.value, self.expected)
+        // The value is escaped already (`shorten`).
+        write!(f, "\"{}\": expected {}", self.value, self.expected)
     }
 }
 
@@ -116,5 +131,19 @@ mod tests {
         );
         let long = "x".repeat(100);
         assert!(ParseError::in_file("a", "", &long, "less").value.ends_with('…'));
+    }
+
+    /// Regression: a garbage detections.csv echoed binary mojibake into the message.
+    #[test]
+    fn non_text_in_a_value_is_escaped_and_cut_short() {
+        let garbage = String::from_utf8_lossy(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe\"q\" Caf\xc3\xa9");
+        let e = ParseError::at_line("d.csv", 2, "camera", &garbage, "a camera id");
+        assert_eq!(
+            e.to_string(),
+            r#"d.csv:2: camera: "\u{fffd}PNG\r\n\u{1a}\n\u{0}\u{0}\u{fffd}\u{fffd}\"q\" Café": expected a camera id"#
+        );
+        let binary = String::from_utf8_lossy(&[0xffu8; 200]).into_owned();
+        let shown = ParseError::at_line("d.csv", 2, "camera", &binary, "x").value;
+        assert!(shown.chars().count() <= 61 && shown.ends_with('…'), "{shown}");
     }
 }

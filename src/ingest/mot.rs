@@ -29,6 +29,9 @@ pub struct MotParams {
     /// Boxes reaching outside the image: clip, reject or keep (counted; see [`crate::ingest::outside`]).
     /// Only checked when the image size is known. Default keep, as MOTChallenge's evaluation does.
     pub outside_image: OutsideImage,
+    /// Accept a ground-truth file without a single row (otherwise an error: an empty file is more often a
+    /// failed export than a sequence without targets).
+    pub allow_empty: bool,
 }
 
 impl Default for MotParams {
@@ -39,6 +42,7 @@ impl Default for MotParams {
             image_width_px: 0,
             image_height_px: 0,
             outside_image: OutsideImage::Keep,
+            allow_empty: false,
         }
     }
 }
@@ -225,7 +229,16 @@ pub fn parse_ground_truth(
     provenance: &mut Provenance,
 ) -> Result<Vec<ImageTruth>, ParseError> {
     let mut out = Vec::new();
-    for row in parse_rows(file, text)? {
+    let rows = parse_rows(file, text)?;
+    if rows.is_empty() && !params.allow_empty {
+        return Err(ParseError::in_file(
+            file,
+            "",
+            "",
+            "ground-truth rows `frame,id,left,top,width,height,conf,x,y,z` (the file has none; `ingest mot --allow-empty` accepts it)",
+        ));
+    }
+    for row in rows {
         if row.id < 0 {
             return Err(ParseError::at_line(
                 file,

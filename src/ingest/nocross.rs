@@ -172,7 +172,7 @@ fn parse_json<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, ParseErr
                 column: Some(e.column() as u64),
             },
             field: if path == "." { String::new() } else { path },
-            value,
+            value: crate::ingest::error::shorten(&value),
             expected,
         }
     };

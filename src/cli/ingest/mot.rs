@@ -22,7 +22,8 @@ pub struct Args {
     /// Output scene file.
     #[arg(short, long)]
     out: PathBuf,
-    /// TOML file of parameters (sequence, frame_rate_hz, image_width_px, image_height_px, outside_image).
+    /// TOML file of parameters (sequence, frame_rate_hz, image_width_px, image_height_px, outside_image,
+    /// allow_empty).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Sequence name, which becomes the camera id [default: the ground truth's (or results') parent folder].
@@ -42,6 +43,10 @@ pub struct Args {
     /// boxes are counted in the provenance [default: keep, as MOTChallenge's evaluation does].
     #[arg(long, value_enum, value_name = "POLICY")]
     outside_image: Option<OutsideImage>,
+    /// Accept a ground-truth file without a single row [default: an error, as an empty file is more often a
+    /// failed export than a sequence without targets].
+    #[arg(long)]
+    allow_empty: bool,
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -60,6 +65,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "image_width_px" => args.image_width_px,
         "image_height_px" => args.image_height_px,
         "outside_image" => args.outside_image,
+        "allow_empty" => args.allow_empty.then_some(true),
     };
     let params: MotParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("ingest mot: {e}"))?;
