@@ -324,7 +324,10 @@ fn info_summarises_long_lists_and_json_keeps_them() {
     let o = argus(["info".as_ref(), scene.as_os_str()]);
     ok(&o);
     let text = stdout(&o);
-    let inputs = text.lines().find(|l| l.trim_start().starts_with("inputs:")).expect("an inputs line");
+    let inputs = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("inputs:"))
+        .expect("an inputs line");
     let json = argus(["info".as_ref(), "--json".as_ref(), scene.as_os_str()]);
     let v: serde_json::Value = serde_json::from_str(stdout(&json).trim()).unwrap();
     let n = v["provenance"]["inputs"].as_array().unwrap().len();
@@ -332,4 +335,26 @@ fn info_summarises_long_lists_and_json_keeps_them() {
     assert!(inputs.contains(&format!("inputs: {n} entries: ")), "{inputs}");
     assert!(inputs.ends_with(", … (all under --json)"), "{inputs}");
     assert!(text.lines().all(|l| l.chars().count() < 300), "{text}");
+}
+
+/// Regression: eval printed all its tables before failing on `-o`. The outputs are written first, so a
+/// failing one leaves stdout empty.
+#[test]
+fn eval_prints_no_table_when_its_output_fails() {
+    let dir = scratch();
+    let gt = dir.path().join("gt.txt");
+    std::fs::write(&gt, "1,1,1,1,10,10,1,-1,-1,-1\n").unwrap();
+    let out = dir.path().join("no-such-folder/metrics.mcap");
+    let o = argus([
+        "eval".as_ref(),
+        "mot".as_ref(),
+        "--gt".as_ref(),
+        gt.as_os_str(),
+        "--res".as_ref(),
+        gt.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(stdout(&o), "", "no table before the failure");
 }
