@@ -3,6 +3,7 @@
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
 use crate::cli::input::{expect_kind, records, Kind};
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::log::{LogReader, LogWriter, OutputFolder, Provenance};
@@ -68,11 +69,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     expect_kind(&reader, "eval replay", Kind::Replay)?;
     let r = read_replay(&reader)?;
     let metrics = replay_metrics(&r.frames, &r.cameras, &r.tracks, &r.targets);
-    if args.json {
-        println!("{}", serde_json::to_string(&metrics)?);
-    } else {
-        print!("{}", table(&metrics));
-    }
     if let Some(out) = &args.out {
         let mut w = LogWriter::create(out)?;
         let mut channel = w.channel::<ReplayMetrics>("/metrics/replay")?;
@@ -84,6 +80,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(dir) = &args.report {
         write_report(dir, &provenance.input_paths.0, &metrics, &r.targets, &r.cameras)?;
         ui.note(&format!("wrote the report into {}", dir.display()));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.json {
+        outln!("{}", serde_json::to_string(&metrics)?)?;
+    } else {
+        out!("{}", table(&metrics))?;
     }
     Ok(Outcome::Success)
 }

@@ -3,6 +3,7 @@
 //! as a table (or JSON) and SVG plots.
 
 use crate::cli::input::{expect_kind, read_config, Kind};
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
 use argus::log::{LogReader, OutputFolder, Record};
@@ -140,13 +141,6 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         .with_context(|| format!("experiment active on {}", args.scene.display()))?;
     let rows = experiment::rows(&runs, &sweep);
     let paired = experiment::paired(&runs, &sweep, Strategy::Mi, Strategy::MiSingle);
-    if args.json {
-        for r in &rows {
-            println!("{}", serde_json::to_string(r)?);
-        }
-    } else {
-        print!("{}", experiment_table(&rows, &paired));
-    }
     let doc = serde_json::json!({
         "scene": args.scene.file_name().map(|n| n.to_string_lossy().to_string()),
         "protocol": args.protocol.map(|p| p.toml().0),
@@ -171,5 +165,13 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     files.extend(experiment_plots(&rows, &paired, &sweep));
     OutputFolder::write_files(&args.out_dir, &inputs, files)?;
     ui.note(&format!("wrote {}", args.out_dir.display()));
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.json {
+        for r in &rows {
+            outln!("{}", serde_json::to_string(r)?)?;
+        }
+    } else {
+        out!("{}", experiment_table(&rows, &paired))?;
+    }
     Ok(Outcome::Success)
 }

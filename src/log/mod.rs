@@ -6,6 +6,7 @@ mod chunk;
 pub mod diff;
 pub mod error;
 pub(crate) mod finite;
+mod layout;
 pub mod output;
 pub mod provenance;
 pub mod reader;

@@ -220,3 +220,141 @@ fn help_documents_exit_codes_and_units() {
     ok(&o);
     assert!(stdout(&o).contains("--duration-s <S>"), "{}", stdout(&o));
 }
+
+/// Commands that print to stdout, with their inputs made in `dir`: info, cat, validate, diff (with
+/// differences), eval mot and eval replay.
+fn printing_commands(dir: &std::path::Path) -> Vec<Vec<std::ffi::OsString>> {
+    let a = dir.join("a.mcap");
+    smoke(&a);
+    let b = dir.join("b.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "synth".as_ref(),
+        "smoke".as_ref(),
+        "-o".as_ref(),
+        b.as_os_str(),
+    ]));
+    let replay = dir.join("replay.mcap");
+    ok(&argus([
+        "-q".as_ref(),
+        "replay".as_ref(),
+        a.as_os_str(),
+        "-o".as_ref(),
+        replay.as_os_str(),
+    ]));
+    let gt = dir.join("gt.txt");
+    std::fs::write(&gt, "1,1,1,1,10,10,1,-1,-1,-1\n2,1,1,1,10,10,1,-1,-1,-1\n").unwrap();
+    let s = |p: &std::path::Path| p.as_os_str().to_owned();
+    vec![
+        vec!["info".into(), s(&a)],
+        vec!["cat".into(), s(&a)],
+        vec!["validate".into(), s(&a)],
+        vec!["diff".into(), s(&a), s(&b)],
+        vec![
+            "eval".into(),
+            "mot".into(),
+            "--gt".into(),
+            s(&gt),
+            "--res".into(),
+            s(&gt),
+        ],
+        vec!["eval".into(), "replay".into(), s(&replay)],
+    ]
+}
+
+/// Regression: eval, validate, diff and experiment panicked (exit 101) on a closed stdout. Now a closed pipe
+/// ends the command quietly with exit 0, as `head` expects, and a full disk (/dev/full) exits 2 naming stdout.
+#[test]
+fn a_closed_pipe_ends_quietly_and_a_full_disk_is_an_error() {
+    use std::process::{Command, Stdio};
+    let dir = scratch();
+    for args in printing_commands(dir.path()) {
+        // The reading end is closed before argus starts writing.
+        let mut child = Command::new(crate::support::ARGUS)
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{args:?} into a closed pipe: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+
+        let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+            eprintln!("skipped the full-disk half: no /dev/full on this system");
+            continue;
+        };
+        let o = Command::new(crate::support::ARGUS)
+            .args(&args)
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?} into /dev/full: {err}");
+        assert!(
+            err.starts_with("argus: error: writing to standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    }
+}
+
+/// Regression: a missing file said "No such file or directory (os error 2): No such file or directory (os
+/// error 2)"; the cause appears once in the chain.
+#[test]
+fn a_missing_input_names_its_cause_once() {
+    let dir = scratch();
+    let absent = dir.path().join("absent.mcap");
+    let out = dir.path().join("out.mcap");
+    for command in ["tracklets", "associate", "replay"] {
+        let o = argus([command.as_ref(), absent.as_os_str(), "-o".as_ref(), out.as_os_str()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert_eq!(err.matches("No such file or directory").count(), 1, "{command}: {err}");
+        assert!(err.contains(&absent.display().to_string()), "{command}: {err}");
+    }
+}
+
+/// Regression: `argus info` on the plaza scene printed one `inputs:` line of 30,821 characters. Long lists
+/// are summarised (the count and the first few); `--json` keeps them whole.
+#[test]
+fn info_summarises_long_lists_and_json_keeps_them() {
+    let scene = crate::support::root().join("fixtures/golden/plaza-scene.mcap");
+    let o = argus(["info".as_ref(), scene.as_os_str()]);
+    ok(&o);
+    let text = stdout(&o);
+    let inputs = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("inputs:"))
+        .expect("an inputs line");
+    let json = argus(["info".as_ref(), "--json".as_ref(), scene.as_os_str()]);
+    let v: serde_json::Value = serde_json::from_str(stdout(&json).trim()).unwrap();
+    let n = v["provenance"]["inputs"].as_array().unwrap().len();
+    assert!(n > 100, "{n} inputs");
+    assert!(inputs.contains(&format!("inputs: {n} entries: ")), "{inputs}");
+    assert!(inputs.ends_with(", … (all under --json)"), "{inputs}");
+    assert!(text.lines().all(|l| l.chars().count() < 300), "{text}");
+}
+
+/// Regression: eval printed all its tables before failing on `-o`. The outputs are written first, so a
+/// failing one leaves stdout empty.
+#[test]
+fn eval_prints_no_table_when_its_output_fails() {
+    let dir = scratch();
+    let gt = dir.path().join("gt.txt");
+    std::fs::write(&gt, "1,1,1,1,10,10,1,-1,-1,-1\n").unwrap();
+    let out = dir.path().join("no-such-folder/metrics.mcap");
+    let o = argus([
+        "eval".as_ref(),
+        "mot".as_ref(),
+        "--gt".as_ref(),
+        gt.as_os_str(),
+        "--res".as_ref(),
+        gt.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(stdout(&o), "", "no table before the failure");
+}

@@ -3,6 +3,7 @@
 
 use super::{ground_table, json_number, metrics_json, table, write_report, OVERALL};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, Kind};
+use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::Trajectory;
@@ -325,9 +326,9 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         &provenance,
         ui,
     )?;
-    let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
-        anyhow::anyhow!(
-            "{COMMAND}: {} against {}: {e}",
+    let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).with_context(|| {
+        format!(
+            "{COMMAND}: {} against {}",
             args.tracklets.display(),
             args.flags.scene.display()
         )
@@ -344,11 +345,6 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = tracklets_text(&iou, ground.as_deref(), &params, truth.source, &eval.tracklet_truth);
-    if args.flags.json {
-        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
-    } else {
-        print!("{text}");
-    }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
         let n = write_metrics(&mut w, &iou, ground.as_deref(), &params)?;
@@ -394,6 +390,12 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(dir) = &args.export_mot {
         export_mot(dir, &provenance.input_paths.0, &truth, &eval)?;
         ui.note(&format!("wrote {}: MOTChallenge text per camera", dir.display()));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.flags.json {
+        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+    } else {
+        out!("{text}")?;
     }
     Ok(Outcome::Success)
 }
@@ -611,9 +613,9 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         matching: params.matching(),
         visit_gap_s: params.visit_gap_s,
     };
-    let eval = evaluate_cross_camera(&truth, &tracklets, &trajectories, &cross).map_err(|e| {
-        anyhow::anyhow!(
-            "{COMMAND}: {} (with {} against {}): {e}",
+    let eval = evaluate_cross_camera(&truth, &tracklets, &trajectories, &cross).with_context(|| {
+        format!(
+            "{COMMAND}: {} (with {} against {})",
             args.trajectories.display(),
             args.tracklets.display(),
             args.flags.scene.display()
@@ -635,11 +637,6 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         "params": serde_json::to_value(&params).expect("plain JSON"),
     });
     let text = trajectories_text(&eval, &pairs, &per_camera, &params, truth.source, trajectories.len());
-    if args.flags.json {
-        println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
-    } else {
-        print!("{text}");
-    }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
         let n = write_metrics(&mut w, &per_camera, None, &params)?;
@@ -691,6 +688,12 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
             "wrote {}: MOTChallenge text per camera and of all cameras",
             dir.display()
         ));
+    }
+    // The tables last: a stage that fails writing its output prints nothing.
+    if args.flags.json {
+        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+    } else {
+        out!("{text}")?;
     }
     Ok(Outcome::Success)
 }
