@@ -215,19 +215,32 @@ bench-replay: build-release
 	$(ARGUS_RELEASE) bench replay --export target/bench-replay-case.json
 	$(PYTHON) tools/stonesoup_referee.py target/bench-replay-case.json
 
-## experiment-active: the paper's Figure 5 sweep (actors × seeds × strategies) on the plaza, PETS 2009 S2L1 (views
-## 1, 5, 7, boxes projected into the other views) and WILDTRACK; tables and SVG plots under out/experiment-*.
-.PHONY: experiment-active
+## experiment-active: the paper's Figure 5 under its section-4 protocol (--protocol paper) in scenes where
+## acquisition is at stake (fixtures/active/: a size-dependent detector per scene, a larger plaza with arrivals
+## spread over the minute): every strategy, 20 seeds, actors 1, 2, 4, 8, on the plaza, PETS 2009 S2L1 (8 views,
+## boxes projected into the others) and WILDTRACK; tables, experiment.json and SVG plots under
+## out/experiment-*. bench-active: one replay of PETS S2L1 (views 1, 5, 7) under the protocol, exact search,
+## one core (docs/benchmarks.md).
+.PHONY: experiment-active bench-active
 DATA ?= ../shared/data
+ACTIVE_SWEEP ?= --protocol paper --actors 1,2,4,8 --seeds 20
+PETS_S2L1 := --annotations $(DATA)/pets2009/annotations/PETS2009-S2L1.xml
 experiment-active: build-release
 	@mkdir -p $(OUT)
-	$(ARGUS_RELEASE) -q synth plaza --seed 3 --config fixtures/golden/plaza-replay-experiment.toml --out-dir $(OUT)/plaza-crowd
-	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(OUT)/plaza-crowd --config $(OUT)/plaza-crowd/wildtrack.toml -o $(OUT)/plaza-crowd.mcap
-	$(ARGUS_RELEASE) experiment active $(OUT)/plaza-crowd.mcap --occluders $(OUT)/plaza-crowd/truth.json --actors 1..8 --seeds 3 --out-dir $(OUT)/experiment-plaza
-	$(ARGUS_RELEASE) -q ingest cvml --annotations $(DATA)/pets2009/annotations/PETS2009-S2L1.xml --calibration $(DATA)/pets2009/calibration/View_001.xml --calibration $(DATA)/pets2009/calibration/View_005.xml --calibration $(DATA)/pets2009/calibration/View_007.xml --project-views -o $(OUT)/pets-s2l1.mcap
-	$(ARGUS_RELEASE) experiment active $(OUT)/pets-s2l1.mcap --actors 1,2,4,8 --seeds 2 --max-frames 200 --out-dir $(OUT)/experiment-pets
+	$(ARGUS_RELEASE) -q synth plaza --seed 3 --config fixtures/active/plaza-acquisition.toml --out-dir $(OUT)/plaza-acquisition
+	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(OUT)/plaza-acquisition --config $(OUT)/plaza-acquisition/wildtrack.toml -o $(OUT)/plaza-acquisition.mcap
+	$(ARGUS_RELEASE) experiment active $(OUT)/plaza-acquisition.mcap --occluders $(OUT)/plaza-acquisition/truth.json $(ACTIVE_SWEEP) --config fixtures/active/acquisition-plaza.toml --out-dir $(OUT)/experiment-plaza
+	$(ARGUS_RELEASE) -q ingest cvml $(PETS_S2L1) $(foreach v,1 2 3 4 5 6 7 8,--calibration $(DATA)/pets2009/calibration/View_00$(v).xml) --project-views -o $(OUT)/pets-s2l1-8.mcap
+	$(ARGUS_RELEASE) experiment active $(OUT)/pets-s2l1-8.mcap $(ACTIVE_SWEEP) --config fixtures/active/acquisition-pets.toml --out-dir $(OUT)/experiment-pets
 	$(ARGUS_RELEASE) -q ingest wildtrack --dir $(DATA)/wildtrack -o $(OUT)/wildtrack.mcap
-	$(ARGUS_RELEASE) experiment active $(OUT)/wildtrack.mcap --actors 1,2,4,8,16 --seeds 2 --out-dir $(OUT)/experiment-wildtrack
+	$(ARGUS_RELEASE) experiment active $(OUT)/wildtrack.mcap $(ACTIVE_SWEEP) --config fixtures/active/acquisition-wildtrack.toml --out-dir $(OUT)/experiment-wildtrack
+
+bench-active: SHELL := /bin/bash
+bench-active: build-release
+	@mkdir -p $(OUT)
+	$(ARGUS_RELEASE) -q ingest cvml $(PETS_S2L1) $(foreach v,1 5 7,--calibration $(DATA)/pets2009/calibration/View_00$(v).xml) --project-views -o $(OUT)/pets-s2l1.mcap
+	time RAYON_NUM_THREADS=1 $(ARGUS_RELEASE) -q replay $(OUT)/pets-s2l1.mcap --protocol paper --search exact -o $(OUT)/pets-s2l1-paper.mcap
+	time RAYON_NUM_THREADS=1 $(ARGUS_RELEASE) -q replay $(OUT)/pets-s2l1.mcap -o $(OUT)/pets-s2l1-default.mcap
 
 ## eval-wildtrack: the cross-camera chain on WILDTRACK (7 overlapping views, real identities, no detections):
 ## ingest, simulated detections from the ground truth (WILDTRACK_DETECTOR), tracklets, score (overlap and rejoin

@@ -135,8 +135,17 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         sweep.strategies.len(),
         args.scene.display()
     ));
+    // The wall time goes to stderr only (a figure for the user, never into an output file).
+    let started = std::time::Instant::now();
     let runs = experiment::sweep(&cameras, &truth, &image_truth, &params, &sweep)
         .with_context(|| format!("experiment active on {}", args.scene.display()))?;
+    let elapsed_s = started.elapsed().as_secs_f64();
+    ui.note(&format!(
+        "experiment active: {} replays in {elapsed_s:.1} s ({:.3} s each on {} threads)",
+        runs.len(),
+        elapsed_s / runs.len().max(1) as f64,
+        rayon::current_num_threads()
+    ));
     let rows = experiment::rows(&runs, &sweep);
     let paired = experiment::paired(&runs, &sweep, Strategy::Mi, Strategy::MiSingle);
     if args.json {

@@ -1,7 +1,8 @@
 //! Active camera control replayed over a recorded scene: virtual PTZ cameras (crops of calibrated
 //! full frames) chosen every frame to maximise the expected mutual information between the scene model
 //! and the next observations (Sommerlade & Reid, "Cooperative surveillance of multiple targets using
-//! mutual information"; DESIGN.md, "Active control", says where we go beyond the paper).
+//! mutual information"; docs/active.md says where argus departs from the paper, and gives the paper's
+//! protocol as `--protocol paper`).
 //!
 //! The scene model: one constant-velocity Kalman filter per tracked target on the ground plane, shared by
 //! all cameras, and a ground grid of cells where a not-yet-detected target may exist (Poisson appearance
@@ -12,7 +13,8 @@
 //!   which cameras observe, each with probability w_c(a) ([`camera::visibility`]), the observing cameras
 //!   combined in one information-form update; or, with `Objective::Paper`, the paper's eqs. (8)–(9);
 //! - exploration ([`information::cell_information`], eq. (10)): H(e) − E_d[H(e | d)] per cell, the
-//!   detection chance combined over cameras as 1 − Π(1 − p_d,c).
+//!   detection chance combined over cameras as 1 − Π(1 − p_d,c); or, with `ExplorationCombine::Sum`, the
+//!   paper's sum of each camera's eq. (10) over cameras.
 //!
 //! Module map: [`params`] (configuration), [`camera`] (settings grid, views, visibility, detector),
 //! [`information`] (the information terms), [`search`] (exact and greedy search with the bound), [`sim`]
