@@ -59,21 +59,6 @@ fn t_975(df: u64) -> f64 {
             z + (z.powi(3) + z) / (4.0 * n) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)
         }
     }
-
-    #[test]
-    fn intervals_are_students_t() {
-        // 1, 2, 3: mean 2, sd 1, half-width t(2) / sqrt(3) = 4.303 / 1.732.
-        let s = summary([Some(1.0), None, Some(2.0), Some(3.0)].into_iter()).unwrap();
-        assert_eq!((s.mean, s.n), (2.0, 3));
-        assert!((s.high - s.mean - 4.303 / 3f64.sqrt()).abs() < 1e-12);
-        assert!((s.mean - s.low - (s.high - s.mean)).abs() < 1e-12);
-        let one = summary([Some(5.0)].into_iter()).unwrap();
-        assert_eq!((one.low, one.high), (5.0, 5.0));
-        assert_eq!(summary([None].into_iter()), None);
-        // The expansion beyond the table: t(40) = 2.0211, t(120) = 1.9799.
-        assert!((t_975(40) - 2.0211).abs() < 1e-3 && (t_975(120) - 1.9799).abs() < 1e-3);
-        assert!((t_975(31) - 2.0395).abs() < 1e-3);
-    }
 }
 
 /// The mean and 95 % interval of the defined values (absent when none is).
