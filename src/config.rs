@@ -25,7 +25,15 @@ pub fn resolve<P>(file: Option<(&str, &str)>, flags: Value) -> Result<P, ConfigE
 where
     P: Serialize + DeserializeOwned + Default,
 {
-    let mut merged = serde_json::to_value(P::default()).expect("defaults serialise");
+    resolve_over(&P::default(), file, flags)
+}
+
+/// As [`resolve`], with `base` in place of the defaults (a preset).
+pub fn resolve_over<P>(base: &P, file: Option<(&str, &str)>, flags: Value) -> Result<P, ConfigError>
+where
+    P: Serialize + DeserializeOwned,
+{
+    let mut merged = serde_json::to_value(base).expect("defaults serialise");
     if let Some((name, text)) = file {
         let table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
             file: name.to_string(),

@@ -21,6 +21,12 @@ pub struct TownArgs {
     /// override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// The parameters the config file and flags start from: `easy` (mild colour casts, one camera in three
+    /// poorly calibrated, a quarter of vehicles turning off at each junction) or `nocross-paper` (the max-flow
+    /// paper's section 7.2: 750 m from camera 1 to 2, 60 % turning off there, every camera poorly
+    /// calibrated, radical colour and illumination changes) [default: easy].
+    #[arg(long, value_parser = town::PRESETS)]
+    preset: Option<String>,
     /// Random seed [default: 1].
     #[arg(long)]
     seed: Option<u64>,
@@ -59,7 +65,9 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         "gps_noise_m" => args.gps_noise_m,
         "poor_camera_every" => args.poor_camera_every,
     };
-    let params: TownParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
+    let preset = args.preset.as_deref().unwrap_or(town::PRESETS[0]);
+    let base = TownParams::preset(preset).expect("clap admits only the presets' names");
+    let params: TownParams = config::resolve_over(&base, file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("synth town: {e}"))?;
     let dir = &args.out_dir;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -107,7 +115,10 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         w.write_all(buffer.as_bytes())
     })?;
     let truth = scene.truth();
-    outputs.json("truth.json", &serde_json::json!({"params": &params, "truth": &truth}))?;
+    outputs.json(
+        "truth.json",
+        &serde_json::json!({"preset": preset, "params": &params, "truth": &truth}),
+    )?;
     outputs.persist()?;
     let per_camera = &truth.vehicles_per_camera;
     let vehicles = if per_camera.len() <= 8 {
@@ -116,8 +127,15 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         let (lo, hi) = (per_camera.iter().min(), per_camera.iter().max());
         format!("{} to {}", lo.unwrap_or(&0), hi.unwrap_or(&0))
     };
+    let on_from_first = match (per_camera.first(), truth.vehicles_on_to_next.first()) {
+        (Some(&seen), Some(&on)) if seen > 0 => format!(
+            "; {on} of cam_1's {seen} go on to cam_2 ({:.0} %)",
+            100.0 * on as f64 / seen as f64
+        ),
+        _ => String::new(),
+    };
     ui.note(&format!(
-        "wrote {}: {} cameras, {count} detections, {} tracks with identities, {fixes} GPS fixes; vehicles per camera {vehicles}, {} through all",
+        "wrote {}: {} cameras, {count} detections, {} tracks with identities, {fixes} GPS fixes; vehicles per camera {vehicles}, {} through all{on_from_first}",
         dir.display(),
         params.cameras,
         identities.len(),

@@ -18,7 +18,7 @@
 
 mod appearance;
 
-pub use appearance::{ColourCast, Hsv};
+pub use appearance::{CastSpread, ColourCast, Hsv};
 
 use crate::geometry::{look_at, CameraModel, Pinhole, Projection};
 use crate::ingest::nocross::{AreasFile, CamerasFile, GeoAreaFile, CLASSES};
@@ -32,7 +32,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// Parameters of the town scene. The defaults are the paper's NOCrossCamera set-up.
+/// Parameters of the town scene. The defaults (preset `easy`) are the paper's NOCrossCamera set-up in its
+/// numbers (cameras, transit times) under easier conditions; [`TownParams::nocross_paper`] adds its conditions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TownParams {
@@ -48,6 +49,10 @@ pub struct TownParams {
     pub vehicles_per_hour: f64,
     /// Chance that a vehicle leaves the road at a junction between two cameras.
     pub leave_probability: f64,
+    /// Chance of leaving at each junction in turn (after camera 1, 2, ...) in place of `leave_probability`;
+    /// junctions past the list use `leave_probability`. The side road there brings as many in as leave.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub leave_probability_at: Vec<f64>,
     /// Pedestrians per hour walking through each camera's view.
     pub pedestrians_per_hour: f64,
     /// False alarms per minute per camera (short, static, never a real target).
@@ -61,6 +66,11 @@ pub struct TownParams {
     /// Transit time between consecutive cameras, [mean, standard deviation] in seconds, for camera pairs 1→2,
     /// 2→3, ... (repeated cyclically when there are more pairs).
     pub transit_s: Vec<[f64; 2]>,
+    /// Road distance between consecutive cameras' view centres, metres, for pairs 1→2, 2→3, ...; pairs past
+    /// the list (all of them when it is empty) get the shortest road on which the slowest vehicle still makes
+    /// the shortest likely transit (mean − 3 sd), the rest of every transit being spent at the signal.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub camera_spacing_m: Vec<f64>,
     /// Range of vehicle cruising speeds, metres per second.
     pub speed_mps: [f64; 2],
     /// Longest wait at a junction when turning in or out, seconds.
@@ -69,6 +79,8 @@ pub struct TownParams {
     pub vehicle_mix: [f64; 4],
     /// Every n-th camera (n, 2n, ...) is poorly calibrated; 0 for none.
     pub poor_camera_every: u32,
+    /// How far each camera's colour and illumination response strays from the true colours.
+    pub colour_cast: CastSpread,
     /// Detector and tracker quality of well-calibrated cameras.
     pub good: CameraQuality,
     /// Detector and tracker quality of poorly calibrated cameras.
@@ -170,6 +182,8 @@ impl Default for TownParams {
             frame_rate_hz: 6.0,
             vehicles_per_hour: 500.0,
             leave_probability: 0.25,
+            leave_probability_at: Vec::new(),
+            camera_spacing_m: Vec::new(),
             pedestrians_per_hour: 30.0,
             false_alarms_per_min: 2.0,
             probe_fraction: 0.3,
@@ -180,6 +194,7 @@ impl Default for TownParams {
             turn_wait_max_s: 20.0,
             vehicle_mix: [0.6, 0.2, 0.14, 0.06],
             poor_camera_every: 3,
+            colour_cast: CastSpread::default(),
             good: CameraQuality::default(),
             poor: CameraQuality::poor(),
             image_width_px: 1920,
@@ -194,7 +209,50 @@ impl Default for TownParams {
     }
 }
 
+/// The names `argus synth town --preset` takes, the first the default.
+pub const PRESETS: [&str; 2] = ["easy", "nocross-paper"];
+
 impl TownParams {
+    /// The parameters a preset starts from: `easy` (the defaults) or `nocross-paper`.
+    pub fn preset(name: &str) -> Option<TownParams> {
+        match name {
+            "easy" => Some(TownParams::default()),
+            "nocross-paper" => Some(TownParams::nocross_paper()),
+            _ => None,
+        }
+    }
+
+    /// The conditions of the max-flow paper's NOCrossCamera data (section 7.2), each setting from one of its
+    /// statements; everything else is the `easy` town's.
+    /// - "4 cameras", the transit times 446 ± 30 s, 177 ± 5 s, 55 ± 3.9 s, 24 minutes at 6 fps: as `easy`.
+    /// - "about 750 m between cameras 1 and 2", with traffic signals: `camera_spacing_m = [750]` (view
+    ///   centre to view centre; the signal at the junction between them takes what driving does not of the
+    ///   446 s). The paper gives no other distance: the other pairs keep the default road.
+    /// - "more than half of the vehicles at camera 1 never pass camera 2" (they turn off): the junction
+    ///   after camera 1 takes 60 % of them off (`leave_probability_at = [0.6]`; the paper gives only the
+    ///   bound, 0.6 is the first tenth above it), its side road brings as many others in.
+    /// - classification is poor on every camera because the projection matrices are not accurate: every
+    ///   camera is poorly calibrated (`poor_camera_every = 1`: the `poor` confusion, 70 / 61 / 47 % of
+    ///   sedans / SUVs / pickups right against Table 1's 95 %, and its size scale errors, misses and
+    ///   broken tracks, which an inaccurate projection also causes).
+    /// - "radical" changes of colour and illumination between cameras: hue shifts of sd 30°, saturation
+    ///   scales in [0.5, 1.5] and illumination gains in [0.4, 1.6] per camera (against 8°, [0.85, 1.15],
+    ///   [0.75, 1.25]): a camera can see a car 4 times as bright as another does. "Radical" is the paper's
+    ///   word; the figures are ours.
+    pub fn nocross_paper() -> TownParams {
+        TownParams {
+            camera_spacing_m: vec![750.0],
+            leave_probability_at: vec![0.6],
+            poor_camera_every: 1,
+            colour_cast: CastSpread {
+                hue_shift_sd_deg: 30.0,
+                saturation_scale: [0.5, 1.5],
+                value_gain: [0.4, 1.6],
+            },
+            ..TownParams::default()
+        }
+    }
+
     /// Checks what the generator cannot work with; the message names the parameter and its unit.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -227,6 +285,34 @@ impl TownParams {
             ("leave_probability".to_string(), self.leave_probability),
             ("probe_fraction".to_string(), self.probe_fraction),
         ];
+        for (j, &p) in self.leave_probability_at.iter().enumerate() {
+            probabilities.push((format!("leave_probability_at[{j}]"), p));
+        }
+        for (k, &spacing) in self.camera_spacing_m.iter().enumerate() {
+            if !(spacing.is_finite() && spacing > self.view_length_m) {
+                return Err(format!(
+                    "camera_spacing_m[{k}] (metres) must exceed view_length_m ({} m), got {spacing}",
+                    self.view_length_m
+                ));
+            }
+        }
+        let cast = &self.colour_cast;
+        for (name, [lo, hi]) in [
+            ("colour_cast.saturation_scale", cast.saturation_scale),
+            ("colour_cast.value_gain", cast.value_gain),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
+                return Err(format!(
+                    "{name} must be [min, max] with 0 < min < max, got [{lo}, {hi}]"
+                ));
+            }
+        }
+        if !(cast.hue_shift_sd_deg.is_finite() && cast.hue_shift_sd_deg >= 0.0) {
+            let v = cast.hue_shift_sd_deg;
+            return Err(format!(
+                "colour_cast.hue_shift_sd_deg (degrees) must be a number ≥ 0, got {v}"
+            ));
+        }
         for (q, name) in [(&self.good, "good"), (&self.poor, "poor")] {
             probabilities.extend([
                 (format!("{name}.miss_probability"), q.miss_probability),
@@ -310,6 +396,25 @@ impl TownParams {
         self.transit_s[pair % self.transit_s.len()]
     }
 
+    /// Chance of leaving the road at junction `j` (after camera j + 1).
+    fn leave(&self, j: usize) -> f64 {
+        self.leave_probability_at
+            .get(j)
+            .copied()
+            .unwrap_or(self.leave_probability)
+    }
+
+    /// Road length between the end of camera k's view and the start of camera k + 1's, metres.
+    fn road_between_m(&self, k: usize) -> f64 {
+        match self.camera_spacing_m.get(k) {
+            Some(spacing) => spacing - self.view_length_m,
+            None => {
+                let [mean, sd] = self.transit(k);
+                (mean - 3.0 * sd) * self.speed_mps[0]
+            }
+        }
+    }
+
     fn duration_s(&self) -> f64 {
         self.duration_min * 60.0
     }
@@ -362,7 +467,6 @@ impl Layout {
     fn new(params: &TownParams) -> Layout {
         let mut rng = stream(params.seed, Stream::Layout, 0);
         let n = params.cameras as usize;
-        let v_min = params.speed_mps[0];
         let mut view_start_s = Vec::with_capacity(n);
         let mut junction_s = Vec::with_capacity(n.saturating_sub(1));
         let mut s = LEAD_M;
@@ -370,10 +474,7 @@ impl Layout {
             view_start_s.push(s);
             s += params.view_length_m;
             if k + 1 < n {
-                // Short enough that the slowest vehicle needs no more than the shortest likely transit
-                // (mean − 3 sd): everyone else waits at the signal for the rest.
-                let [mean, sd] = params.transit(k);
-                let length = (mean - 3.0 * sd) * v_min;
+                let length = params.road_between_m(k);
                 junction_s.push(s + length / 2.0);
                 s += length;
             }
@@ -575,7 +676,7 @@ pub fn generate(params: &TownParams) -> Town {
         looks.push(CameraLook {
             poor,
             confusion: normalise_rows(&quality.confusion),
-            cast: ColourCast::draw(&mut rng),
+            cast: ColourCast::draw(&params.colour_cast, &mut rng),
             size_scale: 1.0 + quality.size_bias * rng.random_range(-1.0..=1.0),
         });
     }
@@ -644,7 +745,7 @@ fn vehicles(params: &TownParams, layout: &Layout) -> Vec<Target> {
         let per_hour = if entry == 0 {
             params.vehicles_per_hour
         } else {
-            params.vehicles_per_hour * params.leave_probability
+            params.vehicles_per_hour * params.leave(entry - 1)
         };
         for t0 in arrivals(&mut rng, per_hour, -warm_up_s, end_s) {
             out.push(drive(params, layout, entry, t0, &mut rng));
@@ -711,7 +812,7 @@ fn drive(params: &TownParams, layout: &Layout, entry: usize, t0_s: f64, rng: &mu
         let junction = layout.junction_s[camera];
         let at = layout.point(junction, LANE_M);
         let length = layout.view_start_s[camera + 1] - s;
-        if rng.random_bool(params.leave_probability) {
+        if rng.random_bool(params.leave(camera)) {
             t += (junction - s) / v;
             knots.push((t, at));
             t += rng.random_range(0.0..=params.turn_wait_max_s);
@@ -799,6 +900,9 @@ pub struct TownTruth {
     pub vehicles_per_camera: Vec<u64>,
     /// Vehicles that pass every camera during the recording.
     pub vehicles_through_all: u64,
+    /// Per consecutive pair k → k + 1: vehicles that pass camera k during the recording and then pass
+    /// camera k + 1 (perhaps after the recording ends); the rest turn off between them.
+    pub vehicles_on_to_next: Vec<u64>,
 }
 
 /// The transit-time distribution of one area pair.
@@ -904,6 +1008,7 @@ impl Town {
         let d = self.params.duration_s();
         let mut per_camera = vec![0; n];
         let mut through_all = 0;
+        let mut on_to_next = vec![0; n.saturating_sub(1)];
         for t in self.targets.iter().filter(|t| t.class != appearance::HUMAN) {
             let seen: Vec<usize> = t
                 .passes
@@ -913,6 +1018,12 @@ impl Town {
                 .collect();
             seen.iter().for_each(|&c| per_camera[c] += 1);
             through_all += u64::from(seen.len() == n);
+            // Passes are in camera order: a pass of k followed by one of k + 1 is a vehicle that went on.
+            for w in t.passes.windows(2) {
+                if seen.contains(&w[0].0) && w[1].0 == w[0].0 + 1 {
+                    on_to_next[w[0].0] += 1;
+                }
+            }
         }
         TownTruth {
             classes: CLASSES.iter().map(|c| c.to_string()).collect(),
@@ -943,6 +1054,7 @@ impl Town {
                 .collect(),
             vehicles_per_camera: per_camera,
             vehicles_through_all: through_all,
+            vehicles_on_to_next: on_to_next,
         }
     }
 
@@ -1453,6 +1565,21 @@ mod tests {
             ..TownParams::default()
         };
         assert!(bad.validate().unwrap_err().contains("transit_s[0]"));
+    }
+
+    #[test]
+    fn the_paper_preset_turns_most_of_camera_1s_vehicles_off() {
+        // Section 7.2: more than half of the vehicles at camera 1 never pass camera 2.
+        let params = TownParams::nocross_paper();
+        assert_eq!(params.validate(), Ok(()));
+        let truth = generate(&params).truth();
+        let (seen, on) = (truth.vehicles_per_camera[0], truth.vehicles_on_to_next[0]);
+        assert!(seen > 100 && (on as f64) < 0.5 * seen as f64, "{on} of {seen}");
+        assert!(truth.cameras.iter().all(|c| c.poorly_calibrated));
+        // The easy town keeps three of four.
+        let truth = generate(&TownParams::default()).truth();
+        let (seen, on) = (truth.vehicles_per_camera[0], truth.vehicles_on_to_next[0]);
+        assert!((on as f64) > 0.65 * seen as f64, "{on} of {seen}");
     }
 
     #[test]

@@ -78,12 +78,38 @@ pub struct ColourCast {
     pub value_gain: f64,
 }
 
+/// How far cameras' colour responses stray: each camera draws its hue shift from N(0, sd²) and its
+/// saturation scale and illumination gain uniformly from their ranges.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct CastSpread {
+    /// Standard deviation of the hue shift, degrees.
+    pub hue_shift_sd_deg: f64,
+    /// Range of the saturation scale, [min, max].
+    pub saturation_scale: [f64; 2],
+    /// Range of the illumination (value) gain, [min, max].
+    pub value_gain: [f64; 2],
+}
+
+impl Default for CastSpread {
+    /// Mild casts: cameras of one make under similar light.
+    fn default() -> Self {
+        CastSpread {
+            hue_shift_sd_deg: 8.0,
+            saturation_scale: [0.85, 1.15],
+            value_gain: [0.75, 1.25],
+        }
+    }
+}
+
 impl ColourCast {
-    pub fn draw(rng: &mut impl Rng) -> ColourCast {
+    pub fn draw(spread: &CastSpread, rng: &mut impl Rng) -> ColourCast {
+        let [s0, s1] = spread.saturation_scale;
+        let [v0, v1] = spread.value_gain;
         ColourCast {
-            hue_shift_deg: 8.0 * standard(rng),
-            saturation_scale: rng.random_range(0.85..1.15),
-            value_gain: rng.random_range(0.75..1.25),
+            hue_shift_deg: spread.hue_shift_sd_deg * standard(rng),
+            saturation_scale: rng.random_range(s0..s1),
+            value_gain: rng.random_range(v0..v1),
         }
     }
 
