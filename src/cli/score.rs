@@ -44,9 +44,16 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// `ratio`: each factor a log-likelihood ratio, P_link from their sum and the learned prior; `paper`:
-    /// the paper's product of same-target similarities [default: ratio].
-    #[arg(long, value_parser = ["ratio", "paper"])]
+    /// the paper's product of same-target densities, calibrated into P_link on the training candidates
+    /// (a logistic fit per link kind and hops); `paper-product`: the product of peak-normalised
+    /// similarities itself as P_link, uncalibrated [default: ratio].
+    #[arg(long, value_parser = ["ratio", "paper", "paper-product"])]
     similarity: Option<String>,
+    /// The factors links are scored with, comma-separated: time, location, size, class, colour [default:
+    /// all]. The max-flow paper's sets: `time,location,class,colour` (far-apart cameras, 7.2),
+    /// `time,location,size` (overlapping cameras, 7.1).
+    #[arg(long, value_delimiter = ',', value_parser = ["time", "location", "size", "class", "colour"])]
+    factors: Option<Vec<String>>,
     /// Colour normalisation per camera: `none`, `brightness` (the paper's: value and saturation scaled,
     /// hue rotated on grey pixels) or `transfer` (8 × 8 bin transfers learned from probe vehicles)
     /// [default: transfer].
@@ -88,7 +95,8 @@ pub struct Args {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
     let flags = argus::flags! {
-        "similarity" => args.similarity,
+        "similarity" => args.similarity.map(|s| s.replace('-', "_")),
+        "factors" => args.factors,
         "colour_normalisation" => args.colour_normalisation,
         "window_sigmas" => args.window_sigmas,
         "window_slack_s" => args.window_slack_s,

@@ -24,16 +24,22 @@
 //! candidates of the kind; for network links, of the candidates spanning as many hops (a skip is right
 //! only when the vehicle was not seen in the skipped camera), the kind's share when too few. Every term is clamped to ±`max_term_nats`.
 //!
-//! With `Similarity::Paper` each factor is instead the paper's same-target similarity in (0, 1] (the
-//! Gaussians normalised to their peak, BC itself, Σ_k P(o_A|k) P(o_B|k) P(k)), the terms are their
-//! logarithms and P_link their product: no alternative hypothesis, so factors that are always high (class
-//! on a road of sedans) pull every link alike, and the prior of a kind never enters.
+//! With `Similarity::Paper` each term is instead the same-target density alone, the numerator of the ratio
+//! (the paper's product of densities): ln N(gap; transit), the truncated exponential of a rejoin's gap, the
+//! 2-D Gaussian of the location offset, the Gaussians of the log sizes, Σ_k P(o_A|k) P(o_B|k) P(k) and the
+//! right links' Gaussian of the colour statistic z; their sum is calibrated into P_link on the training
+//! candidates ([`super::calibration`]). With `PaperProduct` each is the same-target similarity normalised
+//! to its peak, in (0, 1] (the Gaussians' exponents, BC itself, the class sum), and P_link is their
+//! product. Neither has an alternative hypothesis, so factors that are always high (class on a road of
+//! sedans) pull every link alike.
+//!
+//! Only the factors of `ScoreParams::factors` enter a link (`--factors`).
 
 use super::candidates::{end_velocity, Candidate};
 use super::colour::{bhattacharyya_coefficient, ColourModels, BINS};
 use super::models::{gaussian, median_variance, ClassModels, SizeModels};
 use super::record::{Gaussian, HopPrior, LinkKind, LinkModel, LinkScore, LinkTerms, TransitModel};
-use super::{Diagnostics, ScoreParams, Similarity};
+use super::{calibration, Diagnostics, Factor, ScoreParams, Similarity};
 use crate::scene::Camera;
 use crate::tracklets::Tracklet;
 use rayon::prelude::*;
@@ -140,18 +146,17 @@ impl<'a> Context<'a> {
     /// A continuous factor's ratio made robust: the same-target density is a mixture that gives a share ε
     /// (`outlier_probability`) to the different-target one, so ln((1 − ε)·e^raw + ε) ≥ ln ε: one
     /// measurement gone wrong (a box cut by the border, a stop in traffic) cannot veto a link alone.
-    /// Unchanged in paper mode.
+    /// Only clamped in the paper modes, which have no different-target density to mix in.
     fn robust(&self, raw: f64) -> f64 {
-        match self.params.similarity {
-            Similarity::Ratio => {
-                let e = self.params.outlier_probability;
-                self.clamp(if raw > 30.0 {
-                    raw + (1.0 - e).ln()
-                } else {
-                    ((1.0 - e) * raw.exp() + e).ln()
-                })
-            }
-            Similarity::Paper => self.clamp(raw),
+        if self.params.similarity.is_ratio() {
+            let e = self.params.outlier_probability;
+            self.clamp(if raw > 30.0 {
+                raw + (1.0 - e).ln()
+            } else {
+                ((1.0 - e) * raw.exp() + e).ln()
+            })
+        } else {
+            self.clamp(raw)
         }
     }
 
@@ -176,13 +181,14 @@ impl<'a> Context<'a> {
             return None;
         };
         let same: f64 = a.iter().zip(b).zip(&self.prior).map(|((x, y), p)| x * y * p).sum();
-        match self.params.similarity {
-            Similarity::Ratio => {
-                let pa: f64 = a.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
-                let pb: f64 = b.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
-                Some(self.clamp((same / (pa * pb)).ln()))
-            }
-            Similarity::Paper => Some(self.clamp(same.max(1e-300).ln())),
+        if self.params.similarity.is_ratio() {
+            let pa: f64 = a.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
+            let pb: f64 = b.iter().zip(&self.prior).map(|(x, p)| x * p).sum();
+            Some(self.clamp((same / (pa * pb)).ln()))
+        } else {
+            // A probability already (of the two observations, same vehicle): the density and the
+            // similarity are one.
+            Some(self.clamp(same.max(1e-300).ln()))
         }
     }
 
@@ -201,7 +207,8 @@ impl<'a> Context<'a> {
                     let var_diff = var_same + 2.0 * self.sizes.population_sd_log[axis].powi(2);
                     log_normal(d, var_same) - log_normal(d, var_diff)
                 }
-                Similarity::Paper => -0.5 * d * d / var_same,
+                Similarity::Paper => log_normal(d, var_same),
+                Similarity::PaperProduct => -0.5 * d * d / var_same,
             };
         }
         Some(self.robust(total))
@@ -330,6 +337,7 @@ pub fn learn_links(
                 gap_mean_s,
                 time_offset_s,
                 hop_priors: Vec::new(),
+                paper_fits: Vec::new(),
             },
         );
     }
@@ -377,9 +385,7 @@ pub fn learn_links(
     LinkModels(out)
 }
 
-/// Network candidates from a training tracklet, by hops: (candidates, right ones). A candidate is right when
-/// both ends are the same vehicle and it was not seen in a third camera between them (the link is its next
-/// sighting): a vehicle seen in cam_1 and cam_3 was almost always seen in cam_2, so skips are rarely right.
+/// Network candidates from a training tracklet, by hops: (candidates, right ones), right as [`Labels`] says.
 fn learn_hop_priors(
     found: &[Candidate],
     tracklets: &[&Tracklet],
@@ -387,33 +393,55 @@ fn learn_hop_priors(
     training: &BTreeMap<usize, u64>,
     context: &Context<'_>,
 ) -> BTreeMap<u32, (u64, u64)> {
-    let mut by_vehicle: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
-    for (&i, &v) in training {
-        by_vehicle.entry(v).or_default().push(i);
-    }
+    let labels = Labels::new(training);
     let mut out: BTreeMap<u32, (u64, u64)> = BTreeMap::new();
     for c in found.iter().filter(|c| c.kind == LinkKind::Network) {
-        let (Some(&va), Some(k)) = (training.get(&c.from), c.transit) else {
+        let (Some(right), Some(k)) = (labels.right(c, tracklets, context), c.transit) else {
             continue;
         };
         let entry = out.entry(transits[k].hops).or_default();
         entry.0 += 1;
-        if training.get(&c.to) != Some(&va) {
-            continue;
+        entry.1 += u64::from(right);
+    }
+    out
+}
+
+/// Whether a candidate from a training tracklet is right: both ends the same vehicle and, for network
+/// links, not seen in a third camera between them (the link is its next sighting: a vehicle seen in cam_1
+/// and cam_3 was almost always seen in cam_2, so skips are rarely right).
+struct Labels<'a> {
+    training: &'a BTreeMap<usize, u64>,
+    by_vehicle: BTreeMap<u64, Vec<usize>>,
+}
+
+impl<'a> Labels<'a> {
+    fn new(training: &'a BTreeMap<usize, u64>) -> Self {
+        let mut by_vehicle: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+        for (&i, &v) in training {
+            by_vehicle.entry(v).or_default().push(i);
+        }
+        Labels { training, by_vehicle }
+    }
+
+    /// `None` when the candidate's from-tracklet is not a training tracklet.
+    fn right(&self, c: &Candidate, tracklets: &[&Tracklet], context: &Context<'_>) -> Option<bool> {
+        let va = *self.training.get(&c.from)?;
+        if self.training.get(&c.to) != Some(&va) {
+            return Some(false);
+        }
+        if c.kind != LinkKind::Network {
+            return Some(true);
         }
         let (a, b) = (tracklets[c.from], tracklets[c.to]);
-        let seen_between = by_vehicle[&va].iter().any(|&t| {
+        let seen_between = self.by_vehicle[&va].iter().any(|&t| {
             let camera = context.camera[t];
             camera != context.camera[c.from]
                 && camera != context.camera[c.to]
                 && tracklets[t].end_ns > a.end_ns
                 && tracklets[t].start_ns < b.start_ns
         });
-        if !seen_between {
-            entry.1 += 1;
-        }
+        Some(!seen_between)
     }
-    out
 }
 
 /// σ² = a + b·gap² fitted to E[d²/2] (a 2-D Gaussian offset has E[d²] = 2σ²) by least squares, with
@@ -439,14 +467,18 @@ fn fit_location(samples: &[(f64, f64)], growth: bool) -> Option<(f64, f64)> {
     Some((a.sqrt(), b.sqrt()))
 }
 
-/// Scores every candidate; sorted by (from id, to id).
+/// Scores every candidate; sorted by (from id, to id). With `Similarity::Paper`, the calibration of the
+/// paper's product is fitted to the training candidates' terms first and kept in `links`.
+#[allow(clippy::too_many_arguments)]
 pub fn score_links(
     found: &[Candidate],
     tracklets: &[&Tracklet],
     context: &Context<'_>,
-    links: &LinkModels,
+    links: &mut LinkModels,
     transits: &[TransitModel],
+    training: &BTreeMap<usize, u64>,
     params: &ScoreParams,
+    diagnostics: &mut Diagnostics,
 ) -> Vec<LinkScore> {
     // Each tracklet's rank in id order: candidates are put in (from id, to id) order by integers, not by
     // comparing millions of strings.
@@ -458,37 +490,104 @@ pub fn score_links(
     }
     let mut order: Vec<&Candidate> = found.iter().collect();
     order.par_sort_unstable_by_key(|c| (rank[c.from], rank[c.to]));
+    let terms: Vec<LinkTerms> = order
+        .par_iter()
+        .map(|c| link_terms(c, context, links.get(c.kind), transits, params))
+        .collect();
+    let hops = |c: &Candidate| c.transit.map(|k| transits[k].hops);
+    if params.similarity == Similarity::Paper {
+        let labels = Labels::new(training);
+        let samples: Vec<calibration::Sample> = order
+            .iter()
+            .zip(&terms)
+            .filter_map(|(c, t)| {
+                Some(calibration::Sample {
+                    kind: c.kind,
+                    hops: hops(c),
+                    log_similarity: t.sum(),
+                    right: labels.right(c, tracklets, context)?,
+                })
+            })
+            .collect();
+        let fits = calibration::fit(&samples);
+        for (&kind, model) in links.0.iter_mut() {
+            model.paper_fits = fits.iter().filter(|f| f.kind == kind).cloned().collect();
+            let candidates = order.iter().filter(|c| c.kind == kind).count() as u64;
+            if candidates > 0 && model.paper_fits.is_empty() {
+                diagnostics.add(
+                    "paper_fit_untrained",
+                    candidates,
+                    format!(
+                        "{} links: fewer than {} training candidates; their P_link is the paper's product, uncalibrated",
+                        super::kind_name(kind),
+                        calibration::MIN_FIT_LINKS
+                    ),
+                );
+            }
+        }
+    }
     order
         .par_iter()
-        .map(|c| score_one(c, tracklets, context, links.get(c.kind), transits, params))
+        .zip(terms)
+        .map(|(c, terms)| {
+            let model = links.get(c.kind);
+            let x = terms.sum();
+            // cost = −ln P_link, computed as softplus(−z) for P_link = σ(z): exact where P_link rounds to 1.
+            let cost = match params.similarity {
+                Similarity::Ratio => {
+                    let prior = hops(c)
+                        .and_then(|h| model.hop_priors.iter().find(|p| p.hops == h))
+                        .map_or(model.prior, |h| h.prior);
+                    calibration::softplus(-(x + super::logit(prior)))
+                }
+                Similarity::Paper => match calibration::find(&model.paper_fits, c.kind, hops(c)) {
+                    Some(f) => calibration::softplus(-(f.intercept + f.slope * x)),
+                    None => -x,
+                },
+                Similarity::PaperProduct => -x,
+            }
+            .max(0.0);
+            let (a, b) = (tracklets[c.from], tracklets[c.to]);
+            LinkScore {
+                from_tracklet_id: a.tracklet_id.clone(),
+                to_tracklet_id: b.tracklet_id.clone(),
+                from_camera_id: a.camera_id.clone(),
+                to_camera_id: b.camera_id.clone(),
+                kind: c.kind,
+                gap_s: c.gap_s,
+                terms,
+                log_likelihood_ratio: x,
+                p_link: (-cost).exp().max(f64::MIN_POSITIVE),
+                cost,
+            }
+        })
         .collect()
 }
 
-fn score_one(
+/// The terms of the factors in use (`--factors`) of one candidate.
+fn link_terms(
     c: &Candidate,
-    tracklets: &[&Tracklet],
     context: &Context<'_>,
     model: &LinkModel,
     transits: &[TransitModel],
     params: &ScoreParams,
-) -> LinkScore {
-    let (a, b) = (tracklets[c.from], tracklets[c.to]);
-    let ratio = params.similarity == Similarity::Ratio;
+) -> LinkTerms {
     let time = match (c.transit, model.gap_mean_s) {
+        _ if !params.uses(Factor::Time) => None,
         (Some(k), _) => Some(transit_term(c, &transits[k], context, params)),
         (None, Some(mean)) if c.kind == LinkKind::Rejoin => {
             // Exponential gap with the learned mean, truncated to [0, G], against uniform on [0, G].
             let g_max = params.rejoin_max_gap_s.max(1e-3);
             let gap = c.gap_s.clamp(0.0, g_max);
-            Some(context.robust(if ratio {
-                (g_max / mean).ln() - gap / mean - (-(-g_max / mean).exp()).ln_1p()
-            } else {
-                -gap / mean
+            Some(context.robust(match params.similarity {
+                Similarity::Ratio => (g_max / mean).ln() - gap / mean - (-(-g_max / mean).exp()).ln_1p(),
+                Similarity::Paper => -mean.ln() - gap / mean - (-(-g_max / mean).exp()).ln_1p(),
+                Similarity::PaperProduct => -gap / mean,
             }))
         }
         _ => None,
     };
-    let location = c.distance_m.and_then(|d| {
+    let location = c.distance_m.filter(|_| params.uses(Factor::Location)).and_then(|d| {
         let (sd, growth) = (model.location_sd_m?, model.location_sd_growth_mps.unwrap_or(0.0));
         let gap = c.gap_s.max(0.0);
         let mut var = sd * sd + (growth * gap).powi(2);
@@ -499,14 +598,15 @@ fn score_one(
             LinkKind::Overlap => params.overlap_max_distance_m,
             _ => params.rejoin_max_distance_m,
         };
-        Some(context.robust(if ratio {
-            (radius * radius / (2.0 * var)).ln() - d * d / (2.0 * var)
-        } else {
-            -d * d / (2.0 * var)
+        Some(context.robust(match params.similarity {
+            Similarity::Ratio => (radius * radius / (2.0 * var)).ln() - d * d / (2.0 * var),
+            Similarity::Paper => -(2.0 * PI * var).ln() - d * d / (2.0 * var),
+            Similarity::PaperProduct => -d * d / (2.0 * var),
         }))
     });
-    let colour = if ratio {
-        match (
+    let colour = match params.similarity {
+        _ if !params.uses(Factor::Colour) => None,
+        Similarity::Ratio => match (
             &model.colour_same,
             &model.colour_different,
             context.colour_z(c.from, c.to),
@@ -515,41 +615,22 @@ fn score_one(
                 Some(context.robust(log_normal(z - s.mean, s.sd * s.sd) - log_normal(z - d.mean, d.sd * d.sd)))
             }
             _ => None,
-        }
-    } else {
-        context.bc(c.from, c.to).map(|bc| context.clamp(bc.ln()))
+        },
+        Similarity::Paper => match (&model.colour_same, context.colour_z(c.from, c.to)) {
+            (Some(s), Some(z)) => Some(context.clamp(log_normal(z - s.mean, s.sd * s.sd))),
+            _ => None,
+        },
+        Similarity::PaperProduct => context.bc(c.from, c.to).map(|bc| context.clamp(bc.ln())),
     };
-    let terms = LinkTerms {
+    LinkTerms {
         time,
         location,
-        size: context.size(c.from, c.to),
-        class: context.class(c.from, c.to),
+        size: params.uses(Factor::Size).then(|| context.size(c.from, c.to)).flatten(),
+        class: params
+            .uses(Factor::Class)
+            .then(|| context.class(c.from, c.to))
+            .flatten(),
         colour,
-    };
-    let log_likelihood_ratio = terms.sum();
-    // cost = −ln P_link, computed as softplus(−x) for P_link = σ(x): exact where P_link rounds to 1.
-    let prior = c
-        .transit
-        .and_then(|k| model.hop_priors.iter().find(|h| h.hops == transits[k].hops))
-        .map_or(model.prior, |h| h.prior);
-    let cost = if ratio {
-        softplus(-(log_likelihood_ratio + super::logit(prior)))
-    } else {
-        -log_likelihood_ratio
-    }
-    .max(0.0);
-    let p_link = (-cost).exp().max(f64::MIN_POSITIVE);
-    LinkScore {
-        from_tracklet_id: a.tracklet_id.clone(),
-        to_tracklet_id: b.tracklet_id.clone(),
-        from_camera_id: a.camera_id.clone(),
-        to_camera_id: b.camera_id.clone(),
-        kind: c.kind,
-        gap_s: c.gap_s,
-        terms,
-        log_likelihood_ratio,
-        p_link,
-        cost,
     }
 }
 
@@ -560,15 +641,7 @@ fn transit_term(c: &Candidate, m: &TransitModel, context: &Context<'_>, params: 
     let width = (m.window_s[1] - m.window_s[0]).max(1e-9);
     context.robust(match params.similarity {
         Similarity::Ratio => width.ln() - 0.5 * (2.0 * PI * var).ln() - 0.5 * z2,
-        Similarity::Paper => -0.5 * z2,
+        Similarity::Paper => -0.5 * (2.0 * PI * var).ln() - 0.5 * z2,
+        Similarity::PaperProduct => -0.5 * z2,
     })
-}
-
-/// ln(1 + eˣ) without overflow.
-fn softplus(x: f64) -> f64 {
-    if x > 30.0 {
-        x + (-x).exp().ln_1p()
-    } else {
-        x.exp().ln_1p()
-    }
 }

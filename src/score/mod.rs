@@ -16,7 +16,8 @@
 //! 4. *Factors* ([`factors`]): each a log-likelihood ratio ln p(· | same) / p(· | different), summed, and
 //!    P_link = σ(LLR + logit prior), the prior learned per link kind and, for network links, per number of
 //!    hops (a skip is right only when the vehicle was not seen in the skipped camera). `--similarity paper`
-//!    gives the paper's product of same-target similarities instead.
+//!    gives the paper's product of same-target similarities instead, calibrated into P_link on the
+//!    training candidates ([`calibration`]); `--factors` picks the factors.
 //!
 //! Where this goes beyond the paper: factors are likelihood ratios against the different-target
 //! alternative (so that costs of different kinds of links compare), made robust (a share of the
@@ -29,6 +30,7 @@
 //! Everything that reaches the output is sorted; the parallel parts (per camera, per tracklet) are collected
 //! in index order, so the output does not depend on the number of threads.
 
+mod calibration;
 mod candidates;
 mod colour;
 mod factors;
@@ -40,7 +42,7 @@ mod viz;
 
 pub use record::{
     ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
-    LinkScore, LinkTerms, ModelSource, ScoreSummary, SizeModel, TrackletScore, TransitModel,
+    LinkScore, LinkTerms, ModelSource, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,
 };
 
 use crate::log::record::RecordKind;
@@ -76,11 +78,55 @@ pub enum Similarity {
     /// and the learned prior.
     #[default]
     Ratio,
-    /// The paper's: the product of each factor's same-target similarity, each in (0, 1] (a Gaussian
-    /// normalised to its peak, the Bhattacharyya coefficient, Σ_k P(o_A|k) P(o_B|k) P(k)); P_link is the
-    /// product. Terms are the logarithms of the factors, not ratios.
+    /// The paper's: the product of each factor's same-target density (the ratio's numerator alone), made
+    /// a link probability beside P_entry and P_exit by a logistic fit to the training candidates
+    /// ([`calibration`]). Terms are the log densities, not ratios.
     Paper,
+    /// The product of each factor's same-target similarity normalised to its peak, each in (0, 1] (a
+    /// Gaussian's exponent, the Bhattacharyya coefficient, Σ_k P(o_A|k) P(o_B|k) P(k)), as P_link itself,
+    /// uncalibrated (it links little: a right link's product is mostly below P_exit · P_entry).
+    PaperProduct,
 }
+
+impl Similarity {
+    /// Whether the terms are likelihood ratios (else the paper's similarities).
+    pub fn is_ratio(self) -> bool {
+        self == Similarity::Ratio
+    }
+
+    /// The name on the command line and in the summary.
+    pub fn name(self) -> &'static str {
+        match self {
+            Similarity::Ratio => "ratio",
+            Similarity::Paper => "paper",
+            Similarity::PaperProduct => "paper_product",
+        }
+    }
+}
+
+/// One factor of a link's similarity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Factor {
+    /// Transit time between cameras (network links), the gap (rejoins), the time offset (overlaps).
+    Time,
+    /// Ground distance (overlaps, rejoins). Network links have no location term: their location is the
+    /// enter / exit area pair, which the candidate search already requires (an area link with a transit
+    /// model).
+    Location,
+    Size,
+    Class,
+    Colour,
+}
+
+/// Every factor, in the order of the terms.
+pub const FACTORS: [Factor; 5] = [
+    Factor::Time,
+    Factor::Location,
+    Factor::Size,
+    Factor::Class,
+    Factor::Colour,
+];
 
 /// A camera's class confusion given in the configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -97,6 +143,11 @@ pub struct ConfusionConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct ScoreParams {
     pub similarity: Similarity,
+    /// The factors a link's score is made of (the others are left out of every link): all five by default;
+    /// the max-flow paper used time, location, class and colour on NOCrossCamera (7.2.3: "the size
+    /// similarity measure is not used since the observed vehicle class implies size information") and
+    /// time, location and size on the overlapping NGSIM cameras (7.1).
+    pub factors: Vec<Factor>,
     pub colour_normalisation: ColourNormalisation,
     /// Half width of a transit window in standard deviations (k of mean ± k·σ).
     pub window_sigmas: f64,
@@ -143,6 +194,7 @@ impl Default for ScoreParams {
     fn default() -> Self {
         ScoreParams {
             similarity: Similarity::Ratio,
+            factors: FACTORS.to_vec(),
             colour_normalisation: ColourNormalisation::Transfer,
             window_sigmas: 3.0,
             window_slack_s: 2.0,
@@ -167,6 +219,11 @@ impl Default for ScoreParams {
 }
 
 impl ScoreParams {
+    /// Whether links are scored with `factor`.
+    pub fn uses(&self, factor: Factor) -> bool {
+        self.factors.contains(&factor)
+    }
+
     /// Checks what the stage cannot work with; the message names the parameter and its unit.
     pub fn validate(&self) -> Result<(), String> {
         for (name, v) in [
@@ -200,6 +257,14 @@ impl ScoreParams {
                 "outlier_probability must lie in (0, 1), got {}",
                 self.outlier_probability
             ));
+        }
+        if self.factors.is_empty() {
+            return Err("factors must name at least one of time, location, size, class, colour".into());
+        }
+        for (i, f) in self.factors.iter().enumerate() {
+            if self.factors[..i].contains(f) {
+                return Err(format!("factors names {f:?} twice; expected each factor at most once"));
+            }
         }
         if self.max_hops == 0 {
             return Err("max_hops must be at least 1 (area links a network candidate may span)".into());
@@ -330,8 +395,17 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
 
     let found = candidates::find(&tracklets, &transits, &geometry, params);
     let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
-    let links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
-    let scored = factors::score_links(&found, &tracklets, &context, &links, &transits, params);
+    let mut links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
+    let scored = factors::score_links(
+        &found,
+        &tracklets,
+        &context,
+        &mut links,
+        &transits,
+        &training,
+        params,
+        &mut diagnostics,
+    );
 
     let tracklet_scores = models::tracklet_scores(&tracklets, &ends, &geometry, params);
     let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
@@ -340,10 +414,7 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
     }
     let training_vehicles: std::collections::BTreeSet<u64> = training.values().copied().collect();
     let summary = ScoreSummary {
-        similarity: match params.similarity {
-            Similarity::Ratio => "ratio".into(),
-            Similarity::Paper => "paper".into(),
-        },
+        similarity: params.similarity.name().into(),
         colour_normalisation: params.colour_normalisation,
         tracklets: tracklets.len() as u64,
         links_by_kind,

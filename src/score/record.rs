@@ -350,6 +350,25 @@ pub struct LinkModel {
     /// of the candidate's hops, the kind's `prior` when none is listed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub hop_priors: Vec<HopPrior>,
+    /// `--similarity paper` only: the calibration of the paper's product for this kind (`hops` absent) and,
+    /// for network links, per number of hops.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub paper_fits: Vec<PaperFit>,
+}
+
+/// `--similarity paper`: P_link = σ(intercept + slope · Σ ln s) over the factors' similarities s, the
+/// maximum-likelihood logistic fit to the training candidates of a kind (and number of hops).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PaperFit {
+    pub kind: LinkKind,
+    /// Network links of this many area links; absent: every candidate of the kind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hops: Option<u32>,
+    pub intercept: f64,
+    pub slope: f64,
+    pub training_links: u64,
+    pub right_links: u64,
 }
 
 /// The prior of network candidates spanning `hops` area links.
@@ -519,6 +538,14 @@ impl Record for LinkModel {
                 unknown_velocity_sd_mps: None,
                 gap_mean_s: None,
                 time_offset_s: None,
+                paper_fits: vec![PaperFit {
+                    kind: LinkKind::Network,
+                    hops: Some(1),
+                    intercept: 1.9,
+                    slope: 0.8,
+                    training_links: 320,
+                    right_links: 121,
+                }],
             },
             LinkModel {
                 kind: LinkKind::Overlap,
@@ -533,6 +560,7 @@ impl Record for LinkModel {
                 gap_mean_s: None,
                 time_offset_s: Some(0.02),
                 hop_priors: Vec::new(),
+                paper_fits: Vec::new(),
             },
             LinkModel {
                 kind: LinkKind::Rejoin,
@@ -547,6 +575,7 @@ impl Record for LinkModel {
                 gap_mean_s: Some(0.4),
                 time_offset_s: None,
                 hop_priors: Vec::new(),
+                paper_fits: Vec::new(),
             },
         ]
     }

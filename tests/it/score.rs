@@ -430,16 +430,16 @@ fn same_bytes_whatever_the_thread_count() {
     );
 }
 
-/// `--similarity paper`: every term is the logarithm of a similarity in (0, 1], P_link their product.
+/// `--similarity paper-product`: every term is the logarithm of a similarity in (0, 1], P_link their product.
 #[test]
-fn paper_similarity_is_a_product_of_similarities() {
+fn paper_product_is_a_product_of_similarities() {
     let town = town();
-    let out_path = kept_outputs().join("score-town-paper.mcap");
+    let out_path = kept_outputs().join("score-town-paper-product.mcap");
     ok(&run_score(
         &town.tracklets_path,
         &town.scene_path,
         &out_path,
-        &["--similarity", "paper"],
+        &["--similarity", "paper-product"],
         None,
     ));
     let links = links_of(&out_path);
@@ -460,6 +460,96 @@ fn paper_similarity_is_a_product_of_similarities() {
         "paper similarity, network links: AUC {:.4}",
         truth::auc(&llr(&right), &llr(&wrong))
     );
+}
+
+/// Held-out links whose cost is below ending the one tracklet and starting the other
+/// (−ln P_link < −ln P_exit(from) − ln P_entry(to)): the links the flow would take if alone.
+fn cheaper_than_end_and_start(path: &Path, links: &[&LinkScore]) -> f64 {
+    let tracklets: BTreeMap<String, TrackletScore> =
+        records::<TrackletScore>(&LogReader::open(path).unwrap(), "/score/tracklets")
+            .into_iter()
+            .map(|t| (t.tracklet_id.clone(), t))
+            .collect();
+    let cheaper = links
+        .iter()
+        .filter(|l| l.cost < tracklets[&l.from_tracklet_id].exit_cost + tracklets[&l.to_tracklet_id].entry_cost)
+        .count();
+    cheaper as f64 / links.len().max(1) as f64
+}
+
+/// `--similarity paper` with the paper's factors (7.2): the product calibrated on the training candidates
+/// makes many right network links cheaper than ending one track and starting another, few wrong ones, and
+/// more right ones than the uncalibrated product. Guards against a paper mode that links nothing.
+#[test]
+fn paper_mode_links_what_it_should() {
+    let town = town();
+    let factors = ["--factors", "time,location,class,colour"];
+    let paper = kept_outputs().join("score-town-paper.mcap");
+    ok(&run_score(
+        &town.tracklets_path,
+        &town.scene_path,
+        &paper,
+        &[&["--similarity", "paper"][..], &factors].concat(),
+        None,
+    ));
+    let product = kept_outputs().join("score-town-paper-product-factors.mcap");
+    ok(&run_score(
+        &town.tracklets_path,
+        &town.scene_path,
+        &product,
+        &[&["--similarity", "paper-product"][..], &factors].concat(),
+        None,
+    ));
+    let links = links_of(&paper);
+    assert!(
+        links.iter().all(|l| l.terms.size.is_none()),
+        "size is not one of the factors"
+    );
+    let (right, wrong) = held_out(town, &links, LinkKind::Network);
+    let (r, w) = (
+        cheaper_than_end_and_start(&paper, &right),
+        cheaper_than_end_and_start(&paper, &wrong),
+    );
+    let product_links = links_of(&product);
+    let (product_right, _) = held_out(town, &product_links, LinkKind::Network);
+    let r0 = cheaper_than_end_and_start(&product, &product_right);
+    eprintln!("paper mode: {r:.3} of right and {w:.3} of wrong network links cheaper; uncalibrated {r0:.3} of right");
+    // Measured on this town: 0.42 of right, 0.03 of wrong, 0.26 of right uncalibrated.
+    assert!(
+        r > 0.3 && w < 0.05 && r > r0 + 0.1,
+        "right {r:.3}, wrong {w:.3}, uncalibrated right {r0:.3}"
+    );
+    let models: Vec<score::LinkModel> = records(&LogReader::open(&paper).unwrap(), "/score/models/links");
+    let network = models.iter().find(|m| m.kind == LinkKind::Network).unwrap();
+    assert!(
+        network.paper_fits.iter().any(|f| f.hops == Some(1) && f.slope > 0.0),
+        "{network:?}"
+    );
+    let params = LogReader::open(&paper).unwrap().provenance().unwrap().unwrap().params;
+    assert_eq!(
+        params["factors"],
+        serde_json::json!(["time", "location", "class", "colour"])
+    );
+}
+
+/// `--factors` naming a factor twice, or one that does not exist, fails before anything is written.
+#[test]
+fn bad_factor_lists_fail_cleanly() {
+    let town = town();
+    let dir = scratch();
+    let out = dir.path().join("scores.mcap");
+    for (factors, expected) in [("time,time", "twice"), ("time,speed", "speed")] {
+        let o = run_score(
+            &town.tracklets_path,
+            &town.scene_path,
+            &out,
+            &["--factors", factors],
+            None,
+        );
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{expected:?} not in {}", stderr(&o));
+        assert!(!out.exists(), "an output was left behind");
+    }
 }
 
 /// Bad inputs fail with one line naming the file, topic and what was expected, and leave no output.
