@@ -207,6 +207,12 @@ bench-score: build-release $(OUT)/town-tracklets.mcap
 	      as, b + as, 1000 * (b + as) / (d * 6) }'; \
 	done
 
+## table4: the max-flow paper's Table 4 beside argus on the town under the paper's conditions (synth town --preset
+## nocross-paper), 5 seeds, with the ablations of tools/table4.json; prints and writes out/table4/table4.md.
+.PHONY: table4
+table4: build-release
+	python3 tools/table4.py --argus $(ARGUS_RELEASE) --out-dir $(OUT)/table4
+
 ## bench-replay: time per decision of the replay's controller (greedy on three sizes, exact on 3 × 25 × 3), one
 ## core, and the exact case beside Stone Soup's brute-force and greedy sensor managers (figures for
 ## docs/benchmarks.md).
