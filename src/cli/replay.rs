@@ -169,7 +169,7 @@ pub fn resolve_params(
         .into_iter()
         .chain(config.map(|(n, t)| (n.as_str(), t.as_str())))
         .collect();
-    let params: ReplayParams = config::resolve_layers(&layers, flags)?;
+    let params: ReplayParams = config::resolve_over(&ReplayParams::default(), &layers, flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("parameter {e}"))?;
     Ok(params)
 }
