@@ -70,6 +70,7 @@ referee: cargo-test
 	$(PYTHON) tools/filterpy_referee.py --self-test
 	$(PYTHON) tools/filterpy_referee.py
 	$(PYTHON) tools/motmetrics_referee.py --argus $(ARGUS_DEBUG)
+	$(PYTHON) tools/trackeval_referee.py --argus $(ARGUS_DEBUG)
 	$(PYTHON) tools/ortools_referee.py --self-test
 	$(PYTHON) tools/ortools_referee.py --argus $(ARGUS_DEBUG)
 	$(PYTHON) tools/mi_referee.py --self-test
@@ -96,6 +97,7 @@ bench: build-release
 	bash tools/setup.sh
 	$(PYTHON) tools/bench_log.py --argus $(ARGUS_RELEASE) --records 1000000
 	$(PYTHON) tools/bench_eval.py --argus $(ARGUS_RELEASE)
+	$(PYTHON) tools/bench_hota.py --argus $(ARGUS_RELEASE)
 	$(PYTHON) tools/ortools_referee.py --bench --argus $(ARGUS_RELEASE)
 
 lint:

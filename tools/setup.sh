@@ -19,17 +19,19 @@ fail() {
 command -v python3 >/dev/null || fail "python3 not found (need Python >= 3.10 with venv and pip)"
 command -v npm >/dev/null || fail "npm not found (need Node >= 18 with npm)"
 
-# Python: (re)create the venv if missing or broken, reinstall only when requirements.txt changed.
+# Python: (re)create the venv if missing or broken, reinstall only when a requirements file changed.
 stamp="$venv/.requirements.txt"
 if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "" 2>/dev/null; then
   rm -rf "$venv"
   mkdir -p "$root/target"
   python3 -m venv "$venv" >"$log" 2>&1 || fail "could not create venv at $venv (on Debian: apt-get install python3-venv)"
 fi
-if ! cmp -s "$tools/requirements.txt" "$stamp"; then
+if ! cat "$tools/requirements.txt" "$tools/requirements-nodeps.txt" | cmp -s - "$stamp"; then
   "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-input \
     -r "$tools/requirements.txt" >"$log" 2>&1 || fail "pip install -r tools/requirements.txt failed"
-  cp "$tools/requirements.txt" "$stamp"
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-input --no-deps \
+    -r "$tools/requirements-nodeps.txt" >"$log" 2>&1 || fail "pip install --no-deps -r tools/requirements-nodeps.txt failed"
+  cat "$tools/requirements.txt" "$tools/requirements-nodeps.txt" >"$stamp"
 fi
 
 # Node: npm ci from the committed lock (npm install only if there is no lock yet).

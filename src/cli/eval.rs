@@ -6,7 +6,7 @@ use crate::cli::input::{read_input, read_input_undigested, Input};
 use crate::cli::{Outcome, Ui};
 use anyhow::{bail, Context};
 use argus::eval::record::Matching;
-use argus::eval::{self, Counts, MetricsRecord};
+use argus::eval::{self, Counts, HotaCounts, MetricsRecord};
 use argus::ingest::mot::{self, MotParams};
 use argus::log::{LogWriter, Provenance};
 use argus::report::{BarChart, BarSeries};
@@ -44,7 +44,9 @@ enum Command {
 Matching is py-motmetrics 1.4.0's: per frame, objects keep their previous hypothesis while it stays within \
 the threshold, the rest are paired by a minimum-cost assignment. OVERALL adds up the counts of all sequences \
 and takes the ratios of the sums. MOTP is py-motmetrics' mean matched distance 1 - IoU (lower is better); the \
-table also shows MOTChallenge's MOTP, 100 * (1 - that).")]
+table also shows MOTChallenge's MOTP, 100 * (1 - that). HOTA and its sub-metrics are TrackEval's (IoU similarity, \
+each averaged over the thresholds 0.05, 0.10, ..., 0.95; OVERALL weights AssA, AssRe, AssPr and LocA by the true \
+positives).")]
 struct MotArgs {
     /// Ground-truth file of a sequence (`gt.txt`, MOTChallenge text); repeat for more sequences.
     #[arg(long, value_name = "FILE", required = true)]
@@ -59,7 +61,8 @@ struct MotArgs {
     /// Largest IoU distance 1 - IoU at which a pair may be matched (0.5: IoU at least 0.5, as MOTChallenge).
     #[arg(long, value_name = "DISTANCE", default_value_t = 0.5)]
     max_iou_distance: f64,
-    /// Print one JSON object keyed by sequence name and `OVERALL`, with py-motmetrics' metric names;
+    /// Print one JSON object keyed by sequence name and `OVERALL`, with py-motmetrics' metric names and
+    /// TrackEval's HOTA names (`HOTA`, `DetA`, ..., fractions);
     /// ratios py-motmetrics leaves NaN (0/0) or infinite (MOTA with errors but no ground truth) are null.
     #[arg(long)]
     json: bool,
@@ -134,26 +137,33 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         .zip(&names)
         .map(|((g, r), n)| (g, r, n))
         .collect();
-    let evaluated: Vec<anyhow::Result<(Counts, Provenance)>> = sequences
+    let evaluated: Vec<anyhow::Result<(Counts, HotaCounts, Provenance)>> = sequences
         .par_iter()
         .map(|&(gt, res, name)| {
             let (frames, part) = read_sequence(gt, res, name, digests)?;
-            let counts = eval::evaluate_boxes(&frames, args.max_iou_distance)
-                .with_context(|| format!("eval mot: sequence {name} ({} vs {})", gt.display(), res.display()))?;
-            Ok((counts, part))
+            let (counts, hota) = rayon::join(
+                || eval::evaluate_boxes(&frames, args.max_iou_distance),
+                || eval::hota_boxes(&frames),
+            );
+            let counts =
+                counts.with_context(|| format!("eval mot: sequence {name} ({} vs {})", gt.display(), res.display()))?;
+            Ok((counts, hota, part))
         })
         .collect();
     let mut rows: Vec<(String, Counts)> = Vec::with_capacity(names.len() + 1);
+    let mut hota: Vec<(String, HotaCounts)> = Vec::with_capacity(names.len() + 1);
     for (result, name) in evaluated.into_iter().zip(&names) {
-        let (counts, part) = result?;
+        let (counts, h, part) = result?;
         provenance.inputs.extend(part.inputs);
         for d in part.diagnostics {
             provenance.add_diagnostic(&d.code, d.count, d.detail);
         }
         rows.push((name.clone(), counts));
+        hota.push((name.clone(), h));
     }
     let overall = Counts::overall(&rows.iter().map(|(_, c)| *c).collect::<Vec<_>>());
     rows.push((OVERALL.to_string(), overall));
+    hota.push((OVERALL.to_string(), overall_hota(&hota)));
 
     if !ui.quiet {
         for d in &provenance.diagnostics {
@@ -161,9 +171,9 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         }
     }
     if args.json {
-        println!("{}", json_text(&rows));
+        println!("{}", json_text(&rows, &hota));
     } else {
-        print!("{}", table(&rows));
+        print!("{}\nHOTA (TrackEval's, percent):\n{}", table(&rows), hota_table(&hota));
     }
     let matching = Matching::Iou {
         max_distance: args.max_iou_distance,
@@ -171,18 +181,19 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some(out) = &args.out {
         let mut w = LogWriter::create(out)?;
         let mut channel = w.channel::<MetricsRecord>("/metrics")?;
-        for (name, counts) in &rows {
+        for ((name, counts), (_, h)) in rows.iter().zip(&hota) {
             for record in MetricsRecord::groups(name, &matching, counts) {
                 w.write(&mut channel, 0, &record)?;
             }
+            w.write(&mut channel, 0, &MetricsRecord::hota(name, h))?;
         }
         let path = w.finish(&provenance)?;
-        ui.note(&format!("wrote {}: {} metric records", path.display(), rows.len() * 3));
+        ui.note(&format!("wrote {}: {} metric records", path.display(), rows.len() * 4));
     }
     if let Some(dir) = &args.report {
         let files = [
-            ("metrics.json".to_string(), json_text(&rows) + "\n"),
-            ("metrics.md".to_string(), markdown(&rows)),
+            ("metrics.json".to_string(), json_text(&rows, &hota) + "\n"),
+            ("metrics.md".to_string(), markdown(&rows, &hota)),
             ("metrics.svg".to_string(), bars_svg(&rows)),
         ];
         write_report(dir, &files)?;
@@ -303,9 +314,36 @@ fn metrics_json(counts: &Counts) -> serde_json::Value {
     })
 }
 
-fn json_text(rows: &[(String, Counts)]) -> String {
-    let map: BTreeMap<&str, serde_json::Value> = rows.iter().map(|(n, c)| (n.as_str(), metrics_json(c))).collect();
+/// The OVERALL row of HOTA: TrackEval's combination of the rows given.
+fn overall_hota(rows: &[(String, HotaCounts)]) -> HotaCounts {
+    HotaCounts::overall(&rows.iter().map(|(_, h)| *h).collect::<Vec<_>>())
+}
+
+/// py-motmetrics' metrics with TrackEval's HOTA figures beside them (under TrackEval's names).
+fn metrics_with_hota_json(counts: &Counts, hota: &HotaCounts) -> serde_json::Value {
+    let mut v = metrics_json(counts);
+    if let (Some(map), serde_json::Value::Object(h)) = (
+        v.as_object_mut(),
+        serde_json::to_value(hota.metrics()).expect("plain JSON"),
+    ) {
+        map.extend(h);
+    }
+    v
+}
+
+fn json_text(rows: &[(String, Counts)], hota: &[(String, HotaCounts)]) -> String {
+    let map: BTreeMap<&str, serde_json::Value> = rows
+        .iter()
+        .zip(hota)
+        .map(|((n, c), (_, h))| (n.as_str(), metrics_with_hota_json(c, h)))
+        .collect();
     serde_json::to_string_pretty(&map).expect("metrics are plain JSON")
+}
+
+/// TrackEval's HOTA table of the rows.
+fn hota_table(rows: &[(String, HotaCounts)]) -> String {
+    let rows: Vec<(String, eval::Hota)> = rows.iter().map(|(n, h)| (n.clone(), h.metrics())).collect();
+    eval::hota::table(&rows)
 }
 
 /// The columns of the readable table: header, and how a row shows the value.
@@ -388,8 +426,8 @@ fn table_of(rows: &[(String, Counts)], columns: &[Column]) -> String {
     out
 }
 
-/// The same table in Markdown.
-fn markdown(rows: &[(String, Counts)]) -> String {
+/// The same table in Markdown, and the HOTA table in a code block.
+fn markdown(rows: &[(String, Counts)], hota: &[(String, HotaCounts)]) -> String {
     let mut out = String::from("# Tracking metrics\n\n| sequence |");
     for (h, _) in &COLUMNS {
         out += &format!(" {h} |");
@@ -406,6 +444,11 @@ fn markdown(rows: &[(String, Counts)]) -> String {
     }
     out += "\nMOTP is py-motmetrics' mean matched distance 1 − IoU (lower is better); MOTP% is MOTChallenge's \
             100·(1 − MOTP). OVERALL adds up the counts of all sequences.\n";
+    out += &format!(
+        "\n## HOTA (TrackEval's, percent)\n\n```\n{}```\n\nOVERALL is TrackEval's combination: counts added \
+         up, AssA, AssRe, AssPr and LocA weighted by each sequence's true positives.\n",
+        hota_table(hota)
+    );
     out
 }
 

@@ -4,7 +4,7 @@
 //! tracklet the identity it covers most).
 
 use crate::eval::scene::TruthBox;
-use crate::eval::{distance, evaluate_with_matches, frames_from, Counts, EvalError, Frame};
+use crate::eval::{distance, evaluate_with_matches, frames_from, hota_boxes, Counts, EvalError, Frame, HotaCounts};
 use crate::scene::BoxPx;
 use crate::tracklets::TrackletPoint;
 use std::collections::BTreeMap;
@@ -38,6 +38,8 @@ pub struct TimedMatch {
 pub struct CameraEval {
     /// IoU matching.
     pub iou: Counts,
+    /// HOTA of the image boxes (IoU similarity).
+    pub hota: HotaCounts,
     /// Ground-plane matching, when both the truth and the hypotheses have ground positions (boxes and
     /// detections without one are left out of it).
     pub ground: Option<Counts>,
@@ -97,6 +99,7 @@ pub fn evaluate_camera(
     }
     Ok(CameraEval {
         iou,
+        hota: hota_boxes(&box_frames),
         ground,
         matches,
         frame_times_ns: box_frames.iter().map(|f| f.frame).collect(),

@@ -7,6 +7,12 @@ use crate::scene::BoxPx;
 /// `1 − IoU` of two boxes, in [0, 1]; 1 when they do not overlap. The box extents are computed as
 /// `(left + width) − left`, as py-motmetrics does, not taken from the width.
 pub fn iou_distance(a: &BoxPx, b: &BoxPx) -> f64 {
+    1.0 - iou(a, b)
+}
+
+/// The intersection over union of two boxes, in [0, 1]; 0 when they do not overlap (the similarity of
+/// HOTA, TrackEval's `_calculate_box_ious` operation for operation).
+pub fn iou(a: &BoxPx, b: &BoxPx) -> f64 {
     let (ax0, ay0, ax1, ay1) = (a.left_px, a.top_px, a.left_px + a.width_px, a.top_px + a.height_px);
     let (bx0, by0, bx1, by1) = (b.left_px, b.top_px, b.left_px + b.width_px, b.top_px + b.height_px);
     let iw = (ax1.min(bx1) - ax0.max(bx0)).max(0.0);
@@ -14,12 +20,11 @@ pub fn iou_distance(a: &BoxPx, b: &BoxPx) -> f64 {
     let intersection = iw * ih;
     let area_a = (ax1 - ax0).max(0.0) * (ay1 - ay0).max(0.0);
     let area_b = (bx1 - bx0).max(0.0) * (by1 - by0).max(0.0);
-    let iou = if intersection == 0.0 {
+    if intersection == 0.0 {
         0.0
     } else {
         intersection / (area_a + area_b - intersection)
-    };
-    1.0 - iou
+    }
 }
 
 /// The IoU distance when it is at most `max_distance` (MOTChallenge: 0.5, i.e. IoU ≥ 0.5), else `None`.

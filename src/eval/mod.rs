@@ -10,6 +10,7 @@
 //! - [`assignment`]: the minimum-cost assignment (scipy's method and tie rules);
 //! - [`distance`]: IoU and ground-plane distances with their thresholds;
 //! - `events`: the frame-by-frame matching and its event counts;
+//! - [`hota`]: HOTA and its sub-metrics as TrackEval computes them ([`HotaCounts`], [`Hota`]);
 //! - [`metrics`]: [`Counts`] (additive, one per sequence, combined by [`Counts::overall`]) and
 //!   [`Metrics`].
 
@@ -18,11 +19,13 @@ pub mod camera;
 pub mod cross;
 pub mod distance;
 mod events;
+pub mod hota;
 pub mod metrics;
 pub mod record;
 pub mod scene;
 pub mod tracklets;
 
+pub use hota::{Hota, HotaCounts};
 pub use metrics::{motp_overlap_percent, Counts, Metrics};
 pub use record::{MetricGroup, MetricsRecord, TrackletTruth};
 
@@ -170,6 +173,11 @@ fn run<T>(
 /// Image boxes matched by IoU distance `1 − IoU ≤ max_iou_distance` (MOTChallenge: 0.5).
 pub fn evaluate_boxes(frames: &[Frame<BoxPx>], max_iou_distance: f64) -> Result<Counts, EvalError> {
     evaluate(frames, |a, b| distance::iou_within(a, b, max_iou_distance))
+}
+
+/// HOTA of image boxes, with IoU as the similarity (TrackEval's MotChallenge2DBox).
+pub fn hota_boxes(frames: &[Frame<BoxPx>]) -> HotaCounts {
+    hota::hota(frames, distance::iou)
 }
 
 /// Points on the ground plane (metres) matched by Euclidean distance `≤ max_distance_m`; MOTP is then the

@@ -15,6 +15,9 @@ pub enum Matching {
     Iou { max_distance: f64 },
     /// Points on the ground plane: Euclidean distance, paired when at most `max_distance_m` metres.
     Ground { max_distance_m: f64 },
+    /// HOTA's: image boxes with IoU as the similarity, pairs counted at every α = 0.05, 0.10, …, 0.95 and
+    /// the figures averaged over the α.
+    HotaIou,
 }
 
 /// The metrics of one group for one scope.
@@ -100,6 +103,18 @@ pub enum MetricGroup {
         /// hypothesis_links − correct_links (crossing identity switches).
         x_ids: u64,
     },
+    /// HOTA and its sub-metrics as TrackEval computes them, each the mean over the localisation
+    /// thresholds α (fractions in [0, 1]).
+    Hota {
+        hota: f64,
+        det_a: f64,
+        ass_a: f64,
+        loc_a: f64,
+        det_re: f64,
+        det_pr: f64,
+        ass_re: f64,
+        ass_pr: f64,
+    },
     /// How much of each ground-truth trajectory was tracked.
     Coverage {
         num_unique_objects: u64,
@@ -136,6 +151,20 @@ impl Record for MetricsRecord {
         };
         let iou = Matching::Iou { max_distance: 0.5 };
         let mut out = MetricsRecord::groups("TUD-Campus", &iou, &counts);
+        out.push(MetricsRecord {
+            scope: "TUD-Campus".into(),
+            matching: Matching::HotaIou,
+            metrics: MetricGroup::Hota {
+                hota: 0.393,
+                det_a: 0.430,
+                ass_a: 0.362,
+                loc_a: 0.750,
+                det_re: 0.536,
+                det_pr: 0.687,
+                ass_re: 0.403,
+                ass_pr: 0.731,
+            },
+        });
         out.push(MetricsRecord::cross_camera(
             "cam_1-cam_2",
             &iou,
@@ -179,13 +208,32 @@ impl MetricsRecord {
         }
     }
 
+    /// The HOTA group of one scope.
+    pub fn hota(scope: &str, counts: &crate::eval::HotaCounts) -> MetricsRecord {
+        let m = counts.metrics();
+        MetricsRecord {
+            scope: scope.to_string(),
+            matching: Matching::HotaIou,
+            metrics: MetricGroup::Hota {
+                hota: m.hota,
+                det_a: m.det_a,
+                ass_a: m.ass_a,
+                loc_a: m.loc_a,
+                det_re: m.det_re,
+                det_pr: m.det_pr,
+                ass_re: m.ass_re,
+                ass_pr: m.ass_pr,
+            },
+        }
+    }
+
     /// The three groups of one scope.
     pub fn groups(scope: &str, matching: &Matching, counts: &Counts) -> Vec<MetricsRecord> {
         let m = counts.metrics();
         let finite = |x: f64| x.is_finite().then_some(x);
         let overlap = match matching {
             Matching::Iou { .. } => finite(motp_overlap_percent(&m)),
-            Matching::Ground { .. } => None,
+            Matching::Ground { .. } | Matching::HotaIou => None,
         };
         let groups = [
             MetricGroup::ClearMot {

@@ -72,8 +72,12 @@ fn check_row(got: &serde_json::Value, name: &str, expected: &str) {
         .map(String::as_str)
         .collect();
     let mut want_keys = KEYS.to_vec();
+    want_keys.extend(argus::eval::hota::NAMES);
     want_keys.sort_unstable();
-    assert_eq!(keys, want_keys, "{name}: exactly py-motmetrics' keys");
+    assert_eq!(
+        keys, want_keys,
+        "{name}: exactly py-motmetrics' keys and TrackEval's HOTA names"
+    );
     let shown: Vec<String> = KEYS
         .iter()
         .map(|k| match &row[*k] {
@@ -148,6 +152,96 @@ fn pets09_demo_pair_reproduces_py_motmetrics() {
     let got = eval_json(&[("PETS09-S2L1", &gt, &res)]);
     check_row(&got, "PETS09-S2L1", PETS_EXPECTED);
     check_row(&got, "OVERALL", PETS_EXPECTED);
+}
+
+/// TrackEval (PyPI trackeval 1.3.0, MotChallenge2DBox, BENCHMARK MOT15, HOTA) on the MOT15 devkit pairs, as
+/// tools/trackeval_referee.py runs it, to 12 decimals, in the order of `argus::eval::hota::NAMES`.
+const HOTA_EXPECTED: [(&str, [f64; 8]); 4] = [
+    (
+        "PETS09-S2L1",
+        [
+            0.447804506189,
+            0.554122167585,
+            0.365913094731,
+            0.690398562779,
+            0.609900896982,
+            0.499698712537,
+            0.598654249935,
+            0.769944760688,
+        ],
+    ),
+    (
+        "TUD-Campus",
+        [
+            0.391397437845,
+            0.418047030143,
+            0.369120681208,
+            0.441577481308,
+            0.714082503556,
+            0.383224913943,
+            0.754049776587,
+            0.770052227022,
+        ],
+    ),
+    (
+        "TUD-Stadtmitte",
+        [
+            0.397849016993,
+            0.392267572369,
+            0.408840751811,
+            0.413130577308,
+            0.637622092615,
+            0.449219009263,
+            0.631203323676,
+            0.737521177178,
+        ],
+    ),
+    (
+        "OVERALL",
+        [
+            0.436954107576,
+            0.51492174929,
+            0.375531712345,
+            0.615471952276,
+            0.61795733828,
+            0.492067236179,
+            0.616007548529,
+            0.762134006266,
+        ],
+    ),
+];
+
+#[test]
+fn hota_of_the_mot15_pairs_equals_trackeval() {
+    let (Some(tud), Some(devkit)) = (data("motmetrics-tud"), data("motchallenge-devkit-mot15")) else {
+        return;
+    };
+    let pets = devkit.join("pets09-s2l1-idmeasures-demo");
+    let files = [
+        (
+            "PETS09-S2L1",
+            pets.join("PETS09-S2L1_gt.txt"),
+            pets.join("PETS09-S2L1_res.txt"),
+        ),
+        (
+            "TUD-Campus",
+            tud.join("TUD-Campus/gt.txt"),
+            devkit.join("res_CEM/TUD-Campus.txt"),
+        ),
+        (
+            "TUD-Stadtmitte",
+            tud.join("TUD-Stadtmitte/gt.txt"),
+            devkit.join("res_CEM/TUD-Stadtmitte.txt"),
+        ),
+    ];
+    let pairs: Vec<(&str, &Path, &Path)> = files.iter().map(|(n, g, r)| (*n, g.as_path(), r.as_path())).collect();
+    let got = eval_json(&pairs);
+    for (name, want) in HOTA_EXPECTED {
+        for (field, w) in argus::eval::hota::NAMES.iter().zip(want) {
+            let v = got[name][field].as_f64().expect("a number");
+            assert!((v - w).abs() < 1e-11, "{name} {field}: argus {v}, TrackEval {w}");
+        }
+    }
 }
 
 /// Reads a MOTChallenge pair through the library (no binary) and evaluates it with IoU at 0.5.
@@ -407,7 +501,11 @@ fn eval_mot_writes_a_table_metrics_mcap_and_a_report() {
     let records = reader
         .read_all::<argus::eval::MetricsRecord>("/metrics")
         .expect("reads");
-    assert_eq!(records.len(), 6, "three groups for seq and for OVERALL");
+    assert_eq!(
+        records.len(),
+        8,
+        "four groups (CLEAR-MOT, identity, coverage, HOTA) for seq and OVERALL"
+    );
 }
 
 #[test]
@@ -568,6 +666,11 @@ fn eval_tracklets_on_the_town_fixture() {
             let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
             keys.sort_unstable();
             let mut want_keys = KEYS.to_vec();
+            if matching == "iou" {
+                // HOTA beside py-motmetrics' metrics; every true box is found, at every localisation threshold.
+                want_keys.extend(argus::eval::hota::NAMES);
+                assert_eq!(row["DetRe"], 1.0, "{name}");
+            }
             want_keys.sort_unstable();
             assert_eq!(keys, want_keys, "{matching} {name}");
             assert_eq!(row["num_misses"], 0, "{matching} {name}");
@@ -591,10 +694,11 @@ fn eval_tracklets_on_the_town_fixture() {
     assert_eq!(got["tracklets"]["tracklets"].as_u64(), Some(all.len() as u64));
     assert_eq!(got["tracklets"]["labelled"].as_u64(), Some(targets.len() as u64));
 
-    // metrics.mcap: 3 groups per row and matching, and one identity per tracklet agreeing with ours.
+    // metrics.mcap: 3 groups per row and matching and HOTA per row, and one identity per tracklet agreeing
+    // with ours.
     let r = argus::log::LogReader::open(&m1).unwrap();
     let metrics: Vec<eval::MetricsRecord> = records(&r, "/metrics");
-    assert_eq!(metrics.len(), 3 * 2 * (cameras.len() + 1));
+    assert_eq!(metrics.len(), (3 * 2 + 1) * (cameras.len() + 1));
     let truth: Vec<eval::TrackletTruth> = records(&r, "/eval/tracklet_truth");
     assert_eq!(truth.len(), all.len());
     for t in &truth {

@@ -1,7 +1,10 @@
 //! `argus eval tracklets` and `argus eval trajectories`: a pipeline's outputs against the scene's ground truth,
 //! per camera and across cameras.
 
-use super::{ground_table, json_number, metrics_json, table, write_report, OVERALL};
+use super::{
+    ground_table, hota_table, json_number, metrics_json, metrics_with_hota_json, overall_hota, table, write_report,
+    OVERALL,
+};
 use crate::cli::input::read_config;
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
@@ -12,7 +15,7 @@ use argus::eval::cross::{evaluate_cross_camera, CrossEval, CrossParams, LinkCoun
 use argus::eval::record::Matching;
 use argus::eval::scene::{scene_truth, SceneTruth, TruthSource};
 use argus::eval::tracklets::{evaluate_tracklets, CameraTracklets, SceneEvalParams, TrackletEval};
-use argus::eval::{Counts, MetricsRecord, TrackletTruth};
+use argus::eval::{Counts, HotaCounts, MetricsRecord, TrackletTruth};
 use argus::log::provenance::{sha256_hex, Input};
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::report::{BarChart, BarSeries, Span, Timeline, TimelineRow};
@@ -225,14 +228,36 @@ fn rows_json(rows: &[(String, Counts)]) -> serde_json::Value {
     serde_json::Value::Object(rows.iter().map(|(n, c)| (n.clone(), metrics_json(c))).collect())
 }
 
+/// HOTA per camera, then OVERALL (TrackEval's combination of the cameras).
+fn hota_rows(cameras: &[(String, &CameraEval)]) -> Vec<(String, HotaCounts)> {
+    let mut rows: Vec<(String, HotaCounts)> = cameras.iter().map(|(c, e)| (c.clone(), e.hota)).collect();
+    rows.push((OVERALL.to_string(), overall_hota(&rows)));
+    rows
+}
+
+/// The IoU rows with HOTA's figures beside py-motmetrics' (both lists per camera, then OVERALL).
+fn iou_rows_json(rows: &[(String, Counts)], hota: &[(String, HotaCounts)]) -> serde_json::Value {
+    serde_json::Value::Object(
+        rows.iter()
+            .zip(hota)
+            .map(|((n, c), (_, h))| (n.clone(), metrics_with_hota_json(c, h)))
+            .collect(),
+    )
+}
+
 fn write_metrics(
     w: &mut LogWriter,
     iou: &[(String, Counts)],
     ground: Option<&[(String, Counts)]>,
+    hota: &[(String, HotaCounts)],
     params: &SceneEvalParams,
 ) -> anyhow::Result<u64> {
     let mut channel = w.channel::<MetricsRecord>("/metrics")?;
     let mut n = 0;
+    for (name, h) in hota {
+        w.write(&mut channel, 0, &MetricsRecord::hota(name, h))?;
+        n += 1;
+    }
     let sets = [
         (
             Some(iou),
@@ -300,15 +325,23 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let cameras: Vec<(String, &CameraEval)> = eval.cameras.iter().map(|(c, e)| (c.camera_id.clone(), e)).collect();
     let iou = rows_of(&cameras, false).expect("the truth has a camera");
     let ground = rows_of(&cameras, true);
+    let hota = hota_rows(&cameras);
     report_diagnostics(&provenance, ui, COMMAND);
 
     let json = serde_json::json!({
-        "iou": rows_json(&iou),
+        "iou": iou_rows_json(&iou, &hota),
         "ground": ground.as_deref().map_or(serde_json::Value::Null, rows_json),
         "tracklets": identity_summary(&eval.tracklet_truth),
         "params": serde_json::to_value(&params).expect("plain JSON"),
     });
-    let text = tracklets_text(&iou, ground.as_deref(), &params, truth.source, &eval.tracklet_truth);
+    let text = tracklets_text(
+        &iou,
+        ground.as_deref(),
+        &hota,
+        &params,
+        truth.source,
+        &eval.tracklet_truth,
+    );
     if args.flags.json {
         println!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"));
     } else {
@@ -316,7 +349,7 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
-        let n = write_metrics(&mut w, &iou, ground.as_deref(), &params)?;
+        let n = write_metrics(&mut w, &iou, ground.as_deref(), &hota, &params)?;
         write_tracklet_truth(&mut w, &eval.tracklet_truth, &tracklets)?;
         let path = w.finish(&provenance)?;
         ui.note(&format!(
@@ -366,6 +399,7 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
 fn tracklets_text(
     iou: &[(String, Counts)],
     ground: Option<&[(String, Counts)]>,
+    hota: &[(String, HotaCounts)],
     params: &SceneEvalParams,
     source: TruthSource,
     truth: &[TrackletTruth],
@@ -376,6 +410,7 @@ fn tracklets_text(
         params.max_iou_distance,
         table(iou)
     );
+    let _ = write!(s, "\nHOTA (TrackEval's, percent):\n{}", hota_table(hota));
     match ground {
         Some(g) => {
             let _ = write!(
@@ -583,10 +618,11 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
     report_diagnostics(&provenance, ui, COMMAND);
     let cameras: Vec<(String, &CameraEval)> = eval.cameras.iter().map(|(c, e)| (c.clone(), e)).collect();
     let per_camera = rows_of(&cameras, false).expect("the truth has a camera");
+    let hota = hota_rows(&cameras);
     let pairs = pair_rows(&eval);
     let json = serde_json::json!({
         "pairs": serde_json::Value::Object(pairs.iter().map(|(n, c)| (n.clone(), links_json(c))).collect()),
-        "cameras": rows_json(&per_camera),
+        "cameras": iou_rows_json(&per_camera, &hota),
         "multi_camera": metrics_json(&eval.multi_camera),
         "tracklets": identity_summary(&eval.tracklet_truth),
         "trajectories": trajectories.len(),
@@ -600,7 +636,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
     }
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
-        let n = write_metrics(&mut w, &per_camera, None, &params)?;
+        let n = write_metrics(&mut w, &per_camera, None, &hota, &params)?;
         let matching = Matching::Iou {
             max_distance: params.max_iou_distance,
         };
