@@ -71,6 +71,7 @@ referee: cargo-test
 	$(PYTHON) tools/filterpy_referee.py
 	$(PYTHON) tools/motmetrics_referee.py --argus $(ARGUS_DEBUG)
 	$(PYTHON) tools/trackeval_referee.py --argus $(ARGUS_DEBUG)
+	$(PYTHON) tools/trackeval_referee.py --folder target/tmp/argus-outputs/export-trackeval --argus-json target/tmp/argus-outputs/export-trackeval.json
 	$(PYTHON) tools/ortools_referee.py --self-test
 	$(PYTHON) tools/ortools_referee.py --argus $(ARGUS_DEBUG)
 	$(PYTHON) tools/mi_referee.py --self-test

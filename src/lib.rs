@@ -11,6 +11,7 @@ pub mod associate;
 pub mod bench;
 pub mod config;
 pub mod eval;
+pub mod export;
 pub mod flow;
 pub mod geometry;
 pub mod hash;

@@ -12,7 +12,7 @@ delimiter per file) and seqLength the last frame of either file. One `argus eval
 every sequence and OVERALL, compared with TrackEval's rows and its COMBINED_SEQ.
 
 `--folder DIR` instead runs TrackEval on a folder as it is (what `argus export trackeval` writes) and compares it
-with the `argus eval ... --json` output given by `--argus-json FILE` (its `hota` object, or the top level).
+with the `argus eval ... --json` output given by `--argus-json FILE` (its `iou` rows, or the top level).
 
 Compared: HOTA, DetA, AssA, LocA, DetRe, DetPr, AssRe, AssPr (TrackEval's means over the 19 alphas), absolute
 tolerance 1e-12 (sums run in another order than numpy's).
@@ -178,7 +178,7 @@ def main() -> int:
         if not args.argus_json:
             parser.error("--folder needs --argus-json")
         ours = json.loads(args.argus_json.read_text())
-        ours = ours.get("hota", ours)
+        ours = ours.get("iou", ours)
         benchmark = next(p.name for p in (args.folder / "gt").iterdir()).rsplit("-", 1)[0]
         p, f = compare(str(args.folder), ours, run_trackeval(args.folder, benchmark=benchmark), args.tolerance)
         passed, failed = passed + p, failed + f

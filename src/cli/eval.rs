@@ -22,7 +22,7 @@ pub struct Args {
     command: Command,
 }
 
-mod scene;
+pub(crate) mod scene;
 
 #[derive(Debug, clap::Subcommand)]
 enum Command {

@@ -8,6 +8,7 @@ mod diff;
 mod eval;
 mod eval_replay;
 mod experiment;
+mod export;
 mod flow;
 mod info;
 mod ingest;
@@ -88,6 +89,9 @@ pub enum Command {
     /// Metrics of tracking results against ground truth (MOTChallenge files), as py-motmetrics computes them.
     #[command(after_help = EXIT_CODES)]
     Eval(eval::Args),
+    /// A scene's ground truth and its tracklets as MOTChallenge text or TrackEval's folders.
+    #[command(after_help = EXIT_CODES)]
+    Export(export::Args),
     /// The min-cost-flow solver on DIMACS-like text: solve a graph, export graphs (for other solvers).
     #[command(after_help = EXIT_CODES)]
     Flow(flow::Args),
@@ -128,6 +132,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Associate(args) => associate::run(args, &ui),
         Command::Bench(args) => bench::run(args, &ui),
         Command::Eval(args) => eval::run(args, &ui),
+        Command::Export(args) => export::run(args, &ui),
         Command::Flow(args) => flow::run(args, &ui),
         Command::Experiment(args) => experiment::run(args, &ui),
         Command::Replay(args) => replay::run(args, &ui),

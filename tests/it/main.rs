@@ -4,6 +4,7 @@ mod associate;
 mod bad_input;
 mod cli;
 mod eval;
+mod export;
 mod flow;
 mod geometry;
 mod golden;

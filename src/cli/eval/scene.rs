@@ -133,7 +133,7 @@ fn open(path: &Path, provenance: &mut Provenance) -> anyhow::Result<LogReader> {
     Ok(reader)
 }
 
-fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> anyhow::Result<Vec<T>> {
+pub(crate) fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> anyhow::Result<Vec<T>> {
     let records = reader
         .read_all::<T>(topic)
         .with_context(|| format!("{}: topic {topic}", path.display()))?;
@@ -162,7 +162,7 @@ fn params(
 }
 
 /// Reads the scene's truth.
-fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow::Result<SceneTruth> {
+pub(crate) fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow::Result<SceneTruth> {
     let reader = open(path, provenance)?;
     let image_truth = records(&reader, path, "/scene/image_truth")?;
     let ground = records(&reader, path, "/scene/truth")?;
@@ -187,7 +187,7 @@ fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow
     Ok(truth)
 }
 
-fn read_tracklets(path: &Path, provenance: &mut Provenance) -> anyhow::Result<Vec<Tracklet>> {
+pub(crate) fn read_tracklets(path: &Path, provenance: &mut Provenance) -> anyhow::Result<Vec<Tracklet>> {
     let reader = open(path, provenance)?;
     records(&reader, path, "/tracklets")
 }

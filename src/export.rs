@@ -1,0 +1,239 @@
+//! A scene's per-camera ground truth and its tracklets as MOTChallenge text, one sequence per camera: what
+//! `argus export mot` and `argus export trackeval` write, so that other tools (py-motmetrics, TrackEval, the
+//! MOTChallenge devkit) score exactly what `argus eval tracklets` scores.
+//!
+//! The conventions of the format, and how argus meets them:
+//! - frames are 1-based: a box at data time `t_ns` of a camera at `f` frames per second is on frame
+//!   `round(t_ns · f / 1e9) + 1` (MOT ingests start at 0 ns, town scenes at frame 0); two times on one frame
+//!   are refused;
+//! - pixels are 1-based ("Matlab convention"): left and top are written plus one, as a decimal that
+//!   `ingest mot` and `eval mot` (which subtract one) read back to the same `f64`; where no decimal does (a
+//!   value with more bits than `x + 1` keeps), the nearest is written and the box counted;
+//! - ids are integers: a tracklet's id is its 1-based index in its camera's order (start time, tracklet id),
+//!   the order in which `eval tracklets` numbers them; the id map lists `mot_id,tracklet_id`.
+//!
+//! Nothing here writes a file; the command does.
+
+use crate::eval::scene::SceneTruth;
+use crate::eval::tracklets::{tracklets_by_camera, SceneEvalError};
+use crate::scene::{BoxPx, Camera};
+use crate::tracklets::Tracklet;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// One camera as a MOTChallenge sequence: file contents, and what went into them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotSequence {
+    /// The camera id (the sequence's name).
+    pub name: String,
+    /// `seqinfo.ini`: name, frame rate, length, image size.
+    pub seqinfo: String,
+    /// Ground truth, `frame,id,left,top,width,height,1,-1,-1,-1`.
+    pub gt: String,
+    /// Tracker results, `frame,id,left,top,width,height,1,-1,-1,-1`, one track per tracklet.
+    pub res: String,
+    /// `mot_id,tracklet_id` of every tracklet.
+    pub id_map: String,
+    pub truth_boxes: u64,
+    pub result_boxes: u64,
+    /// Boxes whose left or top has no decimal that reads back exactly after subtracting one.
+    pub inexact_boxes: u64,
+    /// The last frame.
+    pub length: u64,
+}
+
+/// Why a scene's tracklets cannot be written as MOTChallenge text.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExportError {
+    #[error(transparent)]
+    Tracklets(#[from] SceneEvalError),
+    #[error("camera {camera_id}: no argus.Camera record in the scene (its frame rate numbers the frames)")]
+    UnknownCamera { camera_id: String },
+    #[error(
+        "camera {camera_id}: times {first_ns} ns and {second_ns} ns fall on one frame ({frame}) at {frame_rate_hz} \
+         frames/s; expected one time per frame"
+    )]
+    FrameCollision {
+        camera_id: String,
+        frame: u64,
+        first_ns: u64,
+        second_ns: u64,
+        frame_rate_hz: f64,
+    },
+}
+
+/// The 1-based decimal of a 0-based pixel coordinate, and whether it reads back exactly.
+pub fn one_based(x: f64) -> (String, bool) {
+    let y = x + 1.0;
+    // y and its two neighbours (one unit in the last place either way).
+    let bits = y.to_bits();
+    for c in [
+        y,
+        f64::from_bits(bits.wrapping_sub(1)),
+        f64::from_bits(bits.wrapping_add(1)),
+    ] {
+        if c.is_finite() && c - 1.0 == x {
+            return (c.to_string(), true);
+        }
+    }
+    (y.to_string(), false)
+}
+
+/// Numbers one camera's frames from its data times, refusing two times on one frame.
+struct Frames<'a> {
+    camera_id: &'a str,
+    frame_rate_hz: f64,
+    seen: BTreeMap<u64, u64>,
+}
+
+impl Frames<'_> {
+    fn of(&mut self, t_ns: u64) -> Result<u64, ExportError> {
+        let frame = (t_ns as f64 * self.frame_rate_hz / 1e9).round() as u64 + 1;
+        let first = *self.seen.entry(frame).or_insert(t_ns);
+        if first != t_ns {
+            return Err(ExportError::FrameCollision {
+                camera_id: self.camera_id.to_string(),
+                frame,
+                first_ns: first.min(t_ns),
+                second_ns: first.max(t_ns),
+                frame_rate_hz: self.frame_rate_hz,
+            });
+        }
+        Ok(frame)
+    }
+}
+
+/// One MOT line; counts whether its left and top read back exactly.
+fn line(out: &mut String, frame: u64, id: u64, b: &BoxPx) -> bool {
+    let (left, exact_left) = one_based(b.left_px);
+    let (top, exact_top) = one_based(b.top_px);
+    let _ = writeln!(
+        out,
+        "{frame},{id},{left},{top},{},{},1,-1,-1,-1",
+        b.width_px, b.height_px
+    );
+    exact_left && exact_top
+}
+
+/// Every camera of the truth or the tracklets (sorted by id) as a MOTChallenge sequence.
+pub fn mot_sequences(
+    cameras: &[Camera],
+    truth: &SceneTruth,
+    tracklets: &[Tracklet],
+) -> Result<Vec<MotSequence>, ExportError> {
+    let empty = Vec::new();
+    let mut out = Vec::new();
+    for c in tracklets_by_camera(truth, tracklets)? {
+        let camera = cameras
+            .iter()
+            .find(|k| k.camera_id == c.camera_id)
+            .ok_or_else(|| ExportError::UnknownCamera {
+                camera_id: c.camera_id.clone(),
+            })?;
+        let mut frames = Frames {
+            camera_id: &c.camera_id,
+            frame_rate_hz: camera.frame_rate_hz,
+            seen: BTreeMap::new(),
+        };
+        let mut s = MotSequence {
+            name: c.camera_id.clone(),
+            seqinfo: String::new(),
+            gt: String::new(),
+            res: String::new(),
+            id_map: String::from("mot_id,tracklet_id\n"),
+            truth_boxes: 0,
+            result_boxes: 0,
+            inexact_boxes: 0,
+            length: 0,
+        };
+        for t in truth.cameras.get(&c.camera_id).unwrap_or(&empty) {
+            let frame = frames.of(t.t_ns)?;
+            s.inexact_boxes += u64::from(!line(&mut s.gt, frame, t.target_id, &t.box_in_image));
+            s.truth_boxes += 1;
+        }
+        for (k, tracklet) in c.tracklets.iter().enumerate() {
+            let id = k as u64 + 1;
+            let _ = writeln!(s.id_map, "{id},{}", tracklet.tracklet_id);
+            for p in &tracklet.path {
+                let frame = frames.of(p.t_ns)?;
+                s.inexact_boxes += u64::from(!line(&mut s.res, frame, id, &p.box_in_image));
+                s.result_boxes += 1;
+            }
+        }
+        s.length = frames.seen.keys().next_back().copied().unwrap_or(1);
+        s.seqinfo = format!(
+            "[Sequence]\nname={}\nimDir=img1\nframeRate={}\nseqLength={}\nimWidth={}\nimHeight={}\nimExt=.jpg\n",
+            c.camera_id, camera.frame_rate_hz, s.length, camera.image_width_px, camera.image_height_px
+        );
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// The files of `argus export mot`: per camera `<camera>/seqinfo.ini`, `<camera>/gt/gt.txt`,
+/// `<camera>/res.txt` and `<camera>/ids.csv`, as (relative path, contents).
+pub fn mot_layout(sequences: &[MotSequence]) -> Vec<(String, String)> {
+    let mut files = Vec::new();
+    for s in sequences {
+        files.push((format!("{}/seqinfo.ini", s.name), s.seqinfo.clone()));
+        files.push((format!("{}/gt/gt.txt", s.name), s.gt.clone()));
+        files.push((format!("{}/res.txt", s.name), s.res.clone()));
+        files.push((format!("{}/ids.csv", s.name), s.id_map.clone()));
+    }
+    files
+}
+
+/// TrackEval's benchmark name for the folders: MOT15 is its one MotChallenge2DBox benchmark that evaluates
+/// every box (the others keep ground truth of the pedestrian class only).
+pub const TRACKEVAL_BENCHMARK: &str = "MOT15";
+/// The split, and the tracker's folder name.
+pub const TRACKEVAL_SPLIT: &str = "train";
+pub const TRACKEVAL_TRACKER: &str = "argus";
+
+/// The files of `argus export trackeval`: TrackEval's MotChallenge2DBox layout (`gt/MOT15-train/<camera>/`
+/// with `gt/gt.txt` and `seqinfo.ini`, `trackers/MOT15-train/argus/data/<camera>.txt` with the id maps beside,
+/// `seqmaps/MOT15-train.txt`), on which TrackEval runs with `--BENCHMARK MOT15` and the three folders.
+pub fn trackeval_layout(sequences: &[MotSequence]) -> Vec<(String, String)> {
+    let set = format!("{TRACKEVAL_BENCHMARK}-{TRACKEVAL_SPLIT}");
+    let mut seqmap = String::from("name\n");
+    let mut files = Vec::new();
+    for s in sequences {
+        seqmap += &format!("{}\n", s.name);
+        files.push((format!("gt/{set}/{}/seqinfo.ini", s.name), s.seqinfo.clone()));
+        files.push((format!("gt/{set}/{}/gt/gt.txt", s.name), s.gt.clone()));
+        files.push((
+            format!("trackers/{set}/{TRACKEVAL_TRACKER}/data/{}.txt", s.name),
+            s.res.clone(),
+        ));
+        files.push((
+            format!("trackers/{set}/{TRACKEVAL_TRACKER}/ids/{}.csv", s.name),
+            s.id_map.clone(),
+        ));
+    }
+    files.push((format!("seqmaps/{set}.txt"), seqmap));
+    files
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_based_pixels_read_back_exactly_where_a_decimal_can() {
+        for x in [0.0, 10.0, 112.84, -3.25, 0.5, 127.25, 1_919.999_999_999] {
+            let (text, exact) = one_based(x);
+            assert!(exact, "{x}");
+            assert_eq!(text.parse::<f64>().unwrap() - 1.0, x, "{x} as {text}");
+        }
+        // Below 1 px, x + 1 keeps 52 bits after the point only: 0.1 and 1e-20 cannot come back, and are
+        // written to the nearest.
+        for x in [0.1, 1e-20] {
+            let (text, exact) = one_based(x);
+            assert!(!exact, "{x}");
+            assert!(
+                (text.parse::<f64>().unwrap() - 1.0 - x).abs() <= f64::EPSILON,
+                "{x} as {text}"
+            );
+        }
+    }
+}

@@ -1,0 +1,143 @@
+//! `argus export`: MOTChallenge text and TrackEval folders of a scene's tracklets; `eval mot` on the files must
+//! give what `eval tracklets` gives on the MCAP files.
+
+use crate::support::{argus, kept_outputs, ok, root, scratch, stderr};
+use std::path::Path;
+
+const TOWN_SCENE: &str = "fixtures/golden/town-scene.mcap";
+const TOWN_TRACKLETS: &str = "fixtures/golden/town-tracklets.mcap";
+
+fn json_of(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let out = argus(args);
+    ok(&out);
+    serde_json::from_slice(&out.stdout).expect("--json prints JSON")
+}
+
+fn export(kind: &str, dir: &Path) -> std::process::Output {
+    argus([
+        "export".as_ref(),
+        kind.as_ref(),
+        root().join(TOWN_TRACKLETS).as_os_str(),
+        "--scene".as_ref(),
+        root().join(TOWN_SCENE).as_os_str(),
+        "--out-dir".as_ref(),
+        dir.as_os_str(),
+    ])
+}
+
+fn eval_tracklets() -> serde_json::Value {
+    json_of(&[
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        root().join(TOWN_TRACKLETS).as_os_str(),
+        "--scene".as_ref(),
+        root().join(TOWN_SCENE).as_os_str(),
+        "--json".as_ref(),
+    ])
+}
+
+#[test]
+fn export_mot_round_trips_through_eval_mot() {
+    let work = scratch();
+    let dir = work.path().join("mot");
+    let out = export("mot", &dir);
+    ok(&out);
+    // 2 of the fixture's 1,118 boxes have a left or top in [2^k - 1, 2^k) whose last bit x + 1 cannot keep:
+    // counted, and too small (one unit in the last place) to move any metric.
+    assert!(
+        stderr(&out).contains("mot_pixel_not_exact: 2 boxes"),
+        "{}",
+        stderr(&out)
+    );
+    let tracklets = eval_tracklets();
+    let cameras: Vec<&String> = tracklets["iou"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| *k != "OVERALL")
+        .collect();
+    let mut args: Vec<std::ffi::OsString> = vec!["eval".into(), "mot".into(), "--json".into()];
+    for c in &cameras {
+        let seq = dir.join(c);
+        let seqinfo = std::fs::read_to_string(seq.join("seqinfo.ini")).unwrap();
+        assert!(seqinfo.starts_with(&format!("[Sequence]\nname={c}\n")), "{seqinfo}");
+        let ids = std::fs::read_to_string(seq.join("ids.csv")).unwrap();
+        assert!(ids.starts_with("mot_id,tracklet_id\n1,"), "{ids}");
+        let frames: Vec<u64> = std::fs::read_to_string(seq.join("gt/gt.txt"))
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert!(frames.iter().all(|&f| f >= 1), "1-based frames");
+        args.extend([
+            "--name".into(),
+            (*c).into(),
+            "--gt".into(),
+            seq.join("gt/gt.txt").into(),
+        ]);
+        args.extend(["--res".into(), seq.join("res.txt").into()]);
+    }
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    let mot = json_of(&args);
+    // Every metric of every camera and OVERALL, HOTA included, to the bit.
+    for (row, want) in tracklets["iou"].as_object().unwrap() {
+        assert_eq!(&mot[row], want, "{row}");
+    }
+}
+
+#[test]
+fn export_trackeval_writes_the_motchallenge2dbox_layout() {
+    let dir = kept_outputs().join("export-trackeval");
+    let _ = std::fs::remove_dir_all(&dir);
+    ok(&export("trackeval", &dir));
+    let seqmap = std::fs::read_to_string(dir.join("seqmaps/MOT15-train.txt")).unwrap();
+    let names: Vec<&str> = seqmap.lines().collect();
+    assert_eq!(names[0], "name");
+    assert!(names.len() > 1, "{seqmap}");
+    for seq in &names[1..] {
+        for f in [
+            format!("gt/MOT15-train/{seq}/gt/gt.txt"),
+            format!("gt/MOT15-train/{seq}/seqinfo.ini"),
+            format!("trackers/MOT15-train/argus/data/{seq}.txt"),
+        ] {
+            assert!(dir.join(&f).is_file(), "{f}");
+        }
+    }
+    // For tools/trackeval_referee.py --folder: TrackEval on the folder against these figures.
+    let json = eval_tracklets();
+    std::fs::write(
+        kept_outputs().join("export-trackeval.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    // Replacing a folder leaves no temporary folder behind.
+    ok(&export("trackeval", &dir));
+    let parent: Vec<String> = std::fs::read_dir(kept_outputs())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("export-trackeval") && n.starts_with('.'))
+        .collect();
+    assert!(parent.is_empty(), "{parent:?}");
+}
+
+#[test]
+fn export_refuses_a_scene_without_the_tracklets_cameras_and_leaves_nothing() {
+    let work = scratch();
+    let dir = work.path().join("out");
+    let out = argus([
+        "export".as_ref(),
+        "mot".as_ref(),
+        root().join(TOWN_TRACKLETS).as_os_str(),
+        "--scene".as_ref(),
+        root().join("fixtures/golden/plaza-scene.mcap").as_os_str(),
+        "--out-dir".as_ref(),
+        dir.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(!dir.exists());
+    assert_eq!(
+        std::fs::read_dir(work.path()).unwrap().count(),
+        0,
+        "no temporary folder left"
+    );
+}
