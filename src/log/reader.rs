@@ -141,13 +141,14 @@ impl LogReader {
         let mut schemas: BTreeMap<u16, (String, String, Arc<[u8]>)> = BTreeMap::new();
         let mut channels: BTreeMap<u16, Arc<ChannelInfo>> = BTreeMap::new();
         layout::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, chunk_at| {
-            let at = match chunk_at {
+            // Where the record is, for errors only (formatted when one occurs).
+            let at = || match chunk_at {
                 Some(chunk) => format!("record at offset {} of the chunk at offset {chunk}", rec.offset),
                 None => format!("record at offset {}", rec.offset),
             };
             match rec.opcode {
                 layout::OP_SCHEMA | layout::OP_CHANNEL => {
-                    match mcap::parse_record(rec.opcode, rec.body).map_err(|e| corrupt(format!("{at}: {e}")))? {
+                    match mcap::parse_record(rec.opcode, rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))? {
                         mcap::records::Record::Schema { header, data } => {
                             schemas.insert(header.id, (header.name, header.encoding, Arc::from(&data[..])));
                         }
@@ -156,7 +157,8 @@ impl LogReader {
                                 0 => (String::new(), String::new(), Arc::from(&[][..])),
                                 id => schemas.get(&id).cloned().ok_or_else(|| {
                                     corrupt(format!(
-                                        "{at}: channel {} refers to schema {id}, not defined before it",
+                                        "{}: channel {} refers to schema {id}, not defined before it",
+                                        at(),
                                         c.id
                                     ))
                                 })?,
@@ -175,10 +177,11 @@ impl LogReader {
                     }
                 }
                 layout::OP_MESSAGE => {
-                    let m = layout::message(rec.body).map_err(|e| corrupt(format!("{at}: {e}")))?;
+                    let m = layout::message(rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))?;
                     let channel = channels.get(&m.channel_id).ok_or_else(|| {
                         corrupt(format!(
-                            "{at}: a message on channel {}, which is not defined before it",
+                            "{}: a message on channel {}, which is not defined before it",
+                            at(),
                             m.channel_id
                         ))
                     })?;
