@@ -146,10 +146,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut rows: Vec<(String, Counts)> = Vec::with_capacity(names.len() + 1);
     for (result, name) in evaluated.into_iter().zip(&names) {
         let (counts, part) = result?;
-        provenance.inputs.extend(part.inputs);
-        for d in part.diagnostics {
-            provenance.add_diagnostic(&d.code, d.count, d.detail);
-        }
+        provenance.absorb(part);
         rows.push((name.clone(), counts));
     }
     let overall = Counts::overall(&rows.iter().map(|(_, c)| *c).collect::<Vec<_>>());
@@ -224,6 +221,8 @@ fn read_text(path: &Path, provenance: &mut Provenance, digest: bool) -> anyhow::
     if digest {
         read_input(path, provenance)
     } else {
+        // Not digested, but still an input that no output may replace.
+        provenance.input_paths.0.push(path.to_path_buf());
         read_input_undigested(path)
     }
 }
@@ -266,10 +265,7 @@ fn read_sequence(
         },
     );
     let ((truth, mut provenance), (hypotheses, res_provenance)) = (truth?, results?);
-    provenance.inputs.extend(res_provenance.inputs);
-    for d in res_provenance.diagnostics {
-        provenance.add_diagnostic(&d.code, d.count, d.detail);
-    }
+    provenance.absorb(res_provenance);
     let frames = eval::frames_from(
         truth.into_iter().map(|t| (t.frame, t.target_id, t.box_in_image)),
         hypotheses,

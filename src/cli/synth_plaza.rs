@@ -123,8 +123,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
 /// complete new one, never a mix (stale annotation files of a longer scene would be ingested). An existing
 /// `dir` is replaced only when it is empty or an earlier plaza scene.
 fn replace_folder(dir: &Path, inputs: &[PathBuf], files: &[(String, String)]) -> anyhow::Result<()> {
+    let folder = OutputFolder::create(dir, inputs)?;
     check_replaceable(dir)?;
-    OutputFolder::write_files(dir, inputs, files.iter().map(|(name, text)| (name, text)))?;
+    for (name, text) in files {
+        folder.write(name, text.as_bytes())?;
+    }
+    folder.finish()?;
     Ok(())
 }
 

@@ -433,10 +433,15 @@ impl OutputFolder {
             // Move the old folder aside onto an empty temporary (rename replaces an empty folder), put the new
             // one in its place, then delete the old one (dropped).
             let aside = Temp::folder(&self.destination).map_err(io)?;
-            std::fs::rename(&self.destination, aside.path()).map_err(io)?;
-            if let Err(e) = std::fs::rename(self.temp.path(), &self.destination) {
-                let _ = std::fs::rename(aside.path(), &self.destination);
-                return Err(io(e));
+            {
+                // Held across both renames, so that a signal never deletes the old folder moved aside
+                // before the new one is in its place.
+                let _live = lock(&LIVE);
+                std::fs::rename(&self.destination, aside.path()).map_err(io)?;
+                if let Err(e) = std::fs::rename(self.temp.path(), &self.destination) {
+                    let _ = std::fs::rename(aside.path(), &self.destination);
+                    return Err(io(e));
+                }
             }
             let mut temp = self.temp;
             temp.forget();

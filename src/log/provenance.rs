@@ -134,6 +134,15 @@ impl Provenance {
         self.input_paths.0.push(path.to_path_buf());
     }
 
+    /// Takes over the inputs (with their paths) and diagnostics of `part`, a provenance of part of the work.
+    pub fn absorb(&mut self, part: Provenance) {
+        self.inputs.extend(part.inputs);
+        self.input_paths.0.extend(part.input_paths.0);
+        for d in part.diagnostics {
+            self.add_diagnostic(&d.code, d.count, d.detail);
+        }
+    }
+
     /// Adds `count` to the diagnostic `code`; the first detail given for a code is kept. Diagnostics stay
     /// sorted by code.
     pub fn add_diagnostic(&mut self, code: &str, count: u64, detail: impl Into<String>) {

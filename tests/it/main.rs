@@ -20,3 +20,4 @@ mod support;
 mod town;
 mod tracklets;
 mod wildtrack_cross;
+mod writing;

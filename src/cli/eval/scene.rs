@@ -134,23 +134,27 @@ fn open(
     Ok((reader, own))
 }
 
-/// Refuses tracklets that were not made from the scene (`--force-mismatch` lets them through).
-fn expect_tracklets_of_scene(
+/// The tracklets and the truth of their scene, refused when the tracklets were not made from it
+/// (`--force-mismatch` lets them through).
+fn read_tracklets_and_truth(
     flags: &SceneFlags,
-    tracklets: &Path,
-    tracklets_provenance: Option<&Provenance>,
-    provenance: &Provenance,
+    tracklets_path: &Path,
+    provenance: &mut Provenance,
+    command: &str,
     ui: &Ui,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<(Vec<Tracklet>, SceneTruth)> {
+    let (tracklets, tracklets_provenance) = read_tracklets(tracklets_path, provenance, command)?;
+    let truth = read_truth(&flags.scene, provenance, command)?;
     let scene_sha256 = &provenance.inputs.last().expect("the scene was read last").sha256;
     expect_made_from(
-        tracklets,
-        tracklets_provenance,
+        tracklets_path,
+        tracklets_provenance.as_ref(),
         &flags.scene,
         scene_sha256,
         flags.force_mismatch,
         ui,
-    )
+    )?;
+    Ok((tracklets, truth))
 }
 
 fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: &str) -> anyhow::Result<Vec<T>> {
@@ -316,15 +320,7 @@ fn identity_summary(truth: &[TrackletTruth]) -> serde_json::Value {
 pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval tracklets";
     let (params, mut provenance) = params(&args.flags, None, COMMAND)?;
-    let (tracklets, tracklets_provenance) = read_tracklets(&args.tracklets, &mut provenance, COMMAND)?;
-    let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
-    expect_tracklets_of_scene(
-        &args.flags,
-        &args.tracklets,
-        tracklets_provenance.as_ref(),
-        &provenance,
-        ui,
-    )?;
+    let (tracklets, truth) = read_tracklets_and_truth(&args.flags, &args.tracklets, &mut provenance, COMMAND, ui)?;
     let eval = evaluate_tracklets(&truth, &tracklets, &params.matching()).map_err(|e| {
         anyhow::anyhow!(
             "{COMMAND}: {} against {}: {e}",
@@ -598,15 +594,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         let (reader, _) = open(&args.trajectories, &mut provenance, COMMAND, Kind::Trajectories)?;
         records(&reader, &args.trajectories, "/trajectories")?
     };
-    let (tracklets, tracklets_provenance) = read_tracklets(&args.tracklets, &mut provenance, COMMAND)?;
-    let truth = read_truth(&args.flags.scene, &mut provenance, COMMAND)?;
-    expect_tracklets_of_scene(
-        &args.flags,
-        &args.tracklets,
-        tracklets_provenance.as_ref(),
-        &provenance,
-        ui,
-    )?;
+    let (tracklets, truth) = read_tracklets_and_truth(&args.flags, &args.tracklets, &mut provenance, COMMAND, ui)?;
     let cross = CrossParams {
         matching: params.matching(),
         visit_gap_s: params.visit_gap_s,
