@@ -155,10 +155,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut hota: Vec<(String, HotaCounts)> = Vec::with_capacity(names.len() + 1);
     for (result, name) in evaluated.into_iter().zip(&names) {
         let (counts, h, part) = result?;
-        provenance.inputs.extend(part.inputs);
-        for d in part.diagnostics {
-            provenance.add_diagnostic(&d.code, d.count, d.detail);
-        }
+        provenance.absorb(part);
         rows.push((name.clone(), counts));
         hota.push((name.clone(), h));
     }
@@ -237,6 +234,8 @@ fn read_text(path: &Path, provenance: &mut Provenance, digest: bool) -> anyhow::
     if digest {
         read_input(path, provenance)
     } else {
+        // Not digested, but still an input that no output may replace.
+        provenance.input_paths.0.push(path.to_path_buf());
         read_input_undigested(path)
     }
 }
@@ -279,10 +278,7 @@ fn read_sequence(
         },
     );
     let ((truth, mut provenance), (hypotheses, res_provenance)) = (truth?, results?);
-    provenance.inputs.extend(res_provenance.inputs);
-    for d in res_provenance.diagnostics {
-        provenance.add_diagnostic(&d.code, d.count, d.detail);
-    }
+    provenance.absorb(res_provenance);
     let frames = eval::frames_from(
         truth.into_iter().map(|t| (t.frame, t.target_id, t.box_in_image)),
         hypotheses,
