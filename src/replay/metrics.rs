@@ -233,7 +233,7 @@ mod tests {
         assert_eq!(m.mean_acquisition_delay_frames, Some(1.0)); // (2 + 0) / 2
         assert_eq!(m.lifetime_max_size_increase, Some(5.0)); // (9 + 1) / 2
         assert_eq!(m.size_increase_per_frame, Some(14.0 / 3.0)); // (4 + 9 + 1) / 3 target-frames
-        assert_eq!(m.size_increase_per_target, Some(3.5)); // ((4 + 9) / 2 + 1) / 2 targets
+        assert_eq!(m.size_increase_per_target, Some(3.75)); // ((4 + 9) / 2 + 1) / 2 targets
         assert_eq!(m.mean_acquisition_delay_s, Some(0.2)); // (0.4 s + 0 s) / 2
         assert_eq!((m.target_frames_in_view, m.target_frames_observed), (6, 3));
         assert_eq!(m.observed_share, Some(0.5));

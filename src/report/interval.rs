@@ -2,8 +2,9 @@
 //! interval's low to its high end, and a thin line joining the means. Series are shifted apart along x by a
 //! few pixels each, so that no marker, bar or line hides under another's.
 
-use crate::report::axis::{axis, draw_x_axis, draw_y_axis, finite_range};
-use crate::report::svg::{colour, legend, Anchor, Doc};
+use crate::report::axis::finite_range;
+use crate::report::line::{frame, PLOT_LEFT, PLOT_RIGHT};
+use crate::report::svg::{colour, legend};
 
 /// One point: x, the mean and the interval's ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,11 +33,6 @@ pub struct IntervalChart {
     pub reference_y: Option<f64>,
 }
 
-const WIDTH: f64 = 720.0;
-const PLOT_HEIGHT: f64 = 300.0;
-const LEFT: f64 = 70.0;
-const RIGHT: f64 = 20.0;
-const TOP: f64 = 40.0;
 /// Pixels between neighbouring series' positions at one x.
 const DODGE_PX: f64 = 7.0;
 
@@ -48,45 +44,21 @@ impl IntervalChart {
         let all = || self.series.iter().flat_map(|s| s.points.iter().filter(finite));
         let x_range = finite_range(all().map(|p| p.x)).unwrap_or((0.0, 1.0));
         let y_range = finite_range(all().flat_map(|p| [p.low, p.high]).chain(self.reference_y)).unwrap_or((0.0, 1.0));
-        let plot_right = WIDTH - RIGHT;
-        let plot_bottom = TOP + PLOT_HEIGHT;
         // Room at both ends for the shifted series.
         let margin = DODGE_PX * self.series.len() as f64;
-        let (x_ticks, x_step, x) = axis(x_range, LEFT + margin, plot_right - margin, 8);
-        let (y_ticks, y_step, y) = axis(y_range, plot_bottom, TOP, 5);
         let entries: Vec<(String, &str)> = self
             .series
             .iter()
             .enumerate()
             .map(|(k, s)| (s.name.clone(), colour(k)))
             .collect();
-        let legend_top = plot_bottom + 44.0;
-        let legend_h = legend(
-            &mut Doc::new(0.0, 0.0),
-            LEFT,
-            legend_top,
-            WIDTH - LEFT - RIGHT,
-            &entries,
-        );
-        let mut doc = Doc::new(WIDTH, legend_top + legend_h + 8.0);
-        doc.title(LEFT, 22.0, &self.title);
-        draw_y_axis(&mut doc, &y_ticks, y_step, &y, LEFT, plot_right);
-        draw_x_axis(&mut doc, &x_ticks, x_step, &x, plot_bottom);
-        doc.line(LEFT, plot_bottom, plot_right, plot_bottom, "#333333", 1.0);
-        doc.line(LEFT, TOP, LEFT, plot_bottom, "#333333", 1.0);
-        doc.text(
-            (LEFT + plot_right) / 2.0,
-            plot_bottom + 34.0,
-            Anchor::Middle,
-            &self.x_label,
-            false,
-        );
-        doc.text(16.0, (TOP + plot_bottom) / 2.0, Anchor::Middle, &self.y_label, true);
+        let labels = [self.title.as_str(), self.x_label.as_str(), self.y_label.as_str()];
+        let (mut doc, x, y, legend_top) = frame(labels, x_range, y_range, margin, &entries);
         if let Some(r) = self.reference_y {
             let py = y.px(r);
-            let mut x0 = LEFT;
-            while x0 < plot_right {
-                doc.line(x0, py, (x0 + 6.0).min(plot_right), py, "#777777", 1.0);
+            let mut x0 = PLOT_LEFT;
+            while x0 < PLOT_RIGHT {
+                doc.line(x0, py, (x0 + 6.0).min(PLOT_RIGHT), py, "#777777", 1.0);
                 x0 += 10.0;
             }
         }
@@ -109,7 +81,7 @@ impl IntervalChart {
                 doc.circle(px, y.px(p.mean), 3.5, c, &tip);
             }
         }
-        legend(&mut doc, LEFT, legend_top, WIDTH - LEFT - RIGHT, &entries);
+        legend(&mut doc, PLOT_LEFT, legend_top, PLOT_RIGHT - PLOT_LEFT, &entries);
         doc.finish()
     }
 }

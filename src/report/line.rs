@@ -1,6 +1,6 @@
 //! A line chart: several series of (x, y) points on shared axes, with a legend.
 
-use crate::report::axis::{axis, draw_x_axis, draw_y_axis, finite_range};
+use crate::report::axis::{axis, draw_x_axis, draw_y_axis, finite_range, Scale};
 use crate::report::svg::{colour, legend, Anchor, Doc};
 
 /// One named series, drawn in the order of its points (sort them by x first for a function of x).
@@ -37,41 +37,14 @@ impl LineChart {
             .y_range
             .or_else(|| finite_range(all().map(|p| p.1)))
             .unwrap_or((0.0, 1.0));
-        let plot_right = WIDTH - RIGHT;
-        let plot_bottom = TOP + PLOT_HEIGHT;
-        let (x_ticks, x_step, x) = axis(x_range, LEFT, plot_right, 8);
-        let (y_ticks, y_step, y) = axis(y_range, plot_bottom, TOP, 5);
-
-        // The legend's height is known only once laid out; lay it out on a scratch document first.
         let entries: Vec<(String, &str)> = self
             .series
             .iter()
             .enumerate()
             .map(|(k, s)| (s.name.clone(), colour(k)))
             .collect();
-        let legend_top = plot_bottom + 44.0;
-        let legend_h = legend(
-            &mut Doc::new(0.0, 0.0),
-            LEFT,
-            legend_top,
-            WIDTH - LEFT - RIGHT,
-            &entries,
-        );
-        let mut doc = Doc::new(WIDTH, legend_top + legend_h + 8.0);
-        doc.title(LEFT, 22.0, &self.title);
-        draw_y_axis(&mut doc, &y_ticks, y_step, &y, LEFT, plot_right);
-        draw_x_axis(&mut doc, &x_ticks, x_step, &x, plot_bottom);
-        doc.line(LEFT, plot_bottom, plot_right, plot_bottom, "#333333", 1.0);
-        doc.line(LEFT, TOP, LEFT, plot_bottom, "#333333", 1.0);
-        doc.text(
-            (LEFT + plot_right) / 2.0,
-            plot_bottom + 34.0,
-            Anchor::Middle,
-            &self.x_label,
-            false,
-        );
-        doc.text(16.0, (TOP + plot_bottom) / 2.0, Anchor::Middle, &self.y_label, true);
-
+        let labels = [self.title.as_str(), self.x_label.as_str(), self.y_label.as_str()];
+        let (mut doc, x, y, legend_top) = frame(labels, x_range, y_range, 0.0, &entries);
         for (k, s) in self.series.iter().enumerate() {
             for run in s.points.split(|p| !(p.0.is_finite() && p.1.is_finite())) {
                 let px: Vec<(f64, f64)> = run.iter().map(|&(a, b)| (x.px(a), y.px(b))).collect();
@@ -86,6 +59,45 @@ impl LineChart {
         doc.finish()
     }
 }
+
+/// The frame of a chart on x and y axes: the document with its title, axes, ticks and labels ([title,
+/// x label, y label]), the two scales (x inset by `x_inset_px` at both ends), and where the legend of
+/// `entries` goes (drawn by the caller, after the data).
+pub(crate) fn frame(
+    labels: [&str; 3],
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    x_inset_px: f64,
+    entries: &[(String, &str)],
+) -> (Doc, Scale, Scale, f64) {
+    let [title, x_label, y_label] = labels;
+    let plot_right = WIDTH - RIGHT;
+    let plot_bottom = TOP + PLOT_HEIGHT;
+    let (x_ticks, x_step, x) = axis(x_range, LEFT + x_inset_px, plot_right - x_inset_px, 8);
+    let (y_ticks, y_step, y) = axis(y_range, plot_bottom, TOP, 5);
+    // The legend's height is known only once laid out; lay it out on a scratch document first.
+    let legend_top = plot_bottom + 44.0;
+    let legend_h = legend(&mut Doc::new(0.0, 0.0), LEFT, legend_top, WIDTH - LEFT - RIGHT, entries);
+    let mut doc = Doc::new(WIDTH, legend_top + legend_h + 8.0);
+    doc.title(LEFT, 22.0, title);
+    draw_y_axis(&mut doc, &y_ticks, y_step, &y, LEFT, plot_right);
+    draw_x_axis(&mut doc, &x_ticks, x_step, &x, plot_bottom);
+    doc.line(LEFT, plot_bottom, plot_right, plot_bottom, "#333333", 1.0);
+    doc.line(LEFT, TOP, LEFT, plot_bottom, "#333333", 1.0);
+    doc.text(
+        (LEFT + plot_right) / 2.0,
+        plot_bottom + 34.0,
+        Anchor::Middle,
+        x_label,
+        false,
+    );
+    doc.text(16.0, (TOP + plot_bottom) / 2.0, Anchor::Middle, y_label, true);
+    (doc, x, y, legend_top)
+}
+
+/// The width of a chart's plot area and its left edge (for lines drawn across it).
+pub(crate) const PLOT_LEFT: f64 = LEFT;
+pub(crate) const PLOT_RIGHT: f64 = WIDTH - RIGHT;
 
 #[cfg(test)]
 mod tests {
