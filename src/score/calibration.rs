@@ -33,7 +33,8 @@ pub struct Sample {
 /// Fits per kind (`hops: None`, all its candidates) and, for network links, per number of hops, in (kind,
 /// hops) order; a group of fewer than [`MIN_FIT_LINKS`] candidates gets no fit.
 pub fn fit(samples: &[Sample]) -> Vec<PaperFit> {
-    let mut groups: std::collections::BTreeMap<(LinkKind, Option<u32>), Vec<(f64, bool)>> = Default::default();
+    type Group = (LinkKind, Option<u32>);
+    let mut groups: std::collections::BTreeMap<Group, Vec<(f64, bool)>> = Default::default();
     for s in samples {
         groups
             .entry((s.kind, None))
@@ -102,7 +103,8 @@ fn logistic(xs: &[(f64, bool)]) -> (f64, f64) {
             hbb += w * x * x;
         }
         let det = haa * hbb - hab * hab;
-        if !(det > 0.0) {
+        // NaN or a singular Hessian: stop where we are.
+        if det.is_nan() || det <= 0.0 {
             break;
         }
         let (da, db) = ((hbb * ga - hab * gb) / det, (haa * gb - hab * ga) / det);

@@ -16,7 +16,7 @@
 //! 4. *Factors* ([`factors`]): each a log-likelihood ratio ln p(· | same) / p(· | different), summed, and
 //!    P_link = σ(LLR + logit prior), the prior learned per link kind and, for network links, per number of
 //!    hops (a skip is right only when the vehicle was not seen in the skipped camera). `--similarity paper`
-//!    gives the paper's product of same-target similarities instead, calibrated into P_link on the
+//!    gives the paper's product of same-target densities instead, calibrated into P_link on the
 //!    training candidates ([`calibration`]); `--factors` picks the factors.
 //!
 //! Where this goes beyond the paper: factors are likelihood ratios against the different-target
@@ -263,7 +263,8 @@ impl ScoreParams {
         }
         for (i, f) in self.factors.iter().enumerate() {
             if self.factors[..i].contains(f) {
-                return Err(format!("factors names {f:?} twice; expected each factor at most once"));
+                let name = format!("{f:?}").to_lowercase();
+                return Err(format!("factors names {name} twice; expected each factor at most once"));
             }
         }
         if self.max_hops == 0 {

@@ -223,12 +223,12 @@ impl TownParams {
     }
 
     /// The conditions of the max-flow paper's NOCrossCamera data (section 7.2), each setting from one of its
-    /// statements; everything else is the `easy` town's.
-    /// - "4 cameras", the transit times 446 ± 30 s, 177 ± 5 s, 55 ± 3.9 s, 24 minutes at 6 fps: as `easy`.
-    /// - "about 750 m between cameras 1 and 2", with traffic signals: `camera_spacing_m = [750]` (view
+    /// statements (paraphrased); everything else is the `easy` town's.
+    /// - 4 cameras, the transit times 446 ± 30 s, 177 ± 5 s, 55 ± 3.9 s, 24 minutes at 6 fps: as `easy`.
+    /// - about 750 m between cameras 1 and 2, with traffic signals: `camera_spacing_m = [750]` (view
     ///   centre to view centre; the signal at the junction between them takes what driving does not of the
     ///   446 s). The paper gives no other distance: the other pairs keep the default road.
-    /// - "more than half of the vehicles at camera 1 never pass camera 2" (they turn off): the junction
+    /// - more than half of the vehicles at camera 1 never pass camera 2 (they turn off): the junction
     ///   after camera 1 takes 60 % of them off (`leave_probability_at = [0.6]`; the paper gives only the
     ///   bound, 0.6 is the first tenth above it), its side road brings as many others in.
     /// - classification is poor on every camera because the projection matrices are not accurate: every

@@ -483,23 +483,14 @@ fn cheaper_than_end_and_start(path: &Path, links: &[&LinkScore]) -> f64 {
 #[test]
 fn paper_mode_links_what_it_should() {
     let town = town();
-    let factors = ["--factors", "time,location,class,colour"];
-    let paper = kept_outputs().join("score-town-paper.mcap");
-    ok(&run_score(
-        &town.tracklets_path,
-        &town.scene_path,
-        &paper,
-        &[&["--similarity", "paper"][..], &factors].concat(),
-        None,
-    ));
-    let product = kept_outputs().join("score-town-paper-product-factors.mcap");
-    ok(&run_score(
-        &town.tracklets_path,
-        &town.scene_path,
-        &product,
-        &[&["--similarity", "paper-product"][..], &factors].concat(),
-        None,
-    ));
+    let scored = |similarity: &str, name: &str| {
+        let out = kept_outputs().join(name);
+        let args = ["--similarity", similarity, "--factors", "time,location,class,colour"];
+        ok(&run_score(&town.tracklets_path, &town.scene_path, &out, &args, None));
+        out
+    };
+    let paper = scored("paper", "score-town-paper.mcap");
+    let product = scored("paper-product", "score-town-paper-product-factors.mcap");
     let links = links_of(&paper);
     assert!(
         links.iter().all(|l| l.terms.size.is_none()),
