@@ -64,9 +64,10 @@ pub fn run(args: TownArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     params.validate().map_err(|e| anyhow::anyhow!("synth town: {e}"))?;
     let dir = &args.out_dir;
 
-    let scene = town::generate(&params);
+    // The output folder is checked (its parent exists, it holds no input) before the scene is generated.
     let inputs: Vec<PathBuf> = args.config.iter().cloned().collect();
     let mut outputs = Outputs::new(dir, &inputs)?;
+    let scene = town::generate(&params);
     outputs.json("cameras.json", &scene.cameras_file())?;
     outputs.json("areas.json", &scene.areas_file())?;
 
