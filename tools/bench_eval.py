@@ -49,6 +49,14 @@ def pairs(data: Path) -> list[tuple[str, Path, Path]]:
     return out
 
 
+def eval_mot_command(argus: str, work: list[tuple[str, Path, Path]]) -> list[str]:
+    """`argus --quiet eval mot --json` on the pairs, each named."""
+    cmd = [argus, "--quiet", "eval", "mot", "--json"]
+    for name, gt, res in work:
+        cmd += ["--name", name, "--gt", str(gt), "--res", str(res)]
+    return cmd
+
+
 def run_motmetrics(work: list[tuple[str, Path, Path]]):
     accs = []
     for _, gt, res in work:
@@ -95,9 +103,7 @@ def main() -> int:
     args = parser.parse_args()
 
     work = pairs(args.data)
-    cmd = [args.argus, "--quiet", "eval", "mot", "--json"]
-    for name, gt, res in work:
-        cmd += ["--name", name, "--gt", str(gt), "--res", str(res)]
+    cmd = eval_mot_command(args.argus, work)
 
     def run_argus() -> str:
         return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout

@@ -28,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_eval import describe, pairs, timed_interleaved  # noqa: E402
+from bench_eval import describe, eval_mot_command, pairs, timed_interleaved  # noqa: E402
 from trackeval_referee import TRACKER, run_trackeval, write_layout  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,9 +44,7 @@ def main() -> int:
     args = parser.parse_args()
 
     work = pairs(args.data)
-    cmd = [args.argus, "--quiet", "eval", "mot", "--json"]
-    for name, gt, res in work:
-        cmd += ["--name", name, "--gt", str(gt), "--res", str(res)]
+    cmd = eval_mot_command(args.argus, work)
 
     def run_argus() -> str:
         return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout

@@ -39,18 +39,21 @@ struct FolderArgs {
     /// The scene the tracklets were made from: cameras (frame rate, image size) and ground truth.
     #[arg(long, value_name = "FILE")]
     scene: PathBuf,
-    /// The folder to write; an existing one is replaced once the new one is complete.
+    /// The folder to write; an existing one (empty, or an earlier export of the same kind) is replaced once
+    /// the new one is complete.
     #[arg(long, value_name = "DIR")]
     out_dir: PathBuf,
 }
 
 /// A folder layout: (relative path, contents) of every file.
 type Layout = fn(&[MotSequence]) -> Vec<(String, String)>;
+/// Recognises an earlier export of one kind (which may be replaced).
+type Recognise = fn(&Path) -> bool;
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
-    let (command, a, layout): (&str, FolderArgs, Layout) = match args.command {
-        Command::Mot(a) => ("export mot", a, export::mot_layout),
-        Command::Trackeval(a) => ("export trackeval", a, export::trackeval_layout),
+    let (command, a, layout, ours): (&str, FolderArgs, Layout, Recognise) = match args.command {
+        Command::Mot(a) => ("export mot", a, export::mot_layout, is_mot_export),
+        Command::Trackeval(a) => ("export trackeval", a, export::trackeval_layout, is_trackeval_export),
     };
     let mut provenance = Provenance::new(command, &());
     let tracklets = read_tracklets(&a.tracklets, &mut provenance)?;
@@ -58,7 +61,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
     let sequences = export::mot_sequences(&cameras, &truth, &tracklets)
         .map_err(|e| anyhow::anyhow!("{command}: {} with {}: {e}", a.tracklets.display(), a.scene.display()))?;
-    write_folder(&a.out_dir, &layout(&sequences))?;
+    write_folder(&a.out_dir, &layout(&sequences), ours)?;
 
     let sum = |f: fn(&MotSequence) -> u64| sequences.iter().map(f).sum::<u64>();
     let inexact = sum(|s| s.inexact_boxes);
@@ -78,48 +81,72 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// Writes the files into a temporary folder beside `dir`, then renames it to `dir` (an existing `dir` is moved
-/// aside first and removed after), so that `dir` is never half written.
-fn write_folder(dir: &Path, files: &[(String, String)]) -> anyhow::Result<()> {
-    let name = dir
-        .file_name()
-        .with_context(|| format!("{}: expected a folder name", dir.display()))?
-        .to_string_lossy()
-        .into_owned();
+/// Whether `dir` is what an earlier `export mot` wrote: every entry a camera's folder with its seqinfo.ini.
+fn is_mot_export(dir: &Path) -> bool {
+    std::fs::read_dir(dir).is_ok_and(|entries| entries.flatten().all(|e| e.path().join("seqinfo.ini").is_file()))
+}
+
+/// Whether `dir` is what an earlier `export trackeval` wrote.
+fn is_trackeval_export(dir: &Path) -> bool {
+    ["gt", "trackers", "seqmaps"].iter().all(|d| dir.join(d).is_dir())
+}
+
+/// Writes the files into a temporary folder beside `dir`, then renames it to `dir`, so that `dir` is never
+/// half written. An existing `dir` is replaced (moved aside, then removed) only when it is empty or `ours`
+/// recognises it as an earlier export of the same kind.
+fn write_folder(dir: &Path, files: &[(String, String)], ours: fn(&Path) -> bool) -> anyhow::Result<()> {
     let parent = dir
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    let name = dir
+        .file_name()
+        .with_context(|| format!("--out-dir {}: expected a folder name", dir.display()))?
+        .to_string_lossy()
+        .into_owned();
+    let existing = match std::fs::symlink_metadata(dir) {
+        Ok(m) => {
+            let empty = std::fs::read_dir(dir).is_ok_and(|mut e| e.next().is_none());
+            anyhow::ensure!(
+                m.is_dir() && (empty || ours(dir)),
+                "--out-dir {}: exists and is not an earlier export of this kind; refusing to replace it",
+                dir.display()
+            );
+            true
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+        Err(e) => return Err(e).with_context(|| format!("reading {}", dir.display())),
+    };
     std::fs::create_dir_all(parent).with_context(|| format!("creating folder {}", parent.display()))?;
-    let tmp = parent.join(format!(".{name}.partial"));
-    let old = parent.join(format!(".{name}.old"));
-    for stale in [&tmp, &old] {
-        if stale.exists() {
-            std::fs::remove_dir_all(stale).with_context(|| format!("removing {}", stale.display()))?;
+    let temp = tempfile::Builder::new()
+        .prefix(&format!(".{name}.tmp-"))
+        .tempdir_in(parent)
+        .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
+    for (file, text) in files {
+        let path = temp.path().join(file);
+        if let Some(p) = path.parent() {
+            std::fs::create_dir_all(p).with_context(|| format!("creating folder {}", p.display()))?;
         }
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     }
-    let result = (|| -> anyhow::Result<()> {
-        for (file, text) in files {
-            let path = tmp.join(file);
-            if let Some(p) = path.parent() {
-                std::fs::create_dir_all(p).with_context(|| format!("creating folder {}", p.display()))?;
-            }
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    // The old folder goes aside onto an empty temporary folder (a rename replaces an empty directory), and is
+    // deleted when `old` drops; on failure it is put back and `temp` deletes the new files.
+    let old = if existing {
+        let old = tempfile::Builder::new()
+            .prefix(&format!(".{name}.old-"))
+            .tempdir_in(parent)
+            .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
+        std::fs::rename(dir, old.path()).with_context(|| format!("moving {} aside", dir.display()))?;
+        Some(old)
+    } else {
+        None
+    };
+    if let Err(e) = std::fs::rename(temp.path(), dir) {
+        if let Some(old) = &old {
+            let _ = std::fs::rename(old.path(), dir);
         }
-        if dir.exists() {
-            std::fs::rename(dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
-        }
-        std::fs::rename(&tmp, dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-        if old.exists() && !dir.exists() {
-            let _ = std::fs::rename(&old, dir);
-        }
-        return result;
+        return Err(e).with_context(|| format!("renaming the new folder to {}", dir.display()));
     }
-    if old.exists() {
-        std::fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
-    }
+    let _ = temp.keep();
     Ok(())
 }

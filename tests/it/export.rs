@@ -140,4 +140,15 @@ fn export_refuses_a_scene_without_the_tracklets_cameras_and_leaves_nothing() {
         0,
         "no temporary folder left"
     );
+    // A folder that is not an earlier export is never replaced.
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let out = export("mot", &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("is not an earlier export of this kind"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read_to_string(dir.join("notes.txt")).unwrap(), "mine");
 }
