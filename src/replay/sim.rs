@@ -77,8 +77,8 @@ pub struct ReplayOutput {
     pub grid: GridGeometry,
     /// The appearance rate λ of every cell, per second.
     pub cell_rates_per_s: Vec<f64>,
-    /// The existence probability of every cell after each frame's observations (for `mi-single`, the mean
-    /// of the cameras' own grids).
+    /// The existence probability of every cell after each frame's observations (with per-camera filters,
+    /// the mean of the cameras' own grids).
     pub existence: Vec<(u64, Vec<f64>)>,
     /// What was dropped and why: (code, count, first example), sorted by code.
     pub diagnostics: Vec<(String, u64, String)>,
