@@ -86,13 +86,8 @@ fn acquired(out: &ReplayOutput) -> u64 {
         .frame
 }
 
-/// (1) A camera of fixed zoom 4 that may slide its crop along x follows a target walking across its image:
-/// once acquired, the target's true image position stays inside the view every frame, and the crop centre
-/// moves with it (the plateau of w is where the whole predicted observation lies in the view).
-#[test]
-fn a_fixed_zoom_camera_slides_with_its_target() {
-    let cam = camera("cam", [0.0, -16.0, 6.0], [0.0, 0.0, 0.0]);
-    let truth = walk([-9.0, 0.0], [9.0, 0.0], 80);
+/// A camera of fixed zoom 4 that may slide its crop along x only (61 centres), exploring a little.
+fn sliding_camera() -> ReplayParams {
     let mut params = ReplayParams::default();
     params.camera.zoom_min = 4.0;
     params.camera.zoom_max = 4.0;
@@ -100,6 +95,17 @@ fn a_fixed_zoom_camera_slides_with_its_target() {
     params.camera.pan_steps = 61;
     params.camera.tilt_steps = 1;
     params.weights.exploration = 0.05;
+    params
+}
+
+/// (1) A camera of fixed zoom 4 that may slide its crop along x follows a target walking across its image:
+/// once acquired, the target's true image position stays inside the view every frame, and the crop centre
+/// moves with it (the plateau of w is where the whole predicted observation lies in the view).
+#[test]
+fn a_fixed_zoom_camera_slides_with_its_target() {
+    let cam = camera("cam", [0.0, -16.0, 6.0], [0.0, 0.0, 0.0]);
+    let truth = walk([-9.0, 0.0], [9.0, 0.0], 80);
+    let params = sliding_camera();
     let out = run(std::slice::from_ref(&cam), &truth, &params);
     let first = acquired(&out);
     assert!(first < 15, "acquired only at frame {first}");
@@ -295,13 +301,7 @@ fn a_camera_turns_to_a_second_target_when_it_appears() {
         .collect();
     truth.extend(second);
     truth.sort_by_key(|g| (g.t_ns, g.target_id));
-    let mut params = ReplayParams::default();
-    params.camera.zoom_min = 4.0;
-    params.camera.zoom_max = 4.0;
-    params.camera.zoom_steps = 1;
-    params.camera.pan_steps = 61;
-    params.camera.tilt_steps = 1;
-    params.weights.exploration = 0.05;
+    let params = sliding_camera();
     let out = run(std::slice::from_ref(&cam), &truth, &params);
     let first_of = |id: u64| {
         out.targets
