@@ -147,11 +147,13 @@ bench-tracklets: build-release
 	  printf "  2 threads: %.2f s, %.0f detections/s (target 1000000)\n", b, n / b; \
 	  printf "  speed-up 1 -> 2 threads: %.2f\n", a / b }'
 
-## fuzz: run every parser's fuzz target for FUZZ_SECONDS each (cargo-fuzz; installed from crates.io if missing).
+## fuzz: run every fuzz target (the parsers', the MCAP log reader's) for FUZZ_SECONDS each (cargo-fuzz; cargo install gets it if missing).
 FUZZ_SECONDS ?= 60
-FUZZ_TARGETS := mot cvml wildtrack calibration nocross
+FUZZ_TARGETS := mot cvml wildtrack calibration nocross log
 fuzz:
 	@command -v cargo-fuzz >/dev/null || $(CARGO) install --locked cargo-fuzz
+	@# The log reader's fuzzing starts from a real file (its corpus folder is the fuzzer's own, not tracked).
+	@mkdir -p fuzz/corpus/log && cp -n fixtures/golden/smoke.mcap fuzz/corpus/log/
 	@for t in $(FUZZ_TARGETS); do \
 	  echo "fuzz $$t ($(FUZZ_SECONDS) s)"; \
 	  $(CARGO) fuzz run --sanitizer none --release $$t -- -max_total_time=$(FUZZ_SECONDS) || exit 1; \
