@@ -3,9 +3,8 @@
 
 use crate::cli::eval::scene::{read_tracklets, read_truth, records};
 use crate::cli::{Outcome, Ui};
-use anyhow::Context;
 use argus::export::{self, MotSequence};
-use argus::log::{LogReader, Provenance};
+use argus::log::{LogReader, OutputFolder, Provenance};
 use argus::scene::Camera;
 use std::path::{Path, PathBuf};
 
@@ -61,7 +60,11 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
     let sequences = export::mot_sequences(&cameras, &truth, &tracklets)
         .map_err(|e| anyhow::anyhow!("{command}: {} with {}: {e}", a.tracklets.display(), a.scene.display()))?;
-    write_folder(&a.out_dir, &layout(&sequences), ours)?;
+    let folder = OutputFolder::replacing(&a.out_dir, &[a.tracklets.clone(), a.scene.clone()], ours)?;
+    for (file, text) in layout(&sequences) {
+        folder.write(&file, text.as_bytes())?;
+    }
+    folder.finish()?;
 
     let sum = |f: fn(&MotSequence) -> u64| sequences.iter().map(f).sum::<u64>();
     let inexact = sum(|s| s.inexact_boxes);
@@ -89,64 +92,4 @@ fn is_mot_export(dir: &Path) -> bool {
 /// Whether `dir` is what an earlier `export trackeval` wrote.
 fn is_trackeval_export(dir: &Path) -> bool {
     ["gt", "trackers", "seqmaps"].iter().all(|d| dir.join(d).is_dir())
-}
-
-/// Writes the files into a temporary folder beside `dir`, then renames it to `dir`, so that `dir` is never
-/// half written. An existing `dir` is replaced (moved aside, then removed) only when it is empty or `ours`
-/// recognises it as an earlier export of the same kind.
-fn write_folder(dir: &Path, files: &[(String, String)], ours: fn(&Path) -> bool) -> anyhow::Result<()> {
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = dir
-        .file_name()
-        .with_context(|| format!("--out-dir {}: expected a folder name", dir.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let existing = match std::fs::symlink_metadata(dir) {
-        Ok(m) => {
-            let empty = std::fs::read_dir(dir).is_ok_and(|mut e| e.next().is_none());
-            anyhow::ensure!(
-                m.is_dir() && (empty || ours(dir)),
-                "--out-dir {}: exists and is not an earlier export of this kind; refusing to replace it",
-                dir.display()
-            );
-            true
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
-        Err(e) => return Err(e).with_context(|| format!("reading {}", dir.display())),
-    };
-    std::fs::create_dir_all(parent).with_context(|| format!("creating folder {}", parent.display()))?;
-    let temp = tempfile::Builder::new()
-        .prefix(&format!(".{name}.tmp-"))
-        .tempdir_in(parent)
-        .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
-    for (file, text) in files {
-        let path = temp.path().join(file);
-        if let Some(p) = path.parent() {
-            std::fs::create_dir_all(p).with_context(|| format!("creating folder {}", p.display()))?;
-        }
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-    // The old folder goes aside onto an empty temporary folder (a rename replaces an empty directory), and is
-    // deleted when `old` drops; on failure it is put back and `temp` deletes the new files.
-    let old = if existing {
-        let old = tempfile::Builder::new()
-            .prefix(&format!(".{name}.old-"))
-            .tempdir_in(parent)
-            .with_context(|| format!("creating a temporary folder in {}", parent.display()))?;
-        std::fs::rename(dir, old.path()).with_context(|| format!("moving {} aside", dir.display()))?;
-        Some(old)
-    } else {
-        None
-    };
-    if let Err(e) = std::fs::rename(temp.path(), dir) {
-        if let Some(old) = &old {
-            let _ = std::fs::rename(old.path(), dir);
-        }
-        return Err(e).with_context(|| format!("renaming the new folder to {}", dir.display()));
-    }
-    let _ = temp.keep();
-    Ok(())
 }

@@ -360,11 +360,13 @@ impl OutputFile {
 
 /// An output folder written whole: files go into a temporary folder beside it, which `finish` renames into
 /// place. An existing folder is replaced only when it holds nothing but files of the kinds (extensions) that
-/// the new one holds, so that a folder of other things is never deleted.
+/// the new one holds, or (`replacing`) when the command recognises it as its own earlier output, so that a
+/// folder of other things is never deleted.
 pub struct OutputFolder {
     temp: Temp,
     shown: PathBuf,
     destination: PathBuf,
+    earlier: Option<fn(&Path) -> bool>,
 }
 
 impl OutputFolder {
@@ -379,6 +381,16 @@ impl OutputFolder {
             temp,
             shown: path.to_path_buf(),
             destination,
+            earlier: None,
+        })
+    }
+
+    /// As [`OutputFolder::create`], replacing an existing folder only when it is empty or `earlier` recognises
+    /// it as this command's own earlier output.
+    pub fn replacing(path: &Path, inputs: &[PathBuf], earlier: fn(&Path) -> bool) -> Result<Self, LogError> {
+        Ok(OutputFolder {
+            earlier: Some(earlier),
+            ..Self::create(path, inputs)?
         })
     }
 
@@ -420,15 +432,25 @@ impl OutputFolder {
         let shown = self.shown.clone();
         let io = |source| io_error(&shown, source);
         if self.destination.is_dir() {
-            let kinds = extensions(self.temp.path()).map_err(io)?;
-            let old = extensions(&self.destination).map_err(io)?;
-            if let Some(other) = old.difference(&kinds).next() {
-                return Err(LogError::Output {
-                    path: shown.clone(),
-                    detail: format!(
-                        "exists and holds files this command does not write (*.{other}); refusing to replace it"
-                    ),
-                });
+            if let Some(earlier) = self.earlier {
+                let empty = std::fs::read_dir(&self.destination).map_err(io)?.next().is_none();
+                if !empty && !earlier(&self.destination) {
+                    return Err(LogError::Output {
+                        path: shown.clone(),
+                        detail: "exists and is not an earlier output of this command; refusing to replace it".into(),
+                    });
+                }
+            } else {
+                let kinds = extensions(self.temp.path()).map_err(io)?;
+                let old = extensions(&self.destination).map_err(io)?;
+                if let Some(other) = old.difference(&kinds).next() {
+                    return Err(LogError::Output {
+                        path: shown.clone(),
+                        detail: format!(
+                            "exists and holds files this command does not write (*.{other}); refusing to replace it"
+                        ),
+                    });
+                }
             }
             // Move the old folder aside onto an empty temporary (rename replaces an empty folder), put the new
             // one in its place, then delete the old one (dropped).

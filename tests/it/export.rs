@@ -146,7 +146,7 @@ fn export_refuses_a_scene_without_the_tracklets_cameras_and_leaves_nothing() {
     let out = export("mot", &dir);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        stderr(&out).contains("is not an earlier export of this kind"),
+        stderr(&out).contains("is not an earlier output of this command"),
         "{}",
         stderr(&out)
     );
