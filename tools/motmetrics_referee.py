@@ -214,9 +214,15 @@ def referee_trajectories(folder: Path, tolerance: float) -> tuple[int, int]:
     return sum(results), len(results) - sum(results)
 
 
+# TrackEval's HOTA family, which argus's rows carry beside py-motmetrics' metrics; tools/trackeval_referee.py
+# checks those against TrackEval. Any other key that py-motmetrics does not compute is still a difference.
+HOTA_KEYS = {"HOTA", "DetA", "AssA", "LocA", "DetRe", "DetPr", "AssRe", "AssPr"}
+
+
 def compare(py: dict[str, float], ours: dict, tolerance: float) -> list[str]:
     """What differs between py-motmetrics' row and argus's row (empty when they agree)."""
     problems = []
+    ours = {k: v for k, v in ours.items() if k not in HOTA_KEYS}
     if set(py) != set(ours):
         missing, extra = sorted(set(py) - set(ours)), sorted(set(ours) - set(py))
         problems.append(f"keys differ: missing {missing}, extra {extra}")
