@@ -93,14 +93,19 @@ def describe(name: str, seconds: list[float]) -> str:
     )
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def arguments(doc: str) -> argparse.Namespace:
+    """The command line of an `argus eval mot` benchmark beside a Python peer (this one and bench_hota.py)."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--argus", required=True, help="the argus binary (a release build)")
     env = os.environ.get("ARGUS_DATA")
     parser.add_argument("--data", type=Path, default=Path(env) if env else ROOT.parent / "shared" / "data")
     parser.add_argument("--argus-runs", type=int, default=200)
     parser.add_argument("--python-runs", type=int, default=10)
-    args = parser.parse_args()
+    return parser.parse_args()
+
+
+def main() -> int:
+    args = arguments(__doc__)
 
     work = pairs(args.data)
     cmd = eval_mot_command(args.argus, work)

@@ -18,9 +18,7 @@ Usage: bench_hota.py --argus target/release/argus [--data DIR] [--argus-runs 200
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -28,20 +26,11 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_eval import describe, eval_mot_command, pairs, timed_interleaved  # noqa: E402
+from bench_eval import arguments, describe, eval_mot_command, pairs, timed_interleaved  # noqa: E402
 from trackeval_referee import TRACKER, run_trackeval, write_layout  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--argus", required=True, help="the argus binary (a release build)")
-    env = os.environ.get("ARGUS_DATA")
-    parser.add_argument("--data", type=Path, default=Path(env) if env else ROOT.parent / "shared" / "data")
-    parser.add_argument("--argus-runs", type=int, default=200)
-    parser.add_argument("--python-runs", type=int, default=10)
-    args = parser.parse_args()
+    args = arguments(__doc__)
 
     work = pairs(args.data)
     cmd = eval_mot_command(args.argus, work)
