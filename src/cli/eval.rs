@@ -138,19 +138,23 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         .zip(&names)
         .map(|((g, r), n)| (g, r, n))
         .collect();
-    let evaluated: Vec<anyhow::Result<(Counts, HotaCounts, Provenance)>> = sequences
-        .par_iter()
-        .map(|&(gt, res, name)| {
-            let (frames, part) = read_sequence(gt, res, name, digests)?;
-            let (counts, hota) = rayon::join(
-                || eval::evaluate_boxes(&frames, args.max_iou_distance),
-                || eval::hota_boxes(&frames),
-            );
-            let counts =
-                counts.with_context(|| format!("eval mot: sequence {name} ({} vs {})", gt.display(), res.display()))?;
-            Ok((counts, hota, part))
-        })
-        .collect();
+    let parallel = input_bytes(&args.gt, &args.res) >= PARALLEL_FROM_BYTES;
+    let evaluate = |&(gt, res, name): &(&PathBuf, &PathBuf, &String)| {
+        let (frames, part) = read_sequence(gt, res, name, digests, parallel)?;
+        let (counts, hota) = join(
+            parallel,
+            || eval::evaluate_boxes(&frames, args.max_iou_distance),
+            || eval::hota_boxes(&frames),
+        );
+        let counts =
+            counts.with_context(|| format!("eval mot: sequence {name} ({} vs {})", gt.display(), res.display()))?;
+        Ok((counts, hota, part))
+    };
+    let evaluated: Vec<anyhow::Result<(Counts, HotaCounts, Provenance)>> = if parallel {
+        sequences.par_iter().map(evaluate).collect()
+    } else {
+        sequences.iter().map(evaluate).collect()
+    };
     let mut rows: Vec<(String, Counts)> = Vec::with_capacity(names.len() + 1);
     let mut hota: Vec<(String, HotaCounts)> = Vec::with_capacity(names.len() + 1);
     for (result, name) in evaluated.into_iter().zip(&names) {
@@ -206,6 +210,25 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
 
 const OVERALL: &str = "OVERALL";
 
+/// Below this much text the sequences are read and evaluated on the calling thread: starting rayon's pool
+/// (threads, their allocator arenas) costs more CPU than the work it would share (measured on the three
+/// sequences of `make bench`'s HOTA line, 0.6 MB: about 1.7 ms of 16 ms CPU).
+const PARALLEL_FROM_BYTES: u64 = 4 << 20;
+
+/// The summed sizes of the files (a file that cannot be stat'ed counts 0: reading it reports the error).
+fn input_bytes(gt: &[PathBuf], res: &[PathBuf]) -> u64 {
+    gt.iter().chain(res).filter_map(|p| std::fs::metadata(p).ok()).map(|m| m.len()).sum()
+}
+
+/// `rayon::join(a, b)` when `parallel`, else `a` then `b` on this thread (which never starts the pool).
+fn join<A: Send, B: Send>(parallel: bool, a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    if parallel {
+        rayon::join(a, b)
+    } else {
+        (a(), b())
+    }
+}
+
 /// `…/TUD-Campus/gt.txt` and `…/TUD-Campus/gt/gt.txt` are `TUD-Campus`; `PETS09-S2L1_gt.txt` is
 /// `PETS09-S2L1`.
 fn sequence_name(gt: &Path) -> String {
@@ -240,49 +263,36 @@ fn read_text(path: &Path, provenance: &mut Provenance, digest: bool) -> anyhow::
     }
 }
 
-/// Reads and parses a sequence's ground truth and results (the two files in parallel) into frames, with a
+/// Reads and parses a sequence's ground truth and results (the two files in parallel when `parallel`) into frames, with a
 /// provenance of their own (inputs in the order ground truth, results; diagnostics of both).
 fn read_sequence(
     gt: &Path,
     res: &Path,
     name: &str,
     digest: bool,
+    parallel: bool,
 ) -> anyhow::Result<(Vec<eval::Frame<BoxPx>>, Provenance)> {
     let params = MotParams {
         sequence: name.to_string(),
         ..MotParams::default()
     };
     let empty = || Provenance::new("eval mot", &());
-    let (truth, results) = rayon::join(
+    let (truth, results) = join(
+        parallel,
         || -> anyhow::Result<_> {
             let mut p = empty();
             let input = read_text(gt, &mut p, digest)?;
-            Ok((mot::parse_ground_truth(&input.name, &input.text, &params, &mut p)?, p))
+            Ok((mot::ground_truth_boxes(&input.name, &input.text, &params, &mut p)?, p))
         },
         || -> anyhow::Result<_> {
             let mut p = empty();
             let input = read_text(res, &mut p, digest)?;
-            let results = mot::parse_results(&input.name, &input.text, &params, &mut p)?;
-            let mut hypotheses = Vec::with_capacity(results.len());
-            for d in results {
-                let Some(id) = d.track_id else {
-                    bail!(
-                        "{}: frame {}: a detection without a track id (-1); tracking metrics need tracks",
-                        input.name,
-                        d.frame
-                    );
-                };
-                hypotheses.push((d.frame, id, d.box_in_image));
-            }
-            Ok((hypotheses, p))
+            Ok((mot::track_boxes(&input.name, &input.text, &params, &mut p)?, p))
         },
     );
     let ((truth, mut provenance), (hypotheses, res_provenance)) = (truth?, results?);
     provenance.absorb(res_provenance);
-    let frames = eval::frames_from(
-        truth.into_iter().map(|t| (t.frame, t.target_id, t.box_in_image)),
-        hypotheses,
-    );
+    let frames = eval::frames_from(truth, hypotheses);
     Ok((frames, provenance))
 }
 

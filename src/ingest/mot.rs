@@ -10,7 +10,6 @@ use crate::log::Provenance;
 use crate::scene::{BoxPx, Detection, ImageTruth};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeSet;
 
 pub use crate::ingest::outside::OutsideImage;
 use crate::ingest::outside::{self, Fitted};
@@ -134,20 +133,46 @@ struct Row {
     visibility: Option<f64>,
 }
 
+/// The most columns a MOT row has (MOT15's ten); a longer row keeps its count for the checks but no more fields.
+const MAX_COLUMNS: usize = 10;
+
+/// Splits a row at commas (each column trimmed) or, without a comma, at whitespace, into `out`; returns how
+/// many columns the row has, which may be more than `out` holds.
+fn split_columns<'a>(row: &'a str, out: &mut [&'a str; MAX_COLUMNS]) -> usize {
+    let mut count = 0;
+    let mut keep = |column: &'a str| {
+        if count < MAX_COLUMNS {
+            out[count] = column;
+        }
+        count += 1;
+    };
+    if row.as_bytes().contains(&b',') {
+        let mut start = 0;
+        for (i, &b) in row.as_bytes().iter().enumerate() {
+            if b == b',' {
+                keep(row[start..i].trim());
+                start = i + 1;
+            }
+        }
+        keep(row[start..].trim());
+    } else {
+        row.split_whitespace().for_each(keep);
+    }
+    count
+}
+
 fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
-    let mut rows = Vec::new();
+    let mut rows = Vec::with_capacity(text.bytes().filter(|&b| b == b'\n').count() + 1);
+    let mut columns = [""; MAX_COLUMNS];
     for (i, raw) in text.lines().enumerate() {
         let line = i as u64 + 1;
         let trimmed = raw.trim();
         if trimmed.is_empty() {
             continue;
         }
-        let fields: Vec<&str> = if trimmed.contains(',') {
-            trimmed.split(',').map(str::trim).collect()
-        } else {
-            trimmed.split_whitespace().collect()
-        };
-        if fields.len() < 6 {
+        let count = split_columns(trimmed, &mut columns);
+        let fields = &columns;
+        if count < 6 {
             return Err(ParseError::at_line(
                 file,
                 line,
@@ -163,6 +188,12 @@ fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
             }
         };
         let integer = |k: usize, name: &str| -> Result<i64, ParseError> {
+            // Most files write whole numbers as such; "3.0" and "3e0" take the number's path.
+            if let Ok(v) = fields[k].parse::<i64>() {
+                if v.unsigned_abs() <= 9_000_000_000_000_000 {
+                    return Ok(v);
+                }
+            }
             let v = number(k, name)?;
             if v.fract() != 0.0 || v.abs() > 9e15 {
                 return Err(ParseError::at_line(file, line, name, fields[k], "a whole number"));
@@ -191,9 +222,9 @@ fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
                 return Err(ParseError::at_line(file, line, name, fields[k], "a size > 0"));
             }
         }
-        let conf = if fields.len() > 6 { number(6, "conf")? } else { 1.0 };
+        let conf = if count > 6 { number(6, "conf")? } else { 1.0 };
         // Nine columns: MOT16+ ground truth (flag, class, visibility); ten: MOT15 (conf, x, y, z).
-        let (class, visibility) = if fields.len() == 9 {
+        let (class, visibility) = if count == 9 {
             let class = integer(7, "class")?;
             let visibility = number(8, "visibility")?;
             if !(0.0..=1.0).contains(&visibility) {
@@ -225,19 +256,23 @@ fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
             visibility,
         });
     }
-    let mut seen = BTreeSet::new();
-    for r in &rows {
-        if r.id >= 0 && !seen.insert((r.frame, r.id)) {
-            return Err(ParseError::at_line(
-                file,
-                r.line,
-                "id",
-                &r.id.to_string(),
-                format!("one box per id and frame (frame {} has id {} twice)", r.frame, r.id),
-            ));
-        }
+    rows.sort_unstable_by_key(|r| (r.frame, r.id, r.line));
+    // Sorted, a repeated (frame, id) sits next to its first row; the file's first repeat is the earliest line
+    // among the rows that follow an equal key.
+    let repeat = rows
+        .windows(2)
+        .filter(|w| w[1].id >= 0 && (w[0].frame, w[0].id) == (w[1].frame, w[1].id))
+        .map(|w| &w[1])
+        .min_by_key(|r| r.line);
+    if let Some(r) = repeat {
+        return Err(ParseError::at_line(
+            file,
+            r.line,
+            "id",
+            &r.id.to_string(),
+            format!("one box per id and frame (frame {} has id {} twice)", r.frame, r.id),
+        ));
     }
-    rows.sort_by_key(|r| (r.frame, r.id, r.line));
     Ok(rows)
 }
 
@@ -275,16 +310,15 @@ fn fit_to_image(
     })
 }
 
-/// Ground truth: every row with a non-zero "consider" flag becomes an [`ImageTruth`]; rows flagged 0 (MOT16+
-/// "ignore" regions, static people) are dropped and counted. Ids must be ≥ 0.
-pub fn parse_ground_truth(
+/// The rows of a ground-truth file that count: flag ≠ 0 (rows flagged 0, MOT16+ "ignore" regions and static
+/// people, are dropped and counted), ids ≥ 0, boxes fitted to the image.
+fn truth_rows(
     file: &str,
     text: &str,
     params: &MotParams,
     provenance: &mut Provenance,
-) -> Result<Vec<ImageTruth>, ParseError> {
-    let mut out = Vec::new();
-    let rows = parse_rows(file, text)?;
+) -> Result<Vec<Row>, ParseError> {
+    let mut rows = parse_rows(file, text)?;
     if rows.is_empty() && !params.allow_empty {
         return Err(ParseError::in_file(
             file,
@@ -293,7 +327,9 @@ pub fn parse_ground_truth(
             "ground-truth rows `frame,id,left,top,width,height,conf,x,y,z` (the file has none; `ingest mot --allow-empty` accepts it)",
         ));
     }
-    for row in rows {
+    let mut kept = 0;
+    for k in 0..rows.len() {
+        let row = &rows[k];
         if row.id < 0 {
             return Err(ParseError::at_line(
                 file,
@@ -314,30 +350,28 @@ pub fn parse_ground_truth(
             );
             continue;
         }
-        let Some(bbox) = fit_to_image(file, &row, params, provenance)? else {
+        let Some(bbox) = fit_to_image(file, row, params, provenance)? else {
             continue;
         };
-        out.push(ImageTruth {
-            t_ns: params.t_ns(row.frame),
-            frame: row.frame,
-            camera_id: params.sequence.clone(),
-            target_id: row.id as u64,
-            box_in_image: bbox,
-            visibility: row.visibility,
-        });
+        rows[k].bbox = bbox;
+        rows.swap(kept, k);
+        kept += 1;
     }
-    Ok(out)
+    rows.truncate(kept);
+    Ok(rows)
 }
 
-/// Tracker results or detections: every row becomes a [`Detection`]; id −1 (plain detections) gives no track.
-pub fn parse_results(
+/// The rows of a results file, boxes fitted to the image, with their track ids (None for id −1, a plain
+/// detection).
+fn result_rows(
     file: &str,
     text: &str,
     params: &MotParams,
     provenance: &mut Provenance,
-) -> Result<Vec<Detection>, ParseError> {
-    let mut out = Vec::new();
-    for row in parse_rows(file, text)? {
+) -> Result<Vec<(Row, Option<u64>)>, ParseError> {
+    let rows = parse_rows(file, text)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for mut row in rows {
         let track_id = match row.id {
             -1 => None,
             id if id >= 0 => Some(id as u64),
@@ -354,20 +388,95 @@ pub fn parse_results(
         let Some(bbox) = fit_to_image(file, &row, params, provenance)? else {
             continue;
         };
-        out.push(Detection {
+        row.bbox = bbox;
+        out.push((row, track_id));
+    }
+    Ok(out)
+}
+
+/// Ground truth: every row with a non-zero "consider" flag becomes an [`ImageTruth`]; rows flagged 0 (MOT16+
+/// "ignore" regions, static people) are dropped and counted. Ids must be ≥ 0.
+pub fn parse_ground_truth(
+    file: &str,
+    text: &str,
+    params: &MotParams,
+    provenance: &mut Provenance,
+) -> Result<Vec<ImageTruth>, ParseError> {
+    Ok(truth_rows(file, text, params, provenance)?
+        .into_iter()
+        .map(|row| ImageTruth {
+            t_ns: params.t_ns(row.frame),
+            frame: row.frame,
+            camera_id: params.sequence.clone(),
+            target_id: row.id as u64,
+            box_in_image: row.bbox,
+            visibility: row.visibility,
+        })
+        .collect())
+}
+
+/// Tracker results or detections: every row becomes a [`Detection`]; id −1 (plain detections) gives no track.
+pub fn parse_results(
+    file: &str,
+    text: &str,
+    params: &MotParams,
+    provenance: &mut Provenance,
+) -> Result<Vec<Detection>, ParseError> {
+    Ok(result_rows(file, text, params, provenance)?
+        .into_iter()
+        .map(|(row, track_id)| Detection {
             t_ns: params.t_ns(row.frame),
             frame: row.frame,
             camera_id: params.sequence.clone(),
             track_id,
-            box_in_image: bbox,
+            box_in_image: row.bbox,
             score: row.conf,
             class: row.class.map(|c| c.to_string()),
             size_m: None,
             hsv_histogram: Vec::new(),
             point_in_world_m: None,
-        });
-    }
-    Ok(out)
+        })
+        .collect())
+}
+
+/// One box of a sequence as the evaluation reads it: (frame, id, box); the id a target's (ground truth) or a
+/// track's (results).
+pub type FrameBox = (u64, u64, BoxPx);
+
+/// [`parse_ground_truth`]'s boxes alone, without the records around them (what `eval mot` needs).
+pub fn ground_truth_boxes(
+    file: &str,
+    text: &str,
+    params: &MotParams,
+    provenance: &mut Provenance,
+) -> Result<Vec<FrameBox>, ParseError> {
+    Ok(truth_rows(file, text, params, provenance)?
+        .into_iter()
+        .map(|row| (row.frame, row.id as u64, row.bbox))
+        .collect())
+}
+
+/// [`parse_results`]'s boxes alone, as (frame, track id, box); a row with id −1 is an error here, as tracking
+/// metrics need tracks.
+pub fn track_boxes(
+    file: &str,
+    text: &str,
+    params: &MotParams,
+    provenance: &mut Provenance,
+) -> Result<Vec<FrameBox>, ParseError> {
+    result_rows(file, text, params, provenance)?
+        .into_iter()
+        .map(|(row, track_id)| match track_id {
+            Some(id) => Ok((row.frame, id, row.bbox)),
+            None => Err(ParseError::at_line(
+                file,
+                row.line,
+                "id",
+                "-1",
+                "a track id ≥ 0 (-1 is a detection without a track id; tracking metrics need tracks)",
+            )),
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -425,6 +534,11 @@ mod tests {
                 "1,4,1,1,3,4\n1,4,2,2,3,4\n",
                 "gt.txt:2: id: \"4\": expected one box per id and frame (frame 1 has id 4 twice)",
             ),
+            (
+                "2,1,1,1,3,4\n1,4,1,1,3,4\n2,1,2,2,3,4\n1,4,2,2,3,4\n",
+                "gt.txt:3: id: \"1\": expected one box per id and frame (frame 2 has id 1 twice)",
+            ),
+            ("1 4 1 1 3 4\n1 4 2 2 3 4\n1 4 3 3 3 4\n", "gt.txt:2: id: \"4\": expected one box per id"),
             ("1,-1,1,1,3,4\n", "gt.txt:1: id: \"-1\": expected a target id ≥ 0"),
             (
                 "1,1,1,1,3,4,1,1,1.5\n",

@@ -537,7 +537,7 @@ fn eval_mot_refuses_unpaired_files_and_detections_without_tracks() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("frame 1: a detection without a track id"),
+        stderr(&o).contains("det.txt:1: id: \"-1\": expected a track id ≥ 0 (-1 is a detection without a track id"),
         "{}",
         stderr(&o)
     );
