@@ -1,6 +1,5 @@
 //! Camera geometry: the camera models (pinhole with OpenCV distortion, Tsai, plane homography), projection
-//! into the image and its Jacobian, rays back to the ground plane, the part of the ground a camera sees, and
-//! the calibration parsers and homography estimation that make the models.
+//! into the image and its Jacobian, rays back to the ground plane, and the calibration parsers and homography estimation that make the models.
 
 pub mod homography;
 pub mod pinhole;
@@ -14,7 +13,6 @@ pub use homography::{
 pub use pinhole::{pinhole_from_opencv_xml, Pinhole};
 pub use tsai::{Tsai, TsaiCalibration};
 
-use crate::scene::Camera;
 use nalgebra::{Matrix2x3, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -133,28 +131,6 @@ pub fn ground_point_within(model: &impl Projection, pixel: [f64; 2], max_range_m
         t_range
     };
     t.is_finite().then(|| [origin.x + t * ray.x, origin.y + t * ray.y])
-}
-
-/// The camera's field of view on the ground: the image border (corners and edge midpoints, clockwise from
-/// top-left) cast onto z = 0, clipped at `max_range_m`; border points that never reach the ground are left out,
-/// and an uncalibrated camera has none.
-pub fn ground_footprint(camera: &Camera, max_range_m: f64) -> Vec<[f64; 2]> {
-    let (w, h) = (f64::from(camera.image_width_px), f64::from(camera.image_height_px));
-    let border = [
-        [0.0, 0.0],
-        [w / 2.0, 0.0],
-        [w, 0.0],
-        [w, h / 2.0],
-        [w, h],
-        [w / 2.0, h],
-        [0.0, h],
-        [0.0, h / 2.0],
-    ];
-    let Some(model) = &camera.model else { return Vec::new() };
-    border
-        .iter()
-        .filter_map(|&px| ground_point_within(model, px, max_range_m))
-        .collect()
 }
 
 #[cfg(test)]

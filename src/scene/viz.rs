@@ -1,13 +1,35 @@
-//! The scene on Foxglove's 3D panel: cameras with their fields of view on the ground, and ground-truth targets
-//! with labels and trails. Shared by every command that writes a scene.
+//! The scene on Foxglove's 3D panel: cameras with their fields of view on the ground (`ground_footprint`), and
+//! ground-truth targets with labels and trails. Shared by every command that writes a scene.
 
-use crate::geometry::{ground_footprint, Projection};
+use crate::geometry::{ground_point_within, Projection};
 use crate::scene::{Camera, GroundTruth};
 use crate::viz::{
     Color, Duration, LinePrimitive, LineType, Point3, Pose, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive,
     Time, TriangleListPrimitive, Vector3,
 };
 use std::collections::{BTreeMap, VecDeque};
+
+/// The camera's field of view on the ground: the image border (corners and edge midpoints, clockwise from
+/// top-left) cast onto z = 0, clipped at `max_range_m`; border points that never reach the ground are left out,
+/// and an uncalibrated camera has none.
+pub fn ground_footprint(camera: &Camera, max_range_m: f64) -> Vec<[f64; 2]> {
+    let (w, h) = (f64::from(camera.image_width_px), f64::from(camera.image_height_px));
+    let border = [
+        [0.0, 0.0],
+        [w / 2.0, 0.0],
+        [w, 0.0],
+        [w, h / 2.0],
+        [w, h],
+        [w / 2.0, h],
+        [0.0, h],
+        [0.0, h / 2.0],
+    ];
+    let Some(model) = &camera.model else { return Vec::new() };
+    border
+        .iter()
+        .filter_map(|&px| ground_point_within(model, px, max_range_m))
+        .collect()
+}
 
 /// How ground truth is drawn.
 #[derive(Clone, Copy, Debug)]
