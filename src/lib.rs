@@ -18,6 +18,7 @@ pub mod hash;
 pub mod ingest;
 pub mod kalman;
 pub mod log;
+pub mod parse;
 pub mod replay;
 pub mod report;
 pub mod scene;

@@ -14,7 +14,7 @@
 //! skipped; fields are separated by spaces or tabs.
 
 use super::{Arc, Graph};
-use crate::ingest::ParseError;
+use crate::parse::ParseError;
 use std::fmt::Write;
 
 /// Reads the text of a file (`file` is its name, for errors) into a graph with node ids shifted to 0-based:

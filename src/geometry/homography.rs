@@ -4,7 +4,7 @@
 
 use crate::geometry::xml::finite;
 use crate::geometry::Projection;
-use crate::ingest::ParseError;
+use crate::parse::ParseError;
 use nalgebra::{DMatrix, Matrix2x3, Matrix3, Point3, Vector3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

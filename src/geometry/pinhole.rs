@@ -3,7 +3,7 @@
 
 use crate::geometry::xml::Document;
 use crate::geometry::Projection;
-use crate::ingest::ParseError;
+use crate::parse::ParseError;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Point3, Rotation3, UnitQuaternion, Vector2, Vector3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! A small reader for the calibration XML files (Tsai, OpenCV FileStorage): the elements with their paths,
 //! attributes and text, so that the parsers can look fields up by name and report where a value was.
 
-use crate::ingest::ParseError;
+use crate::parse::ParseError;
 use quick_xml::events::Event;
 use quick_xml::Reader;
 

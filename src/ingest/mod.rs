@@ -2,13 +2,14 @@
 //! the file's name, for errors), never paths; the `argus ingest` commands read the files.
 
 pub mod cvml;
-pub mod error;
 pub mod mot;
 pub mod nocross;
 pub mod outside;
 pub mod wildtrack;
 
-pub use error::{ParseError, Position};
+/// The parse error lives in `crate::parse`, where the calibration parsers of `geometry` use it too.
+pub use crate::parse as error;
+pub use crate::parse::{ParseError, Position};
 
 use crate::scene::{Camera, Detection, GroundTruth, ImageTruth};
 use crate::viz::SceneUpdate;
