@@ -7,6 +7,7 @@
 // so their size on the error path costs nothing worth boxing them for.
 #![allow(clippy::result_large_err)]
 
+pub mod assignment;
 pub mod associate;
 pub mod bench;
 pub mod config;

@@ -7,14 +7,15 @@
 //! by Euclidean distance in metres, [`evaluate_ground`]) or anything with a distance ([`evaluate`]).
 //! Nothing here reads a file; `argus eval` does.
 //!
-//! - [`assignment`]: the minimum-cost assignment (scipy's method and tie rules);
+//! - [`assignment`]: the minimum-cost assignment (scipy's method and tie rules), `crate::assignment` under
+//!   the path eval's modules use (the tracker uses it too);
 //! - [`distance`]: IoU and ground-plane distances with their thresholds;
 //! - `events`: the frame-by-frame matching and its event counts;
 //! - [`hota`]: HOTA and its sub-metrics as TrackEval computes them ([`HotaCounts`], [`Hota`]);
 //! - [`metrics`]: [`Counts`] (additive, one per sequence, combined by [`Counts::overall`]) and
 //!   [`Metrics`].
 
-pub mod assignment;
+pub use crate::assignment;
 pub mod camera;
 pub mod cross;
 pub mod distance;

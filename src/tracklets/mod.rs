@@ -23,7 +23,7 @@
 //!    most `max_colour_distance`.
 //! 3. *Assign.* Gated pairs cost their negative log-likelihood: ½(d² + ln|S|) for the box (the Kalman
 //!    measurement likelihood, constant dropped) plus ½(d_colour / `colour_distance_sd`)². The optimal
-//!    assignment of the gated cost matrix ([`crate::eval::assignment::assignment_with_forbidden_pairs`])
+//!    assignment of the gated cost matrix ([`crate::assignment::assignment_with_forbidden_pairs`])
 //!    pairs tracks with detections.
 //! 4. *Refuse what is ambiguous.* An assigned pair is linked only when every other gated choice of the
 //!    track and every other gated choice of the detection costs at least `margin_nats` more. Otherwise the

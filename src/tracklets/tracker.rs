@@ -4,7 +4,7 @@
 use super::record::{Tracklet, TrackletPoint, TrackletSummary};
 use super::{CompactDetection, HISTOGRAM_BINS};
 use super::{GroundMotion, TrackletParams};
-use crate::eval::assignment::assignment_with_forbidden_pairs;
+use crate::assignment::assignment_with_forbidden_pairs;
 use crate::geometry::Projection;
 use crate::kalman::{self, ImageCv, Innovation, LinearMeasurement, LinearPrediction, State};
 use crate::scene::traffic::{point_in_polygon, AreaRole, ImageArea};
