@@ -3,10 +3,13 @@
 //! a CRC check, then the message records walked in place without copying.
 //!
 //! This is the inner loop of [`LogReader::read_all`](crate::log::LogReader::read_all); mcap's own chunk
-//! stream copies every record and was three times slower here.
+//! stream copies every record and was three times slower here. [`for_each_record`] walks the whole data
+//! section with its chunks opened (CRC checked before a chunk's records are read), for the strict pass and
+//! for files without a chunk index.
 
 use crate::log::layout::{self, Cursor, OP_CHUNK, OP_MESSAGE};
 use std::collections::BTreeSet;
+use std::ops::Range;
 
 /// A message inside a decoded chunk.
 pub struct ChunkMessage<'a> {
@@ -117,4 +120,33 @@ struct Decompressing {
 
 thread_local! {
     static DECOMPRESSING: std::cell::RefCell<Decompressing> = std::cell::RefCell::default();
+}
+
+/// Every record of the data section in file order, chunks opened in place of chunk records (their CRC checked
+/// before their records are read). `f` gets each record and, for one inside a chunk, the chunk's offset.
+/// `corrupt` turns a description of the damage into `f`'s error type.
+pub(crate) fn for_each_record<E>(
+    bytes: &[u8],
+    data: Range<usize>,
+    corrupt: impl Fn(String) -> E,
+    mut f: impl FnMut(layout::Rec<'_>, Option<usize>) -> Result<(), E>,
+) -> Result<(), E> {
+    for rec in layout::records(bytes, data) {
+        let rec = rec.map_err(&corrupt)?;
+        if rec.opcode != OP_CHUNK {
+            f(rec, None)?;
+            continue;
+        }
+        let at = rec.offset;
+        let in_chunk = |detail: String| corrupt(format!("chunk at offset {at}: {detail}"));
+        let header = layout::chunk(rec.body).map_err(in_chunk)?;
+        with_records(&header, |records_bytes| {
+            for inner in layout::records(records_bytes, 0..records_bytes.len()) {
+                f(inner.map_err(in_chunk)?, Some(at))?;
+            }
+            Ok(())
+        })
+        .map_err(in_chunk)??;
+    }
+    Ok(())
 }

@@ -2,11 +2,9 @@
 //! against what remains of the file, the record or the chunk, and the data section's and summary's CRCs.
 //!
 //! [`check`] runs when a file is opened, so mcap's parsers only ever see records whose fields fit in their
-//! record and indexes that point at records of the right kind; [`for_each_record`] walks the data section with
-//! its chunks opened (CRC checked before a chunk's records are read), for the strict pass and for files
-//! without a chunk index. Errors say where: the record's offset in the file (and in its chunk).
+//! record and indexes that point at records of the right kind; `chunk::for_each_record` walks the data
+//! section with its chunks opened. Errors say where: the record's offset in the file (and in its chunk).
 
-use crate::log::chunk;
 use std::ops::Range;
 
 pub(crate) const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -472,33 +470,4 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
         }
     }
     Ok(Sections { data, summary })
-}
-
-/// Every record of the data section in file order, chunks opened in place of chunk records (their CRC checked
-/// before their records are read). `f` gets each record and, for one inside a chunk, the chunk's offset.
-/// `corrupt` turns a description of the damage into `f`'s error type.
-pub(crate) fn for_each_record<E>(
-    bytes: &[u8],
-    data: Range<usize>,
-    corrupt: impl Fn(String) -> E,
-    mut f: impl FnMut(Rec<'_>, Option<usize>) -> Result<(), E>,
-) -> Result<(), E> {
-    for rec in records(bytes, data) {
-        let rec = rec.map_err(&corrupt)?;
-        if rec.opcode != OP_CHUNK {
-            f(rec, None)?;
-            continue;
-        }
-        let at = rec.offset;
-        let in_chunk = |detail: String| corrupt(format!("chunk at offset {at}: {detail}"));
-        let header = chunk(rec.body).map_err(in_chunk)?;
-        chunk::with_records(&header, |records_bytes| {
-            for inner in records(records_bytes, 0..records_bytes.len()) {
-                f(inner.map_err(in_chunk)?, Some(at))?;
-            }
-            Ok(())
-        })
-        .map_err(in_chunk)??;
-    }
-    Ok(())
 }

@@ -155,7 +155,7 @@ impl LogReader {
         };
         let mut schemas: BTreeMap<u16, (String, String, Arc<[u8]>)> = BTreeMap::new();
         let mut channels: BTreeMap<u16, Arc<ChannelInfo>> = BTreeMap::new();
-        layout::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, chunk_at| {
+        chunk::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, chunk_at| {
             // Where the record is, for errors only (formatted when one occurs).
             let at = || match chunk_at {
                 Some(chunk) => format!("record at offset {} of the chunk at offset {chunk}", rec.offset),
@@ -224,7 +224,7 @@ impl LogReader {
                     path: self.path.clone(),
                     detail,
                 };
-                layout::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, _| {
+                chunk::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, _| {
                     if rec.opcode == layout::OP_METADATA {
                         if let mcap::records::Record::Metadata(m) =
                             mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
