@@ -35,5 +35,18 @@ pub use params::{
     AppearanceModel, ExplorationCombine, Objective, OccluderParams, Protocol, ReplayParams, Search, Strategy,
     TargetModel,
 };
-pub use record::{record_kinds, ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus};
+pub use record::{ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus};
 pub use sim::{replay, ReplayError, ReplayInput, ReplayOutput};
+
+use crate::log::record::RecordKind;
+
+/// The replay's record types, sorted by schema name.
+pub fn record_kinds() -> Vec<RecordKind> {
+    vec![
+        RecordKind::of::<ReplayCamera>(),
+        RecordKind::of::<ReplayFrame>(),
+        RecordKind::of::<ReplayMetrics>(),
+        RecordKind::of::<ReplayTarget>(),
+        RecordKind::of::<ReplayTrack>(),
+    ]
+}

@@ -2,7 +2,7 @@
 //! setting with its view, visibilities and information terms, and per frame and track the filter's state
 //! with its covariance.
 
-use crate::log::record::{Record, RecordKind};
+use crate::log::record::Record;
 use crate::replay::camera::Setting;
 use crate::replay::params::{Objective, Search, Strategy};
 use crate::scene::BoxPx;
@@ -167,17 +167,6 @@ pub struct ReplayTarget {
     /// The same box's area at zoom 1 (the full frame), px².
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub area_at_zoom_1_px2: Option<f64>,
-}
-
-/// The replay's record types, sorted by schema name.
-pub fn record_kinds() -> Vec<RecordKind> {
-    vec![
-        RecordKind::of::<ReplayCamera>(),
-        RecordKind::of::<ReplayFrame>(),
-        RecordKind::of::<crate::replay::metrics::ReplayMetrics>(),
-        RecordKind::of::<ReplayTarget>(),
-        RecordKind::of::<ReplayTrack>(),
-    ]
 }
 
 impl Record for ReplayFrame {
