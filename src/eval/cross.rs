@@ -28,6 +28,7 @@
 
 use crate::associate::Trajectory;
 use crate::eval::camera::{evaluate_camera, CameraEval, Hypothesis, MatchParams, TimedMatch};
+pub use crate::eval::record::LinkCounts;
 use crate::eval::record::TrackletTruth;
 use crate::eval::scene::SceneTruth;
 use crate::eval::tracklets::{evaluate_tracklets, SceneEvalError, TrackletEval};
@@ -44,57 +45,6 @@ pub struct CrossParams {
     pub matching: MatchParams,
     /// A target absent from a camera's truth for longer than this starts a new visit there, seconds.
     pub visit_gap_s: f64,
-}
-
-/// Link counts of a camera pair (or of all pairs).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LinkCounts {
-    pub true_links: u64,
-    /// True links recovered by at least one correct hypothesised link.
-    pub recovered_links: u64,
-    pub hypothesis_links: u64,
-    pub correct_links: u64,
-    /// Hypothesised links whose two tracklets have the same identity (the correct ones among them).
-    pub same_target_links: u64,
-}
-
-impl LinkCounts {
-    /// Recovered over true links (NaN without true links).
-    pub fn recall(&self) -> f64 {
-        self.recovered_links as f64 / self.true_links as f64
-    }
-    /// Correct over hypothesised links (NaN without hypothesised links).
-    pub fn precision(&self) -> f64 {
-        self.correct_links as f64 / self.hypothesis_links as f64
-    }
-    /// Same-target over hypothesised links (NaN without hypothesised links).
-    pub fn same_target_precision(&self) -> f64 {
-        self.same_target_links as f64 / self.hypothesis_links as f64
-    }
-    /// Harmonic mean of precision and recall (NaN when either is undefined, 0 when both are 0).
-    pub fn f_measure(&self) -> f64 {
-        let (p, r) = (self.precision(), self.recall());
-        if p + r == 0.0 {
-            0.0
-        } else {
-            2.0 * p * r / (p + r)
-        }
-    }
-    /// True links not recovered (crossing fragments).
-    pub fn x_frag(&self) -> u64 {
-        self.true_links - self.recovered_links
-    }
-    /// Hypothesised links that are wrong (crossing identity switches).
-    pub fn x_ids(&self) -> u64 {
-        self.hypothesis_links - self.correct_links
-    }
-    fn add(&mut self, o: &LinkCounts) {
-        self.true_links += o.true_links;
-        self.recovered_links += o.recovered_links;
-        self.hypothesis_links += o.hypothesis_links;
-        self.correct_links += o.correct_links;
-        self.same_target_links += o.same_target_links;
-    }
 }
 
 /// A hypothesised cross-camera link and its verdict.

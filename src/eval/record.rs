@@ -168,7 +168,7 @@ impl Record for MetricsRecord {
         out.push(MetricsRecord::cross_camera(
             "cam_1-cam_2",
             &iou,
-            &crate::eval::cross::LinkCounts {
+            &LinkCounts {
                 true_links: 40,
                 recovered_links: 36,
                 hypothesis_links: 38,
@@ -187,7 +187,7 @@ impl Record for MetricsRecord {
 
 impl MetricsRecord {
     /// The cross-camera link group of one camera pair or of all.
-    pub fn cross_camera(scope: &str, matching: &Matching, c: &crate::eval::cross::LinkCounts) -> MetricsRecord {
+    pub fn cross_camera(scope: &str, matching: &Matching, c: &LinkCounts) -> MetricsRecord {
         let finite = |x: f64| x.is_finite().then_some(x);
         MetricsRecord {
             scope: scope.to_string(),
@@ -319,5 +319,56 @@ impl Record for TrackletTruth {
                 share: 0.0,
             },
         ]
+    }
+}
+
+/// Link counts of a camera pair (or of all pairs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkCounts {
+    pub true_links: u64,
+    /// True links recovered by at least one correct hypothesised link.
+    pub recovered_links: u64,
+    pub hypothesis_links: u64,
+    pub correct_links: u64,
+    /// Hypothesised links whose two tracklets have the same identity (the correct ones among them).
+    pub same_target_links: u64,
+}
+
+impl LinkCounts {
+    /// Recovered over true links (NaN without true links).
+    pub fn recall(&self) -> f64 {
+        self.recovered_links as f64 / self.true_links as f64
+    }
+    /// Correct over hypothesised links (NaN without hypothesised links).
+    pub fn precision(&self) -> f64 {
+        self.correct_links as f64 / self.hypothesis_links as f64
+    }
+    /// Same-target over hypothesised links (NaN without hypothesised links).
+    pub fn same_target_precision(&self) -> f64 {
+        self.same_target_links as f64 / self.hypothesis_links as f64
+    }
+    /// Harmonic mean of precision and recall (NaN when either is undefined, 0 when both are 0).
+    pub fn f_measure(&self) -> f64 {
+        let (p, r) = (self.precision(), self.recall());
+        if p + r == 0.0 {
+            0.0
+        } else {
+            2.0 * p * r / (p + r)
+        }
+    }
+    /// True links not recovered (crossing fragments).
+    pub fn x_frag(&self) -> u64 {
+        self.true_links - self.recovered_links
+    }
+    /// Hypothesised links that are wrong (crossing identity switches).
+    pub fn x_ids(&self) -> u64 {
+        self.hypothesis_links - self.correct_links
+    }
+    pub(crate) fn add(&mut self, o: &LinkCounts) {
+        self.true_links += o.true_links;
+        self.recovered_links += o.recovered_links;
+        self.hypothesis_links += o.hypothesis_links;
+        self.correct_links += o.correct_links;
+        self.same_target_links += o.same_target_links;
     }
 }
