@@ -2,7 +2,6 @@
 
 mod associate;
 mod bench;
-mod bench_ingest;
 mod cat;
 mod diff;
 mod eval;

@@ -12,7 +12,7 @@ use argus::scene::Detection;
 use serde_json::json;
 use std::path::PathBuf;
 
-use crate::cli::bench::thread_cpu_s;
+use super::clock::thread_cpu_s;
 use crate::cli::Outcome;
 
 #[derive(Debug, clap::Args)]
