@@ -7,6 +7,7 @@ mod eval;
 mod export;
 mod flow;
 mod geometry;
+mod imports;
 mod golden;
 mod ingest;
 mod kalman;
