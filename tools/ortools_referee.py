@@ -148,7 +148,7 @@ def ortools_solve(g: Graph, costs: np.ndarray) -> tuple[float, int, float]:
 
 
 def argus_solve(argus: str, path: Path, runs: int = 1) -> dict:
-    cmd = [argus, "--quiet", "flow", "solve", "--json", "--repeat", str(runs), str(path)]
+    cmd = [argus, "--quiet", "bench", "flow", "--json", "--repeat", str(runs), str(path)]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} exited {done.returncode}: {done.stderr.strip()}")
@@ -289,7 +289,7 @@ def bench(argus: str, data: Path, runs: int, arc_sizes: list[int]) -> int:
         theirs = math.log(b[6] / a[6]) / math.log(b[2] / a[2])
         print(f"time vs arcs (log-log), {a[2]} -> {b[2]}: argus slope {slope:.2f}, OR-tools slope {theirs:.2f} "
               f"(1 = linear)")
-    print("(medians of the interleaved runs; argus: solve_s of `argus flow solve --repeat 3` (after one untimed "
+    print("(medians of the interleaved runs; argus: solve_s of `argus bench flow --repeat 3` (after one untimed "
           "warm-up solve in its process, as OR-tools gets; --repeat 1 from 3e6 "
           "arcs), the median of its solves; OR-tools: smcf.solve() alone)")
     return 0

@@ -13,7 +13,6 @@ use argus::log::OutputFile;
 use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -44,19 +43,12 @@ number.")]
 struct SolveArgs {
     /// The graph, DIMACS-like min-cost-flow text (the format of the muSSP sample).
     file: PathBuf,
-    /// Print one JSON object on one line: `{"cost", "paths" (how many), "stats"}` (with `--repeat`, also
-    /// `"solve_s"`, `"solve_s_min"` and `"runs"`).
+    /// Print one JSON object on one line: `{"cost", "paths" (how many), "stats"}`.
     #[arg(long)]
     json: bool,
     /// Also print the paths as node sequences, with the file's 1-based node ids (`"path_nodes"` in JSON).
     #[arg(long)]
     paths: bool,
-    /// Time the solve, this many runs (for benchmarks; without it nothing printed depends on the clock):
-    /// solve_s is the median, solve_s_min the fastest. With more than one run, one untimed solve comes first,
-    /// so that every timed one runs in a warm process (memory already mapped), as the OR-tools referee warms
-    /// up its side.
-    #[arg(long, value_name = "RUNS", value_parser = clap::value_parser!(u32).range(1..))]
-    repeat: Option<u32>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -94,21 +86,7 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
     let input = read_input_undigested(&args.file)?;
     let graph = dimacs::parse(&input.name, &input.text)?;
     drop(input);
-    let runs = args.repeat.unwrap_or(1);
-    let mut times = Vec::with_capacity(runs as usize);
-    let mut solution = None;
-    if runs > 1 {
-        std::hint::black_box(flow::solve(&graph));
-    }
-    for _ in 0..runs {
-        let start = Instant::now();
-        let solved = flow::solve(&graph);
-        times.push(start.elapsed().as_secs_f64());
-        solution = Some(solved);
-    }
-    let solution = solution.expect("at least one run");
-    times.sort_by(f64::total_cmp);
-    let (solve_s, solve_s_min) = (times[times.len() / 2], times[0]);
+    let solution = flow::solve(&graph);
     // The file's ids are 1-based; parse shifted them by one.
     let path_nodes: Vec<Vec<u32>> = if args.paths {
         solution
@@ -126,24 +104,15 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
             "paths": solution.paths.len(),
             "stats": solution.stats,
         });
-        if args.repeat.is_some() {
-            value["solve_s"] = json!(solve_s);
-            value["solve_s_min"] = json!(solve_s_min);
-            value["runs"] = json!(runs);
-        }
         if args.paths {
             value["path_nodes"] = json!(path_nodes);
         }
         writeln!(out, "{value}")?;
     } else {
         let s = &solution.stats;
-        let timed = match args.repeat {
-            Some(_) => format!(", solved in {solve_s:.6} s"),
-            None => String::new(),
-        };
         writeln!(
             out,
-            "cost {} over {} paths{timed}\n{} nodes, {} arcs: {} arcs clipped, {} nodes on no path; \
+            "cost {} over {} paths\n{} nodes, {} arcs: {} arcs clipped, {} nodes on no path; \
              {} Dijkstra runs settled {} nodes, {} nodes reset",
             solution.cost,
             solution.paths.len(),

@@ -647,11 +647,11 @@ fn flow_solve_finds_the_optimum_of_the_mussp_sample() {
     // with 470 paths (tools/ortools_referee.py checks this every run).
     assert!((v["cost"].as_f64().unwrap() - -122451.5500028).abs() < 1e-6, "{v}");
     assert_eq!(v["paths"], 470);
-    assert!(v.get("solve_s").is_none(), "wall-clock time only with --repeat: {v}");
+    assert!(v.get("solve_s").is_none(), "wall-clock time only in bench: {v}");
     assert_eq!(v["stats"]["dijkstra_runs"], 470);
     let timed = argus([
+        "bench".as_ref(),
         "flow".as_ref(),
-        "solve".as_ref(),
         "--json".as_ref(),
         "--repeat".as_ref(),
         "1".as_ref(),
@@ -660,6 +660,7 @@ fn flow_solve_finds_the_optimum_of_the_mussp_sample() {
     ok(&timed);
     let t: serde_json::Value = serde_json::from_str(&stdout(&timed)).unwrap();
     assert!(t["solve_s"].as_f64().unwrap() > 0.0, "{t}");
+    assert_eq!(t["cost"], v["cost"], "bench flow solves the same problem");
     assert_eq!(stdout(&timed).lines().count(), 1, "JSON Lines");
 }
 

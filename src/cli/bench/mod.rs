@@ -5,6 +5,7 @@
 
 mod associate;
 mod clock;
+mod flow;
 mod ingest;
 mod log;
 mod replay;
@@ -43,6 +44,8 @@ enum What {
     /// What the stage contract costs per detection on one core (parse the CSV, encode the JSON messages, zstd
     /// them), each step alone over a NOCrossCamera-style folder in memory: the floor under `argus ingest nocross`.
     Ingest(ingest::IngestArgs),
+    /// Time the min-cost-flow solver on a graph file (the format `argus flow solve` reads), the solve alone.
+    Flow(flow::FlowArgs),
 }
 
 
@@ -53,5 +56,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         What::Replay(a) => replay::bench_replay(a),
         What::Ingest(a) => ingest::bench_ingest(a),
         What::Tracklets(a) => tracklets::bench_tracklets(a),
+        What::Flow(a) => flow::bench_flow(a),
     }
 }
