@@ -62,7 +62,7 @@ struct MotArgs {
     /// Largest IoU distance 1 - IoU at which a pair may be matched (0.5: IoU at least 0.5, as MOTChallenge).
     #[arg(long, value_name = "DISTANCE", default_value_t = 0.5)]
     max_iou_distance: f64,
-    /// Print one JSON object keyed by sequence name and `OVERALL`, with py-motmetrics' metric names and
+    /// Print one JSON object on one line, keyed by sequence name and `OVERALL`, with py-motmetrics' metric names and
     /// TrackEval's HOTA names (`HOTA`, `DetA`, ..., fractions);
     /// ratios py-motmetrics leaves NaN (0/0) or infinite (MOTA with errors but no ground truth) are null.
     #[arg(long)]
@@ -185,7 +185,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     if let Some(dir) = &args.report {
         let files = vec![
-            ("metrics.json".to_string(), json_text(&rows, &hota) + "\n"),
+            ("metrics.json".to_string(), serde_json::to_string_pretty(&metrics_map(&rows, &hota))? + "\n"),
             ("metrics.md".to_string(), markdown(&rows, &hota)),
             ("metrics.svg".to_string(), bars_svg(&rows)),
         ];
@@ -197,7 +197,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     // The tables last: a stage that fails writing its output prints nothing.
     if args.json {
-        outln!("{}", json_text(&rows, &hota))?;
+        outln!("{}", serde_json::to_string(&metrics_map(&rows, &hota))?)?;
     } else {
         out!("{}\nHOTA (TrackEval's, percent):\n{}", table(&rows), hota_table(&hota))?;
     }
@@ -329,13 +329,12 @@ fn metrics_with_hota_json(counts: &Counts, hota: &HotaCounts) -> serde_json::Val
     v
 }
 
-fn json_text(rows: &[(String, Counts)], hota: &[(String, HotaCounts)]) -> String {
-    let map: BTreeMap<&str, serde_json::Value> = rows
-        .iter()
+/// Every row's metrics by its name: `--json` prints it on one line, the report's `metrics.json` indented.
+fn metrics_map<'a>(rows: &'a [(String, Counts)], hota: &[(String, HotaCounts)]) -> BTreeMap<&'a str, serde_json::Value> {
+    rows.iter()
         .zip(hota)
         .map(|((n, c), (_, h))| (n.as_str(), metrics_with_hota_json(c, h)))
-        .collect();
-    serde_json::to_string_pretty(&map).expect("metrics are plain JSON")
+        .collect()
 }
 
 /// TrackEval's HOTA table of the rows.

@@ -23,7 +23,7 @@ the targets detected, in frames and in seconds; those never detected are counted
 pub struct Args {
     /// The replay (`argus replay` output).
     replay: PathBuf,
-    /// Print the metrics as one JSON object.
+    /// Print the metrics as one JSON object on one line.
     #[arg(long)]
     json: bool,
     /// Also write the metrics as an `argus.ReplayMetrics` record (topic /metrics/replay) to this MCAP file.

@@ -58,7 +58,13 @@ fn eval_json(pairs: &[(&str, &Path, &Path)]) -> serde_json::Value {
     }
     let out = argus(&args);
     ok(&out);
-    serde_json::from_str(&stdout(&out)).expect("--json prints JSON")
+    one_json_line(&stdout(&out))
+}
+
+/// `--json` output is JSON Lines: here one object, on one line.
+fn one_json_line(text: &str) -> serde_json::Value {
+    assert_eq!(text.lines().count(), 1, "--json prints one object per line, not indented: {text}");
+    serde_json::from_str(text).expect("--json prints JSON")
 }
 
 /// Each value printed as py-motmetrics prints it (six decimals for ratios) against the expected line.
@@ -553,7 +559,7 @@ fn run_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
     all.extend_from_slice(args);
     let out = argus(&all);
     ok(&out);
-    serde_json::from_str(&stdout(&out)).expect("--json prints JSON")
+    one_json_line(&stdout(&out))
 }
 
 /// Each tracklet's target, found without argus's matching: its detections looked up in the scene by

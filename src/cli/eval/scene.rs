@@ -44,7 +44,7 @@ pub struct SceneFlags {
     /// `eval tracklets`; trajectories are matched by IoU) [default: 1].
     #[arg(long, value_name = "M")]
     max_ground_distance_m: Option<f64>,
-    /// Print one JSON object (metric names as py-motmetrics names them; undefined ratios are null).
+    /// Print one JSON object on one line (metric names as py-motmetrics names them; undefined ratios are null).
     #[arg(long)]
     json: bool,
     /// Also write the metrics as `argus.Metrics` records (/metrics; trajectories also /metrics/cross_camera
@@ -423,7 +423,7 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     // The tables last: a stage that fails writing its output prints nothing.
     if args.flags.json {
-        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+        outln!("{}", serde_json::to_string(&json).expect("plain JSON"))?;
     } else {
         out!("{text}")?;
     }
@@ -718,7 +718,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
     }
     // The tables last: a stage that fails writing its output prints nothing.
     if args.flags.json {
-        outln!("{}", serde_json::to_string_pretty(&json).expect("plain JSON"))?;
+        outln!("{}", serde_json::to_string(&json).expect("plain JSON"))?;
     } else {
         out!("{text}")?;
     }
