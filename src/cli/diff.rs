@@ -2,7 +2,7 @@
 
 use crate::cli::out::outln;
 use crate::cli::{Outcome, Ui};
-use argus::log::diff::{diff, DiffOptions};
+use argus::log::diff::{diff_metadata, diff_one_topic, topics, DiffOptions};
 use argus::log::LogReader;
 use std::path::PathBuf;
 
@@ -38,19 +38,35 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         );
     }
     let (a, b) = (LogReader::open(&args.a)?, LogReader::open(&args.b)?);
-    a.verify()?;
+    let stats_a = a.verify()?;
     b.verify()?;
     let (ca, cb) = (a.channels(), b.channels());
-    let topics = argus::log::topics::select(&args.topics, ca.iter().chain(&cb).map(|c| c.topic.as_str()))
+    let selected = argus::log::topics::select(&args.topics, ca.iter().chain(&cb).map(|c| c.topic.as_str()))
         .map_err(|e| anyhow::anyhow!("{} and {}: {e}", args.a.display(), args.b.display()))?;
     let options = DiffOptions {
-        topics,
+        topics: selected,
         abs_tol: args.abs_tol,
         rel_tol: args.rel_tol,
         max_per_topic: args.max_per_topic,
         metadata: !args.ignore_metadata,
     };
-    let report = diff(&a, &b, &options)?;
+    // Counted in messages of A on the compared topics, a topic at a time.
+    let compared = topics(&a, &b, &options);
+    let counts: std::collections::BTreeMap<String, u64> = stats_a.into_iter().fold(Default::default(), |mut m, c| {
+        *m.entry(c.channel.topic.clone()).or_insert(0) += c.count;
+        m
+    });
+    let total: u64 = compared.iter().filter_map(|t| counts.get(t)).sum();
+    let bar = ui.progress(Some(total), "diff", "messages");
+    let mut report = Vec::new();
+    if options.metadata {
+        diff_metadata(&a, &b, &mut report)?;
+    }
+    for topic in &compared {
+        report.extend(diff_one_topic(&a, &b, topic, &options)?);
+        bar.inc(counts.get(topic).copied().unwrap_or(0));
+    }
+    ui.done(bar);
     if report.is_empty() {
         ui.note(&format!("{} and {} are equal", args.a.display(), args.b.display()));
         return Ok(Outcome::Success);

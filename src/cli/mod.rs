@@ -200,6 +200,15 @@ impl Ui {
         progress::progress(self.draw, len, what, unit)
     }
 
+    /// Ends a progress started with [`Ui::progress`] at its full length (when it has one): a bar is cleared,
+    /// and plain lines get their last line now, before the command's own notes.
+    pub fn done(&self, bar: ProgressBar) {
+        if let Some(len) = bar.length() {
+            bar.set_position(len);
+        }
+        bar.finish_and_clear();
+    }
+
     /// A note on stderr, unless quiet.
     pub fn note(&self, text: &str) {
         if !self.quiet {

@@ -2,7 +2,7 @@
 
 use crate::cli::out::outln;
 use crate::cli::{Outcome, Ui};
-use argus::log::validate::validate;
+use argus::log::validate::Validator;
 use argus::log::LogReader;
 use std::path::PathBuf;
 
@@ -20,8 +20,17 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut outcome = Outcome::Success;
     for path in &args.files {
         let reader = LogReader::open(path)?;
-        reader.verify()?;
-        let v = validate(&reader, args.max_reports)?;
+        let messages: u64 = reader.verify()?.iter().map(|c| c.count).sum();
+        let bar = ui.progress(Some(messages), "validate", "messages");
+        let mut validator = Validator::new(&reader, args.max_reports)?;
+        for (i, message) in reader.raw_messages(None)?.enumerate() {
+            validator.check(&message?);
+            if i % 4096 == 0 {
+                bar.set_position(i as u64);
+            }
+        }
+        ui.done(bar);
+        let v = validator.finish();
         for (topic, why) in &v.unchecked {
             ui.note(&format!("{}: {topic}: not checked: {why}", path.display()));
         }

@@ -40,31 +40,41 @@ pub fn diff(a: &LogReader, b: &LogReader, options: &DiffOptions) -> Result<Vec<S
     if options.metadata {
         diff_metadata(a, b, &mut report)?;
     }
-    let topics_of = |r: &LogReader| -> BTreeMap<String, String> {
-        r.channels()
-            .iter()
-            .map(|c| (c.topic.clone(), c.schema_name.clone()))
-            .collect()
-    };
-    let (ta, tb) = (topics_of(a), topics_of(b));
-    let mut topics: Vec<&String> = ta.keys().chain(tb.keys()).collect();
+    for topic in topics(a, b, options) {
+        report.extend(diff_one_topic(a, b, &topic, options)?);
+    }
+    Ok(report)
+}
+
+/// The topics [`diff`] compares, sorted: those of either file, or of `options.topics`.
+pub fn topics(a: &LogReader, b: &LogReader, options: &DiffOptions) -> Vec<String> {
+    let mut topics: Vec<String> = a.channels().iter().chain(&b.channels()).map(|c| c.topic.clone()).collect();
     topics.sort();
     topics.dedup();
     if !options.topics.is_empty() {
         topics.retain(|t| options.topics.contains(t));
     }
-    for topic in topics {
-        match (ta.get(topic), tb.get(topic)) {
-            (Some(_), None) => report.push(format!("{topic}: only in A")),
-            (None, Some(_)) => report.push(format!("{topic}: only in B")),
-            (Some(sa), Some(sb)) if sa != sb => report.push(format!("{topic}: schema {sa:?} in A, {sb:?} in B")),
-            _ => diff_topic(a, b, topic, options, &mut report)?,
-        }
+    topics
+}
+
+/// The differences of one topic, as [`diff`] reports them: a caller that walks [`topics`] with this (after
+/// [`diff_metadata`]) gets [`diff`]'s lines and can count its way through the files.
+pub fn diff_one_topic(a: &LogReader, b: &LogReader, topic: &str, options: &DiffOptions) -> Result<Vec<String>, LogError> {
+    // The topic's last channel by id, as a map from topic to schema keeps it.
+    let schema_of = |r: &LogReader| r.channels().iter().rev().find(|c| c.topic == topic).map(|c| c.schema_name.clone());
+    let mut report = Vec::new();
+    match (schema_of(a), schema_of(b)) {
+        (Some(_), None) => report.push(format!("{topic}: only in A")),
+        (None, Some(_)) => report.push(format!("{topic}: only in B")),
+        (Some(sa), Some(sb)) if sa != sb => report.push(format!("{topic}: schema {sa:?} in A, {sb:?} in B")),
+        (None, None) => {}
+        _ => diff_topic(a, b, topic, options, &mut report)?,
     }
     Ok(report)
 }
 
-fn diff_metadata(a: &LogReader, b: &LogReader, report: &mut Vec<String>) -> Result<(), LogError> {
+/// The differences of the metadata records, field by field (the provenance's argus version left out).
+pub fn diff_metadata(a: &LogReader, b: &LogReader, report: &mut Vec<String>) -> Result<(), LogError> {
     let strip = |mut m: BTreeMap<String, BTreeMap<String, String>>| {
         if let Some(p) = m.get_mut(METADATA_NAME) {
             p.remove("argus_version");

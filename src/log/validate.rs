@@ -1,7 +1,9 @@
-//! Checks every message of a file against the JSON Schema embedded for its channel.
+//! Checks every message of a file against the JSON Schema embedded for its channel: [`validate`] the whole
+//! file, or a [`Validator`] fed the messages one by one by a caller that counts them (`argus validate`'s
+//! progress).
 
 use crate::log::error::LogError;
-use crate::log::reader::LogReader;
+use crate::log::reader::{LogReader, RawMessage};
 use std::collections::BTreeMap;
 
 /// One message that failed, with the first schema errors found in it.
@@ -28,48 +30,75 @@ pub struct Validation {
 
 /// Validates every message; a channel whose embedded schema does not compile is an error of the file.
 pub fn validate(reader: &LogReader, max_reports: usize) -> Result<Validation, LogError> {
-    let mut result = Validation::default();
-    let mut validators = BTreeMap::new();
-    for c in reader.channels() {
-        if c.message_encoding != "json" {
-            result.unchecked.insert(
-                c.topic.clone(),
-                format!("message encoding {:?} is not json", c.message_encoding),
-            );
-        } else if c.schema_encoding != "jsonschema" {
-            result.unchecked.insert(
-                c.topic.clone(),
-                format!("schema encoding {:?} is not jsonschema", c.schema_encoding),
-            );
-        } else {
-            let corrupt = |detail: String| LogError::Corrupt {
-                path: reader.path().to_path_buf(),
-                detail,
-            };
-            let schema: serde_json::Value = serde_json::from_slice(&c.schema_data).map_err(|e| {
-                corrupt(format!(
-                    "schema {} of topic {} is not JSON: {e}",
-                    c.schema_name, c.topic
-                ))
-            })?;
-            let validator = jsonschema::validator_for(&schema).map_err(|e| {
-                corrupt(format!(
-                    "schema {} of topic {} is not a valid JSON Schema: {e}",
-                    c.schema_name, c.topic
-                ))
-            })?;
-            validators.insert(c.id, validator);
-        }
-    }
-    let mut index_on_topic: BTreeMap<u16, u64> = BTreeMap::new();
+    let mut validator = Validator::new(reader, max_reports)?;
     for message in reader.raw_messages(None)? {
-        let m = message?;
-        let index = index_on_topic.entry(m.channel.id).or_insert(0);
+        validator.check(&message?);
+    }
+    Ok(validator.finish())
+}
+
+/// The compiled schemas of a file's channels and what the messages checked so far gave.
+pub struct Validator {
+    validators: BTreeMap<u16, jsonschema::Validator>,
+    index_on_topic: BTreeMap<u16, u64>,
+    max_reports: usize,
+    result: Validation,
+}
+
+impl Validator {
+    /// Compiles the schema of every JSON channel of `reader`; one that does not compile is an error of the
+    /// file. At most `max_reports` invalid messages are kept (all are counted).
+    pub fn new(reader: &LogReader, max_reports: usize) -> Result<Self, LogError> {
+        let mut result = Validation::default();
+        let mut validators = BTreeMap::new();
+        for c in reader.channels() {
+            if c.message_encoding != "json" {
+                result.unchecked.insert(
+                    c.topic.clone(),
+                    format!("message encoding {:?} is not json", c.message_encoding),
+                );
+            } else if c.schema_encoding != "jsonschema" {
+                result.unchecked.insert(
+                    c.topic.clone(),
+                    format!("schema encoding {:?} is not jsonschema", c.schema_encoding),
+                );
+            } else {
+                let corrupt = |detail: String| LogError::Corrupt {
+                    path: reader.path().to_path_buf(),
+                    detail,
+                };
+                let schema: serde_json::Value = serde_json::from_slice(&c.schema_data).map_err(|e| {
+                    corrupt(format!(
+                        "schema {} of topic {} is not JSON: {e}",
+                        c.schema_name, c.topic
+                    ))
+                })?;
+                let validator = jsonschema::validator_for(&schema).map_err(|e| {
+                    corrupt(format!(
+                        "schema {} of topic {} is not a valid JSON Schema: {e}",
+                        c.schema_name, c.topic
+                    ))
+                })?;
+                validators.insert(c.id, validator);
+            }
+        }
+        Ok(Validator {
+            validators,
+            index_on_topic: BTreeMap::new(),
+            max_reports,
+            result,
+        })
+    }
+
+    /// Checks the next message of the file, in log-time order.
+    pub fn check(&mut self, m: &RawMessage) {
+        let index = self.index_on_topic.entry(m.channel.id).or_insert(0);
         let this_index = *index;
         *index += 1;
-        let Some(validator) = validators.get(&m.channel.id) else {
-            continue;
+        let Some(validator) = self.validators.get(&m.channel.id) else {
+            return;
         };
+        let result = &mut self.result;
         result.checked += 1;
         let errors: Vec<(String, String)> = match serde_json::from_slice::<serde_json::Value>(&m.data) {
             Err(e) => vec![("/".into(), format!("not JSON: {e}"))],
@@ -84,7 +113,7 @@ pub fn validate(reader: &LogReader, max_reports: usize) -> Result<Validation, Lo
         };
         if !errors.is_empty() {
             result.invalid_count += 1;
-            if result.invalid.len() < max_reports {
+            if result.invalid.len() < self.max_reports {
                 result.invalid.push(Invalid {
                     topic: m.channel.topic.clone(),
                     index: this_index,
@@ -94,5 +123,9 @@ pub fn validate(reader: &LogReader, max_reports: usize) -> Result<Validation, Lo
             }
         }
     }
-    Ok(result)
+
+    /// What the messages checked gave.
+    pub fn finish(self) -> Validation {
+        self.result
+    }
 }
