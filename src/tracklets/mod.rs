@@ -34,6 +34,7 @@
 //!
 //! Detections' own `track_id`s (a source tracker's, or a generator's ground truth) are never read.
 
+pub mod compact;
 mod record;
 mod tracker;
 mod viz;
