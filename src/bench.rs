@@ -185,3 +185,66 @@ pub fn replay_problem(
         layout: None,
     }
 }
+
+/// The scores of `flow::random::tracklet_graph` (window 50, seed 1) in tracklet form, for `argus bench
+/// associate --random`: tracklet i starts at i/n of `span_min` and lasts a second, its costs and links those
+/// of the random network.
+pub fn random_scores(
+    tracklets: usize,
+    links_per_tracklet: usize,
+    span_min: f64,
+) -> (Vec<crate::score::TrackletScore>, Vec<crate::score::LinkScore>) {
+    use crate::flow::random::{tracklet_graph, RandomParams};
+    use crate::score::{LinkKind, LinkScore, LinkTerms, TrackletScore};
+    let network = tracklet_graph(RandomParams {
+        tracklets,
+        links_per_tracklet,
+        window: 50,
+        seed: 1,
+    });
+    let arcs = network.graph().arcs();
+    let step_ns = ((span_min * 60e9) / tracklets.max(1) as f64).round().max(1.0) as u64;
+    let scores: Vec<TrackletScore> = (0..tracklets)
+        .map(|i| {
+            let (entry, detection, exit) = (arcs[3 * i].cost, arcs[3 * i + 1].cost, arcs[3 * i + 2].cost);
+            let beta = 1.0 / (1.0 + (-detection).exp());
+            TrackletScore {
+                tracklet_id: format!("cam_{}/{}/0", i % 100, i as u64 * step_ns),
+                camera_id: format!("cam_{}", i % 100),
+                start_ns: i as u64 * step_ns,
+                end_ns: i as u64 * step_ns + 1_000_000_000,
+                start_point_in_world_m: Some([i as f64, 0.0]),
+                end_point_in_world_m: Some([i as f64 + 10.0, 0.0]),
+                p_entry: (-entry).exp(),
+                p_exit: (-exit).exp(),
+                miss_rate: beta,
+                entry_cost: entry,
+                detection_cost: detection,
+                exit_cost: exit,
+            }
+        })
+        .collect();
+    let links: Vec<LinkScore> = arcs[3 * tracklets..]
+        .iter()
+        .map(|a| {
+            let from = &scores[network.tracklet_of(a.tail).expect("a link leaves a tracklet") as usize];
+            let to = &scores[network.tracklet_of(a.head).expect("a link enters a tracklet") as usize];
+            LinkScore {
+                from_tracklet_id: from.tracklet_id.clone(),
+                to_tracklet_id: to.tracklet_id.clone(),
+                from_camera_id: from.camera_id.clone(),
+                to_camera_id: to.camera_id.clone(),
+                kind: LinkKind::Network,
+                gap_s: (to.start_ns as f64 - from.end_ns as f64) / 1e9,
+                terms: LinkTerms {
+                    time: Some(-a.cost),
+                    ..LinkTerms::default()
+                },
+                log_likelihood_ratio: -a.cost,
+                p_link: (-a.cost).exp(),
+                cost: a.cost,
+            }
+        })
+        .collect();
+    (scores, links)
+}

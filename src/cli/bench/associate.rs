@@ -140,68 +140,16 @@ pub(super) fn bench_associate(args: AssociateArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// A scores file from `flow::random::tracklet_graph` (window 50): tracklet i starts at i/n of `span_min` and
-/// lasts a second, its costs and links those of the random network.
+/// A scores file of [`argus::bench::random_scores`].
 fn write_random_scores(
     path: &std::path::Path,
     tracklets: usize,
     links_per_tracklet: usize,
     span_min: f64,
 ) -> anyhow::Result<()> {
-    use argus::flow::random::{tracklet_graph, RandomParams};
-    use argus::score::{LinkKind, LinkScore, LinkTerms, TrackletScore};
-    let network = tracklet_graph(RandomParams {
-        tracklets,
-        links_per_tracklet,
-        window: 50,
-        seed: 1,
-    });
-    let arcs = network.graph().arcs();
-    let step_ns = ((span_min * 60e9) / tracklets.max(1) as f64).round().max(1.0) as u64;
-    let scores: Vec<TrackletScore> = (0..tracklets)
-        .map(|i| {
-            let (entry, detection, exit) = (arcs[3 * i].cost, arcs[3 * i + 1].cost, arcs[3 * i + 2].cost);
-            let beta = 1.0 / (1.0 + (-detection).exp());
-            TrackletScore {
-                tracklet_id: format!("cam_{}/{}/0", i % 100, i as u64 * step_ns),
-                camera_id: format!("cam_{}", i % 100),
-                start_ns: i as u64 * step_ns,
-                end_ns: i as u64 * step_ns + 1_000_000_000,
-                start_point_in_world_m: Some([i as f64, 0.0]),
-                end_point_in_world_m: Some([i as f64 + 10.0, 0.0]),
-                p_entry: (-entry).exp(),
-                p_exit: (-exit).exp(),
-                miss_rate: beta,
-                entry_cost: entry,
-                detection_cost: detection,
-                exit_cost: exit,
-            }
-        })
-        .collect();
+    let (scores, links) = argus::bench::random_scores(tracklets, links_per_tracklet, span_min);
     let mut w = LogWriter::create(path)?;
     crate::cli::ingest::write_all(&mut w, "/score/tracklets", scores.iter().map(|t| (t.start_ns, t)))?;
-    let links: Vec<LinkScore> = arcs[3 * tracklets..]
-        .iter()
-        .map(|a| {
-            let from = &scores[network.tracklet_of(a.tail).expect("a link leaves a tracklet") as usize];
-            let to = &scores[network.tracklet_of(a.head).expect("a link enters a tracklet") as usize];
-            LinkScore {
-                from_tracklet_id: from.tracklet_id.clone(),
-                to_tracklet_id: to.tracklet_id.clone(),
-                from_camera_id: from.camera_id.clone(),
-                to_camera_id: to.camera_id.clone(),
-                kind: LinkKind::Network,
-                gap_s: (to.start_ns as f64 - from.end_ns as f64) / 1e9,
-                terms: LinkTerms {
-                    time: Some(-a.cost),
-                    ..LinkTerms::default()
-                },
-                log_likelihood_ratio: -a.cost,
-                p_link: (-a.cost).exp(),
-                cost: a.cost,
-            }
-        })
-        .collect();
     crate::cli::ingest::write_all(&mut w, "/score/links", links.iter().map(|l| (0, l)))?;
     w.finish(&Provenance::new(
         "bench associate --random",
