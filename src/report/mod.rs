@@ -2,7 +2,8 @@
 //! ([`LineChart`]), means with 95 % intervals with the series shifted apart ([`IntervalChart`]), a grouped bar
 //! chart ([`BarChart`]) and a per-target coverage timeline ([`Timeline`]: one row per target, the spans where
 //! it was tracked, one colour per identity or hypothesis); [`active`] holds the tables and plots of
-//! `argus experiment active`.
+//! `argus experiment active`, [`metrics`] the tables, JSON and bars of tracking metrics (`argus eval mot`),
+//! [`scene`] the reports of tracklets and trajectories against a scene's truth.
 //!
 //! Every chart is a plain value; `render()` returns the SVG document as a `String` (nothing here writes a
 //! file, the commands do). The output depends on the value only: coordinates are printed with two decimals,
@@ -30,6 +31,8 @@ mod bar;
 pub mod html;
 mod interval;
 mod line;
+pub mod metrics;
+pub mod scene;
 mod svg;
 mod timeline;
 

@@ -1,10 +1,7 @@
 //! `argus eval tracklets` and `argus eval trajectories`: a pipeline's outputs against the scene's ground truth,
 //! per camera and across cameras.
 
-use super::{
-    ground_table, hota_table, json_number, metrics_json, metrics_with_hota_json, overall_hota, table, write_folder,
-    write_report, OVERALL,
-};
+use super::{write_folder, write_report};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, Kind};
 use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
@@ -12,14 +9,18 @@ use anyhow::Context;
 use argus::associate::Trajectory;
 use argus::config;
 use argus::eval::camera::CameraEval;
-use argus::eval::cross::{evaluate_cross_camera, seen_by_all, CrossEval, CrossParams, LinkCounts};
+use argus::eval::cross::{evaluate_cross_camera, CrossEval, CrossParams};
 use argus::eval::record::Matching;
-use argus::eval::scene::{scene_truth, SceneTruth, TruthSource};
-use argus::eval::tracklets::{evaluate_tracklets, CameraTracklets, SceneEvalParams, TrackletEval};
+use argus::eval::scene::{scene_truth, SceneTruth};
+use argus::eval::tracklets::{evaluate_tracklets, SceneEvalParams, TrackletEval};
 use argus::eval::{Counts, HotaCounts, MetricsRecord, TrackletTruth};
 use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
-use argus::report::{BarChart, BarSeries, Span, Timeline, TimelineRow};
+use argus::report::metrics::metric_bars;
+use argus::report::scene::{
+    coverage, file_safe, hota_rows, markdown_of, pair_bars, pair_rows, rows_of, target_timeline, tracklets_json,
+    tracklets_text, trajectories_json, trajectories_text, MULTI_CAMERA,
+};
 use argus::tracklets::Tracklet;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -233,51 +234,6 @@ fn report_diagnostics(provenance: &Provenance, ui: &Ui, command: &str) {
     }
 }
 
-fn source_note(source: TruthSource) -> &'static str {
-    match source {
-        TruthSource::ImageTruth => "ground truth: the scene's annotated image boxes (argus.ImageTruth)",
-        TruthSource::LabelledDetections => {
-            "ground truth: the scene's detections labelled by argus.CrossCameraIdentity (targets the detector \
-             missed are not in it)"
-        }
-    }
-}
-
-/// Rows (per camera, then OVERALL) of one matching; `None` when no camera has it.
-fn rows_of(cameras: &[(String, &CameraEval)], ground: bool) -> Option<Vec<(String, Counts)>> {
-    let mut rows: Vec<(String, Counts)> = cameras
-        .iter()
-        .filter_map(|(c, e)| if ground { e.ground } else { Some(e.iou) }.map(|k| (c.clone(), k)))
-        .collect();
-    if rows.is_empty() {
-        return None;
-    }
-    let overall = Counts::overall(&rows.iter().map(|(_, c)| *c).collect::<Vec<_>>());
-    rows.push((OVERALL.to_string(), overall));
-    Some(rows)
-}
-
-fn rows_json(rows: &[(String, Counts)]) -> serde_json::Value {
-    serde_json::Value::Object(rows.iter().map(|(n, c)| (n.clone(), metrics_json(c))).collect())
-}
-
-/// HOTA per camera, then OVERALL (TrackEval's combination of the cameras).
-fn hota_rows(cameras: &[(String, &CameraEval)]) -> Vec<(String, HotaCounts)> {
-    let mut rows: Vec<(String, HotaCounts)> = cameras.iter().map(|(c, e)| (c.clone(), e.hota)).collect();
-    rows.push((OVERALL.to_string(), overall_hota(&rows)));
-    rows
-}
-
-/// The IoU rows with HOTA's figures beside py-motmetrics' (both lists per camera, then OVERALL).
-fn iou_rows_json(rows: &[(String, Counts)], hota: &[(String, HotaCounts)]) -> serde_json::Value {
-    serde_json::Value::Object(
-        rows.iter()
-            .zip(hota)
-            .map(|((n, c), (_, h))| (n.clone(), metrics_with_hota_json(c, h)))
-            .collect(),
-    )
-}
-
 fn write_metrics(
     w: &mut LogWriter,
     iou: &[(String, Counts)],
@@ -329,20 +285,6 @@ fn write_tracklet_truth(w: &mut LogWriter, truth: &[TrackletTruth], tracklets: &
     Ok(())
 }
 
-/// How the tracklets' identities came out: labelled tracklets, false alarms, mean share.
-fn identity_summary(truth: &[TrackletTruth]) -> serde_json::Value {
-    let labelled: Vec<&TrackletTruth> = truth.iter().filter(|t| t.target_id.is_some()).collect();
-    let detections: u64 = labelled.iter().map(|t| t.detections).sum();
-    let matched: u64 = labelled.iter().map(|t| t.matched_detections).sum();
-    serde_json::json!({
-        "tracklets": truth.len(),
-        "labelled": labelled.len(),
-        "false_alarms": truth.len() - labelled.len(),
-        "pure": labelled.iter().filter(|t| t.matched_detections == t.detections).count(),
-        "detection_share": json_number(matched as f64 / detections as f64),
-    })
-}
-
 pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     const COMMAND: &str = "eval tracklets";
     let (params, mut provenance) = params(&args.flags, None, COMMAND)?;
@@ -360,12 +302,7 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let hota = hota_rows(&cameras);
     report_diagnostics(&provenance, ui, COMMAND);
 
-    let json = serde_json::json!({
-        "iou": iou_rows_json(&iou, &hota),
-        "ground": ground.as_deref().map_or(serde_json::Value::Null, rows_json),
-        "tracklets": identity_summary(&eval.tracklet_truth),
-        "params": serde_json::to_value(&params).expect("plain JSON"),
-    });
+    let json = tracklets_json(&iou, ground.as_deref(), &hota, &eval.tracklet_truth, &params);
     let text = tracklets_text(
         &iou,
         ground.as_deref(),
@@ -397,13 +334,13 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             ),
             (
                 "cameras.svg".to_string(),
-                camera_bars(&iou, "Tracklets per camera (IoU matching)"),
+                metric_bars(&iou, "Tracklets per camera (IoU matching)"),
             ),
         ];
         if let Some(g) = &ground {
             files.push((
                 "cameras_ground.svg".into(),
-                camera_bars(g, "Tracklets per camera (ground-plane matching)"),
+                metric_bars(g, "Tracklets per camera (ground-plane matching)"),
             ));
         }
         for (c, e) in &eval.cameras {
@@ -428,152 +365,6 @@ pub fn run_tracklets(args: TrackletsArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         out!("{text}")?;
     }
     Ok(Outcome::Success)
-}
-
-fn tracklets_text(
-    iou: &[(String, Counts)],
-    ground: Option<&[(String, Counts)]>,
-    hota: &[(String, HotaCounts)],
-    params: &SceneEvalParams,
-    source: TruthSource,
-    truth: &[TrackletTruth],
-) -> String {
-    let mut s = format!(
-        "{}\n\nIoU matching (1 - IoU <= {}):\n{}",
-        source_note(source),
-        params.max_iou_distance,
-        table(iou)
-    );
-    let _ = write!(s, "\nHOTA (TrackEval's, percent):\n{}", hota_table(hota));
-    match ground {
-        Some(g) => {
-            let _ = write!(
-                s,
-                "\nGround-plane matching (<= {} m; MOTP in metres):\n{}",
-                params.max_ground_distance_m,
-                ground_table(g)
-            );
-        }
-        None => s += "\nGround-plane matching: not possible (no ground positions on one side)\n",
-    }
-    let summary = identity_summary(truth);
-    let _ = writeln!(
-        s,
-        "\nTracklets: {} ({} labelled, {} pure, {} false alarms); share of labelled tracklets' detections on their target: {}",
-        summary["tracklets"],
-        summary["labelled"],
-        summary["pure"],
-        summary["false_alarms"],
-        summary["detection_share"].as_f64().map_or("-".into(), |x| format!("{:.1}%", 100.0 * x)),
-    );
-    s
-}
-
-/// The plain-text report as Markdown: tables in code blocks keep their columns.
-fn markdown_of(text: &str) -> String {
-    let mut out = String::new();
-    let mut in_table = false;
-    for line in text.lines() {
-        let is_table = line.starts_with(' ') || line.contains("  ");
-        if is_table != in_table {
-            out += "```\n";
-        }
-        in_table = is_table;
-        out += line;
-        out.push('\n');
-    }
-    if in_table {
-        out += "```\n";
-    }
-    out
-}
-
-fn file_safe(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
-fn camera_bars(rows: &[(String, Counts)], title: &str) -> String {
-    let metrics: Vec<argus::eval::Metrics> = rows.iter().map(|(_, c)| c.metrics()).collect();
-    let series = |name: &str, f: fn(&argus::eval::Metrics) -> f64| BarSeries {
-        name: name.into(),
-        values: metrics.iter().map(f).collect(),
-    };
-    let lowest = metrics
-        .iter()
-        .map(|m| m.mota)
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::min);
-    BarChart {
-        title: title.into(),
-        y_label: "ratio".into(),
-        groups: rows.iter().map(|(n, _)| n.clone()).collect(),
-        series: vec![
-            series("MOTA", |m| m.mota),
-            series("IDF1", |m| m.idf1),
-            series("Recall", |m| m.recall),
-            series("Precision", |m| m.precision),
-        ],
-        y_range: Some((lowest, 1.0)),
-    }
-    .render()
-}
-
-/// Per target of a camera (in order of first appearance): where it is in the truth (runs split at gaps over
-/// `gap_ns`), and the runs of consecutive matches to one tracklet, coloured by tracklet (a miss inside a run
-/// does not break it; a match to another tracklet does).
-fn coverage(c: &CameraTracklets, e: &CameraEval, gap_ns: u64) -> Timeline {
-    let seconds = |t: u64| t as f64 * 1e-9;
-    let mut by_target: BTreeMap<u64, Vec<(u64, u64)>> = BTreeMap::new();
-    for m in &e.matches {
-        by_target.entry(m.truth_id).or_default().push((m.t_ns, m.hypothesis_id));
-    }
-    let mut targets: Vec<(&u64, &Vec<u64>)> = e.truth_times_ns.iter().collect();
-    targets.sort_by_key(|(id, times)| (times[0], **id));
-    let rows = targets
-        .into_iter()
-        .map(|(id, times)| {
-            let mut present: Vec<(f64, f64)> = Vec::new();
-            let mut last = times[0];
-            for &t in times {
-                match present.last_mut() {
-                    Some(run) if t - last <= gap_ns => run.1 = seconds(t),
-                    _ => present.push((seconds(t), seconds(t))),
-                }
-                last = t;
-            }
-            let mut spans: Vec<Span> = Vec::new();
-            let mut previous: Option<u64> = None;
-            for &(t, h) in by_target.get(id).map_or(&[][..], Vec::as_slice) {
-                match spans.last_mut() {
-                    Some(s) if previous == Some(h) => s.end = seconds(t),
-                    _ => spans.push(Span {
-                        start: seconds(t),
-                        end: seconds(t),
-                        key: c.tracklets[h as usize].tracklet_id.clone(),
-                    }),
-                }
-                previous = Some(h);
-            }
-            TimelineRow {
-                label: format!("target {id}"),
-                present,
-                spans,
-            }
-        })
-        .collect();
-    Timeline {
-        title: format!("{}: targets covered by tracklets (IoU matching)", c.camera_id),
-        x_label: "time (s)".into(),
-        rows,
-    }
 }
 
 /// Per camera, the MOTChallenge text the metrics were computed from.
@@ -652,16 +443,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
     let per_camera = rows_of(&cameras, false).expect("the truth has a camera");
     let hota = hota_rows(&cameras);
     let pairs = pair_rows(&eval);
-    let json = serde_json::json!({
-        "pairs": serde_json::Value::Object(pairs.iter().map(|(n, c)| (n.clone(), links_json(c))).collect()),
-        "cameras": iou_rows_json(&per_camera, &hota),
-        "multi_camera": metrics_json(&eval.multi_camera),
-        "same_target_recall": finite_or_null(same_target_recall(&eval)),
-        "seen_by_all": seen_by_all_json(&eval),
-        "tracklets": identity_summary(&eval.tracklet_truth),
-        "trajectories": trajectories.len(),
-        "params": serde_json::to_value(&params).expect("plain JSON"),
-    });
+    let json = trajectories_json(&eval, &pairs, &per_camera, &hota, trajectories.len(), &params);
     let text = trajectories_text(&eval, &pairs, &per_camera, &params, truth.source, trajectories.len());
     if let Some(out) = &args.flags.out {
         let mut w = LogWriter::create(out)?;
@@ -698,7 +480,7 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
             ("pairs.svg".to_string(), pair_bars(&pairs)),
             (
                 "cameras.svg".to_string(),
-                camera_bars(&per_camera, "Trajectories per camera (IoU matching)"),
+                metric_bars(&per_camera, "Trajectories per camera (IoU matching)"),
             ),
         ];
         files.extend(target_timeline(&eval, &trajectories, &tracklets).page_files("targets"));
@@ -723,27 +505,6 @@ pub fn run_trajectories(args: TrajectoriesArgs, ui: &Ui) -> anyhow::Result<Outco
         out!("{text}")?;
     }
     Ok(Outcome::Success)
-}
-
-/// True links whose two visits have tracklets on one trajectory, over all true links (NaN without any).
-fn same_target_recall(eval: &CrossEval) -> f64 {
-    eval.same_target_recovered.len() as f64 / eval.overall.true_links as f64
-}
-
-fn finite_or_null(v: f64) -> serde_json::Value {
-    if v.is_finite() {
-        serde_json::json!(v)
-    } else {
-        serde_json::Value::Null
-    }
-}
-
-/// [`seen_by_all`] as JSON, with its recall.
-fn seen_by_all_json(eval: &CrossEval) -> serde_json::Value {
-    let all = seen_by_all(eval);
-    let mut v = serde_json::to_value(all).expect("plain JSON");
-    v["recall"] = finite_or_null(all.recall());
-    v
 }
 
 /// The per-camera and the multi-camera sequences of the trajectory evaluation as MOTChallenge text.
@@ -791,222 +552,4 @@ fn export_trajectories_mot(dir: &Path, inputs: &[PathBuf], truth: &SceneTruth, e
     files.push(("ALL_CAMERAS/gt.txt".into(), all_gt));
     files.push(("ALL_CAMERAS/res.txt".into(), all_res));
     write_folder(dir, inputs, &files)
-}
-
-const MULTI_CAMERA: &str = "MULTI_CAMERA";
-
-/// Camera pairs as `a-b`, then OVERALL.
-fn pair_rows(eval: &CrossEval) -> Vec<(String, LinkCounts)> {
-    let mut rows: Vec<(String, LinkCounts)> = eval.pairs.iter().map(|((a, b), c)| (format!("{a}-{b}"), *c)).collect();
-    rows.push((OVERALL.to_string(), eval.overall));
-    rows
-}
-
-fn links_json(c: &LinkCounts) -> serde_json::Value {
-    serde_json::json!({
-        "true_links": c.true_links,
-        "recovered_links": c.recovered_links,
-        "hypothesis_links": c.hypothesis_links,
-        "correct_links": c.correct_links,
-        "recall": json_number(c.recall()),
-        "precision": json_number(c.precision()),
-        "f_measure": json_number(c.f_measure()),
-        "same_target_links": c.same_target_links,
-        "same_target_precision": json_number(c.same_target_precision()),
-        "x_frag": c.x_frag(),
-        "x_ids": c.x_ids(),
-    })
-}
-
-fn percent(x: f64) -> String {
-    if x.is_finite() {
-        format!("{:.1}%", 100.0 * x)
-    } else {
-        "-".into()
-    }
-}
-
-/// The paper's Table 4 shape: one row per camera pair, then overall.
-fn pair_table(rows: &[(String, LinkCounts)]) -> String {
-    let header = [
-        "camera pair",
-        "true links",
-        "hyp. links",
-        "correct",
-        "recall",
-        "precision",
-        "F-measure",
-        "same-target prec.",
-        "X-Frag",
-        "X-IDS",
-    ];
-    let cells: Vec<[String; 10]> = rows
-        .iter()
-        .map(|(n, c)| {
-            [
-                n.clone(),
-                c.true_links.to_string(),
-                c.hypothesis_links.to_string(),
-                c.correct_links.to_string(),
-                percent(c.recall()),
-                percent(c.precision()),
-                percent(c.f_measure()),
-                percent(c.same_target_precision()),
-                c.x_frag().to_string(),
-                c.x_ids().to_string(),
-            ]
-        })
-        .collect();
-    let widths: Vec<usize> = (0..10)
-        .map(|k| {
-            cells
-                .iter()
-                .map(|r| r[k].len())
-                .chain([header[k].len()])
-                .max()
-                .unwrap_or(0)
-        })
-        .collect();
-    let mut s = String::new();
-    for (k, h) in header.iter().enumerate() {
-        let _ = if k == 0 {
-            write!(s, "{h:<w$}", w = widths[0])
-        } else {
-            write!(s, "  {h:>w$}", w = widths[k])
-        };
-    }
-    s.push('\n');
-    for r in &cells {
-        for (k, v) in r.iter().enumerate() {
-            let _ = if k == 0 {
-                write!(s, "{v:<w$}", w = widths[0])
-            } else {
-                write!(s, "  {v:>w$}", w = widths[k])
-            };
-        }
-        s.push('\n');
-    }
-    s
-}
-
-fn trajectories_text(
-    eval: &CrossEval,
-    pairs: &[(String, LinkCounts)],
-    per_camera: &[(String, Counts)],
-    params: &SceneEvalParams,
-    source: TruthSource,
-    trajectories: usize,
-) -> String {
-    let m = eval.multi_camera.metrics();
-    let summary = identity_summary(&eval.tracklet_truth);
-    let mut s = format!(
-        "{}\n{} trajectories over {} tracklets ({} labelled, {} false alarms); visits split at gaps over {} s\n\n",
-        source_note(source),
-        trajectories,
-        summary["tracklets"],
-        summary["labelled"],
-        summary["false_alarms"],
-        params.visit_gap_s
-    );
-    let _ = write!(s, "Cross-camera links (Table 4):\n{}", pair_table(pairs));
-    let _ = write!(
-        s,
-        "\nMulti-camera identity (AI City Challenge: all cameras as one sequence): IDF1 {}  IDP {}  IDR {}\n",
-        percent(m.idf1),
-        percent(m.idp),
-        percent(m.idr)
-    );
-    let all = seen_by_all(eval);
-    let _ = writeln!(
-        s,
-        "Same-target recall (true links whose two visits share a trajectory, in any order): {}",
-        percent(same_target_recall(eval))
-    );
-    let _ = writeln!(
-        s,
-        "Targets seen by all cameras (Table 2): {}; recall {}, MT / PT / ML {} / {} / {}, Frag {}, X-Frag {} of {} true links ({} same-target recovered)",
-        all.targets,
-        percent(all.recall()),
-        all.mostly_tracked,
-        all.partially_tracked,
-        all.mostly_lost,
-        all.fragmentations,
-        all.x_frag,
-        all.true_links,
-        all.same_target_recovered_links
-    );
-    let _ = write!(
-        s,
-        "\nPer camera, trajectories as hypotheses (IoU matching, 1 - IoU <= {}):\n{}",
-        params.max_iou_distance,
-        table(per_camera)
-    );
-    s
-}
-
-fn pair_bars(pairs: &[(String, LinkCounts)]) -> String {
-    let series = |name: &str, f: fn(&LinkCounts) -> f64| BarSeries {
-        name: name.into(),
-        values: pairs.iter().map(|(_, c)| f(c)).collect(),
-    };
-    BarChart {
-        title: "Cross-camera links per camera pair".into(),
-        y_label: "ratio".into(),
-        groups: pairs.iter().map(|(n, _)| n.clone()).collect(),
-        series: vec![
-            series("Recall", LinkCounts::recall),
-            series("Precision", LinkCounts::precision),
-            series("F-measure", LinkCounts::f_measure),
-        ],
-        y_range: Some((0.0, 1.0)),
-    }
-    .render()
-}
-
-/// Per target (in order of first visit): its visits (grey) and the trajectories covering its tracklets,
-/// coloured by trajectory — one colour along a row is a target kept under one identity across cameras.
-fn target_timeline(eval: &CrossEval, trajectories: &[Trajectory], tracklets: &[Tracklet]) -> Timeline {
-    let seconds = |t: u64| t as f64 * 1e-9;
-    let trajectory_of: BTreeMap<&str, u64> = trajectories
-        .iter()
-        .flat_map(|tr| tr.tracklet_ids.iter().map(move |id| (id.as_str(), tr.trajectory_id)))
-        .collect();
-    let span_of: BTreeMap<&str, (u64, u64)> = tracklets
-        .iter()
-        .map(|t| (t.tracklet_id.as_str(), (t.start_ns, t.end_ns)))
-        .collect();
-    let mut spans: BTreeMap<u64, Vec<Span>> = BTreeMap::new();
-    for t in &eval.tracklet_truth {
-        let (Some(target), Some(id)) = (t.target_id, trajectory_of.get(t.tracklet_id.as_str())) else {
-            continue;
-        };
-        let (a, b) = span_of[t.tracklet_id.as_str()];
-        spans.entry(target).or_default().push(Span {
-            start: seconds(a),
-            end: seconds(b),
-            key: format!("trajectory {id}"),
-        });
-    }
-    let mut targets: Vec<(&u64, &Vec<argus::eval::cross::Visit>)> = eval.visits.iter().collect();
-    targets.sort_by_key(|(id, v)| (v[0].start_ns, **id));
-    let rows = targets
-        .into_iter()
-        .map(|(id, visits)| {
-            let mut s = spans.remove(id).unwrap_or_default();
-            s.sort_by(|a, b| a.start.total_cmp(&b.start).then(a.key.cmp(&b.key)));
-            TimelineRow {
-                label: format!("target {id}"),
-                present: visits
-                    .iter()
-                    .map(|v| (seconds(v.start_ns), seconds(v.end_ns)))
-                    .collect(),
-                spans: s,
-            }
-        })
-        .collect();
-    Timeline {
-        title: "Targets across cameras: visits (grey) and the trajectories covering them".into(),
-        x_label: "time (s)".into(),
-        rows,
-    }
 }
