@@ -48,7 +48,12 @@ pub fn diff(a: &LogReader, b: &LogReader, options: &DiffOptions) -> Result<Vec<S
 
 /// The topics [`diff`] compares, sorted: those of either file, or of `options.topics`.
 pub fn topics(a: &LogReader, b: &LogReader, options: &DiffOptions) -> Vec<String> {
-    let mut topics: Vec<String> = a.channels().iter().chain(&b.channels()).map(|c| c.topic.clone()).collect();
+    let mut topics: Vec<String> = a
+        .channels()
+        .iter()
+        .chain(&b.channels())
+        .map(|c| c.topic.clone())
+        .collect();
     topics.sort();
     topics.dedup();
     if !options.topics.is_empty() {
@@ -59,9 +64,20 @@ pub fn topics(a: &LogReader, b: &LogReader, options: &DiffOptions) -> Vec<String
 
 /// The differences of one topic, as [`diff`] reports them: a caller that walks [`topics`] with this (after
 /// [`diff_metadata`]) gets [`diff`]'s lines and can count its way through the files.
-pub fn diff_one_topic(a: &LogReader, b: &LogReader, topic: &str, options: &DiffOptions) -> Result<Vec<String>, LogError> {
+pub fn diff_one_topic(
+    a: &LogReader,
+    b: &LogReader,
+    topic: &str,
+    options: &DiffOptions,
+) -> Result<Vec<String>, LogError> {
     // The topic's last channel by id, as a map from topic to schema keeps it.
-    let schema_of = |r: &LogReader| r.channels().iter().rev().find(|c| c.topic == topic).map(|c| c.schema_name.clone());
+    let schema_of = |r: &LogReader| {
+        r.channels()
+            .iter()
+            .rev()
+            .find(|c| c.topic == topic)
+            .map(|c| c.schema_name.clone())
+    };
     let mut report = Vec::new();
     match (schema_of(a), schema_of(b)) {
         (Some(_), None) => report.push(format!("{topic}: only in A")),

@@ -63,7 +63,11 @@ fn eval_json(pairs: &[(&str, &Path, &Path)]) -> serde_json::Value {
 
 /// `--json` output is JSON Lines: here one object, on one line.
 fn one_json_line(text: &str) -> serde_json::Value {
-    assert_eq!(text.lines().count(), 1, "--json prints one object per line, not indented: {text}");
+    assert_eq!(
+        text.lines().count(),
+        1,
+        "--json prints one object per line, not indented: {text}"
+    );
     serde_json::from_str(text).expect("--json prints JSON")
 }
 

@@ -45,7 +45,10 @@ fn paths(text: &str) -> Vec<Vec<String>> {
         while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
             i += 1;
         }
-        (i, (i > start).then(|| String::from_utf8_lossy(&b[start..i]).into_owned()))
+        (
+            i,
+            (i > start).then(|| String::from_utf8_lossy(&b[start..i]).into_owned()),
+        )
     }
     // Parses `ident(::ident)*` or a `{...}` group after `prefix`; returns where it stopped.
     fn parse(b: &[u8], mut i: usize, prefix: &[String], out: &mut Vec<Vec<String>>) -> usize {
@@ -181,7 +184,10 @@ fn circles(edges: &BTreeSet<(Module, Module)>) -> Vec<Vec<Module>> {
 fn the_modules_of_src_import_each_other_without_circles() {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("src");
     let modules = modules(&src);
-    assert!(modules.contains_key(&vec!["eval".to_string(), "cross".to_string()]), "src/ was walked");
+    assert!(
+        modules.contains_key(&vec!["eval".to_string(), "cross".to_string()]),
+        "src/ was walked"
+    );
     let edges = sibling_edges(&modules);
     let found: Vec<String> = circles(&edges)
         .iter()
@@ -214,6 +220,9 @@ fn the_circle_check_finds_a_circle() {
         vec!["crate", "eval", "record"],
         vec!["super", "x", "y"],
     ];
-    let expected: Vec<Vec<String>> = expected.iter().map(|p| p.iter().map(|s| s.to_string()).collect()).collect();
+    let expected: Vec<Vec<String>> = expected
+        .iter()
+        .map(|p| p.iter().map(|s| s.to_string()).collect())
+        .collect();
     assert_eq!(grouped, expected);
 }

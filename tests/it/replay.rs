@@ -663,7 +663,11 @@ fn eval_replay_metrics() {
         replay_to(&out, &["--max-frames", "40", "--strategy", strategy]);
         let o = argus(["eval".as_ref(), "replay".as_ref(), out.as_os_str(), "--json".as_ref()]);
         ok(&o);
-        assert_eq!(o.stdout.iter().filter(|&&b| b == b'\n').count(), 1, "JSON Lines: one object, one line");
+        assert_eq!(
+            o.stdout.iter().filter(|&&b| b == b'\n').count(),
+            1,
+            "JSON Lines: one object, one line"
+        );
         let m: Value = serde_json::from_slice(&o.stdout).unwrap();
         metrics.push(m);
     }

@@ -48,7 +48,6 @@ enum What {
     Flow(flow::FlowArgs),
 }
 
-
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     match args.what {
         What::Log(a) => log::bench_log(a, ui),

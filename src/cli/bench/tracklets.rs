@@ -1,11 +1,11 @@
 //! `argus bench tracklets`: the tracklets stage's phases and the floor the stage contract sets under them.
 
+use super::clock::timed;
 use crate::cli::out::outln;
 use crate::cli::Outcome;
 use anyhow::Context;
 use argus::log::{LogReader, Provenance};
 use std::path::PathBuf;
-use super::clock::timed;
 
 #[derive(Debug, clap::Args)]
 pub(super) struct TrackletsBenchArgs {
