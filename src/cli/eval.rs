@@ -137,6 +137,7 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
         .zip(&names)
         .map(|((g, r), n)| (g, r, n))
         .collect();
+    let bar = ui.progress(Some(sequences.len() as u64), "eval mot", "sequences");
     let evaluated: Vec<anyhow::Result<(Counts, HotaCounts, Provenance)>> = sequences
         .par_iter()
         .map(|&(gt, res, name)| {
@@ -147,9 +148,11 @@ fn run_mot(args: MotArgs, ui: &Ui) -> anyhow::Result<Outcome> {
             );
             let counts =
                 counts.with_context(|| format!("eval mot: sequence {name} ({} vs {})", gt.display(), res.display()))?;
+            bar.inc(1);
             Ok((counts, hota, part))
         })
         .collect();
+    ui.done(bar);
     let mut rows: Vec<(String, Counts)> = Vec::with_capacity(names.len() + 1);
     let mut hota: Vec<(String, HotaCounts)> = Vec::with_capacity(names.len() + 1);
     for (result, name) in evaluated.into_iter().zip(&names) {

@@ -11,6 +11,7 @@ use argus::replay::experiment::{self, Sweep};
 use argus::replay::{Protocol, Strategy};
 use argus::report::active::{experiment_markdown, experiment_plots, experiment_table};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
+use rayon::prelude::*;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -139,8 +140,19 @@ fn active(args: ActiveArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     ));
     // The wall time goes to stderr only (a figure for the user, never into an output file).
     let started = std::time::Instant::now();
-    let runs = experiment::sweep(&cameras, &truth, &image_truth, &params, &sweep)
-        .with_context(|| format!("experiment active on {}", args.scene.display()))?;
+    let jobs =
+        experiment::jobs(&truth, &sweep).with_context(|| format!("experiment active on {}", args.scene.display()))?;
+    let bar = ui.progress(Some(jobs.len() as u64), "experiment active", "replays");
+    let runs: Result<Vec<_>, _> = jobs
+        .par_iter()
+        .map(|job| {
+            let run = experiment::run(job, &cameras, &truth, &image_truth, &params);
+            bar.inc(1);
+            run
+        })
+        .collect();
+    ui.done(bar);
+    let runs = runs.with_context(|| format!("experiment active on {}", args.scene.display()))?;
     let elapsed_s = started.elapsed().as_secs_f64();
     ui.note(&format!(
         "experiment active: {} replays in {elapsed_s:.1} s ({:.3} s each on {} threads)",

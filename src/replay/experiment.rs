@@ -158,6 +158,25 @@ pub fn sweep(
     base: &ReplayParams,
     sweep: &Sweep,
 ) -> Result<Vec<Run>, ExperimentError> {
+    jobs(truth, sweep)?
+        .par_iter()
+        .map(|job| run(job, cameras, truth, image_truth, base))
+        .collect()
+}
+
+/// One replay of a sweep: which targets it keeps (`actors` of them, drawn with `seed`) and its strategy.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub actors: usize,
+    pub seed: u64,
+    pub strategy: Strategy,
+    /// The kept targets' ids, sorted.
+    pub target_ids: Vec<u64>,
+}
+
+/// The sweep's replays in (actors, seed, strategy) order: what [`sweep`] runs, for a caller that runs
+/// them itself ([`run`] each) and counts them.
+pub fn jobs(truth: &[GroundTruth], sweep: &Sweep) -> Result<Vec<Job>, ExperimentError> {
     let ids: Vec<u64> = truth
         .iter()
         .map(|g| g.target_id)
@@ -170,49 +189,61 @@ pub fn sweep(
             asked,
         });
     }
-    let jobs: Vec<(usize, u64, Strategy)> = sweep
+    Ok(sweep
         .actors
         .iter()
         .flat_map(|&n| (1..=sweep.seeds).flat_map(move |s| sweep.strategies.iter().map(move |&k| (n, s, k))))
-        .collect();
-    jobs.par_iter()
-        .map(|&(actors, seed, strategy)| {
-            let kept = subset(&ids, actors, seed);
-            let keep: BTreeSet<u64> = kept.iter().copied().collect();
-            let truth: Vec<GroundTruth> = truth.iter().filter(|g| keep.contains(&g.target_id)).cloned().collect();
-            let image_truth: Vec<ImageTruth> = image_truth
-                .iter()
-                .filter(|g| keep.contains(&g.target_id))
-                .cloned()
-                .collect();
-            let params = ReplayParams {
-                seed,
-                strategy,
-                ..base.clone()
-            };
-            let out = replay(
-                ReplayInput {
-                    cameras,
-                    truth: &truth,
-                    image_truth: &image_truth,
-                },
-                &params,
-            )
-            .map_err(|source| ExperimentError::Replay {
-                actors,
-                seed,
-                strategy,
-                source,
-            })?;
-            Ok(Run {
-                actors,
-                seed,
-                strategy,
-                target_ids: kept,
-                metrics: replay_metrics(&out.frames, &out.cameras, &out.tracks, &out.targets),
-            })
+        .map(|(actors, seed, strategy)| Job {
+            actors,
+            seed,
+            strategy,
+            target_ids: subset(&ids, actors, seed),
         })
-        .collect()
+        .collect())
+}
+
+/// One replay of the sweep on the scene's kept targets, and its metrics.
+pub fn run(
+    job: &Job,
+    cameras: &[Camera],
+    truth: &[GroundTruth],
+    image_truth: &[ImageTruth],
+    base: &ReplayParams,
+) -> Result<Run, ExperimentError> {
+    let (actors, seed, strategy) = (job.actors, job.seed, job.strategy);
+    let keep: BTreeSet<u64> = job.target_ids.iter().copied().collect();
+    let truth: Vec<GroundTruth> = truth.iter().filter(|g| keep.contains(&g.target_id)).cloned().collect();
+    let image_truth: Vec<ImageTruth> = image_truth
+        .iter()
+        .filter(|g| keep.contains(&g.target_id))
+        .cloned()
+        .collect();
+    let params = ReplayParams {
+        seed,
+        strategy,
+        ..base.clone()
+    };
+    let out = replay(
+        ReplayInput {
+            cameras,
+            truth: &truth,
+            image_truth: &image_truth,
+        },
+        &params,
+    )
+    .map_err(|source| ExperimentError::Replay {
+        actors,
+        seed,
+        strategy,
+        source,
+    })?;
+    Ok(Run {
+        actors,
+        seed,
+        strategy,
+        target_ids: job.target_ids.clone(),
+        metrics: replay_metrics(&out.frames, &out.cameras, &out.tracks, &out.targets),
+    })
 }
 
 /// One row per (actors, strategy), in the sweep's order.

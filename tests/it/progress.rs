@@ -1,7 +1,8 @@
 //! Progress on stderr: plain lines with `--progress always` when stderr is a pipe (as here), nothing by
-//! default off a terminal, nothing with `-q`.
+//! default off a terminal, nothing with `-q`; each stage counts in its own unit, to its real length, and
+//! never changes a byte of its output.
 
-use crate::support::{argus, ok, scratch, stderr};
+use crate::support::{argus, ok, scratch, stderr, stdout};
 
 fn synth_town(dir: &std::path::Path, flags: &[&str]) -> String {
     let mut args: Vec<&std::ffi::OsStr> = flags.iter().map(|f| f.as_ref()).collect();
@@ -36,4 +37,159 @@ fn progress_always_writes_plain_lines_to_a_pipe_and_quiet_writes_none() {
     );
     let text = synth_town(&dir.path().join("c"), &["-q", "--progress", "always"]);
     assert!(text.is_empty(), "-q draws nothing: {text}");
+}
+
+/// Runs argus three ways: `--progress always` (stderr a pipe), plain, and `-q --progress always`. Returns
+/// the first's stderr after checking that all three print the same stdout (progress never changes output)
+/// and that `-q` draws no line of `what`.
+fn progress_of(args: &[&std::ffi::OsStr], what: &str) -> String {
+    let with = |flags: &[&str]| {
+        let mut all: Vec<&std::ffi::OsStr> = flags.iter().map(|f| f.as_ref()).collect();
+        all.extend_from_slice(args);
+        argus(all)
+    };
+    let (shown, plain, quiet) = (
+        with(&["--progress", "always"]),
+        with(&[]),
+        with(&["-q", "--progress", "always"]),
+    );
+    assert_eq!(shown.status.code(), plain.status.code(), "{}", stderr(&shown));
+    assert_eq!(shown.stdout, plain.stdout, "progress changes no output byte");
+    assert_eq!(quiet.stdout, plain.stdout, "-q changes no output byte");
+    assert!(
+        !stderr(&quiet).lines().any(|l| is_progress(l, what)),
+        "-q draws nothing: {}",
+        stderr(&quiet)
+    );
+    assert!(
+        !stderr(&plain).lines().any(|l| is_progress(l, what)),
+        "auto draws nothing off a terminal: {}",
+        stderr(&plain)
+    );
+    stderr(&shown)
+}
+
+/// A plain progress line of `what` (a command's own notes may start with its name too).
+fn is_progress(line: &str, what: &str) -> bool {
+    line.strip_prefix(what).is_some_and(|rest| rest.starts_with(": ")) && line.contains(" elapsed")
+}
+
+/// The plain progress lines of `what`, checked to end at `done` of `done` (100 %) in `unit`.
+#[track_caller]
+fn assert_finished(text: &str, what: &str, done: u64, unit: &str) {
+    let lines: Vec<&str> = text.lines().filter(|l| is_progress(l, what)).collect();
+    let last = lines
+        .last()
+        .unwrap_or_else(|| panic!("no progress line of {what}: {text}"));
+    assert!(
+        last.starts_with(&format!("{what}: {done}/{done} {unit} (100%)")),
+        "{what} ends at {done}/{done} {unit}: {text}"
+    );
+    assert!(
+        !text.contains('\r') && !text.contains('\u{1b}'),
+        "plain lines: {text:?}"
+    );
+}
+
+const TOWN_SCENE: &str = "fixtures/golden/town-scene.mcap";
+const TOWN_TRACKLETS: &str = "fixtures/golden/town-tracklets.mcap";
+
+/// A file's message count, as `argus info --json` gives it.
+fn messages_of(path: &str) -> u64 {
+    let o = argus(["info", "--json", path]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("info --json prints JSON");
+    v["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .map(|c| c["count"].as_u64().expect("a count"))
+        .sum()
+}
+
+#[test]
+fn validate_and_diff_count_messages() {
+    let total = messages_of(TOWN_SCENE);
+    assert!(total > 100, "{total}");
+    let text = progress_of(&["validate".as_ref(), TOWN_SCENE.as_ref()], "validate");
+    assert_finished(&text, "validate", total, "messages");
+    let text = progress_of(&["diff".as_ref(), TOWN_SCENE.as_ref(), TOWN_SCENE.as_ref()], "diff");
+    assert_finished(&text, "diff", total, "messages");
+    // The last progress line comes before the command's own note.
+    let lines: Vec<&str> = text.lines().collect();
+    let note = lines.iter().position(|l| l.ends_with("are equal")).expect("the note");
+    let last_progress = lines
+        .iter()
+        .rposition(|l| is_progress(l, "diff"))
+        .expect("a progress line");
+    assert!(last_progress < note, "{text}");
+    // Only the topics compared are counted.
+    let o = argus(["info", "--json", TOWN_SCENE]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let detections = v["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["topic"] == "/scene/detections")
+        .expect("the scene has detections")["count"]
+        .as_u64()
+        .unwrap();
+    let args = ["diff", TOWN_SCENE, TOWN_SCENE, "--topic", "/scene/detections"].map(std::ffi::OsStr::new);
+    let text = progress_of(&args, "diff");
+    assert_finished(&text, "diff", detections, "messages");
+}
+
+#[test]
+fn eval_mot_counts_sequences() {
+    let dir = scratch();
+    let out = dir.path().join("mot");
+    ok(&argus([
+        "-q".as_ref(),
+        "export".as_ref(),
+        "mot".as_ref(),
+        TOWN_TRACKLETS.as_ref(),
+        "--scene".as_ref(),
+        TOWN_SCENE.as_ref(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+    ]));
+    let mut args: Vec<std::ffi::OsString> = vec!["eval".into(), "mot".into()];
+    let mut sequences = 0;
+    for camera in ["cam_1", "cam_2"] {
+        args.extend(["--gt".into(), out.join(camera).join("gt/gt.txt").into()]);
+        args.extend(["--res".into(), out.join(camera).join("res.txt").into()]);
+        sequences += 1;
+    }
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    let text = progress_of(&args, "eval mot");
+    assert_finished(&text, "eval mot", sequences, "sequences");
+}
+
+#[test]
+fn experiment_counts_replays() {
+    let dir = scratch();
+    let out = dir.path().join("experiment");
+    let args: Vec<&std::ffi::OsStr> = [
+        "experiment",
+        "active",
+        "fixtures/golden/plaza-scene.mcap",
+        "--actors",
+        "1..2",
+        "--seeds",
+        "2",
+        "--strategy",
+        "wide,all-shared",
+        "--max-frames",
+        "10",
+        "--json",
+        "--out-dir",
+    ]
+    .iter()
+    .map(std::ffi::OsStr::new)
+    .chain([out.as_os_str()])
+    .collect();
+    // Each of the three runs replaces the folder: the same --json rows each time.
+    let text = progress_of(&args, "experiment active");
+    // 2 actor counts × 2 seeds × 2 strategies.
+    assert_finished(&text, "experiment active", 8, "replays");
 }
