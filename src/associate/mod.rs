@@ -203,6 +203,27 @@ pub fn associate(
     links: &[LinkScore],
     params: &AssociateParams,
 ) -> Result<AssociateOutput, AssociateError> {
+    use rayon::prelude::*;
+    let plan = plan(tracklets, links)?;
+    let solved: Vec<SolvedComponent> = (0..plan.components()).into_par_iter().map(|c| plan.solve(c)).collect();
+    Ok(plan.finish(solved, params))
+}
+
+/// The work of [`associate`], split by connected component: a caller that solves the components itself
+/// ([`Plan::solve`] each, in parallel or not) and counts them, then [`Plan::finish`]es with the results in
+/// component order, gets [`associate`]'s output.
+pub struct Plan<'a> {
+    tracklets: &'a [TrackletScore],
+    links: &'a [LinkScore],
+    ends: Vec<(usize, usize)>,
+    parts: Vec<Component>,
+}
+
+/// One component's optimum, for [`Plan::finish`].
+pub struct SolvedComponent(Solved);
+
+/// The network checked and cut into the connected components of its link graph.
+pub fn plan<'a>(tracklets: &'a [TrackletScore], links: &'a [LinkScore]) -> Result<Plan<'a>, AssociateError> {
     network(tracklets, links)?;
     let index: BTreeMap<&str, usize> = tracklets
         .iter()
@@ -214,49 +235,67 @@ pub fn associate(
         .map(|l| (index[l.from_tracklet_id.as_str()], index[l.to_tracklet_id.as_str()]))
         .collect();
     let parts = components(tracklets.len(), &ends);
-    let solved: Vec<Solved> = {
-        use rayon::prelude::*;
-        parts
-            .par_iter()
-            .map(|c| solve_component(c, tracklets, links, &ends))
-            .collect()
-    };
-    let mut trajectories: Vec<Trajectory> = Vec::new();
-    let mut stats = AssociationStats {
-        tracklets: tracklets.len() as u64,
-        candidate_links: links.len() as u64,
-        components: parts.len() as u64,
-        largest_component_tracklets: parts.iter().map(|c| c.tracklets.len() as u64).max().unwrap_or(0),
-        ..AssociationStats::default()
-    };
-    for part in solved {
-        let s = &part.stats;
-        stats.links_used += part.links_used;
-        stats.solver_paths += s.paths as u64;
-        stats.solver_dijkstra_runs += s.dijkstra_runs as u64;
-        stats.solver_settled_nodes += s.settled_nodes;
-        stats.solver_reset_nodes += s.reset_nodes;
-        stats.solver_clipped_arcs += s.clipped_arcs as u64;
-        stats.solver_pruned_nodes += s.pruned_nodes as u64;
-        trajectories.extend(part.trajectories);
-    }
-    stats.margin_searches = stats.links_used;
-    trajectories.sort_by(|a, b| {
-        let key = |t: &Trajectory| (t.start_ns, t.tracklet_ids[0].clone());
-        key(a).cmp(&key(b))
-    });
-    for (id, t) in trajectories.iter_mut().enumerate() {
-        t.trajectory_id = id as u64;
-    }
-    stats.trajectories = trajectories.len() as u64;
-    stats.tracklets_used = trajectories.iter().map(|t| t.tracklet_ids.len() as u64).sum();
-    stats.total_cost = trajectories.iter().map(|t| t.cost).sum();
-    let viz = viz::trajectory_scene(&trajectories, tracklets, params.viz_lifetime_s);
-    Ok(AssociateOutput {
-        trajectories,
-        stats,
-        viz,
+    Ok(Plan {
+        tracklets,
+        links,
+        ends,
+        parts,
     })
+}
+
+impl Plan<'_> {
+    /// How many components there are to solve.
+    pub fn components(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Solves component `c`, with its links' margins.
+    pub fn solve(&self, c: usize) -> SolvedComponent {
+        SolvedComponent(solve_component(&self.parts[c], self.tracklets, self.links, &self.ends))
+    }
+
+    /// The trajectories and statistics of the whole network from every component's optimum, in component
+    /// order.
+    pub fn finish(self, solved: Vec<SolvedComponent>, params: &AssociateParams) -> AssociateOutput {
+        let (tracklets, links, parts) = (self.tracklets, self.links, self.parts);
+        let solved = solved.into_iter().map(|SolvedComponent(s)| s);
+        let mut trajectories: Vec<Trajectory> = Vec::new();
+        let mut stats = AssociationStats {
+            tracklets: tracklets.len() as u64,
+            candidate_links: links.len() as u64,
+            components: parts.len() as u64,
+            largest_component_tracklets: parts.iter().map(|c| c.tracklets.len() as u64).max().unwrap_or(0),
+            ..AssociationStats::default()
+        };
+        for part in solved {
+            let s = &part.stats;
+            stats.links_used += part.links_used;
+            stats.solver_paths += s.paths as u64;
+            stats.solver_dijkstra_runs += s.dijkstra_runs as u64;
+            stats.solver_settled_nodes += s.settled_nodes;
+            stats.solver_reset_nodes += s.reset_nodes;
+            stats.solver_clipped_arcs += s.clipped_arcs as u64;
+            stats.solver_pruned_nodes += s.pruned_nodes as u64;
+            trajectories.extend(part.trajectories);
+        }
+        stats.margin_searches = stats.links_used;
+        trajectories.sort_by(|a, b| {
+            let key = |t: &Trajectory| (t.start_ns, t.tracklet_ids[0].clone());
+            key(a).cmp(&key(b))
+        });
+        for (id, t) in trajectories.iter_mut().enumerate() {
+            t.trajectory_id = id as u64;
+        }
+        stats.trajectories = trajectories.len() as u64;
+        stats.tracklets_used = trajectories.iter().map(|t| t.tracklet_ids.len() as u64).sum();
+        stats.total_cost = trajectories.iter().map(|t| t.cost).sum();
+        let viz = viz::trajectory_scene(&trajectories, tracklets, params.viz_lifetime_s);
+        AssociateOutput {
+            trajectories,
+            stats,
+            viz,
+        }
+    }
 }
 
 /// A connected component of the candidate-link graph: its tracklets and its links, as indices into the

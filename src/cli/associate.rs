@@ -10,6 +10,7 @@ use argus::config;
 use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::score::{LinkScore, TrackletScore};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -84,8 +85,19 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
 
     let start = Instant::now();
-    let out = associate::associate(&scores.tracklets, &scores.links, &params)
+    let plan = associate::plan(&scores.tracklets, &scores.links)
         .with_context(|| format!("associate: {}", args.scores.display()))?;
+    let bar = ui.progress(Some(plan.components() as u64), "associate", "components");
+    let solved: Vec<_> = (0..plan.components())
+        .into_par_iter()
+        .map(|c| {
+            let component = plan.solve(c);
+            bar.inc(1);
+            component
+        })
+        .collect();
+    ui.done(bar);
+    let out = plan.finish(solved, &params);
     let associate_s = start.elapsed().as_secs_f64();
 
     let mut w = LogWriter::create(&args.out)?;

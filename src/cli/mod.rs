@@ -206,7 +206,11 @@ impl Ui {
         if let Some(len) = bar.length() {
             bar.set_position(len);
         }
-        bar.finish_and_clear();
+        // Finishing draws the last state whatever the draw rate; a bar on a terminal is then cleared.
+        match self.draw {
+            progress::Draw::Plain => bar.finish(),
+            _ => bar.finish_and_clear(),
+        }
     }
 
     /// A note on stderr, unless quiet.

@@ -9,6 +9,7 @@ use argus::log::{LogReader, LogWriter, Provenance, Record, Stamped};
 use argus::scene::traffic::ImageArea;
 use argus::scene::{Camera, Detection};
 use argus::tracklets::{self, compact, CompactDetection, TrackletParams};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -156,8 +157,19 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         );
     }
 
-    let out = tracklets::track_compact(&cameras, &areas, detections.iter().map(|s| &s.record), &params)
+    let plan = tracklets::plan(&cameras, &areas, detections.iter().map(|s| &s.record), &params)
         .map_err(|e| anyhow::anyhow!("tracklets: {e}"))?;
+    let bar = ui.progress(Some(plan.cameras() as u64), "tracklets", "cameras");
+    let results: Vec<_> = (0..plan.cameras())
+        .into_par_iter()
+        .map(|c| {
+            let tracks = plan.track(c, &params);
+            bar.inc(1);
+            tracks
+        })
+        .collect();
+    ui.done(bar);
+    let out = plan.finish(results, &params);
     drop(detections);
     for d in &out.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());

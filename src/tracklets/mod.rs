@@ -305,10 +305,38 @@ pub fn track_compact<'a>(
     detections: impl IntoIterator<Item = &'a CompactDetection>,
     params: &TrackletParams,
 ) -> Result<TrackletOutput, String> {
+    let plan = plan(cameras, areas, detections, params)?;
+    let results: Vec<CameraTracks> = (0..plan.cameras())
+        .into_par_iter()
+        .map(|c| plan.track(c, params))
+        .collect();
+    Ok(plan.finish(results, params))
+}
+
+/// The work of [`track_compact`], split by camera: a caller that runs the cameras itself ([`Plan::track`]
+/// each, in parallel or not) and counts them, then [`Plan::finish`]es with the results in camera order, gets
+/// [`track_compact`]'s output.
+pub struct Plan<'a> {
+    jobs: Vec<(&'a Camera, Vec<&'a CompactDetection>, Vec<&'a ImageArea>)>,
+    diagnostics: Diagnostics,
+    gate: f64,
+}
+
+/// One camera's tracklets, for [`Plan::finish`].
+pub struct CameraTracks(tracker::CameraResult);
+
+/// The detections and areas of each camera, sorted; detections of cameras the scene does not list are
+/// counted and dropped.
+pub fn plan<'a, 'd: 'a>(
+    cameras: &'a [Camera],
+    areas: &'a [ImageArea],
+    detections: impl IntoIterator<Item = &'d CompactDetection>,
+    params: &TrackletParams,
+) -> Result<Plan<'a>, String> {
     params.validate()?;
     let gate = crate::kalman::chi_square_quantile(4, params.gate_probability).map_err(|e| e.to_string())?;
     let index = camera_index(cameras);
-    let mut per_camera: Vec<Vec<&CompactDetection>> = vec![Vec::new(); cameras.len()];
+    let mut per_camera: Vec<Vec<&'a CompactDetection>> = vec![Vec::new(); cameras.len()];
     let mut diagnostics = Diagnostics::default();
     for d in detections {
         match &d.camera {
@@ -340,31 +368,55 @@ pub fn track_compact<'a>(
     for a in &mut by_camera {
         a.sort_by(|x, y| x.area_id.cmp(&y.area_id));
     }
-    let jobs: Vec<(&Camera, Vec<&CompactDetection>, &[&ImageArea])> = cameras
+    let jobs = cameras
         .iter()
         .zip(per_camera)
-        .zip(&by_camera)
-        .map(|((c, d), a)| (c, d, a.as_slice()))
+        .zip(by_camera)
+        .map(|((c, d), a)| (c, d, a))
         .collect();
-    let results: Vec<tracker::CameraResult> = jobs
-        .into_par_iter()
-        .map(|(camera, detections, areas)| tracker::track_camera(camera, detections, areas, params, gate))
-        .collect();
+    Ok(Plan {
+        jobs,
+        diagnostics,
+        gate,
+    })
+}
 
-    let mut out = TrackletOutput::default();
-    let mut keyed: Vec<(u64, usize, u64, Tracklet)> = Vec::new();
-    for (c, r) in results.into_iter().enumerate() {
-        for (code, count, detail) in r.diagnostics {
-            diagnostics.add(code, count, detail);
-        }
-        out.summaries.push(r.summary);
-        keyed.extend(r.tracklets.into_iter().map(|(k, t)| (t.start_ns, c, k, t)));
+impl Plan<'_> {
+    /// How many cameras there are to track.
+    pub fn cameras(&self) -> usize {
+        self.jobs.len()
     }
-    keyed.sort_by_key(|&(start, c, k, _)| (start, c, k));
-    out.tracklets = keyed.into_iter().map(|(_, _, _, t)| t).collect();
-    out.viz = viz::tracklet_scene(&out.tracklets, params.viz_lifetime_s);
-    out.diagnostics = diagnostics.into_sorted();
-    Ok(out)
+
+    /// Tracks camera `c` (its position in the scene's cameras).
+    pub fn track(&self, c: usize, params: &TrackletParams) -> CameraTracks {
+        let (camera, detections, areas) = &self.jobs[c];
+        CameraTracks(tracker::track_camera(
+            camera,
+            detections.clone(),
+            areas,
+            params,
+            self.gate,
+        ))
+    }
+
+    /// The output of every camera's tracks, `results` in camera order.
+    pub fn finish(self, results: Vec<CameraTracks>, params: &TrackletParams) -> TrackletOutput {
+        let mut diagnostics = self.diagnostics;
+        let mut out = TrackletOutput::default();
+        let mut keyed: Vec<(u64, usize, u64, Tracklet)> = Vec::new();
+        for (c, CameraTracks(r)) in results.into_iter().enumerate() {
+            for (code, count, detail) in r.diagnostics {
+                diagnostics.add(code, count, detail);
+            }
+            out.summaries.push(r.summary);
+            keyed.extend(r.tracklets.into_iter().map(|(k, t)| (t.start_ns, c, k, t)));
+        }
+        keyed.sort_by_key(|&(start, c, k, _)| (start, c, k));
+        out.tracklets = keyed.into_iter().map(|(_, _, _, t)| t).collect();
+        out.viz = viz::tracklet_scene(&out.tracklets, params.viz_lifetime_s);
+        out.diagnostics = diagnostics.into_sorted();
+        out
+    }
 }
 
 #[cfg(test)]

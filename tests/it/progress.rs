@@ -193,3 +193,49 @@ fn experiment_counts_replays() {
     // 2 actor counts × 2 seeds × 2 strategies.
     assert_finished(&text, "experiment active", 8, "replays");
 }
+
+#[test]
+fn tracklets_count_cameras_and_associate_components() {
+    let dir = scratch();
+    let (tracklets, scores, trajectories) = (
+        dir.path().join("tracklets.mcap"),
+        dir.path().join("scores.mcap"),
+        dir.path().join("trajectories.mcap"),
+    );
+    let args = [
+        "tracklets".as_ref(),
+        TOWN_SCENE.as_ref(),
+        "-o".as_ref(),
+        tracklets.as_os_str(),
+    ];
+    let text = progress_of(&args, "tracklets");
+    // The golden town has two cameras.
+    assert_finished(&text, "tracklets", 2, "cameras");
+    ok(&argus([
+        "-q".as_ref(),
+        "score".as_ref(),
+        tracklets.as_os_str(),
+        "--scene".as_ref(),
+        TOWN_SCENE.as_ref(),
+        "-o".as_ref(),
+        scores.as_os_str(),
+    ]));
+    let args = [
+        "associate".as_ref(),
+        scores.as_os_str(),
+        "-o".as_ref(),
+        trajectories.as_os_str(),
+    ];
+    let text = progress_of(&args, "associate");
+    let o = argus([
+        "cat".as_ref(),
+        trajectories.as_os_str(),
+        "--topic".as_ref(),
+        "/associate/stats".as_ref(),
+    ]);
+    ok(&o);
+    let stats: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let components = stats["data"]["components"].as_u64().expect("the component count");
+    assert!(components > 1, "{stats}");
+    assert_finished(&text, "associate", components, "components");
+}
