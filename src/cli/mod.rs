@@ -2,7 +2,6 @@
 
 mod associate;
 mod bench;
-mod bench_ingest;
 mod cat;
 mod diff;
 mod eval;
@@ -199,6 +198,19 @@ impl Ui {
     /// lines with `--progress always` off one, nothing otherwise.
     pub fn progress(&self, len: Option<u64>, what: &str, unit: &str) -> ProgressBar {
         progress::progress(self.draw, len, what, unit)
+    }
+
+    /// Ends a progress started with [`Ui::progress`] at its full length (when it has one): a bar is cleared,
+    /// and plain lines get their last line now, before the command's own notes.
+    pub fn done(&self, bar: ProgressBar) {
+        if let Some(len) = bar.length() {
+            bar.set_position(len);
+        }
+        // Finishing draws the last state whatever the draw rate; a bar on a terminal is then cleared.
+        match self.draw {
+            progress::Draw::Plain => bar.finish(),
+            _ => bar.finish_and_clear(),
+        }
     }
 
     /// A note on stderr, unless quiet.

@@ -8,6 +8,7 @@ mod export;
 mod flow;
 mod geometry;
 mod golden;
+mod imports;
 mod ingest;
 mod kalman;
 mod layout;
