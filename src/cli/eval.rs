@@ -223,7 +223,11 @@ const PARALLEL_FROM_BYTES: u64 = 4 << 20;
 
 /// The summed sizes of the files (a file that cannot be stat'ed counts 0: reading it reports the error).
 fn input_bytes(gt: &[PathBuf], res: &[PathBuf]) -> u64 {
-    gt.iter().chain(res).filter_map(|p| std::fs::metadata(p).ok()).map(|m| m.len()).sum()
+    gt.iter()
+        .chain(res)
+        .filter_map(|p| std::fs::metadata(p).ok())
+        .map(|m| m.len())
+        .sum()
 }
 
 /// `rayon::join(a, b)` when `parallel`, else `a` then `b` on this thread (which never starts the pool).

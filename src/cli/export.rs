@@ -85,8 +85,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         Command::Aicity(a) => return run_aicity(a, ui),
     };
     let mut provenance = Provenance::new(command, &());
-    let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, command)?;
-    let truth = read_truth(&a.scene, &mut provenance, command)?;
+    let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, command, ui)?;
+    let truth = read_truth(&a.scene, &mut provenance, command, ui)?;
     let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
     let sequences = export::mot_sequences(&cameras, &truth, &tracklets)
         .map_err(|e| anyhow::anyhow!("{command}: {} with {}: {e}", a.tracklets.display(), a.scene.display()))?;
@@ -131,8 +131,8 @@ fn run_aicity(a: AicityArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     expect_kind(&reader, COMMAND, Kind::Trajectories)?;
     provenance.add_input_digest(&a.trajectories, sha256_hex(reader.bytes()));
     let trajectories: Vec<Trajectory> = records(&reader, &a.trajectories, "/trajectories")?;
-    let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, COMMAND)?;
-    let truth = read_truth(&a.scene, &mut provenance, COMMAND)?;
+    let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, COMMAND, ui)?;
+    let truth = read_truth(&a.scene, &mut provenance, COMMAND, ui)?;
     let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
     let files = export::aicity(&cameras, &truth, &tracklets, &trajectories).map_err(|e| {
         anyhow::anyhow!(

@@ -312,12 +312,7 @@ fn fit_to_image(
 
 /// The rows of a ground-truth file that count: flag ≠ 0 (rows flagged 0, MOT16+ "ignore" regions and static
 /// people, are dropped and counted), ids ≥ 0, boxes fitted to the image.
-fn truth_rows(
-    file: &str,
-    text: &str,
-    params: &MotParams,
-    provenance: &mut Provenance,
-) -> Result<Vec<Row>, ParseError> {
+fn truth_rows(file: &str, text: &str, params: &MotParams, provenance: &mut Provenance) -> Result<Vec<Row>, ParseError> {
     let mut rows = parse_rows(file, text)?;
     if rows.is_empty() && !params.allow_empty {
         return Err(ParseError::in_file(
@@ -538,7 +533,10 @@ mod tests {
                 "2,1,1,1,3,4\n1,4,1,1,3,4\n2,1,2,2,3,4\n1,4,2,2,3,4\n",
                 "gt.txt:3: id: \"1\": expected one box per id and frame (frame 2 has id 1 twice)",
             ),
-            ("1 4 1 1 3 4\n1 4 2 2 3 4\n1 4 3 3 3 4\n", "gt.txt:2: id: \"4\": expected one box per id"),
+            (
+                "1 4 1 1 3 4\n1 4 2 2 3 4\n1 4 3 3 3 4\n",
+                "gt.txt:2: id: \"4\": expected one box per id",
+            ),
             ("1,-1,1,1,3,4\n", "gt.txt:1: id: \"-1\": expected a target id ≥ 0"),
             (
                 "1,1,1,1,3,4,1,1,1.5\n",

@@ -68,7 +68,12 @@ pub struct LogReader {
     summary: Option<mcap::Summary>,
     /// Channels by id, sorted.
     channels: BTreeMap<u16, Arc<ChannelInfo>>,
+    /// Told how many messages [`LogReader::read_all_as`] has decoded, chunk by chunk.
+    progress: Option<Progress>,
 }
+
+/// A progress callback: called with a count of messages done since the last call, from any thread.
+pub type Progress = Arc<dyn Fn(u64) + Send + Sync>;
 
 impl LogReader {
     /// Reads `path` and its summary. Fails on a missing file, a file that is not MCAP, a file cut short
@@ -112,6 +117,7 @@ impl LogReader {
             data,
             summary,
             channels: BTreeMap::new(),
+            progress: None,
         };
         reader.channels = match &reader.summary {
             Some(s) if !s.channels.is_empty() || s.stats.as_ref().is_some_and(|st| st.message_count == 0) => {
@@ -125,6 +131,24 @@ impl LogReader {
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Reports the messages that [`LogReader::read_all`] and [`LogReader::read_all_as`] decode to `progress`
+    /// (`None`: to nobody), as counts since the last call.
+    pub fn set_progress(&mut self, progress: Option<Progress>) {
+        self.progress = progress;
+    }
+
+    /// How many messages the summary's statistics count on `topic`; `None` without statistics.
+    pub fn topic_message_count(&self, topic: &str) -> Option<u64> {
+        let stats = self.summary.as_ref()?.stats.as_ref()?;
+        Some(
+            self.channels
+                .values()
+                .filter(|c| c.topic == topic)
+                .map(|c| stats.channel_message_counts.get(&c.id).copied().unwrap_or(0))
+                .sum(),
+        )
     }
 
     /// The file's bytes, e.g. for a content digest.
@@ -434,6 +458,9 @@ impl LogReader {
                 .map(|m| {
                     let m = m?;
                     let record = decode_as(&m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
+                    if let Some(p) = &self.progress {
+                        p(1);
+                    }
                     Ok(Stamped {
                         log_time_ns: m.log_time_ns,
                         record,
@@ -487,6 +514,9 @@ impl LogReader {
                         detail: format!("chunk at offset {}: {detail}", ci.chunk_start_offset),
                     }
                 })??;
+                if let Some(p) = &self.progress {
+                    p(out.len() as u64);
+                }
                 Ok(out)
             })
             .collect();

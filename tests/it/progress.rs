@@ -239,3 +239,51 @@ fn tracklets_count_cameras_and_associate_components() {
     assert!(components > 1, "{stats}");
     assert_finished(&text, "associate", components, "components");
 }
+
+/// A topic's message count, as `argus info --json` gives it.
+fn topic_count(path: &str, topic: &str) -> u64 {
+    let o = argus(["info", "--json", path]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("info --json prints JSON");
+    v["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .filter(|c| c["topic"] == topic)
+        .map(|c| c["count"].as_u64().expect("a count"))
+        .sum()
+}
+
+#[test]
+fn eval_tracklets_and_export_count_the_messages_they_read() {
+    let tracklets = topic_count(TOWN_TRACKLETS, "/tracklets");
+    // The golden town's truth is its labelled detections.
+    let detections = topic_count(TOWN_SCENE, "/scene/detections");
+    assert!(tracklets > 0 && detections > 0);
+    let args = [
+        "eval".as_ref(),
+        "tracklets".as_ref(),
+        TOWN_TRACKLETS.as_ref(),
+        "--scene".as_ref(),
+        TOWN_SCENE.as_ref(),
+    ];
+    let text = progress_of(&args, "eval tracklets: /tracklets");
+    assert_finished(&text, "eval tracklets: /tracklets", tracklets, "messages");
+    assert_finished(&text, "eval tracklets: /scene/detections", detections, "messages");
+
+    let dir = scratch();
+    let out = dir.path().join("mot");
+    let args = [
+        "export".as_ref(),
+        "mot".as_ref(),
+        TOWN_TRACKLETS.as_ref(),
+        "--scene".as_ref(),
+        TOWN_SCENE.as_ref(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+    ];
+    // Each run replaces the folder the one before wrote.
+    let text = progress_of(&args, "export mot: /scene/detections");
+    assert_finished(&text, "export mot: /tracklets", tracklets, "messages");
+    assert_finished(&text, "export mot: /scene/detections", detections, "messages");
+}

@@ -148,8 +148,8 @@ fn read_tracklets_and_truth(
     command: &str,
     ui: &Ui,
 ) -> anyhow::Result<(Vec<Tracklet>, SceneTruth)> {
-    let (tracklets, tracklets_provenance) = read_tracklets(tracklets_path, provenance, command)?;
-    let truth = read_truth(&flags.scene, provenance, command)?;
+    let (tracklets, tracklets_provenance) = read_tracklets(tracklets_path, provenance, command, ui)?;
+    let truth = read_truth(&flags.scene, provenance, command, ui)?;
     let scene_sha256 = &provenance.inputs.last().expect("the scene was read last").sha256;
     expect_made_from(
         tracklets_path,
@@ -167,6 +167,27 @@ pub(crate) fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: 
         .read_all::<T>(topic)
         .with_context(|| format!("{}: topic {topic}", path.display()))?;
     Ok(records.into_iter().map(|s| s.record).collect())
+}
+
+/// [`records`], with the messages decoded shown as progress (`command: topic`, in messages).
+fn records_shown<T: Record + Send>(
+    reader: &mut LogReader,
+    topic: &str,
+    command: &str,
+    ui: &Ui,
+) -> anyhow::Result<Vec<T>> {
+    let path = reader.path().to_path_buf();
+    let count = reader.topic_message_count(topic);
+    if count == Some(0) {
+        return records(reader, &path, topic);
+    }
+    let bar = ui.progress(count, &format!("{command}: {topic}"), "messages");
+    let counter = bar.clone();
+    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    let out = records(reader, &path, topic);
+    reader.set_progress(None);
+    ui.done(bar);
+    out
 }
 
 /// The resolved parameters, and a provenance holding them and the config file's digest.
@@ -191,13 +212,18 @@ fn params(
 }
 
 /// Reads the scene's truth.
-pub(crate) fn read_truth(path: &Path, provenance: &mut Provenance, command: &str) -> anyhow::Result<SceneTruth> {
-    let (reader, _) = open(path, provenance, command, Kind::Scene)?;
-    let image_truth = records(&reader, path, "/scene/image_truth")?;
-    let ground = records(&reader, path, "/scene/truth")?;
+pub(crate) fn read_truth(
+    path: &Path,
+    provenance: &mut Provenance,
+    command: &str,
+    ui: &Ui,
+) -> anyhow::Result<SceneTruth> {
+    let (mut reader, _) = open(path, provenance, command, Kind::Scene)?;
+    let image_truth = records_shown(&mut reader, "/scene/image_truth", command, ui)?;
+    let ground = records_shown(&mut reader, "/scene/truth", command, ui)?;
     let (detections, identities) = if image_truth.is_empty() {
         (
-            records(&reader, path, "/scene/detections")?,
+            records_shown(&mut reader, "/scene/detections", command, ui)?,
             records(&reader, path, "/scene/identities")?,
         )
     } else {
@@ -221,9 +247,10 @@ pub(crate) fn read_tracklets(
     path: &Path,
     provenance: &mut Provenance,
     command: &str,
+    ui: &Ui,
 ) -> anyhow::Result<(Vec<Tracklet>, Option<Provenance>)> {
-    let (reader, own) = open(path, provenance, command, Kind::Tracklets)?;
-    Ok((records(&reader, path, "/tracklets")?, own))
+    let (mut reader, own) = open(path, provenance, command, Kind::Tracklets)?;
+    Ok((records_shown(&mut reader, "/tracklets", command, ui)?, own))
 }
 
 fn report_diagnostics(provenance: &Provenance, ui: &Ui, command: &str) {
