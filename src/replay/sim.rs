@@ -19,7 +19,9 @@
 
 use crate::geometry::Projection;
 use crate::kalman::{self, combined_update, contribution, Contribution, GroundCv, KalmanError, State};
-use crate::replay::camera::{detection_probability, iou, ObservationModel, PtzCamera, Setting, TargetGeometry};
+use crate::replay::camera::{
+    detection_probability, iou, ObservationModel, Observed, PtzCamera, Setting, TargetGeometry,
+};
 use crate::replay::information::{
     cell_information_with_false_alarms, existence_after_detection, existence_after_miss_with_false_alarms,
     existence_predict,
@@ -105,6 +107,54 @@ struct Track {
     target_id: u64,
     state: State<4>,
     frames_unobserved: u64,
+}
+
+/// One frame's true observations, per target and camera, each computed when first asked for
+/// ([`PtzCamera::observation`] of the target's true point, under the target's model and as a body box).
+struct TruthViews<'a> {
+    now: &'a BTreeMap<u64, [f64; 2]>,
+    geometry: TargetGeometry,
+    body: TargetGeometry,
+    /// Per target, per camera: the model's observation and the body's (one cell when they are the same
+    /// geometry).
+    cells: BTreeMap<u64, Vec<[std::cell::OnceCell<Option<Observed>>; 2]>>,
+}
+
+impl<'a> TruthViews<'a> {
+    fn new(now: &'a BTreeMap<u64, [f64; 2]>, cameras: usize, geometry: TargetGeometry, body: TargetGeometry) -> Self {
+        let cells = now
+            .keys()
+            .map(|&id| (id, (0..cameras).map(|_| Default::default()).collect()))
+            .collect();
+        TruthViews {
+            now,
+            geometry,
+            body,
+            cells,
+        }
+    }
+
+    fn get(&self, cam: &PtzCamera, c: usize, target: u64, body: bool) -> Option<&Observed> {
+        let (geometry, i) = if body && self.body != self.geometry {
+            (&self.body, 1)
+        } else {
+            (&self.geometry, 0)
+        };
+        let point = self.now[&target];
+        self.cells[&target][c][i]
+            .get_or_init(|| cam.observation(&Vector4::new(point[0], point[1], 0.0, 0.0), geometry))
+            .as_ref()
+    }
+
+    /// Camera c's observation of the target under the target's model.
+    fn model(&self, cam: &PtzCamera, c: usize, target: u64) -> Option<&Observed> {
+        self.get(cam, c, target, false)
+    }
+
+    /// Camera c's observation of the target's body box.
+    fn body(&self, cam: &PtzCamera, c: usize, target: u64) -> Option<&Observed> {
+        self.get(cam, c, target, true)
+    }
 }
 
 /// Cameras that share a scene model: all of them (every strategy but `mi-single`), or one each.
@@ -575,18 +625,21 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         // Who can see whom: annotated in that image (or, without annotations, projecting into the image and
         // not hidden by a configured occluder); and who is inside the chosen view.
         let now = &truth_at[&t];
-        let truly =
-            |c: usize, point: [f64; 2]| cameras[c].observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &geometry);
+        // A target's true observation in a camera (its model's, and its body box's), computed the first
+        // time this frame asks for it: a function of the camera and the target's point alone, asked for
+        // by the visibility, the observation, the overlap rule, the sizes and the loss rule.
+        let truth_views = TruthViews::new(now, cameras.len(), geometry, body);
+        let truly = |c: usize, target: u64| truth_views.model(&cameras[c], c, target);
         let visible = |c: usize, target: u64, point: [f64; 2]| {
             if unannotated[c] {
-                truly(c, point).is_some_and(|o| cameras[c].full_view().contains(o.centre_px))
+                truly(c, target).is_some_and(|o| cameras[c].full_view().contains(o.centre_px))
                     && !cameras[c].occluded(point, geometry.height_m, &occluders)
             } else {
                 annotated.contains(&(t, c, target))
             }
         };
         let in_view = |c: usize, target: u64, point: [f64; 2]| {
-            visible(c, target, point) && truly(c, point).is_some_and(|o| o.fits(&cameras[c].view(&chosen[c])))
+            visible(c, target, point) && truly(c, target).is_some_and(|o| o.fits(&cameras[c].view(&chosen[c])))
         };
         let mut observed_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];
         let mut started_by_camera: Vec<Vec<u64>> = vec![Vec::new(); cameras.len()];
@@ -598,11 +651,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
         let mut largest: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
         let mut note_seen = |target: u64, c: usize| {
             seen_by.entry(target).or_default().insert(c);
-            let point = now[&target];
-            if let Some(b) = cameras[c]
-                .observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &body)
-                .and_then(|o| o.box_px)
-            {
+            if let Some(b) = truth_views.body(&cameras[c], c, target).and_then(|o| o.box_px) {
                 let area = (b[2] - b[0]) * (b[3] - b[1]);
                 let zoomed = area * chosen[c].zoom * chosen[c].zoom;
                 let entry = largest.entry(target).or_insert((zoomed, area));
@@ -626,15 +675,13 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 };
                 let mut contributions = Vec::new();
                 for &c in team.cameras.iter().filter(|&&c| in_view(c, track.target_id, point)) {
-                    let Some(truth_obs) = truly(c, point) else { continue };
+                    let Some(truth_obs) = truly(c, track.target_id) else { continue };
                     let z = noisy(&truth_obs.values, sigma / chosen[c].zoom, &mut rng_observe);
                     // The overlap rule: the box expected from the prediction against the observed one.
                     let expected = cameras[c].observation(&track.state.x, &body).and_then(|o| o.box_px);
-                    let actual = truly(c, point).and_then(|_| {
-                        cameras[c]
-                            .observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &body)
-                            .and_then(|o| o.box_px)
-                    });
+                    let actual = truly(c, track.target_id)
+                        .and_then(|_| truth_views.body(&cameras[c], c, track.target_id))
+                        .and_then(|o| o.box_px);
                     if let (Some(e), Some(a)) = (expected, actual) {
                         if iou(e, a) <= 0.0 {
                             statuses.insert(track.track_id, TrackStatus::LostNoOverlap);
@@ -679,7 +726,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
             for (&target_id, &point) in now.iter().filter(|(id, _)| !tracked.contains(id)) {
                 let mut detections = Vec::new();
                 for &c in team.cameras.iter().filter(|&&c| in_view(c, target_id, point)) {
-                    let Some(o) = truly(c, point) else { continue };
+                    let Some(o) = truly(c, target_id) else { continue };
                     let u: f64 = rng_observe.random();
                     if u < detection_probability(o.height_px * chosen[c].zoom, &params.detector) {
                         detections.push((c, o));
@@ -749,10 +796,9 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
             for track in &team.tracks {
                 let status = match now.get(&track.target_id) {
                     None => TrackStatus::LostLeftScene,
-                    Some(&point)
-                        if !cameras.iter().any(|cam| {
-                            cam.observation(&Vector4::new(point[0], point[1], 0.0, 0.0), &geometry)
-                                .is_some_and(|o| cam.full_view().contains(o.centre_px))
+                    Some(_)
+                        if !cameras.iter().enumerate().any(|(c, cam)| {
+                            truly(c, track.target_id).is_some_and(|o| cam.full_view().contains(o.centre_px))
                         }) =>
                     {
                         TrackStatus::LostLeftView
