@@ -936,7 +936,6 @@ type Subsets = Vec<(f64, Matrix4<f64>)>;
 
 /// f(S) kept incrementally: per target its possible observations and current term, per cell
 /// Π (1 − p_d,c), Π (1 − p_f), whether a look covers it, and its current term, and the rewards.
-#[derive(Clone)]
 struct Accumulator<'a> {
     problem: &'a Problem,
     prep: &'a Prepared,
@@ -962,6 +961,42 @@ struct Accumulator<'a> {
     /// Per cell, its room and slope at its state ([`room_and_slope`]).
     room_slope: Vec<(f64, f64)>,
     bonus: f64,
+}
+
+/// A copy that reuses the target's buffers (`clone_from`): the branch and bound copies a node into a
+/// spare one for each child, and the per-cell vectors are most of a node.
+impl Clone for Accumulator<'_> {
+    fn clone(&self) -> Self {
+        Accumulator {
+            problem: self.problem,
+            prep: self.prep,
+            sensors: self.sensors.clone(),
+            sensor_keys: self.sensor_keys.clone(),
+            all_information: self.all_information.clone(),
+            subsets: self.subsets.clone(),
+            target_terms: self.target_terms.clone(),
+            target_gaps: self.target_gaps.clone(),
+            cells: self.cells.clone(),
+            cell_ids: self.cell_ids.clone(),
+            room_slope: self.room_slope.clone(),
+            bonus: self.bonus,
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        self.problem = source.problem;
+        self.prep = source.prep;
+        self.sensors.clone_from(&source.sensors);
+        self.sensor_keys.clone_from(&source.sensor_keys);
+        self.all_information.clone_from(&source.all_information);
+        self.subsets.clone_from(&source.subsets);
+        self.target_terms.clone_from(&source.target_terms);
+        self.target_gaps.clone_from(&source.target_gaps);
+        self.cells.clone_from(&source.cells);
+        self.cell_ids.clone_from(&source.cell_ids);
+        self.room_slope.clone_from(&source.room_slope);
+        self.bonus = source.bonus;
+    }
 }
 
 impl<'a> Accumulator<'a> {
@@ -1827,6 +1862,7 @@ fn exact_search(problem: &Problem, limit: u64, prune: bool, scratch: &mut Scratc
             best,
             evaluations,
             scale,
+            spare: Vec::new(),
         };
         search.descend(&root, 0, &upper);
         (best, evaluations) = (search.best, search.evaluations);
@@ -1861,15 +1897,17 @@ fn gains_given(acc: &Accumulator<'_>, c: usize, evaluations: &mut u64) -> Vec<f6
 }
 
 /// The branch and bound's state: the settings of the node being visited, the best found, the count.
-struct Branch {
+struct Branch<'a> {
     current: Vec<usize>,
     best: Best,
     evaluations: u64,
     /// The magnitude of the objective's parts, for the rounding allowance.
     scale: f64,
+    /// Nodes done with, whose buffers the next children are copied into.
+    spare: Vec<Accumulator<'a>>,
 }
 
-impl Branch {
+impl<'a> Branch<'a> {
     /// Whether something bounded by `bound` may still be chosen: it is not below the best by more than
     /// rounding.
     fn may_win(&self, bound: f64) -> bool {
@@ -1890,7 +1928,7 @@ impl Branch {
 
     /// The node `acc` (cameras before `camera` fixed); `upper[i]` bounds the gains of camera
     /// `camera + i`'s settings on `acc`.
-    fn descend(&mut self, acc: &Accumulator<'_>, camera: usize, upper: &[Vec<f64>]) {
+    fn descend(&mut self, acc: &Accumulator<'a>, camera: usize, upper: &[Vec<f64>]) {
         let problem = acc.problem;
         let n = problem.looks.len();
         let by_bound = |x: &(f64, usize), y: &(f64, usize)| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1));
@@ -1912,7 +1950,13 @@ impl Branch {
         }
         let mut children = Vec::with_capacity(problem.looks[camera].len());
         for a in 0..problem.looks[camera].len() {
-            let mut next = acc.clone();
+            let mut next = match self.spare.pop() {
+                Some(mut spare) => {
+                    spare.clone_from(acc);
+                    spare
+                }
+                None => acc.clone(),
+            };
             next.add(camera, a);
             // A child with two or more cameras left tightens its bounds with its own gains; the last
             // camera's gains on the child are its leaves.
@@ -1936,13 +1980,17 @@ impl Branch {
             children.push(((bound, a), next, upper_next));
         }
         children.sort_by(|x, y| by_bound(&x.0, &y.0));
-        for ((bound, a), next, upper_next) in children {
+        let mut children = children.into_iter();
+        for ((bound, a), next, upper_next) in children.by_ref() {
             if !self.may_win(bound) {
+                self.spare.push(next);
                 break;
             }
             self.current[camera] = a;
             self.descend(&next, camera + 1, &upper_next);
+            self.spare.push(next);
         }
+        self.spare.extend(children.map(|(_, next, _)| next));
     }
 }
 
