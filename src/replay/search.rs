@@ -964,7 +964,8 @@ struct Accumulator<'a> {
 }
 
 /// A copy that reuses the target's buffers (`clone_from`): the branch and bound copies a node into a
-/// spare one for each child, and the per-cell vectors are most of a node.
+/// spare one for each child, and the per-cell vectors are most of a node. Both list every field: a new
+/// field goes into both.
 impl Clone for Accumulator<'_> {
     fn clone(&self) -> Self {
         Accumulator {

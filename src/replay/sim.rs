@@ -675,7 +675,9 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 };
                 let mut contributions = Vec::new();
                 for &c in team.cameras.iter().filter(|&&c| in_view(c, track.target_id, point)) {
-                    let Some(truth_obs) = truly(c, track.target_id) else { continue };
+                    let Some(truth_obs) = truly(c, track.target_id) else {
+                        continue;
+                    };
                     let z = noisy(&truth_obs.values, sigma / chosen[c].zoom, &mut rng_observe);
                     // The overlap rule: the box expected from the prediction against the observed one.
                     let expected = cameras[c].observation(&track.state.x, &body).and_then(|o| o.box_px);
