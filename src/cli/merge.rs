@@ -4,7 +4,7 @@
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::log::provenance::{sha256_hex, SPLIT_STAGE};
-use argus::log::{ChannelInfo, Diagnostics, LogReader, LogWriter, Provenance, RawMessage, RecordKind};
+use argus::log::{json_bytes, ChannelInfo, Diagnostics, LogReader, LogWriter, Provenance, RawMessage, RecordKind};
 use argus::viz::SceneUpdate;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -169,7 +169,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
                 }
             }
             if scene_update && at_t.len() > 1 && at_t.iter().all(|m| m.len() == 1) {
-                let data = combine_scene_updates(topic, t, &at_t)?;
+                let updates: Vec<&[u8]> = at_t.iter().map(|m| &m[0].data[..]).collect();
+                let data = combine_scene_updates(topic, t, &updates)?;
                 w.write_json(&mut channel, t, &data)?;
                 written += 1;
             } else {
@@ -205,15 +206,79 @@ fn refuse_split(reader: &LogReader, provenance: &Provenance) -> anyhow::Result<(
 }
 
 /// One scene update of several shards' updates at one time: their entities sorted by id (as a stage
-/// drawing the whole sorts them), their deletions in shard order.
-fn combine_scene_updates(topic: &str, t: u64, updates: &[Vec<RawMessage>]) -> anyhow::Result<Vec<u8>> {
-    let mut combined = SceneUpdate::default();
-    for m in updates.iter().flatten() {
-        let u: SceneUpdate = serde_json::from_slice(&m.data)
-            .with_context(|| format!("topic {topic}, message at {t} ns: not a foxglove.SceneUpdate"))?;
-        combined.deletions.extend(u.deletions);
-        combined.entities.extend(u.entities);
+/// drawing the whole sorts them; equal ids in shard order), their deletions in shard order. Entities and
+/// deletions are spliced as the shards wrote them, so the update is the bytes the stage writes for the whole.
+fn combine_scene_updates(topic: &str, t: u64, updates: &[&[u8]]) -> anyhow::Result<Vec<u8>> {
+    let bad = |e: json_bytes::NotJson, field: &str| {
+        anyhow::anyhow!("topic {topic}, message at {t} ns: field {field}: {e}; expected a foxglove.SceneUpdate")
+    };
+    let mut deletions: Vec<&[u8]> = Vec::new();
+    let mut entities: Vec<(std::borrow::Cow<'_, str>, &[u8])> = Vec::new();
+    for &update in updates {
+        let list = |field: &str| -> anyhow::Result<Vec<&[u8]>> {
+            match json_bytes::field(update, field).map_err(|e| bad(e, field))? {
+                Some(array) => json_bytes::elements(array).map_err(|e| bad(e, field)),
+                None => Ok(Vec::new()),
+            }
+        };
+        deletions.extend(list("deletions")?);
+        for e in list("entities")? {
+            let id = json_bytes::field(e, "id")
+                .and_then(|id| id.map_or(Ok(None), json_bytes::string))
+                .map_err(|err| bad(err, "entities.id"))?
+                .ok_or_else(|| anyhow::anyhow!("topic {topic}, message at {t} ns: an entity without an id"))?;
+            entities.push((id, e));
+        }
     }
-    combined.entities.sort_by(|a, b| a.id.cmp(&b.id));
-    Ok(serde_json::to_vec(&combined).expect("scene updates serialise to JSON"))
+    entities.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::with_capacity(updates.iter().map(|u| u.len()).sum::<usize>() + 32);
+    out.extend_from_slice(b"{\"deletions\":[");
+    for (i, d) in deletions.iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        out.extend_from_slice(d);
+    }
+    out.extend_from_slice(b"],\"entities\":[");
+    for (i, (_, e)) in entities.iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        out.extend_from_slice(e);
+    }
+    out.extend_from_slice(b"]}");
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use argus::viz::{SceneEntity, SceneEntityDeletion, Time};
+
+    fn update(ids: &[&str], deleted: &[&str]) -> SceneUpdate {
+        let mut u = SceneUpdate::default();
+        for id in ids {
+            u.entities.push(SceneEntity::new(Time::ZERO, "world", *id));
+        }
+        for id in deleted {
+            u.deletions.push(SceneEntityDeletion::matching_id(Time::ZERO, *id));
+        }
+        u
+    }
+
+    /// The spliced update is the bytes serde writes for the combined update (what a single run draws).
+    #[test]
+    fn spliced_scene_updates_are_the_bytes_of_the_whole_update() {
+        let shards = [update(&["b", "d\"q"], &["x"]), update(&["a", "c"], &[]), update(&["b"], &["y"])];
+        let raw: Vec<Vec<u8>> = shards.iter().map(|u| serde_json::to_vec(u).unwrap()).collect();
+        let raw: Vec<&[u8]> = raw.iter().map(|u| &u[..]).collect();
+        let mut whole = SceneUpdate::default();
+        for u in &shards {
+            whole.deletions.extend(u.deletions.clone());
+            whole.entities.extend(u.entities.clone());
+        }
+        whole.entities.sort_by(|a, b| a.id.cmp(&b.id));
+        let spliced = combine_scene_updates("/viz/t", 5, &raw).unwrap();
+        assert_eq!(String::from_utf8(spliced).unwrap(), serde_json::to_string(&whole).unwrap());
+    }
 }

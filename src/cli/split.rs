@@ -4,21 +4,22 @@
 use crate::cli::input::{expect_kind, Kind};
 use crate::cli::merge::{channels_in_order, kind_of};
 use crate::cli::{Outcome, Ui};
-use anyhow::Context;
 use argus::log::provenance::{sha256_hex, SPLIT_STAGE};
-use argus::log::{Channel, Encoded, LogReader, LogWriter, OutputFolder, Provenance};
+use argus::log::{json_bytes, Channel, Encoded, LogReader, LogWriter, OutputFolder, Provenance, RecordKind};
 use argus::scene::Camera;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
 --by camera: the scene's cameras (in the order of /scene/cameras) are cut into --shards blocks of \
-consecutive cameras, as even as they come; a record with a camera_id goes to its camera's shard, a record of \
-no camera (GPS fixes, transits, identities, areas' correspondences) to the first shard, so that merging the \
-shards gives the scene's records back. Each shard is a scene: /scene/cameras and everything the per-camera \
-stages (tracklets) read. Writes the folder OUT_DIR whole, with shard-0.mcap, shard-1.mcap, ...; each \
+consecutive cameras, as even as they come. Every record of a topic whose type has a camera_id (cameras, \
+areas, detections, image truth, identities) goes to its camera's shard, its bytes copied as they are (the \
+camera is read from them without decoding the rest); topics of no camera (GPS fixes and their map, transits, \
+area links, ground truth on the ground, the scene's drawing) stay in the scene alone, which the stages that \
+need the whole read (`score --learn`, `score --scene`, `eval`). Each shard is a scene of its cameras: \
+everything the per-camera stages (tracklets) read. Writes the folder OUT_DIR whole, with shard-0.mcap, shard-1.mcap, ...; each \
 shard's provenance (stage `split`) names the scene and its digest, and the stages run on a shard carry that \
 name on (`sources`), so that `argus merge` of their outputs and `score --scene` know what they stand for.")]
 pub struct Args {
@@ -51,10 +52,19 @@ struct ShardParams<'a> {
     cameras: &'a [String],
 }
 
-/// The camera of a record, when it has one (other fields are skipped unread).
-#[derive(Deserialize)]
-struct CameraOf {
-    camera_id: Option<String>,
+/// Whether records of `kind` carry a top-level `camera_id` (by its schema): those are routed to their
+/// camera's shard; records of other kinds stay in the scene alone.
+fn has_camera(kind: &RecordKind) -> bool {
+    let schema: serde_json::Value = serde_json::from_str(&(kind.schema_text)()).expect("argus's schemas are JSON");
+    schema["properties"].get("camera_id").is_some()
+}
+
+/// The camera of a message, read from its bytes without decoding the rest.
+fn camera_of<'a>(data: &'a [u8]) -> Result<Option<std::borrow::Cow<'a, str>>, json_bytes::NotJson> {
+    match json_bytes::field(data, "camera_id")? {
+        Some(value) => json_bytes::string(value),
+        None => Ok(None),
+    }
 }
 
 /// The file name of shard `k`.
@@ -107,30 +117,24 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         .collect::<Result<_, _>>()?;
     let kinds = argus::record_kinds();
     let mut counts = vec![0u64; args.shards];
+    let mut left: Vec<String> = Vec::new();
     for c in channels_in_order(&reader) {
         let kind = kind_of(reader.path(), &c, &kinds)?;
+        if !has_camera(kind) {
+            left.push(c.topic.clone());
+            continue;
+        }
         let mut channels: Vec<Option<Channel<Encoded>>> = (0..args.shards).map(|_| None).collect();
         for m in reader.raw_messages(Some(&[c.topic.as_str()]))? {
             let m = m?;
-            let camera: CameraOf = serde_json::from_slice(&m.data).with_context(|| {
-                format!(
-                    "{}: topic {}, message at {} ns: not a JSON object",
-                    args.scene.display(),
-                    c.topic,
-                    m.log_time_ns
-                )
-            })?;
-            let k = match camera.camera_id.as_deref() {
-                None => 0,
-                Some(id) => *shard_of.get(id).ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "{}: topic {}, message at {} ns: camera_id {id:?} is not a camera of /scene/cameras",
-                        args.scene.display(),
-                        c.topic,
-                        m.log_time_ns
-                    )
-                })?,
+            let at = || format!("{}: topic {}, message at {} ns", args.scene.display(), c.topic, m.log_time_ns);
+            let camera = camera_of(&m.data).map_err(|e| anyhow::anyhow!("{}: field camera_id: {e}", at()))?;
+            let Some(id) = camera else {
+                anyhow::bail!("{}: no camera_id; expected the camera of a {} record", at(), c.schema_name);
             };
+            let k = *shard_of.get(id.as_ref()).ok_or_else(|| {
+                anyhow::anyhow!("{}: camera_id {id:?} is not a camera of /scene/cameras", at())
+            })?;
             let channel = match &mut channels[k] {
                 Some(channel) => channel,
                 slot => slot.insert(writers[k].channel_of(&c.topic, kind)?),
@@ -152,12 +156,17 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     let path = folder.finish()?;
     ui.note(&format!(
-        "wrote {}: {} shards of {} cameras by camera, {} to {} messages each",
+        "wrote {}: {} shards of {} cameras by camera, {} to {} messages each; {}",
         path.display(),
         args.shards,
         cameras.len(),
         counts.iter().min().expect("at least one shard"),
         counts.iter().max().expect("at least one shard"),
+        if left.is_empty() {
+            "every record has a camera".to_string()
+        } else {
+            format!("topics of no camera stay in the scene ({})", left.join(", "))
+        }
     ));
     Ok(Outcome::Success)
 }

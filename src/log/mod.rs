@@ -6,6 +6,7 @@ mod chunk;
 pub mod diff;
 pub mod error;
 pub(crate) mod finite;
+pub mod json_bytes;
 mod layout;
 mod merge;
 pub mod output;
