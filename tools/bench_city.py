@@ -51,6 +51,7 @@ def main():
     ap.add_argument("--cameras", type=int, default=100)
     ap.add_argument("--minutes", type=int, default=60)
     ap.add_argument("--shards", type=int, default=8)
+    ap.add_argument("--no-workflow", action="store_true", help="skip the Snakemake run (the jobs' figures only)")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
@@ -58,11 +59,13 @@ def main():
     town, scene = out / "town", out / "scene.mcap"
     header = "| job | wall s | CPU s | peak MB | MB in | MB out |\n|---|---|---|---|---|---|"
     rows = []
-    if not scene.exists():
+    if not town.exists():
         rows.append(row("synth town", timed([a, "-q", "synth", "town", "--cameras", args.cameras, "--duration-min",
                                              args.minutes, "--seed", 1, "--out-dir", town], [], [town])))
-        rows.append(row("ingest nocross", timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", scene],
-                                                [town], [scene])))
+    # Ingest runs every time (the town is kept): it is the first job of both paths, measured in this run.
+    scene.unlink(missing_ok=True)
+    ingest = timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", scene], [town], [scene])
+    rows.append(row("ingest nocross", ingest))
     print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards")
     s = out / "single"
     s.mkdir(exist_ok=True)
@@ -74,26 +77,47 @@ def main():
          [s / "scores.mcap"], [s / "trajectories.mcap"]),
     ]
     print("\nsingle process\n\n" + header + "\n" + "\n".join(rows))
+    cpu = {"ingest": ingest[1]}
     for name, cmd, i, o in single:
-        print(row(name, timed(cmd, i, o)), flush=True)
+        t = timed(cmd, i, o)
+        cpu[name] = t[1]
+        print(row(name, t), flush=True)
 
     d = out / "sharded"
     subprocess.run(["rm", "-rf", str(d)], check=True)
     d.mkdir()
     print("\nsharded\n\n" + header)
-    print(row("split", timed([a, "-q", "split", scene, "--by", "camera", "--shards", args.shards, "--out-dir",
-                              d / "split"], [scene], [d / "split"])), flush=True)
+    t = timed([a, "-q", "split", scene, "--by", "camera", "--shards", args.shards, "--out-dir", d / "split"],
+              [scene], [d / "split"])
+    sharded = {"split": t[1], "shards": 0.0}
+    print(row("split", t), flush=True)
     parts = []
     for k in range(args.shards):
         shard, part = d / "split" / f"shard-{k}.mcap", d / f"tracklets-{k}.mcap"
-        print(row(f"tracklets shard {k}", timed([a, "-q", "tracklets", shard, "-o", part], [shard], [part])),
-              flush=True)
+        t = timed([a, "-q", "tracklets", shard, "-o", part], [shard], [part])
+        sharded["shards"] += t[1]
+        print(row(f"tracklets shard {k}", t), flush=True)
         parts.append(part)
-    print(row("merge", timed([a, "-q", "merge", *parts, "-o", d / "tracklets.mcap"], parts,
-                             [d / "tracklets.mcap"])), flush=True)
+    t = timed([a, "-q", "merge", *parts, "-o", d / "tracklets.mcap"], parts, [d / "tracklets.mcap"])
+    sharded["merge"] = t[1]
+    print(row("merge", t), flush=True)
+
+    # CPU of each stage both ways, from the jobs above (score and associate are one job either way).
+    tracklets_sharded = sharded["split"] + sharded["shards"] + sharded["merge"]
+    single_chain = sum(cpu.values())
+    sharded_chain = single_chain - cpu["tracklets"] + tracklets_sharded
+    print("\nCPU s per stage, single process and sharded, in this run\n")
+    print("| stage | single | sharded | ratio |\n|---|---|---|---|")
+    print(f"| tracklets (sharded: split {sharded['split']:.1f} + {args.shards} shards {sharded['shards']:.1f} + "
+          f"merge {sharded['merge']:.1f}) | {cpu['tracklets']:.1f} | {tracklets_sharded:.1f} | "
+          f"{tracklets_sharded / cpu['tracklets']:.2f} |")
+    print(f"| chain (ingest, tracklets, score, associate) | {single_chain:.1f} | {sharded_chain:.1f} | "
+          f"{sharded_chain / single_chain:.2f} |")
     same = subprocess.run([str(a), "cat", str(d / "tracklets.mcap")], capture_output=True).stdout == \
         subprocess.run([str(a), "cat", str(s / "tracklets.mcap")], capture_output=True).stdout
     print(f"\nmerged tracklets carry the single run's messages: {same}")
+    if args.no_workflow:
+        return
 
     wf = out / "workflow"
     config = ["--config", f"out={wf}", f"argus={a}", f"town_cameras={args.cameras}",

@@ -113,7 +113,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
 
     let folder = OutputFolder::replacing(&args.out_dir, std::slice::from_ref(&args.scene), earlier_split)?;
     let mut writers: Vec<LogWriter> = (0..args.shards)
-        .map(|k| LogWriter::create(&folder.path().join(shard_name(k))))
+        .map(|k| LogWriter::create_shard(&folder.path().join(shard_name(k))))
         .collect::<Result<_, _>>()?;
     let kinds = argus::record_kinds();
     let mut counts = vec![0u64; args.shards];

@@ -207,7 +207,12 @@ pub(crate) fn write_output(
     out: &tracklets::TrackletOutput,
     provenance: &Provenance,
 ) -> anyhow::Result<PathBuf> {
-    let mut w = LogWriter::create(path)?;
+    // The tracklets of a shard are merged by the next job: written as a shard.
+    let mut w = if provenance.sources.is_empty() {
+        LogWriter::create(path)?
+    } else {
+        LogWriter::create_shard(path)?
+    };
     let tracklets: Vec<_> = out.tracklets.iter().map(|t| (t.start_ns, t)).collect();
     write_par(&mut w, "/tracklets", &tracklets)?;
     write_all(&mut w, "/tracklets/summary", out.summaries.iter().map(|s| (0, s)))?;

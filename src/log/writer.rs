@@ -29,6 +29,10 @@ pub const PROFILE: &str = "";
 pub const CHUNK_SIZE_BYTES: u64 = 512 * 1024;
 /// zstd level; compression runs on one thread, whatever the machine.
 pub const ZSTD_LEVEL: u32 = 3;
+/// zstd level of a shard ([`LogWriter::create_shard`]): a file that stands for part of a whole, read once by
+/// the next job and merged, where compressing fast counts more than a smaller file (zstd compression is most
+/// of `argus split`'s time at level 3; `argus merge` writes the whole at [`ZSTD_LEVEL`]).
+pub const SHARD_ZSTD_LEVEL: u32 = 1;
 
 /// The record type of a channel whose messages come encoded ([`LogWriter::channel_of`]).
 pub enum Encoded {}
@@ -294,6 +298,16 @@ impl LogWriter {
 
     /// Starts writing `target`, compressing as `compressing` says (the bytes are the same either way).
     pub fn create_with(target: &Path, compressing: Compressing) -> Result<Self, LogError> {
+        Self::create_at_level(target, compressing, ZSTD_LEVEL)
+    }
+
+    /// As [`create`](Self::create), for a shard: compressed at [`SHARD_ZSTD_LEVEL`] (same records, same bytes
+    /// every run; only the level differs from a whole file's).
+    pub fn create_shard(target: &Path) -> Result<Self, LogError> {
+        Self::create_at_level(target, Compressing::for_pool(), SHARD_ZSTD_LEVEL)
+    }
+
+    fn create_at_level(target: &Path, compressing: Compressing, zstd_level: u32) -> Result<Self, LogError> {
         let destination = output::destination(target, &[], false)?;
         let (temp, file) = Temp::file(&destination).map_err(|source| LogError::Io {
             path: target.to_path_buf(),
@@ -303,7 +317,7 @@ impl LogWriter {
             .library(LIBRARY)
             .profile(PROFILE)
             .compression(Some(mcap::Compression::Zstd))
-            .compression_level(ZSTD_LEVEL)
+            .compression_level(zstd_level)
             .compression_threads(0)
             .chunk_size(Some(CHUNK_SIZE_BYTES));
         let mcap = options.create(BufWriter::new(file)).map_err(|e| LogError::Write {

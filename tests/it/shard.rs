@@ -105,6 +105,34 @@ fn tracklets_of_camera_shards_merged_equal_the_single_run_and_so_do_links_and_tr
         &"--out-dir",
         &split,
     ]);
+    // The shards hold the scene's records of the topics that have a camera, bytes as in the scene, each in
+    // its camera's shard; the topics of no camera (GPS, transits) stay in the scene alone.
+    let key = |m: &Message| (m.0.clone(), m.4, m.5.clone());
+    let mut in_shards: Vec<_> = (0..3)
+        .flat_map(|k| messages(&split.join(format!("shard-{k}.mcap"))))
+        .map(|m| key(&m))
+        .collect();
+    in_shards.sort();
+    let topics: std::collections::BTreeSet<String> = in_shards.iter().map(|m| m.0.clone()).collect();
+    let mut in_scene: Vec<_> = messages(&scene).iter().filter(|m| topics.contains(&m.0)).map(key).collect();
+    in_scene.sort();
+    assert!(in_shards == in_scene, "the shards' messages are not the scene's");
+    assert!(topics.contains("/scene/detections") && topics.contains("/scene/cameras"), "{topics:?}");
+    assert!(!topics.contains("/scene/gps") && !topics.contains("/scene/transits"), "{topics:?}");
+    for k in 0..3 {
+        let shard = LogReader::open(&split.join(format!("shard-{k}.mcap"))).unwrap();
+        let cameras: Vec<String> = shard
+            .read::<argus::scene::Camera>("/scene/cameras")
+            .unwrap()
+            .map(|c| c.unwrap().record.camera_id)
+            .collect();
+        assert_eq!(cameras.len(), 2, "shard {k}: 6 cameras in 3 shards");
+        for m in shard.raw_messages(Some(&["/scene/detections"])).unwrap() {
+            let d: argus::scene::Detection = serde_json::from_slice(&m.unwrap().data).unwrap();
+            assert!(cameras.contains(&d.camera_id), "shard {k} has a detection of {}", d.camera_id);
+        }
+    }
+
     let mut parts = Vec::new();
     for k in 0..3 {
         let part = d.join(format!("tracklets-{k}.mcap"));
