@@ -269,7 +269,11 @@ mod tests {
     /// The spliced update is the bytes serde writes for the combined update (what a single run draws).
     #[test]
     fn spliced_scene_updates_are_the_bytes_of_the_whole_update() {
-        let shards = [update(&["b", "d\"q"], &["x"]), update(&["a", "c"], &[]), update(&["b"], &["y"])];
+        let shards = [
+            update(&["b", "d\"q"], &["x"]),
+            update(&["a", "c"], &[]),
+            update(&["b"], &["y"]),
+        ];
         let raw: Vec<Vec<u8>> = shards.iter().map(|u| serde_json::to_vec(u).unwrap()).collect();
         let raw: Vec<&[u8]> = raw.iter().map(|u| &u[..]).collect();
         let mut whole = SceneUpdate::default();
@@ -279,6 +283,9 @@ mod tests {
         }
         whole.entities.sort_by(|a, b| a.id.cmp(&b.id));
         let spliced = combine_scene_updates("/viz/t", 5, &raw).unwrap();
-        assert_eq!(String::from_utf8(spliced).unwrap(), serde_json::to_string(&whole).unwrap());
+        assert_eq!(
+            String::from_utf8(spliced).unwrap(),
+            serde_json::to_string(&whole).unwrap()
+        );
     }
 }

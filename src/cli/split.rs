@@ -127,14 +127,25 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         let mut channels: Vec<Option<Channel<Encoded>>> = (0..args.shards).map(|_| None).collect();
         for m in reader.raw_messages(Some(&[c.topic.as_str()]))? {
             let m = m?;
-            let at = || format!("{}: topic {}, message at {} ns", args.scene.display(), c.topic, m.log_time_ns);
+            let at = || {
+                format!(
+                    "{}: topic {}, message at {} ns",
+                    args.scene.display(),
+                    c.topic,
+                    m.log_time_ns
+                )
+            };
             let camera = camera_of(&m.data).map_err(|e| anyhow::anyhow!("{}: field camera_id: {e}", at()))?;
             let Some(id) = camera else {
-                anyhow::bail!("{}: no camera_id; expected the camera of a {} record", at(), c.schema_name);
+                anyhow::bail!(
+                    "{}: no camera_id; expected the camera of a {} record",
+                    at(),
+                    c.schema_name
+                );
             };
-            let k = *shard_of.get(id.as_ref()).ok_or_else(|| {
-                anyhow::anyhow!("{}: camera_id {id:?} is not a camera of /scene/cameras", at())
-            })?;
+            let k = *shard_of
+                .get(id.as_ref())
+                .ok_or_else(|| anyhow::anyhow!("{}: camera_id {id:?} is not a camera of /scene/cameras", at()))?;
             let channel = match &mut channels[k] {
                 Some(channel) => channel,
                 slot => slot.insert(writers[k].channel_of(&c.topic, kind)?),

@@ -31,7 +31,11 @@ impl<'a> Scan<'a> {
     }
 
     fn space(&mut self) {
-        while self.bytes.get(self.at).is_some_and(|b| matches!(b, b' ' | b'\t' | b'\n' | b'\r')) {
+        while self
+            .bytes
+            .get(self.at)
+            .is_some_and(|b| matches!(b, b' ' | b'\t' | b'\n' | b'\r'))
+        {
             self.at += 1;
         }
     }
@@ -206,7 +210,8 @@ mod tests {
 
     #[test]
     fn a_field_is_found_past_nested_values_and_strings_that_look_like_keys() {
-        let m = br#"{"a":{"camera_id":"inner","b":[1,{"c":"]}"}]},"s":"x\"camera_id\":\"no","camera_id":"cam_2","z":null}"#;
+        let m =
+            br#"{"a":{"camera_id":"inner","b":[1,{"c":"]}"}]},"s":"x\"camera_id\":\"no","camera_id":"cam_2","z":null}"#;
         assert_eq!(field(m, "camera_id").unwrap(), Some(&b"\"cam_2\""[..]));
         assert_eq!(field(m, "z").unwrap(), Some(&b"null"[..]));
         assert_eq!(field(m, "missing").unwrap(), None);
@@ -236,7 +241,15 @@ mod tests {
 
     #[test]
     fn what_is_not_json_fails_with_its_offset_never_a_guess() {
-        for bad in [&b""[..], b"[1]", b"{\"a\"", b"{\"a\":\"open", b"{\"a\":{\"b\":1}", b"{\"a\":1 \"b\":2}", b"{a:1}"] {
+        for bad in [
+            &b""[..],
+            b"[1]",
+            b"{\"a\"",
+            b"{\"a\":\"open",
+            b"{\"a\":{\"b\":1}",
+            b"{\"a\":1 \"b\":2}",
+            b"{a:1}",
+        ] {
             assert!(field(bad, "b").is_err(), "{:?}", String::from_utf8_lossy(bad));
         }
         assert_eq!(

@@ -114,11 +114,21 @@ fn tracklets_of_camera_shards_merged_equal_the_single_run_and_so_do_links_and_tr
         .collect();
     in_shards.sort();
     let topics: std::collections::BTreeSet<String> = in_shards.iter().map(|m| m.0.clone()).collect();
-    let mut in_scene: Vec<_> = messages(&scene).iter().filter(|m| topics.contains(&m.0)).map(key).collect();
+    let mut in_scene: Vec<_> = messages(&scene)
+        .iter()
+        .filter(|m| topics.contains(&m.0))
+        .map(key)
+        .collect();
     in_scene.sort();
     assert!(in_shards == in_scene, "the shards' messages are not the scene's");
-    assert!(topics.contains("/scene/detections") && topics.contains("/scene/cameras"), "{topics:?}");
-    assert!(!topics.contains("/scene/gps") && !topics.contains("/scene/transits"), "{topics:?}");
+    assert!(
+        topics.contains("/scene/detections") && topics.contains("/scene/cameras"),
+        "{topics:?}"
+    );
+    assert!(
+        !topics.contains("/scene/gps") && !topics.contains("/scene/transits"),
+        "{topics:?}"
+    );
     for k in 0..3 {
         let shard = LogReader::open(&split.join(format!("shard-{k}.mcap"))).unwrap();
         let cameras: Vec<String> = shard
@@ -129,7 +139,11 @@ fn tracklets_of_camera_shards_merged_equal_the_single_run_and_so_do_links_and_tr
         assert_eq!(cameras.len(), 2, "shard {k}: 6 cameras in 3 shards");
         for m in shard.raw_messages(Some(&["/scene/detections"])).unwrap() {
             let d: argus::scene::Detection = serde_json::from_slice(&m.unwrap().data).unwrap();
-            assert!(cameras.contains(&d.camera_id), "shard {k} has a detection of {}", d.camera_id);
+            assert!(
+                cameras.contains(&d.camera_id),
+                "shard {k} has a detection of {}",
+                d.camera_id
+            );
         }
     }
 
