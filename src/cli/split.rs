@@ -18,9 +18,9 @@ consecutive cameras, as even as they come. Every record of a topic whose type ha
 areas, detections, image truth, identities) goes to its camera's shard, its bytes copied as they are (the \
 camera is read from them without decoding the rest); topics of no camera (GPS fixes and their map, transits, \
 area links, ground truth on the ground, the scene's drawing) stay in the scene alone, which the stages that \
-need the whole read (`score --learn`, `score --scene`, `eval`). Each shard is a scene of its cameras: \
-everything the per-camera stages (tracklets) read. Writes the folder OUT_DIR whole, with shard-0.mcap, shard-1.mcap, ...; each \
-shard's provenance (stage `split`) names the scene and its digest, and the stages run on a shard carry that \
+need the whole read (`score --scene`, `eval`). Each shard is a scene of its cameras: everything the \
+per-camera stages (tracklets) read, written at zstd level 1. Writes the folder OUT_DIR whole, with \
+shard-0.mcap, shard-1.mcap, ...; each shard's provenance (stage `split`) names the scene and its digest, and the stages run on a shard carry that \
 name on (`sources`), so that `argus merge` of their outputs and `score --scene` know what they stand for.")]
 pub struct Args {
     /// Scene file (what `argus ingest` writes).
