@@ -6,6 +6,10 @@
 //! not placed by the Markdown follow under "Charts", each in a figure captioned with its file name, and the
 //! other files (metrics.json) are linked. Table cells that say `n/a`, `-` or are empty are set apart in grey
 //! italics, so that a missing value never reads as a zero. The output depends on the files only.
+//!
+//! Charts are inline up to [`INLINE_CHART_BYTES`] of SVG, in page order; the ones past it (the later pages of
+//! a timeline of thousands of targets) are linked to their files beside the page instead, and the page says
+//! how many and how large. Every table stays inline.
 
 use crate::report::escape;
 use std::collections::BTreeSet;
@@ -18,21 +22,37 @@ pub fn with_index<N: AsRef<str>>(title: &str, files: Vec<(N, String)>) -> Vec<(S
     files
 }
 
+/// How much SVG a page holds inline: a 100-camera × 1 h town's report has 18 MB of target timelines, more
+/// than a browser opens with ease.
+pub const INLINE_CHART_BYTES: usize = 8 << 20;
+
 /// The page: `files` are `(relative path, contents)`.
 pub fn index_page(title: &str, files: &[(String, String)]) -> String {
+    index_page_within(title, files, INLINE_CHART_BYTES)
+}
+
+fn index_page_within(title: &str, files: &[(String, String)], budget: usize) -> String {
     let svg = |name: &str| {
         files
             .iter()
             .find(|(n, _)| n == name && n.ends_with(".svg"))
             .map(|(_, t)| t.as_str())
     };
+    let mut inline = 0usize;
+    let mut fits = |chart: &str| {
+        let fits = inline + chart.len() <= budget;
+        inline += if fits { chart.len() } else { 0 };
+        fits
+    };
     let mut placed = BTreeSet::new();
+    let mut linked: Vec<(&str, usize)> = Vec::new();
     let mut body = String::new();
     for (_, text) in files.iter().filter(|(n, _)| n.ends_with(".md")) {
         body += &markdown(text, &mut |target| {
             let chart = svg(target)?;
             placed.insert(target.to_string());
-            Some(figure(target, chart))
+            // Past the budget the picture stays a link to its file.
+            fits(chart).then(|| figure(target, chart))
         });
     }
     let rest: Vec<&(String, String)> = files
@@ -42,8 +62,26 @@ pub fn index_page(title: &str, files: &[(String, String)]) -> String {
     if !rest.is_empty() {
         body += "<h2>Charts</h2>\n";
         for (name, text) in rest {
-            body += &figure(name, text);
+            if fits(text) {
+                body += &figure(name, text);
+            } else {
+                linked.push((name, text.len()));
+            }
         }
+    }
+    if !linked.is_empty() {
+        let bytes: usize = linked.iter().map(|(_, b)| b).sum();
+        body += &format!(
+            "<h2>Charts beside the page</h2>\n<p>The page holds {:.1} MB of charts inline; these {} ({:.1} MB) \
+             are files beside it.</p>\n<ul>\n",
+            inline as f64 / 1e6,
+            linked.len(),
+            bytes as f64 / 1e6
+        );
+        for (name, _) in linked {
+            body += &format!("<li><a href=\"{0}\">{0}</a></li>\n", escape(name));
+        }
+        body += "</ul>\n";
     }
     let others: Vec<&str> = files
         .iter()
@@ -251,6 +289,28 @@ mod tests {
         );
         assert!(p < page.find("<pre>").unwrap() && c > page.find("<h2>Charts</h2>").unwrap());
         assert!(page.contains("<a href=\"metrics.json\">metrics.json</a>"));
+    }
+
+    #[test]
+    fn charts_past_the_budget_are_linked_not_inline() {
+        let mut files = files();
+        for k in 1..=5 {
+            files.push((format!("targets-{k:03}.svg"), format!("<svg id=\"t{k}\">{}</svg>\n", "x".repeat(100))));
+        }
+        let everything: usize = files.iter().filter(|(n, _)| n.ends_with(".svg")).map(|(_, t)| t.len()).sum();
+        assert_eq!(index_page_within("t", &files, everything), index_page("t", &files));
+        // Room for the two small charts and two timeline pages: the last three are links.
+        let size = |name: &str| files.iter().find(|(n, _)| n == name).map_or(0, |(_, t)| t.len());
+        let budget = size("pairs.svg") + size("cameras.svg") + 2 * size("targets-001.svg");
+        let page = index_page_within("t", &files, budget);
+        for k in 1..=5 {
+            assert_eq!(page.matches(&format!("<svg id=\"t{k}\">")).count(), usize::from(k <= 2), "{k}");
+            assert_eq!(page.contains(&format!("<a href=\"targets-{k:03}.svg\">")), k > 2, "{k}");
+        }
+        assert!(page.contains("these 3 (0.0 MB) are files beside it"), "{page}");
+        // A Markdown picture past the budget stays a link to its file.
+        let page = index_page_within("t", &files, 0);
+        assert!(!page.contains("<svg id=\"p\">") && page.contains("pairs.svg"), "{page}");
     }
 
     #[test]
