@@ -294,23 +294,31 @@ impl CityFlowCalibration {
         apply(&self.image_from_gps, latitude_longitude_deg)
     }
 
-    /// A ground-metres homography: the GPS homography composed with a local tangent plane at `origin`
-    /// (latitude, longitude in degrees), x east and y north in metres. The plane uses WGS-84's meridian and
-    /// prime-vertical radii of curvature at the origin (first-order, millimetres over a few hundred metres).
+    /// A ground-metres homography: the GPS homography composed with the local tangent plane at `origin`
+    /// (latitude, longitude in degrees), x east and y north in metres ([`gps_from_ground`]).
     pub fn to_homography(&self, origin_latitude_longitude_deg: [f64; 2]) -> Result<Homography, HomographyError> {
-        let [lat0, lon0] = origin_latitude_longitude_deg;
-        let (a, f) = (6_378_137.0, 1.0 / 298.257_223_563);
-        let e2 = f * (2.0 - f);
-        let s = lat0.to_radians().sin();
-        let w = (1.0 - e2 * s * s).sqrt();
-        let meridian_m = a * (1.0 - e2) / (w * w * w);
-        let prime_vertical_m = a / w;
-        let deg_per_m_north = 1.0 / meridian_m.to_radians();
-        let deg_per_m_east = 1.0 / (prime_vertical_m * lat0.to_radians().cos()).to_radians();
-        // (lat, lon, 1) from (x east, y north, 1).
-        let gps_from_ground = Matrix3::new(0.0, deg_per_m_north, lat0, deg_per_m_east, 0.0, lon0, 0.0, 0.0, 1.0);
-        Homography::new(self.image_from_gps * gps_from_ground)
+        Homography::new(self.image_from_gps * gps_from_ground(origin_latitude_longitude_deg))
     }
+
+    /// The GPS position (latitude, longitude in degrees) seen at a pixel; `None` on the horizon.
+    pub fn gps_of_pixel(&self, pixel: [f64; 2]) -> Option<[f64; 2]> {
+        apply(&self.image_from_gps.try_inverse()?, pixel)
+    }
+}
+
+/// The local tangent plane at `origin` (latitude, longitude in degrees): `(latitude, longitude, 1)` in degrees
+/// from `(x east, y north, 1)` in metres, with WGS-84's meridian and prime-vertical radii of curvature at the
+/// origin (first-order, millimetres over a few hundred metres).
+pub fn gps_from_ground([lat0, lon0]: [f64; 2]) -> Matrix3<f64> {
+    let (a, f) = (6_378_137.0, 1.0 / 298.257_223_563);
+    let e2 = f * (2.0 - f);
+    let s = lat0.to_radians().sin();
+    let w = (1.0 - e2 * s * s).sqrt();
+    let meridian_m = a * (1.0 - e2) / (w * w * w);
+    let prime_vertical_m = a / w;
+    let deg_per_m_north = 1.0 / meridian_m.to_radians();
+    let deg_per_m_east = 1.0 / (prime_vertical_m * lat0.to_radians().cos()).to_radians();
+    Matrix3::new(0.0, deg_per_m_north, lat0, deg_per_m_east, 0.0, lon0, 0.0, 0.0, 1.0)
 }
 
 /// Parses CityFlow's `calibration.txt`: `Homography matrix: h11 h12 h13;h21 h22 h23;h31 h32 h33`, and

@@ -8,8 +8,9 @@ pub mod tsai;
 mod xml;
 
 pub use homography::{
-    cityflow_calibration_from_text, estimate_homography, homography_from_text, matrix3_from_text, reprojection_error,
-    CityFlowCalibration, Homography, HomographyError, HomographyFit, HomographyText, ReprojectionError,
+    cityflow_calibration_from_text, estimate_homography, gps_from_ground, homography_from_text, matrix3_from_text,
+    reprojection_error, CityFlowCalibration, Homography, HomographyError, HomographyFit, HomographyText,
+    ReprojectionError,
 };
 pub use pinhole::{pinhole_from_opencv_xml, Pinhole};
 pub use tsai::{Tsai, TsaiCalibration};

@@ -1,6 +1,7 @@
 //! Ingest: raw annotation formats parsed and validated into scene records. Parsers take file contents (and
 //! the file's name, for errors), never paths; the `argus ingest` commands read the files.
 
+pub mod cityflow;
 pub mod cvml;
 pub mod error;
 pub mod mot;
