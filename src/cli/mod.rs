@@ -21,6 +21,7 @@ mod replay;
 mod score;
 mod split;
 mod synth;
+mod synth_cityflow;
 mod synth_detections;
 mod synth_plaza;
 mod synth_rooftop;

@@ -25,6 +25,9 @@ enum Scenario {
     /// Seven overlapping cameras on one rooftop over a signalised intersection (the max-flow paper's 7.1):
     /// a scene file with ground homographies, every box in view, ground positions and detections.
     Rooftop(crate::cli::synth_rooftop::Args),
+    /// The rooftop scene in the CityFlow / AI City Challenge layout (calibration.txt, det/, gt/ per camera,
+    /// cam_timestamp, cam_framenum): what `argus ingest cityflow` reads.
+    Cityflow(crate::cli::synth_cityflow::Args),
     /// A scene's ground-truth boxes through a simulated detector (misses, box noise, false alarms): the
     /// scene's copy with /scene/detections, for scenes that ship annotations only (WILDTRACK).
     Detections(crate::cli::synth_detections::Args),
@@ -59,6 +62,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         Scenario::Town(a) => crate::cli::synth_town::run(a, ui),
         Scenario::Rooftop(a) => crate::cli::synth_rooftop::run(a, ui),
         Scenario::Detections(a) => crate::cli::synth_detections::run(a, ui),
+        Scenario::Cityflow(a) => crate::cli::synth_cityflow::run(a, ui),
     }
 }
 

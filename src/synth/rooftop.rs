@@ -153,7 +153,8 @@ impl RooftopParams {
         Ok(())
     }
 
-    fn frames(&self) -> u64 {
+    /// Frames in the recording (numbered from 0 at time 0).
+    pub fn frames(&self) -> u64 {
         (self.duration_min * 60.0 * self.frame_rate_hz).floor() as u64
     }
 

@@ -1,5 +1,6 @@
 //! `argus ingest FORMAT`: raw annotations into `scene.mcap`.
 
+mod cityflow;
 mod cvml;
 mod mot;
 mod nocross;
@@ -24,6 +25,9 @@ enum Format {
     Nocross(nocross::Args),
     /// CVML XML ground truth (PETS 2009, CAVIAR) with Tsai calibrations.
     Cvml(cvml::Args),
+    /// A CityFlow / AI City Challenge scenario: camera folders with calibration.txt, det/*.txt and
+    /// gt/gt.txt, and the cameras' start times (cam_timestamp) and frame counts (cam_framenum).
+    Cityflow(cityflow::Args),
     /// The WILDTRACK data set: per-frame JSON (ground grid positions, boxes in 7 views) and OpenCV calibrations.
     Wildtrack(wildtrack::Args),
 }
@@ -34,6 +38,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         Format::Nocross(a) => nocross::run(a, ui),
         Format::Cvml(a) => cvml::run(a, ui),
         Format::Wildtrack(a) => wildtrack::run(a, ui),
+        Format::Cityflow(a) => cityflow::run(a, ui),
     }
 }
 
