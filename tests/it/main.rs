@@ -2,6 +2,7 @@
 
 mod associate;
 mod bad_input;
+mod cityflow;
 mod cli;
 mod eval;
 mod export;

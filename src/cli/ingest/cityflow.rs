@@ -69,12 +69,20 @@ pub struct Args {
     one_based_pixels: bool,
     /// The ground plane's origin, `LATITUDE,LONGITUDE` in degrees [default: the mean GPS position of the
     /// cameras' bottom-centre pixels].
-    #[arg(long, value_name = "LAT,LON", value_delimiter = ',', num_args = 2)]
-    origin_deg: Option<Vec<f64>>,
+    #[arg(long, value_name = "LAT,LON", value_parser = latitude_longitude)]
+    origin_deg: Option<[f64; 2]>,
     /// Boxes reaching outside their image (where its size is known): clip them to it (a box wholly outside is
     /// dropped), reject the input, or keep them; counted in the provenance [default: keep].
     #[arg(long, value_enum, value_name = "POLICY")]
     outside_image: Option<OutsideImage>,
+}
+
+/// `LAT,LON` in degrees.
+fn latitude_longitude(text: &str) -> Result<[f64; 2], String> {
+    let parsed = text
+        .split_once(',')
+        .and_then(|(a, b)| Some([a.trim().parse().ok()?, b.trim().parse().ok()?]));
+    parsed.ok_or_else(|| format!("{text:?}: expected LATITUDE,LONGITUDE in degrees, e.g. 42.5,-90.7"))
 }
 
 /// Whether a folder is a camera's: it has a calibration, detections or truth.
@@ -310,7 +318,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         "image_width_px" => args.image_width_px,
         "image_height_px" => args.image_height_px,
         "one_based_pixels" => args.one_based_pixels.then_some(true),
-        "origin_deg" => args.origin_deg.clone(),
+        "origin_deg" => args.origin_deg,
         "outside_image" => args.outside_image,
         "detector" => args.detector.clone(),
     }?;
