@@ -149,6 +149,16 @@ pub(crate) fn cpu_s() -> Option<f64> {
     (rc == 0).then(|| seconds(usage.ru_utime) + seconds(usage.ru_stime))
 }
 
+/// CPU seconds of this process's finished children so far, user + system (`getrusage(RUSAGE_CHILDREN)`):
+/// what a command the benchmark ran and waited for cost, all its threads.
+pub(crate) fn children_cpu_s() -> Option<f64> {
+    // SAFETY: as in `cpu_s`, with the constant RUSAGE_CHILDREN.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    (rc == 0).then(|| seconds(usage.ru_utime) + seconds(usage.ru_stime))
+}
+
 /// CPU seconds of the calling thread so far (`CLOCK_THREAD_CPUTIME_ID`): what a one-thread step costs, which
 /// the machine's load does not stretch as it stretches the wall clock.
 pub(crate) fn thread_cpu_s() -> Option<f64> {

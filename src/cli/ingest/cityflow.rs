@@ -198,6 +198,21 @@ fn detector_file(camera: &Path, detector: Option<&str>) -> anyhow::Result<Option
     }
 }
 
+/// The files of boxes `ingest cityflow DIR` reads, in its order: per camera its detector file (if any), then
+/// `gt/gt.txt` (if any), each with whether it is truth; and the scenario's name.
+pub(crate) fn box_files(dir: &Path, detector: Option<&str>) -> anyhow::Result<(String, Vec<(PathBuf, bool)>)> {
+    let scenario = find_scenario(dir, None)?;
+    let mut files = Vec::new();
+    for camera in subfolders(&scenario, is_camera)? {
+        files.extend(detector_file(&camera, detector)?.map(|p| (p, false)));
+        let gt = camera.join("gt").join("gt.txt");
+        if gt.is_file() {
+            files.push((gt, true));
+        }
+    }
+    Ok((name_of(&scenario), files))
+}
+
 /// One camera's files, read: its setup and the texts of its detections and truth.
 struct CameraFiles {
     setup: CameraSetup,

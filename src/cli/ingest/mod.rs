@@ -1,6 +1,6 @@
 //! `argus ingest FORMAT`: raw annotations into `scene.mcap`.
 
-mod cityflow;
+pub(crate) mod cityflow;
 mod cvml;
 mod mot;
 mod nocross;
