@@ -121,7 +121,8 @@ clean-out:
 ## bench-ingest: town scenes of 20 cameras × 15 and × 30 minutes, CSV to MCAP; time and peak memory of each
 ## (memory must not grow with the length of the recording), with 1 thread and with 2 (the second compresses);
 ## both outputs must be byte-identical. Then `argus bench ingest` on the 30-minute town: the stage contract's own
-## cost per detection on one core (parse, JSON-encode, zstd), the floor under any ingest.
+## cost per detection on one core (parse, JSON-encode, zstd), the floor under any ingest; and on a CityFlow layout
+## of 20 cameras × 30 minutes (`synth cityflow`), with `ingest cityflow` run beside its floor and the ratio.
 bench-ingest: build-release
 	@for minutes in 15 30; do \
 	  $(ARGUS_RELEASE) -q synth town --cameras 20 --duration-min $$minutes --out-dir target/bench-town-$$minutes && \
@@ -136,6 +137,9 @@ bench-ingest: build-release
 	  cmp -s target/bench-town-$$minutes-1.mcap target/bench-town-$$minutes-2.mcap || { echo "outputs differ"; exit 1; }; \
 	done
 	RAYON_NUM_THREADS=1 $(ARGUS_RELEASE) bench ingest target/bench-town-30
+	$(ARGUS_RELEASE) -q synth cityflow --config fixtures/bench-cityflow.toml --cameras 20 --duration-min 30 \
+	  --out-dir target/bench-cityflow-30
+	RAYON_NUM_THREADS=1 $(ARGUS_RELEASE) bench ingest target/bench-cityflow-30
 
 ## bench-tracklets: argus tracklets on a town of 100 cameras × 60 minutes (generated and ingested once, kept in
 ## target/bench-tracklets), timed whole (read, track, write) with 1 and then 2 rayon threads in one run:

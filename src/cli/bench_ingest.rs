@@ -151,8 +151,14 @@ fn bench_nocross(args: IngestArgs) -> anyhow::Result<Outcome> {
         CHUNK_SIZE_BYTES / 1024
     )?;
     outln!("  parse CSV into records  {:>7.3} us of CPU per detection", us(parse_s))?;
-    outln!("  encode JSON messages    {:>7.3} us of CPU per detection", us(c.encode_s))?;
-    outln!("  zstd the messages       {:>7.3} us of CPU per detection", us(c.compress_s))?;
+    outln!(
+        "  encode JSON messages    {:>7.3} us of CPU per detection",
+        us(c.encode_s)
+    )?;
+    outln!(
+        "  zstd the messages       {:>7.3} us of CPU per detection",
+        us(c.compress_s)
+    )?;
     outln!(
         "  sum (the contract's floor on one core) {:.3} us of CPU per detection = {:.0} detections/s (medians of {} runs)",
         us(floor_s),
@@ -199,7 +205,11 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         Ok(())
     })?;
     let n = detections.len() + truth.len();
-    anyhow::ensure!(n > 0, "{}: no boxes in the detector files or gt/gt.txt", args.dir.display());
+    anyhow::ensure!(
+        n > 0,
+        "{}: no boxes in the detector files or gt/gt.txt",
+        args.dir.display()
+    );
     let c = encode_and_compress(args.runs, &|out| {
         encode_all(out, &truth);
         encode_all(out, &detections);
@@ -213,7 +223,13 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
     let (mut cpu, mut wall) = (Vec::new(), Vec::new());
     for _ in 0..args.runs {
         let mut command = std::process::Command::new(&exe);
-        command.arg("-q").arg("ingest").arg("cityflow").arg(&args.dir).arg("-o").arg(&out);
+        command
+            .arg("-q")
+            .arg("ingest")
+            .arg("cityflow")
+            .arg(&args.dir)
+            .arg("-o")
+            .arg(&out);
         if let Some(d) = &args.detector {
             command.arg("--det").arg(d);
         }
@@ -221,7 +237,11 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         let start = Instant::now();
         let status = command.status().context("running argus ingest cityflow")?;
         wall.push(start.elapsed().as_secs_f64());
-        anyhow::ensure!(status.success(), "argus ingest cityflow {} failed ({status})", args.dir.display());
+        anyhow::ensure!(
+            status.success(),
+            "argus ingest cityflow {} failed ({status})",
+            args.dir.display()
+        );
         cpu.push(children_cpu_s().context("the children's CPU time is not readable")? - before);
     }
     let (ingest_s, ingest_wall_s) = (median(cpu), median(wall));
@@ -261,8 +281,14 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         CHUNK_SIZE_BYTES / 1024
     )?;
     outln!("  parse MOT text into records  {:>7.3} us of CPU per box", us(parse_s))?;
-    outln!("  encode JSON messages         {:>7.3} us of CPU per box", us(c.encode_s))?;
-    outln!("  zstd the messages            {:>7.3} us of CPU per box", us(c.compress_s))?;
+    outln!(
+        "  encode JSON messages         {:>7.3} us of CPU per box",
+        us(c.encode_s)
+    )?;
+    outln!(
+        "  zstd the messages            {:>7.3} us of CPU per box",
+        us(c.compress_s)
+    )?;
     outln!(
         "  sum (the contract's floor on one core) {:.3} us of CPU per box = {:.0} boxes/s",
         us(floor_s),

@@ -347,6 +347,48 @@ fn settle(
     Ok(fitted.bbox())
 }
 
+/// [`settle`]s every record in place (the records are many, and a second list of them would be as large) and
+/// moves it onto the scenario's clock; `parts` gives a record's box, time, frame and id.
+#[allow(clippy::too_many_arguments)]
+fn settle_all<T>(
+    rows: &mut Vec<T>,
+    parts: fn(&mut T) -> (&mut BoxPx, &mut u64, u64, Option<u64>),
+    file: &str,
+    text: &str,
+    setup: &CameraSetup,
+    params: &CityflowParams,
+    counts: &mut CameraCounts,
+) -> Result<(), ParseError> {
+    let mut error = None;
+    rows.retain_mut(|r| {
+        if error.is_some() {
+            return false;
+        }
+        let (bbox, t_ns, frame, id) = parts(r);
+        match settle(*bbox, frame, id, file, text, setup, params, counts) {
+            Ok(Some(b)) => {
+                *bbox = b;
+                *t_ns += setup.offset_ns;
+                true
+            }
+            Ok(None) => false,
+            Err(e) => {
+                error = Some(e);
+                false
+            }
+        }
+    });
+    error.map_or(Ok(()), Err)
+}
+
+fn truth_parts(g: &mut ImageTruth) -> (&mut BoxPx, &mut u64, u64, Option<u64>) {
+    (&mut g.box_in_image, &mut g.t_ns, g.frame, Some(g.target_id))
+}
+
+fn detection_parts(d: &mut Detection) -> (&mut BoxPx, &mut u64, u64, Option<u64>) {
+    (&mut d.box_in_image, &mut d.t_ns, d.frame, d.track_id)
+}
+
 /// One camera's detector output (`det/*.txt`): boxes on the scenario's clock.
 pub fn parse_detections(
     file: &str,
@@ -356,17 +398,9 @@ pub fn parse_detections(
     counts: &mut CameraCounts,
     provenance: &mut Provenance,
 ) -> Result<Vec<Detection>, ParseError> {
-    let rows = mot::parse_results(file, text, &mot_params(setup), provenance)?;
-    let mut out = Vec::with_capacity(rows.len());
-    for mut d in rows {
-        let Some(b) = settle(d.box_in_image, d.frame, d.track_id, file, text, setup, params, counts)? else {
-            continue;
-        };
-        d.box_in_image = b;
-        d.t_ns += setup.offset_ns;
-        out.push(d);
-    }
-    Ok(out)
+    let mut rows = mot::parse_results(file, text, &mot_params(setup), provenance)?;
+    settle_all(&mut rows, detection_parts, file, text, setup, params, counts)?;
+    Ok(rows)
 }
 
 /// One camera's ground truth (`gt/gt.txt`): boxes with the scenario's global ids on its clock.
@@ -378,27 +412,28 @@ pub fn parse_truth(
     counts: &mut CameraCounts,
     provenance: &mut Provenance,
 ) -> Result<Vec<ImageTruth>, ParseError> {
-    let rows = mot::parse_ground_truth(file, text, &mot_params(setup), provenance)?;
-    let mut out = Vec::with_capacity(rows.len());
-    for mut g in rows {
-        let Some(b) = settle(
-            g.box_in_image,
-            g.frame,
-            Some(g.target_id),
-            file,
-            text,
-            setup,
-            params,
-            counts,
-        )?
-        else {
-            continue;
-        };
-        g.box_in_image = b;
-        g.t_ns += setup.offset_ns;
-        out.push(g);
-    }
-    Ok(out)
+    let mut rows = mot::parse_ground_truth(file, text, &mot_params(setup), provenance)?;
+    settle_all(&mut rows, truth_parts, file, text, setup, params, counts)?;
+    Ok(rows)
+}
+
+/// The records of several lists, each in time order, in time order; equal times in list order (what a stable
+/// sort of the lists laid end to end gives, without moving a record).
+pub fn by_time<T>(lists: &[Vec<T>], t_ns: impl Fn(&T) -> u64) -> impl Iterator<Item = &T> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let mut heads: BinaryHeap<Reverse<(u64, usize, usize)>> = lists
+        .iter()
+        .enumerate()
+        .filter_map(|(k, list)| list.first().map(|r| Reverse((t_ns(r), k, 0))))
+        .collect();
+    std::iter::from_fn(move || {
+        let Reverse((_, k, i)) = heads.pop()?;
+        if let Some(next) = lists[k].get(i + 1) {
+            heads.push(Reverse((t_ns(next), k, i + 1)));
+        }
+        Some(&lists[k][i])
+    })
 }
 
 #[cfg(test)]
@@ -502,6 +537,13 @@ mod tests {
             ..setup()
         };
         assert_eq!(default_origin(&[unknown]), None);
+    }
+
+    #[test]
+    fn lists_in_time_order_merge_as_a_stable_sort_would() {
+        let lists = vec![vec![(1, 'a'), (5, 'b')], vec![], vec![(1, 'c'), (2, 'd'), (9, 'e')]];
+        let merged: Vec<char> = by_time(&lists, |r| r.0).map(|r| r.1).collect();
+        assert_eq!(merged, ['a', 'c', 'd', 'b', 'e']);
     }
 
     #[test]

@@ -350,7 +350,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     let table = |path: &Path, provenance: &mut Provenance| -> anyhow::Result<(String, String)> {
         let input = read_input(path, provenance)?;
-        Ok((shown(path, path.ancestors().nth(2).unwrap_or(path)), input.text))
+        // Named with its folder: `cam_timestamp/S01.txt`.
+        let name = match (path.parent().and_then(Path::file_name), path.file_name()) {
+            (Some(folder), Some(file)) => Path::new(folder).join(file).display().to_string(),
+            _ => path.display().to_string(),
+        };
+        Ok((name, input.text))
     };
     let timestamps = args
         .timestamps
@@ -377,25 +382,47 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         None => None,
     };
 
+    // Camera by camera: read, parse, and let the text go (the records alone are as large as the files).
     let bar = ui.progress(Some(cameras.len() as u64), "ingest cityflow: reading", "cameras");
-    let mut files = Vec::new();
+    let (mut setups, mut detections, mut truth) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut detection_counts, mut truth_counts) = (CameraCounts::default(), CameraCounts::default());
+    let mut without: (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
     for dir in &cameras {
-        files.push(read_camera(
-            dir,
-            &base,
-            &params,
-            &offsets,
-            frame_counts.as_ref(),
-            &mut provenance,
-        )?);
+        let f = read_camera(dir, &base, &params, &offsets, frame_counts.as_ref(), &mut provenance)?;
+        let setup = &f.setup;
+        match &f.detections {
+            Some((name, text)) => detections.push(cityflow::parse_detections(
+                name,
+                text,
+                setup,
+                &params,
+                &mut detection_counts,
+                &mut provenance,
+            )?),
+            None => without.0.push(setup.camera_id.clone()),
+        }
+        match &f.truth {
+            Some((name, text)) => truth.push(cityflow::parse_truth(
+                name,
+                text,
+                setup,
+                &params,
+                &mut truth_counts,
+                &mut provenance,
+            )?),
+            None => without.1.push(setup.camera_id.clone()),
+        }
+        setups.push((f.setup, f.calibration_name));
         bar.inc(1);
     }
     bar.finish_and_clear();
     drop(bar);
+    detection_counts.report(&mut provenance, "detection boxes");
+    truth_counts.report(&mut provenance, "truth boxes");
     let origin_deg = match params.origin_deg {
         Some(o) => o,
         None => {
-            cityflow::default_origin(&files.iter().map(|f| f.setup.clone()).collect::<Vec<_>>()).ok_or_else(|| {
+            cityflow::default_origin(&setups.iter().map(|(s, _)| s.clone()).collect::<Vec<_>>()).ok_or_else(|| {
                 anyhow::anyhow!(
                     "{}: no camera's image size is known (roi.jpg, seqinfo.ini), so the ground origin cannot be \
                      placed: give --origin-deg LAT,LON or --image-width-px and --image-height-px",
@@ -404,44 +431,10 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             })?
         }
     };
-
-    let bar = ui.progress(Some(files.len() as u64), "ingest cityflow: parsing", "cameras");
-    let (mut camera_records, mut detections, mut truth) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut detection_counts, mut truth_counts) = (CameraCounts::default(), CameraCounts::default());
-    let mut without = (Vec::new(), Vec::new());
-    for f in &files {
-        camera_records.push(cityflow::camera_record(&f.setup, &f.calibration_name, origin_deg)?);
-        match &f.detections {
-            Some((name, text)) => detections.extend(cityflow::parse_detections(
-                name,
-                text,
-                &f.setup,
-                &params,
-                &mut detection_counts,
-                &mut provenance,
-            )?),
-            None => without.0.push(f.setup.camera_id.as_str()),
-        }
-        match &f.truth {
-            Some((name, text)) => truth.extend(cityflow::parse_truth(
-                name,
-                text,
-                &f.setup,
-                &params,
-                &mut truth_counts,
-                &mut provenance,
-            )?),
-            None => without.1.push(f.setup.camera_id.as_str()),
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    drop(bar);
-    detection_counts.report(&mut provenance, "detection boxes");
-    truth_counts.report(&mut provenance, "truth boxes");
-    // The cameras' lists are each in time order; one stable sort merges them (equal times in camera order).
-    detections.sort_by_key(|d| d.t_ns);
-    truth.sort_by_key(|g| g.t_ns);
+    let camera_records = setups
+        .iter()
+        .map(|(setup, calibration)| cityflow::camera_record(setup, calibration, origin_deg))
+        .collect::<Result<Vec<_>, _>>()?;
 
     let mut scene = SceneUpdate::default();
     // A homography's footprint is where the image border meets the ground: no range to cap.
@@ -450,7 +443,11 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             .iter()
             .map(|c| camera_entity(c, Time::ZERO, f64::INFINITY)),
     );
-    let total = (detections.len() + truth.len()) as u64;
+    let (n_detections, n_truth) = (
+        detections.iter().map(Vec::len).sum::<usize>(),
+        truth.iter().map(Vec::len).sum::<usize>(),
+    );
+    let total = (n_detections + n_truth) as u64;
     let bar = ui.progress(Some(total), "ingest cityflow: writing", "boxes");
     let mut w = LogWriter::create(&args.out)?;
     write_all(&mut w, "/scene/cameras", camera_records.iter().map(|c| (0, c)))?;
@@ -463,17 +460,18 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     write_all(
         &mut w,
         "/scene/image_truth",
-        truth.iter().enumerate().map(|(i, g)| {
+        // Each camera's list is in time order; merged, equal times in camera order.
+        cityflow::by_time(&truth, |g| g.t_ns).enumerate().map(|(i, g)| {
             tick(i);
             (g.t_ns, g)
         }),
     )?;
-    bar.set_position(truth.len() as u64);
+    bar.set_position(n_truth as u64);
     write_all(
         &mut w,
         "/scene/detections",
-        detections.iter().enumerate().map(|(i, d)| {
-            tick(truth.len() + i);
+        cityflow::by_time(&detections, |d| d.t_ns).enumerate().map(|(i, d)| {
+            tick(n_truth + i);
             (d.t_ns, d)
         }),
     )?;
@@ -482,7 +480,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     bar.finish_and_clear();
     drop(bar);
     report_diagnostics(&provenance, ui);
-    let missing = |what: &str, cams: &[&str]| {
+    let missing = |what: &str, cams: &[String]| {
         if cams.is_empty() {
             String::new()
         } else {
@@ -494,9 +492,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         path.display(),
         name_of(&scenario),
         camera_records.len(),
-        detections.len(),
+        n_detections,
         missing("detector file", &without.0),
-        truth.len(),
+        n_truth,
         missing("gt/gt.txt", &without.1),
         origin_deg[0],
         origin_deg[1],
