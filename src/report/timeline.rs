@@ -53,7 +53,7 @@ impl Timeline {
 
     /// The chart as one SVG document, however many rows it has.
     pub fn render(&self) -> String {
-        self.render_rows(&self.title, &self.rows, self.range())
+        self.render_rows(&self.title, &self.rows, self.range(), &self.key_colours())
     }
 
     /// The chart as pages of at most [`ROWS_PER_PAGE`] rows (about 800 px each), on the same time axis and
@@ -65,13 +65,15 @@ impl Timeline {
             return vec![self.render()];
         }
         let n = self.rows.len();
+        // Every page's colours and legend are the whole chart's: computed once, not per page.
+        let colours = self.key_colours();
         chunks
             .iter()
             .enumerate()
             .map(|(k, rows)| {
                 let first = k * ROWS_PER_PAGE + 1;
                 let title = format!("{} (rows {first}–{} of {n})", self.title, first + rows.len() - 1);
-                self.render_rows(&title, rows, range)
+                self.render_rows(&title, rows, range, &colours)
             })
             .collect()
     }
@@ -102,7 +104,13 @@ impl Timeline {
         finite_range(ends).unwrap_or((0.0, 1.0))
     }
 
-    fn render_rows(&self, title: &str, rows: &[TimelineRow], range: (f64, f64)) -> String {
+    fn render_rows(
+        &self,
+        title: &str,
+        rows: &[TimelineRow],
+        range: (f64, f64),
+        colours: &BTreeMap<&str, usize>,
+    ) -> String {
         let left = 12.0
             + rows
                 .iter()
@@ -114,7 +122,6 @@ impl Timeline {
         let (ticks, step, x) = axis(range, left, plot_right, 8);
         let (_, fine_step) = nice_ticks(x.lo, x.hi, 1000);
 
-        let colours = self.key_colours();
         let mut by_colour: Vec<(&str, usize)> = colours.iter().map(|(k, &c)| (*k, c)).collect();
         by_colour.sort_by_key(|&(_, c)| c);
         let entries: Vec<(String, &str)> = if by_colour.len() <= 10 {
