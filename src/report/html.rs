@@ -295,16 +295,27 @@ mod tests {
     fn charts_past_the_budget_are_linked_not_inline() {
         let mut files = files();
         for k in 1..=5 {
-            files.push((format!("targets-{k:03}.svg"), format!("<svg id=\"t{k}\">{}</svg>\n", "x".repeat(100))));
+            files.push((
+                format!("targets-{k:03}.svg"),
+                format!("<svg id=\"t{k}\">{}</svg>\n", "x".repeat(100)),
+            ));
         }
-        let everything: usize = files.iter().filter(|(n, _)| n.ends_with(".svg")).map(|(_, t)| t.len()).sum();
+        let everything: usize = files
+            .iter()
+            .filter(|(n, _)| n.ends_with(".svg"))
+            .map(|(_, t)| t.len())
+            .sum();
         assert_eq!(index_page_within("t", &files, everything), index_page("t", &files));
         // Room for the two small charts and two timeline pages: the last three are links.
         let size = |name: &str| files.iter().find(|(n, _)| n == name).map_or(0, |(_, t)| t.len());
         let budget = size("pairs.svg") + size("cameras.svg") + 2 * size("targets-001.svg");
         let page = index_page_within("t", &files, budget);
         for k in 1..=5 {
-            assert_eq!(page.matches(&format!("<svg id=\"t{k}\">")).count(), usize::from(k <= 2), "{k}");
+            assert_eq!(
+                page.matches(&format!("<svg id=\"t{k}\">")).count(),
+                usize::from(k <= 2),
+                "{k}"
+            );
             assert_eq!(page.contains(&format!("<a href=\"targets-{k:03}.svg\">")), k > 2, "{k}");
         }
         assert!(page.contains("these 3 (0.0 MB) are files beside it"), "{page}");
