@@ -94,8 +94,8 @@ fn assert_finished(text: &str, what: &str, done: u64, unit: &str) {
 const TOWN_SCENE: &str = "fixtures/golden/town-scene.mcap";
 const TOWN_TRACKLETS: &str = "fixtures/golden/town-tracklets.mcap";
 
-/// A file's message count, as `argus info --json` gives it.
-fn messages_of(path: &str) -> u64 {
+/// A file's message count on the topics `keep` accepts, as `argus info --json` gives it.
+fn messages_of(path: &str, keep: impl Fn(&str) -> bool) -> u64 {
     let o = argus(["info", "--json", path]);
     ok(&o);
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("info --json prints JSON");
@@ -103,13 +103,14 @@ fn messages_of(path: &str) -> u64 {
         .as_array()
         .expect("channels")
         .iter()
+        .filter(|c| keep(c["topic"].as_str().expect("a topic")))
         .map(|c| c["count"].as_u64().expect("a count"))
         .sum()
 }
 
 #[test]
 fn validate_and_diff_count_messages() {
-    let total = messages_of(TOWN_SCENE);
+    let total = messages_of(TOWN_SCENE, |_| true);
     assert!(total > 100, "{total}");
     let text = progress_of(&["validate".as_ref(), TOWN_SCENE.as_ref()], "validate");
     assert_finished(&text, "validate", total, "messages");
@@ -124,16 +125,8 @@ fn validate_and_diff_count_messages() {
         .expect("a progress line");
     assert!(last_progress < note, "{text}");
     // Only the topics compared are counted.
-    let o = argus(["info", "--json", TOWN_SCENE]);
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let detections = v["channels"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["topic"] == "/scene/detections")
-        .expect("the scene has detections")["count"]
-        .as_u64()
-        .unwrap();
+    let detections = messages_of(TOWN_SCENE, |t| t == "/scene/detections");
+    assert!(detections > 0, "the scene has detections");
     let args = ["diff", TOWN_SCENE, TOWN_SCENE, "--topic", "/scene/detections"].map(std::ffi::OsStr::new);
     let text = progress_of(&args, "diff");
     assert_finished(&text, "diff", detections, "messages");
@@ -240,25 +233,11 @@ fn tracklets_count_cameras_and_associate_components() {
     assert_finished(&text, "associate", components, "components");
 }
 
-/// A topic's message count, as `argus info --json` gives it.
-fn topic_count(path: &str, topic: &str) -> u64 {
-    let o = argus(["info", "--json", path]);
-    ok(&o);
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("info --json prints JSON");
-    v["channels"]
-        .as_array()
-        .expect("channels")
-        .iter()
-        .filter(|c| c["topic"] == topic)
-        .map(|c| c["count"].as_u64().expect("a count"))
-        .sum()
-}
-
 #[test]
 fn eval_tracklets_and_export_count_the_messages_they_read() {
-    let tracklets = topic_count(TOWN_TRACKLETS, "/tracklets");
+    let tracklets = messages_of(TOWN_TRACKLETS, |t| t == "/tracklets");
     // The golden town's truth is its labelled detections.
-    let detections = topic_count(TOWN_SCENE, "/scene/detections");
+    let detections = messages_of(TOWN_SCENE, |t| t == "/scene/detections");
     assert!(tracklets > 0 && detections > 0);
     let args = [
         "eval".as_ref(),
