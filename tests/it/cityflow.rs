@@ -165,12 +165,7 @@ fn the_users_detections_run_through_tracklets_score_associate_and_eval() {
         &p("scene.mcap"),
         "--json",
     ]);
-    let text = stdout(&o);
-    let json: serde_json::Value = serde_json::Deserializer::from_str(&text)
-        .into_iter()
-        .next()
-        .unwrap()
-        .unwrap();
+    let json: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("--json prints one JSON line");
     let overall = &json["pairs"]["OVERALL"];
     // Neighbouring cameras overlap: most true links between them are found, and few found links are wrong.
     let (recall, precision) = (
@@ -188,12 +183,7 @@ fn the_users_detections_run_through_tracklets_score_associate_and_eval() {
         &p("scene.mcap"),
         "--json",
     ]);
-    let text = stdout(&o);
-    let json: serde_json::Value = serde_json::Deserializer::from_str(&text)
-        .into_iter()
-        .next()
-        .unwrap()
-        .unwrap();
+    let json: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("--json prints one JSON line");
     let iou = json["iou"].as_object().unwrap();
     let cameras: Vec<&str> = iou.keys().map(String::as_str).filter(|k| *k != "OVERALL").collect();
     assert_eq!(cameras, ["c001", "c002", "c003", "c004", "c005", "c006", "c007"]);
