@@ -2,7 +2,7 @@
 //! size increase and mean acquisition delay, the share of target-frames observed, tracks lost and mean
 //! entropy — as a table or JSON, optionally into `metrics.mcap` and a report folder.
 
-use crate::cli::input::{expect_kind, records, Kind};
+use crate::cli::input::{expect_kind, records_shown, Kind};
 use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
@@ -44,10 +44,12 @@ pub struct ReplayRecords {
     pub targets: Vec<ReplayTarget>,
 }
 
-/// Reads a replay's records; a file without `/replay/targets` (an older replay) is an error that says so.
-pub fn read_replay(reader: &LogReader) -> anyhow::Result<ReplayRecords> {
-    let targets: Vec<ReplayTarget> = records(reader, "/replay/targets")?;
-    let frames: Vec<ReplayFrame> = records(reader, "/replay/frames")?;
+/// Reads a replay's records, the messages decoded shown as progress; a file without `/replay/targets` (an
+/// older replay) is an error that says so.
+pub fn read_replay(reader: &mut LogReader, ui: &Ui) -> anyhow::Result<ReplayRecords> {
+    let command = "eval replay";
+    let targets: Vec<ReplayTarget> = records_shown(reader, "/replay/targets", command, ui)?;
+    let frames: Vec<ReplayFrame> = records_shown(reader, "/replay/frames", command, ui)?;
     anyhow::ensure!(
         !frames.is_empty(),
         "{}: no /replay/frames messages (expected the output of `argus replay`)",
@@ -55,8 +57,8 @@ pub fn read_replay(reader: &LogReader) -> anyhow::Result<ReplayRecords> {
     );
     Ok(ReplayRecords {
         frames,
-        cameras: records(reader, "/replay/cameras")?,
-        tracks: records(reader, "/replay/tracks")?,
+        cameras: records_shown(reader, "/replay/cameras", command, ui)?,
+        tracks: records_shown(reader, "/replay/tracks", command, ui)?,
         targets,
     })
 }
@@ -65,9 +67,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let bytes = std::fs::read(&args.replay).with_context(|| format!("reading {}", args.replay.display()))?;
     let mut provenance = Provenance::new("eval replay", &serde_json::json!({}));
     provenance.add_input(&args.replay, &bytes);
-    let reader = LogReader::from_bytes(&args.replay, bytes)?;
+    let mut reader = LogReader::from_bytes(&args.replay, bytes)?;
     expect_kind(&reader, "eval replay", Kind::Replay)?;
-    let r = read_replay(&reader)?;
+    let r = read_replay(&mut reader, ui)?;
     let metrics = replay_metrics(&r.frames, &r.cameras, &r.tracks, &r.targets);
     if let Some(out) = &args.out {
         let mut w = LogWriter::create(out)?;

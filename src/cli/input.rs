@@ -1,5 +1,6 @@
 //! Reading the commands' input files: configs and text inputs, with their digests for the provenance.
 
+use crate::cli::Ui;
 use anyhow::Context;
 use argus::log::{LogReader, Provenance, Record};
 use std::path::Path;
@@ -53,6 +54,34 @@ pub fn file_name(path: &Path) -> String {
 /// Every record of `topic`, decoded chunk-parallel, in log-time order (empty when the topic is absent).
 pub fn records<T: Record + Send>(reader: &LogReader, topic: &str) -> anyhow::Result<Vec<T>> {
     Ok(reader.read_all::<T>(topic)?.into_iter().map(|s| s.record).collect())
+}
+
+/// The records of one topic, with the messages decoded shown as progress (`command: topic`, in messages);
+/// an error names the file and the topic.
+pub fn records_shown<T: Record + Send>(
+    reader: &mut LogReader,
+    topic: &str,
+    command: &str,
+    ui: &Ui,
+) -> anyhow::Result<Vec<T>> {
+    let path = reader.path().to_path_buf();
+    let read = |reader: &LogReader| -> anyhow::Result<Vec<T>> {
+        let records = reader
+            .read_all::<T>(topic)
+            .with_context(|| format!("{}: topic {topic}", path.display()))?;
+        Ok(records.into_iter().map(|s| s.record).collect())
+    };
+    let count = reader.topic_message_count(topic);
+    if count == Some(0) {
+        return read(reader);
+    }
+    let bar = ui.progress(count, &format!("{command}: {topic}"), "messages");
+    let counter = bar.clone();
+    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    let out = read(reader);
+    reader.set_progress(None);
+    ui.done(bar);
+    out
 }
 
 /// What an MCAP input is: the output of which stage.

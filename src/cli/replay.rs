@@ -111,7 +111,16 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         truth: &truth,
         image_truth: &image_truth,
     };
-    let out = replay::replay(input, &params).with_context(|| format!("replay of {}", args.scene.display()))?;
+    // The bar starts when the replay knows its frame count.
+    let mut bar = None;
+    let out = replay::replay_reporting(input, &params, &mut |done, total| {
+        bar.get_or_insert_with(|| ui.progress(Some(total), "replay", "frames"))
+            .set_position(done);
+    })
+    .with_context(|| format!("replay of {}", args.scene.display()))?;
+    if let Some(bar) = bar {
+        ui.done(bar);
+    }
     for (code, count, detail) in &out.diagnostics {
         provenance.add_diagnostic(code, *count, detail.clone());
     }

@@ -36,7 +36,7 @@ pub use params::{
     TargetModel,
 };
 pub use record::{ReplayCamera, ReplayFrame, ReplayTarget, ReplayTrack, TrackStatus};
-pub use sim::{replay, ReplayError, ReplayInput, ReplayOutput};
+pub use sim::{replay, replay_reporting, ReplayError, ReplayInput, ReplayOutput};
 
 use crate::log::record::RecordKind;
 

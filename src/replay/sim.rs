@@ -305,6 +305,16 @@ fn observation_contribution(
 /// Runs the closed loop over the scene with the given parameters. Deterministic: the same input and
 /// parameters give the same output.
 pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOutput, ReplayError> {
+    replay_reporting(input, params, &mut |_, _| {})
+}
+
+/// [`replay`], telling `frames_done(done, total)` how many of the run's frames are decided: 0 before the
+/// first, and `total` at the end (for a progress bar; it does not change what the replay does).
+pub fn replay_reporting(
+    input: ReplayInput<'_>,
+    params: &ReplayParams,
+    frames_done: &mut dyn FnMut(u64, u64),
+) -> Result<ReplayOutput, ReplayError> {
     params.validate().map_err(ReplayError::Params)?;
     let mut diagnostics = Diagnostics::default();
     let mut cameras = Vec::new();
@@ -450,8 +460,10 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
     };
     let mut previous_t: Option<u64> = None;
 
+    let total = times.len() as u64;
     for (frame_index, &t) in times.iter().enumerate() {
         let frame = frame_index as u64;
+        frames_done(frame, total);
         let dt_s = previous_t.map_or(0.0, |p| (t - p) as f64 * 1e-9);
         previous_t = Some(t);
         for team in &mut teams {
@@ -943,6 +955,7 @@ pub fn replay(input: ReplayInput<'_>, params: &ReplayParams) -> Result<ReplayOut
                 .retain(|tr| matches!(statuses[&tr.track_id], TrackStatus::Started | TrackStatus::Tracked));
         }
     }
+    frames_done(total, total);
     out.diagnostics = diagnostics
         .0
         .into_iter()

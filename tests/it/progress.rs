@@ -266,3 +266,28 @@ fn eval_tracklets_and_export_count_the_messages_they_read() {
     assert_finished(&text, "export mot: /tracklets", tracklets, "messages");
     assert_finished(&text, "export mot: /scene/detections", detections, "messages");
 }
+
+#[test]
+fn replay_counts_frames_and_eval_replay_the_messages_it_reads() {
+    let dir = scratch();
+    let out = dir.path().join("replay.mcap");
+    let args = [
+        "replay".as_ref(),
+        "fixtures/golden/plaza-scene.mcap".as_ref(),
+        "--max-frames".as_ref(),
+        "12".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ];
+    let text = progress_of(&args, "replay");
+    assert_finished(&text, "replay", 12, "frames");
+
+    const REPLAY: &str = "fixtures/golden/plaza-replay.mcap";
+    let frames = messages_of(REPLAY, |t| t == "/replay/frames");
+    let targets = messages_of(REPLAY, |t| t == "/replay/targets");
+    assert!(frames > 0 && targets > 0);
+    let args = ["eval".as_ref(), "replay".as_ref(), REPLAY.as_ref()];
+    let text = progress_of(&args, "eval replay: /replay/frames");
+    assert_finished(&text, "eval replay: /replay/frames", frames, "messages");
+    assert_finished(&text, "eval replay: /replay/targets", targets, "messages");
+}

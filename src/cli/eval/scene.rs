@@ -2,7 +2,7 @@
 //! per camera and across cameras.
 
 use super::{write_folder, write_report};
-use crate::cli::input::{expect_kind, expect_made_from, read_config, Kind};
+use crate::cli::input::{expect_kind, expect_made_from, read_config, records_shown, Kind};
 use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
@@ -167,27 +167,6 @@ pub(crate) fn records<T: Record + Send>(reader: &LogReader, path: &Path, topic: 
         .read_all::<T>(topic)
         .with_context(|| format!("{}: topic {topic}", path.display()))?;
     Ok(records.into_iter().map(|s| s.record).collect())
-}
-
-/// [`records`], with the messages decoded shown as progress (`command: topic`, in messages).
-fn records_shown<T: Record + Send>(
-    reader: &mut LogReader,
-    topic: &str,
-    command: &str,
-    ui: &Ui,
-) -> anyhow::Result<Vec<T>> {
-    let path = reader.path().to_path_buf();
-    let count = reader.topic_message_count(topic);
-    if count == Some(0) {
-        return records(reader, &path, topic);
-    }
-    let bar = ui.progress(count, &format!("{command}: {topic}"), "messages");
-    let counter = bar.clone();
-    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
-    let out = records(reader, &path, topic);
-    reader.set_progress(None);
-    ui.done(bar);
-    out
 }
 
 /// The resolved parameters, and a provenance holding them and the config file's digest.
