@@ -65,8 +65,9 @@ pub enum ExportError {
     },
 }
 
-/// The 1-based decimal of a 0-based pixel coordinate, and whether it reads back exactly.
-pub fn one_based(x: f64) -> (String, bool) {
+/// The 1-based value of a 0-based pixel coordinate whose shortest decimal reads back to it exactly, and
+/// whether there is one (else the nearest, one unit in the last place off).
+pub fn one_based(x: f64) -> (f64, bool) {
     let y = x + 1.0;
     // y and its two neighbours (one unit in the last place either way).
     let bits = y.to_bits();
@@ -76,10 +77,29 @@ pub fn one_based(x: f64) -> (String, bool) {
         f64::from_bits(bits.wrapping_add(1)),
     ] {
         if c.is_finite() && c - 1.0 == x {
-            return (c.to_string(), true);
+            return (c, true);
         }
     }
-    (y.to_string(), false)
+    (y, false)
+}
+
+/// Appends the shortest decimal that reads back to `v`, never with an exponent, as `{v}` writes it: by ryu
+/// where ryu writes no exponent either, else by the standard library. Where two decimals of that length are
+/// equally near `v` (some of 16 or 17 digits), ryu takes the even last digit and the standard library the
+/// upper one; both read back to `v`.
+fn push_decimal(out: &mut String, v: f64) {
+    let mut buffer = ryu::Buffer::new();
+    let text = if v.is_finite() { buffer.format_finite(v) } else { "e" };
+    if text.contains('e') {
+        let _ = write!(out, "{v}");
+    } else {
+        // ryu writes integers as `1.0`, the standard library as `1`.
+        out.push_str(text.strip_suffix(".0").unwrap_or(text));
+    }
+}
+
+fn push_integer(out: &mut String, v: u64) {
+    out.push_str(itoa::Buffer::new().format(v));
 }
 
 /// Numbers one camera's frames from its data times, refusing two times on one frame.
@@ -126,11 +146,15 @@ impl<'a> Frames<'a> {
 fn line(out: &mut String, frame: u64, id: u64, b: &BoxPx) -> bool {
     let (left, exact_left) = one_based(b.left_px);
     let (top, exact_top) = one_based(b.top_px);
-    let _ = writeln!(
-        out,
-        "{frame},{id},{left},{top},{},{},1,-1,-1,-1",
-        b.width_px, b.height_px
-    );
+    // `{frame},{id},{left},{top},{width},{height},1,-1,-1,-1`, without the formatting machinery.
+    push_integer(out, frame);
+    out.push(',');
+    push_integer(out, id);
+    for v in [left, top, b.width_px, b.height_px] {
+        out.push(',');
+        push_decimal(out, v);
+    }
+    out.push_str(",1,-1,-1,-1\n");
     exact_left && exact_top
 }
 
@@ -365,17 +389,70 @@ mod tests {
         assert_eq!(camera_numbers(&["east", "west3"]), [1, 2], "a camera without one");
     }
 
+    /// `push_decimal` writes what `{v}` writes, for any bits (integers, halves, pixels, tiny, huge, signed
+    /// zeros, subnormals, non-finite), but for the last digit of an exact tie: then a decimal as short that
+    /// reads back to the same bits.
+    #[test]
+    fn decimals_are_written_as_the_standard_library_writes_them() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            1e-5,
+            9.999_999e-6,
+            1e15,
+            1e16,
+            1.5e16,
+            123_456_789_012_345_680.0,
+            5e-324,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1_919.999_999_999,
+            0.1 + 0.2,
+        ];
+        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        for _ in 0..200_000 {
+            // xorshift over every bit pattern, and over pixel-like values.
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            values.push(f64::from_bits(state));
+            values.push((state % 4_000_000) as f64 / 1024.0 - 100.0);
+            values.push((state % 100_000_000) as f64 * 1e-4);
+        }
+        let mut ties = 0;
+        for v in values {
+            let mut out = String::new();
+            push_decimal(&mut out, v);
+            let std = v.to_string();
+            if out != std {
+                ties += 1;
+                assert_eq!(out.len(), std.len(), "{std} as {out}");
+                assert_eq!(out.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{std} as {out}");
+                assert_eq!(out[..out.len() - 1], std[..std.len() - 1], "{std} as {out}");
+            }
+        }
+        assert!(ties < 100, "{ties} ties of 600,000");
+    }
+
     #[test]
     fn one_based_pixels_read_back_exactly_where_a_decimal_can() {
         for x in [0.0, 10.0, 112.84, -3.25, 0.5, 127.25, 1_919.999_999_999] {
-            let (text, exact) = one_based(x);
+            let (y, exact) = one_based(x);
+            let text = y.to_string();
             assert!(exact, "{x}");
             assert_eq!(text.parse::<f64>().unwrap() - 1.0, x, "{x} as {text}");
         }
         // Below 1 px, x + 1 keeps 52 bits after the point only: 0.1 and 1e-20 cannot come back, and are
         // written to the nearest.
         for x in [0.1, 1e-20] {
-            let (text, exact) = one_based(x);
+            let (y, exact) = one_based(x);
+            let text = y.to_string();
             assert!(!exact, "{x}");
             assert!(
                 (text.parse::<f64>().unwrap() - 1.0 - x).abs() <= f64::EPSILON,

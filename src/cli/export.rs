@@ -8,7 +8,6 @@ use argus::associate::Trajectory;
 use argus::export::{self, MotSequence};
 use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, OutputFolder, Provenance};
-use argus::scene::Camera;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -86,8 +85,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     };
     let mut provenance = Provenance::new(command, &());
     let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, command, ui)?;
-    let truth = read_truth(&a.scene, &mut provenance, command, ui)?;
-    let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
+    let (truth, cameras) = read_truth(&a.scene, &mut provenance, command, ui)?;
     let sequences = export::mot_sequences(&cameras, &truth, &tracklets)
         .map_err(|e| anyhow::anyhow!("{command}: {} with {}: {e}", a.tracklets.display(), a.scene.display()))?;
     let folder = OutputFolder::replacing(&a.out_dir, &[a.tracklets.clone(), a.scene.clone()], ours)?;
@@ -132,8 +130,7 @@ fn run_aicity(a: AicityArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     provenance.add_input_digest(&a.trajectories, sha256_hex(reader.bytes()));
     let trajectories: Vec<Trajectory> = records(&reader, &a.trajectories, "/trajectories")?;
     let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, COMMAND, ui)?;
-    let truth = read_truth(&a.scene, &mut provenance, COMMAND, ui)?;
-    let cameras: Vec<Camera> = records(&LogReader::open(&a.scene)?, &a.scene, "/scene/cameras")?;
+    let (truth, cameras) = read_truth(&a.scene, &mut provenance, COMMAND, ui)?;
     let files = export::aicity(&cameras, &truth, &tracklets, &trajectories).map_err(|e| {
         anyhow::anyhow!(
             "{COMMAND}: {} with {} and {}: {e}",

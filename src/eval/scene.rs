@@ -7,7 +7,7 @@
 
 use crate::log::Diagnostic;
 use crate::scene::traffic::CrossCameraIdentity;
-use crate::scene::{BoxPx, Detection, GroundTruth, ImageTruth};
+use crate::scene::{BoxPx, GroundTruth, ImageTruth, LabelledDetection};
 use std::collections::{BTreeMap, HashMap};
 
 /// One appearance of a target in one camera.
@@ -44,7 +44,7 @@ pub struct SceneTruth {
 pub fn scene_truth(
     image_truth: &[ImageTruth],
     ground: &[GroundTruth],
-    detections: &[Detection],
+    detections: &[LabelledDetection],
     identities: &[CrossCameraIdentity],
 ) -> Option<SceneTruth> {
     let ground_at: HashMap<(u64, u64), [f64; 2]> = ground
@@ -87,12 +87,18 @@ pub fn scene_truth(
                 continue;
             };
             let point = ground_at.get(&(d.t_ns, *id)).copied().or(d.point_in_world_m);
-            cameras.entry(d.camera_id.clone()).or_default().push(TruthBox {
+            let b = TruthBox {
                 t_ns: d.t_ns,
                 target_id: *id,
                 box_in_image: d.box_in_image,
                 point_in_world_m: point,
-            });
+            };
+            match cameras.get_mut(&d.camera_id) {
+                Some(boxes) => boxes.push(b),
+                None => {
+                    cameras.insert(d.camera_id.clone(), vec![b]);
+                }
+            }
         }
         if cameras.is_empty() {
             return None;
@@ -128,17 +134,12 @@ mod tests {
         height_px: 10.0,
     };
 
-    fn detection(camera: &str, t_ns: u64, track_id: Option<u64>) -> Detection {
-        Detection {
+    fn detection(camera: &str, t_ns: u64, track_id: Option<u64>) -> LabelledDetection {
+        LabelledDetection {
             t_ns,
-            frame: t_ns,
             camera_id: camera.into(),
             track_id,
             box_in_image: B,
-            score: 1.0,
-            class: None,
-            size_m: None,
-            hsv_histogram: Vec::new(),
             point_in_world_m: Some([1.0, 2.0]),
         }
     }

@@ -100,6 +100,29 @@ pub struct Detection {
     pub point_in_world_m: Option<[f64; 2]>,
 }
 
+/// What ground truth reads of a [`Detection`] (`eval::scene::scene_truth`): where and when, and the track
+/// an identity may label. `tracklets::compact::decode_labelled` decodes a message straight into it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabelledDetection {
+    pub t_ns: u64,
+    pub camera_id: String,
+    pub track_id: Option<u64>,
+    pub box_in_image: BoxPx,
+    pub point_in_world_m: Option<[f64; 2]>,
+}
+
+impl LabelledDetection {
+    pub fn of(d: &Detection) -> Self {
+        LabelledDetection {
+            t_ns: d.t_ns,
+            camera_id: d.camera_id.clone(),
+            track_id: d.track_id,
+            box_in_image: d.box_in_image,
+            point_in_world_m: d.point_in_world_m,
+        }
+    }
+}
+
 impl Record for Camera {
     const SCHEMA_NAME: &'static str = "argus.Camera";
     fn examples() -> Vec<Self> {

@@ -1,9 +1,10 @@
-//! The fast decoder of `argus.Detection` messages into the tracker's [`CompactDetection`]: a borrowed
-//! parse of argus's own layout, serde's borrowed form where that does not apply, and decoding a whole
-//! [`Detection`] last, so that it takes and refuses exactly what decoding a `Detection` does. `argus
-//! tracklets` hands it every message of `/scene/detections` chunk-parallel.
+//! The fast decoders of `argus.Detection` messages: into the tracker's [`CompactDetection`], and into the
+//! [`LabelledDetection`] that ground truth reads (`eval`, `export`; its histogram checked, not parsed). Each
+//! is a borrowed parse of argus's own layout, serde's borrowed form where that does not apply (the tracker's),
+//! and decoding a whole [`Detection`] last, so that it takes and refuses exactly what decoding a `Detection`
+//! does. `argus tracklets` hands the first every message of `/scene/detections` chunk-parallel.
 
-use crate::scene::{BoxPx, Detection};
+use crate::scene::{BoxPx, Detection, LabelledDetection};
 use crate::tracklets::{self, CompactDetection, HISTOGRAM_BINS};
 use std::collections::HashMap;
 
@@ -29,13 +30,24 @@ pub fn decode_compact(data: &[u8], cameras: &HashMap<&str, usize>) -> Result<Com
     }
 }
 
+/// Decodes one `argus.Detection` message into what ground truth needs of it. It refuses what decoding a
+/// [`Detection`] refuses: the fast form takes only messages that decoding one takes (its histogram's numbers
+/// checked against JSON's grammar, without an exponent and short enough to be finite), and any other message
+/// is decoded as a `Detection`.
+pub fn decode_labelled(data: &[u8]) -> Result<LabelledDetection, (String, String)> {
+    if let Some(d) = fast::labelled(data) {
+        return Ok(d);
+    }
+    crate::log::reader::decode::<Detection>(data).map(|d| LabelledDetection::of(&d))
+}
+
 /// The common case of [`decode_compact`]: a message exactly as argus writes an `argus.Detection` (serde's
 /// field order, no spaces, absent optional fields left out, strings without escapes). Anything else gives
 /// `None` and goes to serde. Numbers follow JSON's grammar and are rounded correctly (an exact division
 /// where the decimal has at most 15 digits and 22 decimals, as serde_json's fast path, else the standard
 /// library's parser), so they have the bits serde_json gives them.
 mod fast {
-    use crate::scene::BoxPx;
+    use crate::scene::{BoxPx, LabelledDetection};
     use crate::tracklets::{self, CompactDetection, HISTOGRAM_BINS};
     use std::collections::HashMap;
 
@@ -164,9 +176,54 @@ mod fast {
             }
             Some((n == N).then_some(out))
         }
+
+        /// Numbers to the closing bracket (the opening one eaten), checked against JSON's grammar and not
+        /// converted: `None` for anything else, and for a number with an exponent or more than 300 digits
+        /// before its point (one that might not be finite), which the caller decodes the slow way.
+        fn plain_numbers(&mut self) -> Option<()> {
+            if self.eat_if(b"]") {
+                return Some(());
+            }
+            loop {
+                self.eat_if(b"-");
+                let int = self.digits();
+                if int.is_empty() || (int.len() > 1 && int[0] == b'0') || int.len() > 300 {
+                    return None;
+                }
+                if self.eat_if(b".") && self.digits().is_empty() {
+                    return None;
+                }
+                if self.eat_if(b"]") {
+                    return Some(());
+                }
+                self.eat(b",")?;
+            }
+        }
     }
 
-    pub fn detection(data: &[u8], cameras: &HashMap<&str, usize>) -> Option<CompactDetection> {
+    /// How a histogram is read.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Bins {
+        /// Its numbers, when there are exactly [`HISTOGRAM_BINS`].
+        Parse,
+        /// Its numbers checked, not converted.
+        Check,
+    }
+
+    /// The fields of a message in argus's own layout, strings borrowed.
+    struct Fields<'a> {
+        t_ns: u64,
+        frame: u64,
+        camera_id: &'a str,
+        track_id: Option<u64>,
+        box_in_image: BoxPx,
+        class: Option<&'a str>,
+        size_m: Option<[f64; 3]>,
+        hsv_histogram: Option<[f64; HISTOGRAM_BINS]>,
+        point_in_world_m: Option<[f64; 2]>,
+    }
+
+    fn fields(data: &[u8], bins: Bins) -> Option<Fields<'_>> {
         let mut c = Cursor { bytes: data };
         c.eat(b"{\"t_ns\":")?;
         let t_ns = c.u64()?;
@@ -174,9 +231,11 @@ mod fast {
         let frame = c.u64()?;
         c.eat(b",\"camera_id\":\"")?;
         let camera_id = c.str()?;
-        if c.eat_if(b",\"track_id\":") {
-            c.u64()?;
-        }
+        let track_id = if c.eat_if(b",\"track_id\":") {
+            Some(c.u64()?)
+        } else {
+            None
+        };
         c.eat(b",\"box_in_image\":{\"left_px\":")?;
         let left_px = c.f64()?;
         c.eat(b",\"top_px\":")?;
@@ -197,10 +256,13 @@ mod fast {
         } else {
             None
         };
-        let hsv_histogram = if c.eat_if(b",\"hsv_histogram\":[") {
-            c.histogram::<HISTOGRAM_BINS>()?
-        } else {
-            None
+        let hsv_histogram = match (c.eat_if(b",\"hsv_histogram\":["), bins) {
+            (false, _) => None,
+            (true, Bins::Parse) => c.histogram::<HISTOGRAM_BINS>()?,
+            (true, Bins::Check) => {
+                c.plain_numbers()?;
+                None
+            }
         };
         let point_in_world_m = if c.eat_if(b",\"point_in_world_m\":[") {
             Some(c.array::<2>()?)
@@ -211,20 +273,46 @@ mod fast {
         if !c.bytes.is_empty() {
             return None;
         }
-        Some(CompactDetection {
+        Some(Fields {
             t_ns,
             frame,
-            camera: tracklets::camera_ref(camera_id, cameras),
+            camera_id,
+            track_id,
             box_in_image: BoxPx {
                 left_px,
                 top_px,
                 width_px,
                 height_px,
             },
-            class: class.map(|c| c.as_bytes().into()),
+            class,
             size_m,
             hsv_histogram,
             point_in_world_m,
+        })
+    }
+
+    pub fn detection(data: &[u8], cameras: &HashMap<&str, usize>) -> Option<CompactDetection> {
+        let f = fields(data, Bins::Parse)?;
+        Some(CompactDetection {
+            t_ns: f.t_ns,
+            frame: f.frame,
+            camera: tracklets::camera_ref(f.camera_id, cameras),
+            box_in_image: f.box_in_image,
+            class: f.class.map(|c| c.as_bytes().into()),
+            size_m: f.size_m,
+            hsv_histogram: f.hsv_histogram,
+            point_in_world_m: f.point_in_world_m,
+        })
+    }
+
+    pub fn labelled(data: &[u8]) -> Option<LabelledDetection> {
+        let f = fields(data, Bins::Check)?;
+        Some(LabelledDetection {
+            t_ns: f.t_ns,
+            camera_id: f.camera_id.to_string(),
+            track_id: f.track_id,
+            box_in_image: f.box_in_image,
+            point_in_world_m: f.point_in_world_m,
         })
     }
 }
@@ -353,7 +441,11 @@ mod tests {
             assert!(full.contains("\"left_px\":499.2") && full.contains("\"t_ns\":1500000000"));
             messages.push(full.replacen("\"left_px\":499.2", &format!("\"left_px\":{number}"), 1));
             messages.push(full.replacen("\"t_ns\":1500000000", &format!("\"t_ns\":{number}"), 1));
+            // The histogram, which the labelled decoder checks without converting.
+            messages.push(full.replacen("[0.125,", &format!("[{number},"), 1));
         }
+        messages.push(full.replacen("[0.125,", &format!("[1{},", "0".repeat(400)), 1));
+        messages.push(full.replacen("[0.125,", "[],\"x\":[", 1));
         messages.push(full.replacen("{", "{ ", 1));
         messages.push(format!("{full} "));
         messages.push(full.replace("cam_3", "cam_9"));
@@ -365,8 +457,15 @@ mod tests {
             let reference =
                 crate::log::reader::decode::<Detection>(m.as_bytes()).map(|d| CompactDetection::of(&d, &index));
             assert_eq!(compact, reference, "{m}");
+            let labelled = decode_labelled(m.as_bytes());
+            let reference = crate::log::reader::decode::<Detection>(m.as_bytes()).map(|d| LabelledDetection::of(&d));
+            assert_eq!(labelled, reference, "{m}");
             refused += usize::from(reference.is_err());
         }
+        assert!(
+            fast::labelled(full.as_bytes()).is_some(),
+            "argus's own layout takes the fast path"
+        );
         assert!(refused >= 10, "{refused} of {} refused", messages.len());
     }
 }

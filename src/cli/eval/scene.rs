@@ -21,6 +21,8 @@ use argus::report::scene::{
     coverage, file_safe, hota_rows, markdown_of, pair_bars, pair_rows, rows_of, target_timeline, tracklets_json,
     tracklets_text, trajectories_json, trajectories_text, MULTI_CAMERA,
 };
+use argus::scene::{Camera, Detection, LabelledDetection};
+use argus::tracklets::compact::decode_labelled;
 use argus::tracklets::Tracklet;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -149,7 +151,7 @@ fn read_tracklets_and_truth(
     ui: &Ui,
 ) -> anyhow::Result<(Vec<Tracklet>, SceneTruth)> {
     let (tracklets, tracklets_provenance) = read_tracklets(tracklets_path, provenance, command, ui)?;
-    let truth = read_truth(&flags.scene, provenance, command, ui)?;
+    let (truth, _) = read_truth(&flags.scene, provenance, command, ui)?;
     let scene_sha256 = &provenance.inputs.last().expect("the scene was read last").sha256;
     expect_made_from(
         tracklets_path,
@@ -196,13 +198,14 @@ pub(crate) fn read_truth(
     provenance: &mut Provenance,
     command: &str,
     ui: &Ui,
-) -> anyhow::Result<SceneTruth> {
+) -> anyhow::Result<(SceneTruth, Vec<Camera>)> {
     let (mut reader, _) = open(path, provenance, command, Kind::Scene)?;
+    let cameras = records(&reader, path, "/scene/cameras")?;
     let image_truth = records_shown(&mut reader, "/scene/image_truth", command, ui)?;
     let ground = records_shown(&mut reader, "/scene/truth", command, ui)?;
     let (detections, identities) = if image_truth.is_empty() {
         (
-            records_shown(&mut reader, "/scene/detections", command, ui)?,
+            labelled_detections(&mut reader, command, ui)?,
             records(&reader, path, "/scene/identities")?,
         )
     } else {
@@ -218,7 +221,25 @@ pub(crate) fn read_truth(
     for d in &truth.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
-    Ok(truth)
+    Ok((truth, cameras))
+}
+
+/// The scene's detections as ground truth reads them (`decode_labelled`: histograms checked, not
+/// converted), the messages decoded shown as progress.
+fn labelled_detections(reader: &mut LogReader, command: &str, ui: &Ui) -> anyhow::Result<Vec<LabelledDetection>> {
+    const TOPIC: &str = "/scene/detections";
+    let bar = ui.progress(
+        reader.topic_message_count(TOPIC),
+        &format!("{command}: {TOPIC}"),
+        "messages",
+    );
+    let counter = bar.clone();
+    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    let out = reader.read_all_as::<Detection, _>(TOPIC, decode_labelled);
+    reader.set_progress(None);
+    ui.done(bar);
+    let out = out.with_context(|| format!("{}: topic {TOPIC}", reader.path().display()))?;
+    Ok(out.into_iter().map(|s| s.record).collect())
 }
 
 /// The tracklets of a tracklets file, with the file's own provenance.
