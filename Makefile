@@ -7,7 +7,7 @@ ARGUS_DEBUG := target/debug/argus
 PYTHON := target/tools-venv/bin/python
 OUT := out
 
-.PHONY: demo test cargo-test referee golden bench bench-ingest bench-tracklets fuzz lint clean-out
+.PHONY: demo test cargo-test referee golden bench bench-ingest bench-tracklets bench-export fuzz lint clean-out
 
 ## demo: generate the built-in scenes (smoke, plaza, town), ingest them, replay the plaza with the mutual-information
 ## controller, run tracklets, score and associate on the town, describe and validate the results, and print the
@@ -163,6 +163,19 @@ bench-tracklets: build-release
 	  printf "  1 thread:  %.2f s, %.0f detections/s\n", a, n / a; \
 	  printf "  2 threads: %.2f s, %.0f detections/s (target 1000000)\n", b, n / b; \
 	  printf "  speed-up 1 -> 2 threads: %.2f\n", a / b }'
+
+## bench-export: `argus bench export` on a town of 40 cameras × 30 minutes (generated, ingested and tracked once,
+## kept in target/bench-export): export mot's phases on one core, MCAP to text in boxes/s (target 500000), beside
+## the generic reader's decode of the same messages.
+BENCH_EXPORT := target/bench-export/town
+bench-export: build-release
+	@mkdir -p target/bench-export
+	@test -f $(BENCH_EXPORT)-tracklets.mcap || { \
+	  $(ARGUS_RELEASE) -q synth town --cameras 40 --duration-min 30 --out-dir $(BENCH_EXPORT) && \
+	  $(ARGUS_RELEASE) -q ingest nocross --dir $(BENCH_EXPORT) -o $(BENCH_EXPORT).mcap && \
+	  $(ARGUS_RELEASE) -q tracklets $(BENCH_EXPORT).mcap -o $(BENCH_EXPORT)-tracklets.mcap; }
+	$(ARGUS_RELEASE) -q bench export $(BENCH_EXPORT)-tracklets.mcap --scene $(BENCH_EXPORT).mcap \
+	  --out-dir target/bench-export/mot --repeat 5
 
 ## fuzz: run every fuzz target (the parsers', the MCAP log reader's) for FUZZ_SECONDS each (cargo-fuzz; cargo install gets it if missing).
 FUZZ_SECONDS ?= 60

@@ -113,7 +113,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
 }
 
 /// Whether `dir` is what an earlier `export mot` wrote: every entry a camera's folder with its seqinfo.ini.
-fn is_mot_export(dir: &Path) -> bool {
+pub(crate) fn is_mot_export(dir: &Path) -> bool {
     std::fs::read_dir(dir).is_ok_and(|entries| entries.flatten().all(|e| e.path().join("seqinfo.ini").is_file()))
 }
 

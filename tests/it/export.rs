@@ -250,3 +250,48 @@ fn export_aicity_gives_the_multi_camera_idf1_of_eval_trajectories() {
         assert!((a - b).abs() <= 1e-12, "{key}: files {a}, MCAP {b}");
     }
 }
+
+/// `argus bench export` runs the command's own phases: it counts the boxes `export mot` writes, and writes
+/// the same folder.
+#[test]
+fn bench_export_times_the_boxes_export_mot_writes() {
+    let work = scratch();
+    let (bench_dir, dir) = (work.path().join("bench"), work.path().join("mot"));
+    let v = json_of(&[
+        "bench".as_ref(),
+        "export".as_ref(),
+        root().join(TOWN_TRACKLETS).as_os_str(),
+        "--scene".as_ref(),
+        root().join(TOWN_SCENE).as_os_str(),
+        "--out-dir".as_ref(),
+        bench_dir.as_os_str(),
+        "--repeat".as_ref(),
+        "1".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let out = export("mot", &dir);
+    ok(&out);
+    let note = stderr(&out);
+    let count = |what: &str| -> u64 {
+        let before = note.split(what).next().expect("the note");
+        before
+            .split_whitespace()
+            .last()
+            .expect("a count")
+            .parse()
+            .expect("a number")
+    };
+    let boxes = count(" ground-truth and") + count(" tracklet boxes");
+    assert_eq!(v["boxes"].as_u64(), Some(boxes), "{v} against {note}");
+    assert!(v["mcap_to_text_boxes_per_s"].as_f64().is_some_and(|r| r > 0.0), "{v}");
+    for camera in std::fs::read_dir(&dir).unwrap() {
+        let name = camera.unwrap().file_name();
+        for file in ["gt/gt.txt", "res.txt", "seqinfo.ini", "ids.csv"] {
+            assert_eq!(
+                std::fs::read(dir.join(&name).join(file)).unwrap(),
+                std::fs::read(bench_dir.join(&name).join(file)).unwrap(),
+                "{name:?}/{file}"
+            );
+        }
+    }
+}

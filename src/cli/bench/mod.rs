@@ -5,6 +5,7 @@
 
 mod associate;
 mod clock;
+mod export;
 mod flow;
 mod ingest;
 mod log;
@@ -46,6 +47,9 @@ enum What {
     Ingest(ingest::IngestArgs),
     /// Time the min-cost-flow solver on a graph file (the format `argus flow solve` reads), the solve alone.
     Flow(flow::FlowArgs),
+    /// Time `argus export mot`'s phases on one core (read the tracklets, read the ground truth, write the
+    /// text, write the folder), beside the generic reader's decode of the same messages.
+    Export(export::ExportBenchArgs),
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -56,5 +60,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         What::Ingest(a) => ingest::bench_ingest(a),
         What::Tracklets(a) => tracklets::bench_tracklets(a),
         What::Flow(a) => flow::bench_flow(a),
+        What::Export(a) => export::bench_export(a, ui),
     }
 }
