@@ -347,12 +347,15 @@ fn settle(
     Ok(fitted.bbox())
 }
 
+/// A record's box and time (to be settled) and its frame and id (to name it in errors).
+type RecordParts<T> = fn(&mut T) -> (&mut BoxPx, &mut u64, u64, Option<u64>);
+
 /// [`settle`]s every record in place (the records are many, and a second list of them would be as large) and
 /// moves it onto the scenario's clock; `parts` gives a record's box, time, frame and id.
 #[allow(clippy::too_many_arguments)]
 fn settle_all<T>(
     rows: &mut Vec<T>,
-    parts: fn(&mut T) -> (&mut BoxPx, &mut u64, u64, Option<u64>),
+    parts: RecordParts<T>,
     file: &str,
     text: &str,
     setup: &CameraSetup,

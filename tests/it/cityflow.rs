@@ -236,7 +236,9 @@ fn bad_layouts_are_refused_with_the_file_line_field_and_value() {
         let text = std::fs::read_to_string(path).unwrap();
         std::fs::write(path, f(text)).unwrap();
     };
-    let cases: Vec<(Box<dyn FnOnce(&Path)>, &[&str], &str)> = vec![
+    /// A change to the layout, the flags to ingest it with, and the error expected.
+    type Case<'a> = (Box<dyn FnOnce(&Path) + 'a>, &'a [&'a str], &'a str);
+    let cases: Vec<Case> = vec![
         (
             Box::new(|d| std::fs::remove_file(cam(d, "c003").join("calibration.txt")).unwrap()),
             &[],

@@ -433,7 +433,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     };
     let camera_records = setups
         .iter()
-        .map(|(setup, calibration)| cityflow::camera_record(setup, calibration, origin_deg))
+        .map(|(setup, calibration)| cityflow::camera_record(setup, calibration, origin_deg).map_err(Box::new))
         .collect::<Result<Vec<_>, _>>()?;
 
     let mut scene = SceneUpdate::default();
