@@ -110,9 +110,110 @@ pub fn parse_finite(text: &str, make_error: impl FnOnce(&str) -> ParseError) -> 
     }
 }
 
+/// Powers of ten that are exact in an f64.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// The f64 of a decimal of at most 15 digits, `int` before the point and `frac` after it (ASCII digits, at
+/// most 22 after the point): one correctly rounded division, as below 10^15 < 2^53 the digits and 10^k are
+/// exact; so the standard library's parser gives the same bits. `None` for longer decimals.
+pub fn short_decimal(negative: bool, int: &[u8], frac: &[u8]) -> Option<f64> {
+    if int.len() + frac.len() > 15 || frac.len() >= POW10.len() {
+        return None;
+    }
+    let significand = int.iter().chain(frac).fold(0u64, |v, &c| v * 10 + u64::from(c - b'0'));
+    let v = significand as f64 / POW10[frac.len()];
+    Some(if negative { -v } else { v })
+}
+
+/// A number of the form `[+-]digits[.digits]` as [`short_decimal`] computes it, the same bits as
+/// `text.parse::<f64>()`; `None` for any other text (an exponent, more digits), which the caller parses
+/// the standard library's way.
+pub fn decimal(text: &str) -> Option<f64> {
+    let bytes = text.as_bytes();
+    let (negative, rest) = match bytes.first() {
+        Some(b'-') => (true, &bytes[1..]),
+        Some(b'+') => (false, &bytes[1..]),
+        _ => (false, bytes),
+    };
+    let (int, frac) = match rest.iter().position(|&b| b == b'.') {
+        Some(point) => (&rest[..point], &rest[point + 1..]),
+        None => (rest, &rest[rest.len()..]),
+    };
+    let digits = |d: &[u8]| !d.is_empty() && d.iter().all(u8::is_ascii_digit);
+    if !digits(int) || !(frac.is_empty() && !rest.contains(&b'.') || digits(frac)) {
+        return None;
+    }
+    short_decimal(negative, int, frac)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `decimal` gives the standard library's bits wherever it gives any, and gives some for plain decimals.
+    #[test]
+    fn decimals_parse_as_the_standard_library_parses_them() {
+        let mut texts: Vec<String> = [
+            "0",
+            "-0",
+            "+0",
+            "1",
+            "00.5",
+            "1.",
+            ".5",
+            "-",
+            "+",
+            "",
+            "1.5.2",
+            "1e3",
+            "0x1",
+            "nan",
+            "inf",
+            "1_0",
+            "123456789012345",
+            "1234567890123456",
+            "0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "999999999999999",
+            "-12.75",
+            " 1",
+            "1 ",
+            "٣",
+        ]
+        .iter()
+        .map(|t| t.to_string())
+        .collect();
+        let mut state = 0x2545_F491_4F6C_DD1D_u64;
+        for _ in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let (int, frac) = (state % 100_000, (state >> 20) % 10_u64.pow((state >> 50) as u32 % 12));
+            texts.push(format!("{int}.{frac:0width$}", width = (state >> 56) as usize % 10));
+        }
+        let mut fast = 0;
+        for t in &texts {
+            let std = t.parse::<f64>().ok();
+            match decimal(t) {
+                Some(v) => {
+                    fast += 1;
+                    assert_eq!(Some(v.to_bits()), std.map(f64::to_bits), "{t:?}");
+                }
+                None => assert!(
+                    std.is_none()
+                        || t.contains(['e', 'n', 'i', '_'])
+                        || t.len() > 15
+                        || t.starts_with('.')
+                        || t.ends_with('.'),
+                    "{t:?} is a plain decimal"
+                ),
+            }
+        }
+        assert!(fast > 90_000, "{fast}");
+    }
 
     #[test]
     fn errors_read_as_file_line_field_value_expected() {

@@ -182,6 +182,9 @@ fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
             ));
         }
         let number = |k: usize, name: &str| -> Result<f64, ParseError> {
+            if let Some(v) = crate::parse::decimal(fields[k]) {
+                return Ok(v);
+            }
             match fields[k].parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
                 _ => Err(ParseError::at_line(file, line, name, fields[k], "a finite number")),

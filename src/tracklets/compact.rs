@@ -55,12 +55,6 @@ mod fast {
         bytes: &'a [u8],
     }
 
-    /// Powers of ten that are exact in an f64.
-    const POW10: [f64; 23] = [
-        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
-        1e20, 1e21, 1e22,
-    ];
-
     impl<'a> Cursor<'a> {
         fn eat(&mut self, expected: &[u8]) -> Option<()> {
             self.bytes = self.bytes.strip_prefix(expected)?;
@@ -117,18 +111,12 @@ mod fast {
                 }
             }
             let text = &start[..start.len() - self.bytes.len()];
-            let digits = int.len() + frac.len();
-            let v = if !exponent && digits <= 15 && frac.len() < POW10.len() {
-                // Below 10^15 < 2^53 the digits are exact, and so is 10^k: one correctly rounded division.
-                let significand = int.iter().chain(frac).fold(0u64, |v, &c| v * 10 + u64::from(c - b'0'));
-                let v = significand as f64 / POW10[frac.len()];
-                if negative {
-                    -v
-                } else {
-                    v
-                }
-            } else {
-                std::str::from_utf8(text).ok()?.parse::<f64>().ok()?
+            let v = match (!exponent)
+                .then(|| crate::parse::short_decimal(negative, int, frac))
+                .flatten()
+            {
+                Some(v) => v,
+                None => std::str::from_utf8(text).ok()?.parse::<f64>().ok()?,
             };
             v.is_finite().then_some(v)
         }
