@@ -13,8 +13,9 @@ use crate::cli::out::outln;
 use anyhow::Context;
 use argus::ingest::mot::{self, MotParams};
 use argus::ingest::nocross::{parse_cameras, DetectionOptions, DetectionReader};
+use argus::log::writer::Compressing;
 use argus::log::writer::{CHUNK_SIZE_BYTES, ZSTD_LEVEL};
-use argus::log::Provenance;
+use argus::log::{LogWriter, Provenance};
 use argus::scene::{Detection, ImageTruth};
 use serde_json::json;
 use std::path::PathBuf;
@@ -215,9 +216,26 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         encode_all(out, &detections);
     })?;
     let floor_s = parse_s + c.encode_s + c.compress_s;
+    let scratch = tempfile::Builder::new().prefix("argus-bench-ingest-").tempdir()?;
+
+    // The same records through argus's MCAP writer on this thread (what every stage writes with: the mcap
+    // crate's chunks, streaming zstd at the same level, message indexes and CRCs; JSON encoding included).
+    let writer_s = time(args.runs, &mut || {
+        let mut w = LogWriter::create_with(&scratch.path().join("writer.mcap"), Compressing::Inline)?;
+        let mut truth_channel = w.channel::<ImageTruth>("/scene/image_truth")?;
+        for r in &truth {
+            w.write(&mut truth_channel, r.t_ns, r)?;
+        }
+        let mut detections_channel = w.channel::<Detection>("/scene/detections")?;
+        for r in &detections {
+            w.write(&mut detections_channel, r.t_ns, r)?;
+        }
+        w.finish(&Provenance::new("bench ingest", &()))?;
+        Ok(())
+    })?;
+    let writer_floor_s = parse_s + writer_s;
 
     // The command itself, on the same files, in a process of its own: CPU time of all its threads.
-    let scratch = tempfile::Builder::new().prefix("argus-bench-ingest-").tempdir()?;
     let out = scratch.path().join("scene.mcap");
     let exe = std::env::current_exe().context("finding the argus binary")?;
     let (mut cpu, mut wall) = (Vec::new(), Vec::new());
@@ -263,6 +281,8 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         "ingest_cpu_us_per_box": us(ingest_s),
         "ingest_wall_s": ingest_wall_s,
         "ingest_over_floor": ratio,
+        "writer_us_per_box": us(writer_s),
+        "ingest_over_parse_and_writer": ingest_s / writer_floor_s,
         "runs": args.runs,
     });
     if args.json {
@@ -304,5 +324,12 @@ fn bench_cityflow(args: IngestArgs) -> anyhow::Result<Outcome> {
         "  ingest / floor {ratio:.2} (target at most 1.5; medians of {} runs)",
         args.runs
     )?;
+    outln!(
+        "  the same records through argus's MCAP writer (encode, the mcap crate's chunks and zstd, indexes) \
+         {:.3} us of CPU per box: {:.2} x encode + zstd alone",
+        us(writer_s),
+        writer_s / (c.encode_s + c.compress_s)
+    )?;
+    outln!("  ingest / (parse + the writer) {:.2}", ingest_s / writer_floor_s)?;
     Ok(Outcome::Success)
 }
