@@ -355,3 +355,30 @@ fn several_detectors_are_chosen_by_name_and_rows_past_the_frame_count_are_counte
     );
     assert_eq!(json["provenance"]["params"]["detector"], "det_mask_rcnn");
 }
+
+/// `argus bench ingest` on a CityFlow layout counts the boxes `ingest cityflow` writes and times the command
+/// beside the floor and beside parse + the writer.
+#[test]
+fn bench_ingest_counts_the_layouts_boxes() {
+    let dir = scratch();
+    let layout = dir.path().join("cf");
+    synth(&layout);
+    let out = argus(["bench", "ingest", layout.to_str().unwrap(), "--runs", "1", "--json"]);
+    ok(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+    let scene = dir.path().join("scene.mcap");
+    run(&[
+        "-q",
+        "ingest",
+        "cityflow",
+        layout.to_str().unwrap(),
+        "-o",
+        scene.to_str().unwrap(),
+    ]);
+    let (_, truth, detections) = read(&scene);
+    assert_eq!(v["truth_boxes"].as_u64(), Some(truth.len() as u64), "{v}");
+    assert_eq!(v["detections"].as_u64(), Some(detections.len() as u64), "{v}");
+    for key in ["ingest_over_floor", "ingest_over_parse_and_writer", "writer_us_per_box"] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
+    }
+}
