@@ -5,6 +5,7 @@ use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::log::provenance::{sha256_hex, SPLIT_STAGE};
 use argus::log::{json_bytes, ChannelInfo, Diagnostics, LogReader, LogWriter, Provenance, RawMessage, RecordKind};
+use argus::score::{self, ApplyParams, LinkViz, ScoreParams, ScoreSummary, TrackletScore};
 use argus::viz::SceneUpdate;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -18,7 +19,9 @@ in shard order: a split's shards are numbered in the scene's camera order). Foxg
 several shards at one time become one update with their entities sorted by id, as a single run draws them. \
 So the tracklets of a camera split, merged, carry the same messages, byte for byte, as the tracklets of the \
 whole scene. The provenance is the stage's, with the shards as its inputs (each by name and SHA-256), their \
-sources, and their diagnostics added up.")]
+sources, and their diagnostics added up.
+
+Score past one machine: `argus merge MODEL shard-0.mcap ... shard-(N-1).mcap`, the model file of `score --learn` first and then the apply shards of `score --model MODEL` in block order, every block once, gives the file the single `score` run writes: the shards' /score/tracklets and /score/links (in block order, the single run's order), the models once, from the model file, /score/summary with the shards' counts added up, and /viz/score drawn from the merged links.")]
 pub struct Args {
     /// Shard files, in shard order.
     #[arg(required = true, num_args = 1..)]
@@ -80,6 +83,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             )
         })?;
         provenances.push(p);
+    }
+    if provenances
+        .iter()
+        .any(|p| p.stage == score::LEARN_STAGE || p.stage == score::APPLY_STAGE)
+    {
+        return merge_score(&args, &readers, &provenances, ui);
     }
     let first = &provenances[0];
     if provenances.iter().all(|p| p.stage == first.stage) {
@@ -143,31 +152,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut written = 0u64;
     for (topic, kind) in &topics {
         let mut channel = w.channel_of(topic, kind)?;
-        let mut streams = readers
-            .iter()
-            .map(|r| r.raw_messages(Some(&[topic.as_str()])).map(|m| m.peekable()))
-            .collect::<Result<Vec<_>, _>>()?;
         let scene_update = kind.schema_name == <SceneUpdate as argus::log::Record>::SCHEMA_NAME;
-        loop {
-            // The earliest time any shard has next; each shard's messages at that time, in shard order.
-            let mut next: Option<u64> = None;
-            for s in &mut streams {
-                if let Some(m) = s.peek() {
-                    let m = m.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
-                    next = Some(next.map_or(m.log_time_ns, |t: u64| t.min(m.log_time_ns)));
-                }
-            }
-            let Some(t) = next else { break };
-            let mut at_t: Vec<Vec<RawMessage>> = Vec::new();
-            for s in &mut streams {
-                let mut mine = Vec::new();
-                while s.peek().is_some_and(|m| m.as_ref().is_ok_and(|m| m.log_time_ns == t)) {
-                    mine.push(s.next().expect("peeked")?);
-                }
-                if !mine.is_empty() {
-                    at_t.push(mine);
-                }
-            }
+        let readers: Vec<&LogReader> = readers.iter().collect();
+        in_time_order(&readers, topic, |t, at_t| {
             if scene_update && at_t.len() > 1 && at_t.iter().all(|m| m.len() == 1) {
                 let updates: Vec<&[u8]> = at_t.iter().map(|m| &m[0].data[..]).collect();
                 let data = combine_scene_updates(topic, t, &updates)?;
@@ -179,7 +166,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
                     written += 1;
                 }
             }
-        }
+            Ok(())
+        })?;
     }
     let path = w.finish(&provenance).context("merge")?;
     ui.note(&format!(
@@ -191,6 +179,207 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         provenance.stage
     ));
     Ok(Outcome::Success)
+}
+
+/// The model file and the apply shards of `score` into the single run's file (see the command's help).
+fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], ui: &Ui) -> anyhow::Result<Outcome> {
+    let (model, shards) = (&readers[0], &readers[1..]);
+    let model_name = model.path().display();
+    if provenances[0].stage != score::LEARN_STAGE {
+        anyhow::bail!(
+            "{model_name}: written by `{}`; expected the model file of `score --learn` first, then the apply shards of `score --model`",
+            provenances[0].stage
+        );
+    }
+    if shards.is_empty() {
+        anyhow::bail!("{model_name}: a model file alone; expected the apply shards of `score --model` after it");
+    }
+    let params: ScoreParams = serde_json::from_value(provenances[0].params.clone()).map_err(|e| {
+        anyhow::anyhow!("{model_name}: the parameters in its provenance: {e}; expected a model file of this argus")
+    })?;
+    let model_sha = sha256_hex(model.bytes());
+    for (k, (r, p)) in shards.iter().zip(&provenances[1..]).enumerate() {
+        let path = r.path().display();
+        if p.stage != score::APPLY_STAGE {
+            anyhow::bail!(
+                "{path}: written by `{}`; expected an apply shard of `score --model` (after the model file)",
+                p.stage
+            );
+        }
+        let apply: ApplyParams = serde_json::from_value(p.params.clone())
+            .map_err(|e| anyhow::anyhow!("{path}: the parameters in its provenance: {e}; expected an apply shard's"))?;
+        if !p.inputs.iter().any(|i| i.sha256 == model_sha) {
+            let inputs: Vec<&str> = p.inputs.iter().map(|i| i.name.as_str()).collect();
+            anyhow::bail!(
+                "{path}: applies another model (its inputs [{}], none with {model_name}'s content); expected a shard of `score --model` with this model file",
+                inputs.join(", ")
+            );
+        }
+        if apply.score != params {
+            anyhow::bail!("{path}: parameters other than {model_name}'s; expected a shard of one model");
+        }
+        if (apply.shard, apply.shards) != (k, shards.len()) {
+            anyhow::bail!(
+                "{path}: block {} of {}; expected block {k} of {} (the apply shards in block order, every block once)",
+                apply.shard,
+                apply.shards,
+                shards.len()
+            );
+        }
+        if p.sources != provenances[1].sources {
+            anyhow::bail!(
+                "{path}: tracklets of another whole than {}'s; expected shards of one run",
+                shards[0].path().display()
+            );
+        }
+    }
+    let mut provenance = Provenance::new("score", &params);
+    let mut diagnostics = Diagnostics::default();
+    for ((path, r), p) in args.shards.iter().zip(readers).zip(provenances) {
+        provenance.add_input_digest(path, sha256_hex(r.bytes()));
+        provenance.carry_sources(p);
+        for d in &p.diagnostics {
+            diagnostics.add(&d.code, d.count, d.detail.clone());
+        }
+    }
+    provenance.diagnostics = diagnostics.into_sorted();
+
+    let kinds = argus::record_kinds();
+    let shards: Vec<&LogReader> = shards.iter().collect();
+    let mut w = LogWriter::create(&args.out)?;
+    let mut tracklets: Vec<TrackletScore> = Vec::new();
+    let mut viz = LinkViz::default();
+    let mut summaries: Vec<ScoreSummary> = Vec::new();
+    let mut written = 0u64;
+    for topic in score::OUTPUT_TOPICS {
+        let from: &[&LogReader] = if topic.starts_with("/score/models/") {
+            std::slice::from_ref(&model)
+        } else {
+            &shards
+        };
+        match topic {
+            "/score/summary" => {
+                for r in &shards {
+                    let mine = crate::cli::input::records::<ScoreSummary>(r, topic)?;
+                    let [one] = <[ScoreSummary; 1]>::try_from(mine).map_err(|m| {
+                        anyhow::anyhow!(
+                            "{}: topic {topic} has {} records; expected one argus.ScoreSummary",
+                            r.path().display(),
+                            m.len()
+                        )
+                    })?;
+                    summaries.push(one);
+                }
+                let summary = score::merge_summaries(&summaries).map_err(|e| anyhow::anyhow!("merge: {e}"))?;
+                crate::cli::ingest::write_all(&mut w, topic, std::iter::once((0, &summary)))?;
+                written += 1;
+            }
+            "/viz/score" => {
+                let drawn = std::mem::take(&mut viz).draw(&tracklets, params.viz_lifetime_s);
+                written += drawn.len() as u64;
+                crate::cli::ingest::write_all(&mut w, topic, drawn.iter().map(|(t, u)| (*t, u)))?;
+            }
+            _ => {
+                let mut channel = None;
+                for r in from {
+                    if let Some(c) = r.channels().iter().find(|c| c.topic == topic) {
+                        kind_of(r.path(), c, &kinds)?;
+                    }
+                }
+                in_time_order(from, topic, |t, at_t| {
+                    for m in at_t.iter().flatten() {
+                        match topic {
+                            "/score/tracklets" => tracklets.push(decoded(&m.data, topic, t)?),
+                            "/score/links" => {
+                                let l: LinkEnds = decoded(&m.data, topic, t)?;
+                                viz.add(
+                                    &l.from_tracklet_id,
+                                    &l.to_tracklet_id,
+                                    l.from_camera_id != l.to_camera_id,
+                                    l.p_link,
+                                );
+                            }
+                            _ => {}
+                        }
+                        let channel = match &mut channel {
+                            Some(c) => c,
+                            slot => {
+                                let kind = kinds
+                                    .iter()
+                                    .find(|k| k.schema_name == m.channel.schema_name)
+                                    .expect("kind_of checked every channel");
+                                slot.insert(w.channel_of(topic, kind)?)
+                            }
+                        };
+                        w.write_json(channel, t, &m.data)?;
+                        written += 1;
+                    }
+                    Ok(())
+                })?;
+            }
+        }
+    }
+    let path = w.finish(&provenance).context("merge")?;
+    let s = score::merge_summaries(&summaries).map_err(|e| anyhow::anyhow!("merge: {e}"))?;
+    ui.note(&format!(
+        "wrote {}: {} messages from the model file and {} apply shards of `score`: {} tracklets, {} candidate links",
+        path.display(),
+        written,
+        shards.len(),
+        s.tracklets,
+        s.links
+    ));
+    Ok(Outcome::Success)
+}
+
+/// What the drawing of `/viz/score` needs of a link.
+#[derive(serde::Deserialize)]
+struct LinkEnds {
+    from_tracklet_id: String,
+    to_tracklet_id: String,
+    from_camera_id: String,
+    to_camera_id: String,
+    p_link: f64,
+}
+
+fn decoded<T: serde::de::DeserializeOwned>(data: &[u8], topic: &str, t: u64) -> anyhow::Result<T> {
+    argus::log::reader::decode::<T>(data)
+        .map_err(|(path, e)| anyhow::anyhow!("topic {topic}, message at {t} ns: field {path}: {e}"))
+}
+
+/// Calls `f` with each time any reader has a message of `topic` at, in time order, and the readers' messages
+/// at that time (each reader's in file order; readers without one left out), in reader order.
+fn in_time_order(
+    readers: &[&LogReader],
+    topic: &str,
+    mut f: impl FnMut(u64, Vec<Vec<RawMessage>>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let mut streams = readers
+        .iter()
+        .map(|r| r.raw_messages(Some(&[topic])).map(|m| m.peekable()))
+        .collect::<Result<Vec<_>, _>>()?;
+    loop {
+        // The earliest time any shard has next; each shard's messages at that time, in shard order.
+        let mut next: Option<u64> = None;
+        for s in &mut streams {
+            if let Some(m) = s.peek() {
+                let m = m.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
+                next = Some(next.map_or(m.log_time_ns, |t: u64| t.min(m.log_time_ns)));
+            }
+        }
+        let Some(t) = next else { return Ok(()) };
+        let mut at_t: Vec<Vec<RawMessage>> = Vec::new();
+        for s in &mut streams {
+            let mut mine = Vec::new();
+            while s.peek().is_some_and(|m| m.as_ref().is_ok_and(|m| m.log_time_ns == t)) {
+                mine.push(s.next().expect("peeked")?);
+            }
+            if !mine.is_empty() {
+                at_t.push(mine);
+            }
+        }
+        f(t, at_t)?;
+    }
 }
 
 /// Shards of `argus split` are a stage's inputs, not its outputs: merge has no stage to stand for.

@@ -18,6 +18,7 @@ mod out;
 mod progress;
 mod replay;
 mod score;
+mod score_apply;
 mod split;
 mod synth;
 mod synth_cityflow;

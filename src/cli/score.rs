@@ -1,5 +1,6 @@
 //! `argus score`: learns the similarity models of a scene and scores candidate links between tracklets
-//! (`scores.mcap`).
+//! (`scores.mcap`); or, past one machine, learns them alone (`--learn`, a model file) and applies a model
+//! file to the candidates from a block of cameras (`--model`, an apply shard for `argus merge`).
 
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, records, Kind};
@@ -29,78 +30,98 @@ Reads /tracklets from TRACKLETS and /scene/cameras, /scene/areas, /scene/area_li
 /scene/gps, /scene/identities from --scene. Writes /score/tracklets (argus.TrackletScore, at each start), \
 /score/links (argus.LinkScore, at time 0, sorted by from and to id), the models on /score/models/transits, \
 /score/models/classes, /score/models/sizes, /score/models/colour, /score/models/links, /score/models/ends, \
-/score/summary, and /viz/score (foxglove.SceneUpdate: links between cameras).")]
+/score/summary, and /viz/score (foxglove.SceneUpdate: links between cameras).
+
+Past one machine: `--learn` learns the models alone (one pass over every tracklet) and writes a model file: the /score/models/... topics, /score/models/summary (training counts, which cameras' coverages overlap) and the scene's cameras, areas and area links. `--model MODEL --shards N --shard K` (no --scene: the model file has what it needs of the scene) applies it to the candidates from block K of N: the cameras in the order of their tracklets' ids, cut into N blocks of consecutive cameras. It reads only the tracklets of the block's neighbourhood (the block's cameras, those a transit model reaches from them, those whose coverage overlaps theirs) and writes the block's /score/tracklets, /score/links and /score/summary. The parameters (flags, --config) must be the model's. `argus merge MODEL shard-0.mcap ... shard-(N-1).mcap` gives the single run's file: the same messages, byte for byte.")]
 pub struct Args {
     /// Tracklets file (what `argus tracklets` writes).
-    tracklets: PathBuf,
+    pub(crate) tracklets: PathBuf,
     /// The scene the tracklets were made from (what `argus ingest` writes).
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "model",
+        conflicts_with = "model"
+    )]
+    pub(crate) scene: Option<PathBuf>,
+    /// Learn the models only and write them as a model file (for `--model`).
+    #[arg(long, conflicts_with = "model")]
+    pub(crate) learn: bool,
+    /// Apply the models of this model file (what `score --learn` wrote for these tracklets) to the
+    /// candidates from a block of cameras (--shards, --shard; all cameras without them).
     #[arg(long, value_name = "FILE")]
-    scene: PathBuf,
+    pub(crate) model: Option<PathBuf>,
+    /// Number of camera blocks the candidates are applied in (with --model).
+    #[arg(long, value_name = "N", requires = "model", requires = "shard")]
+    pub(crate) shards: Option<usize>,
+    /// The block of this apply, 0 to N − 1 (with --shards).
+    #[arg(long, value_name = "K", requires = "shards")]
+    pub(crate) shard: Option<usize>,
     /// Output scores file.
     #[arg(short, long, value_name = "FILE")]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Score tracklets that, by their provenance, were not made from the --scene file (refused otherwise).
     #[arg(long)]
-    force_mismatch: bool,
+    pub(crate) force_mismatch: bool,
     /// TOML file of parameters (the flags' names with underscores, and [confusion.CAMERA] tables with
     /// `classes` and `rows`); flags override it.
     #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// `ratio`: each factor a log-likelihood ratio, P_link from their sum and the learned prior; `paper`:
     /// the paper's product of same-target densities, calibrated into P_link on the training candidates
     /// (a logistic fit per link kind and hops); `paper-product`: the product of peak-normalised
     /// similarities itself as P_link, uncalibrated [default: ratio].
     #[arg(long, value_parser = ["ratio", "paper", "paper-product"])]
-    similarity: Option<String>,
+    pub(crate) similarity: Option<String>,
     /// The factors links are scored with, comma-separated: time, location, size, class, colour [default:
     /// all]. The max-flow paper's sets: `time,location,class,colour` (far-apart cameras, 7.2),
     /// `time,location,size` (overlapping cameras, 7.1).
     #[arg(long, value_delimiter = ',', value_parser = ["time", "location", "size", "class", "colour"])]
-    factors: Option<Vec<String>>,
+    pub(crate) factors: Option<Vec<String>>,
     /// Colour normalisation per camera: `none`, `brightness` (the paper's: value and saturation scaled,
     /// hue rotated on grey pixels) or `transfer` (8 × 8 bin transfers learned from probe vehicles)
     /// [default: transfer].
     #[arg(long, value_parser = ["none", "brightness", "transfer"])]
-    colour_normalisation: Option<String>,
+    pub(crate) colour_normalisation: Option<String>,
     /// Half width of a transit window, standard deviations [default: 3].
     #[arg(long, value_name = "K")]
-    window_sigmas: Option<f64>,
+    pub(crate) window_sigmas: Option<f64>,
     /// Added to each side of a transit window and (in quadrature) to its standard deviation, seconds
     /// [default: 2].
     #[arg(long, value_name = "S")]
-    window_slack_s: Option<f64>,
+    pub(crate) window_slack_s: Option<f64>,
     /// Largest number of area links a network candidate may span (2: one camera skipped) [default: 2].
     #[arg(long, value_name = "N")]
-    max_hops: Option<u32>,
+    pub(crate) max_hops: Option<u32>,
     /// Fewest probe transits for an area pair to get a transit model [default: 5].
     #[arg(long, value_name = "N")]
-    min_transit_samples: Option<u64>,
+    pub(crate) min_transit_samples: Option<u64>,
     /// Longest gap between two fragments of one camera for a rejoin candidate, seconds [default: 3].
     #[arg(long, value_name = "S")]
-    rejoin_max_gap_s: Option<f64>,
+    pub(crate) rejoin_max_gap_s: Option<f64>,
     /// Largest distance between a fragment's start and where the earlier fragment would be, metres
     /// [default: 15].
     #[arg(long, value_name = "M")]
-    rejoin_max_distance_m: Option<f64>,
+    pub(crate) rejoin_max_distance_m: Option<f64>,
     /// Largest mean ground distance of two cameras' simultaneous tracklets for an overlap candidate, metres
     /// [default: 3].
     #[arg(long, value_name = "M")]
-    overlap_max_distance_m: Option<f64>,
+    pub(crate) overlap_max_distance_m: Option<f64>,
     /// Largest mean distance between a tracklet and a probe's GPS track for a training match, metres
     /// [default: 4].
     #[arg(long, value_name = "M")]
-    probe_match_distance_m: Option<f64>,
+    pub(crate) probe_match_distance_m: Option<f64>,
     /// How long a drawn candidate link stays on /viz/score, seconds [default: 10].
     #[arg(long, value_name = "S")]
-    viz_lifetime_s: Option<f64>,
+    pub(crate) viz_lifetime_s: Option<f64>,
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
     let flags = argus::flags! {
-        "similarity" => args.similarity.map(|s| s.replace('-', "_")),
-        "factors" => args.factors,
-        "colour_normalisation" => args.colour_normalisation,
+        "similarity" => args.similarity.clone().map(|s| s.replace('-', "_")),
+        "factors" => args.factors.clone(),
+        "colour_normalisation" => args.colour_normalisation.clone(),
         "window_sigmas" => args.window_sigmas,
         "window_slack_s" => args.window_slack_s,
         "max_hops" => args.max_hops,
@@ -113,13 +134,18 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }?;
     let params: ScoreParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("score: {e}"))?;
+    let config_input = file.as_ref().map(|(name, text)| (Path::new(name), text.as_bytes()));
+    if let Some(model) = &args.model {
+        return crate::cli::score_apply::run(&args, model, &params, config_input, ui);
+    }
+    let scene = args.scene.as_deref().expect("clap requires --scene without --model");
 
-    let mut provenance = Provenance::new("score", &params);
-    if let Some((name, text)) = &file {
-        provenance.add_input(Path::new(name), text.as_bytes());
+    let mut provenance = Provenance::new(if args.learn { score::LEARN_STAGE } else { "score" }, &params);
+    if let Some((name, text)) = config_input {
+        provenance.add_input(name, text);
     }
     let tracklet_reader = LogReader::open(&args.tracklets)?;
-    let scene_reader = LogReader::open(&args.scene)?;
+    let scene_reader = LogReader::open(scene)?;
     require_topic(
         &tracklet_reader,
         &args.tracklets,
@@ -128,7 +154,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     )?;
     require_topic(
         &scene_reader,
-        &args.scene,
+        scene,
         "/scene/cameras",
         "the scene's argus.Camera records (what `argus ingest` writes)",
     )?;
@@ -156,13 +182,18 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     expect_made_from(
         &args.tracklets,
         tracklets_provenance.as_ref(),
-        &args.scene,
+        scene,
         &scene_sha,
         args.force_mismatch,
         ui,
     )?;
     provenance.add_input_digest(&args.tracklets, tracklets_sha);
-    provenance.add_input_digest(&args.scene, scene_sha);
+    provenance.add_input_digest(scene, scene_sha);
+    if args.learn {
+        if let Some(p) = &tracklets_provenance {
+            provenance.carry_sources(p);
+        }
+    }
     let input = ScoreInput {
         cameras: &cameras,
         tracklets: &tracklets,
@@ -172,15 +203,45 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         gps: &gps,
         identities: &identities,
     };
-    let out = score::score(&input, &params).map_err(|e| match e {
+    let stage_error = |e: score::ScoreError| match e {
         score::ScoreError::UnknownCamera { .. } | score::ScoreError::DuplicateTracklet { .. } => {
             anyhow::anyhow!("score: {}: topic /tracklets: {e}", args.tracklets.display())
         }
         score::ScoreError::NoTransits { .. } => {
-            anyhow::anyhow!("score: {}: topic /scene/transits: {e}", args.scene.display())
+            anyhow::anyhow!("score: {}: topic /scene/transits: {e}", scene.display())
         }
-        score::ScoreError::Params(_) => anyhow::anyhow!("score: {e}"),
-    })?;
+        score::ScoreError::Params(_) | score::ScoreError::Model(_) => anyhow::anyhow!("score: {e}"),
+    };
+    if args.learn {
+        let learned = score::learn(&input, &params).map_err(stage_error)?;
+        for d in &learned.diagnostics {
+            provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
+        }
+        let mut w = LogWriter::create(&args.out)?;
+        write_models(&mut w, &learned.models)?;
+        write_all(
+            &mut w,
+            score::MODEL_SUMMARY_TOPIC,
+            std::iter::once((0, &learned.summary)),
+        )?;
+        write_all(&mut w, "/scene/cameras", cameras.iter().map(|c| (0, c)))?;
+        write_all(&mut w, "/scene/areas", areas.iter().map(|a| (0, a)))?;
+        write_all(&mut w, "/scene/area_links", links.iter().map(|l| (0, l)))?;
+        let path = w.finish(&provenance)?;
+        report_diagnostics(&provenance, ui);
+        let s = &learned.summary;
+        ui.note(&format!(
+            "wrote {}: the models of {} tracklets ({} transit models, {} training tracklets of {} probe vehicles, {} cameras with overlapping coverage)",
+            path.display(),
+            s.tracklets,
+            s.transit_models,
+            s.training_tracklets,
+            s.training_vehicles,
+            s.overlapping_cameras.len(),
+        ));
+        return Ok(Outcome::Success);
+    }
+    let out = score::score(&input, &params).map_err(stage_error)?;
     for d in &out.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
@@ -192,29 +253,27 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         out.tracklets.iter().map(|t| (t.start_ns, t)),
     )?;
     write_all(&mut w, "/score/links", out.links.iter().map(|l| (0, l)))?;
-    write_all(
-        &mut w,
-        "/score/models/transits",
-        out.models.transits.iter().map(|m| (0, m)),
-    )?;
-    write_all(
-        &mut w,
-        "/score/models/classes",
-        out.models.classes.iter().map(|m| (0, m)),
-    )?;
-    write_all(&mut w, "/score/models/sizes", out.models.sizes.iter().map(|m| (0, m)))?;
-    write_all(
-        &mut w,
-        "/score/models/colour",
-        out.models.colours.iter().map(|m| (0, m)),
-    )?;
-    write_all(&mut w, "/score/models/links", out.models.links.iter().map(|m| (0, m)))?;
-    write_all(&mut w, "/score/models/ends", out.models.ends.iter().map(|m| (0, m)))?;
+    write_models(&mut w, &out.models)?;
     write_all(&mut w, "/score/summary", std::iter::once((0, &out.summary)))?;
     write_all(&mut w, "/viz/score", out.viz.iter().map(|(t, u)| (*t, u)))?;
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
-    let s = &out.summary;
+    note_written(&path, &out.summary, ui);
+    Ok(Outcome::Success)
+}
+
+/// The `/score/models/...` topics, in the order of [`score::OUTPUT_TOPICS`].
+fn write_models(w: &mut LogWriter, models: &score::Models) -> anyhow::Result<()> {
+    write_all(w, "/score/models/transits", models.transits.iter().map(|m| (0, m)))?;
+    write_all(w, "/score/models/classes", models.classes.iter().map(|m| (0, m)))?;
+    write_all(w, "/score/models/sizes", models.sizes.iter().map(|m| (0, m)))?;
+    write_all(w, "/score/models/colour", models.colours.iter().map(|m| (0, m)))?;
+    write_all(w, "/score/models/links", models.links.iter().map(|m| (0, m)))?;
+    write_all(w, "/score/models/ends", models.ends.iter().map(|m| (0, m)))
+}
+
+/// The line a run of the stage ends with.
+pub(crate) fn note_written(path: &Path, s: &score::ScoreSummary, ui: &Ui) {
     let kinds: Vec<String> = s.links_by_kind.iter().map(|(k, n)| format!("{n} {k}")).collect();
     ui.note(&format!(
         "wrote {}: {} tracklets, {} candidate links ({}; {:.2} per tracklet), {} transit models, {} training tracklets of {} probe vehicles",
@@ -227,10 +286,9 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         s.training_tracklets,
         s.training_vehicles,
     ));
-    Ok(Outcome::Success)
 }
 
-fn require_topic(reader: &LogReader, path: &Path, topic: &str, expected: &str) -> anyhow::Result<()> {
+pub(crate) fn require_topic(reader: &LogReader, path: &Path, topic: &str, expected: &str) -> anyhow::Result<()> {
     if reader.channels().iter().any(|c| c.topic == topic) {
         Ok(())
     } else {

@@ -44,18 +44,20 @@ const OVERLAP_SAMPLES: usize = 10;
 /// A velocity is taken over at least this much of the tracklet's end, nanoseconds.
 const VELOCITY_SPAN_NS: u64 = 1_000_000_000;
 
-/// Every candidate of the sorted tracklets.
+/// The candidates from every tracklet `from` accepts, of the sorted tracklets; overlap candidates between the
+/// cameras `overlapping` pairs ([`overlapping_cameras`] of all the tracklets).
 pub fn find(
     tracklets: &[&Tracklet],
+    from: impl Fn(usize) -> bool + Sync,
     transits: &[TransitModel],
+    overlapping: &BTreeMap<String, Vec<String>>,
     geometry: &Geometry<'_>,
     params: &ScoreParams,
 ) -> Vec<Candidate> {
     // (camera, enter area) → tracklets starting there, and camera → its tracklets, both in start order.
     let mut by_enter: BTreeMap<(&str, &str), Vec<usize>> = BTreeMap::new();
-    let mut by_camera: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    let by_camera = by_camera(tracklets);
     for (i, t) in tracklets.iter().enumerate() {
-        by_camera.entry(t.camera_id.as_str()).or_default().push(i);
         if let Some(a) = t.enter_area_id.as_deref() {
             by_enter.entry((t.camera_id.as_str(), a)).or_default().push(i);
         }
@@ -67,15 +69,17 @@ pub fn find(
             .or_default()
             .push(k);
     }
-    let overlapping = overlapping_cameras(tracklets, &by_camera, params.overlap_max_distance_m);
     let per_tracklet: Vec<Vec<Candidate>> = (0..tracklets.len())
         .into_par_iter()
         .map(|i| {
             let mut out = Vec::new();
+            if !from(i) {
+                return out;
+            }
             network(i, tracklets, transits, &models_from, &by_enter, geometry, &mut out);
-            if let Some(others) = overlapping.get(tracklets[i].camera_id.as_str()) {
-                for other in others {
-                    overlap(i, tracklets, &by_camera[other], params, &mut out);
+            for other in overlapping.get(tracklets[i].camera_id.as_str()).into_iter().flatten() {
+                if let Some(others) = by_camera.get(other.as_str()) {
+                    overlap(i, tracklets, others, params, &mut out);
                 }
             }
             rejoin(
@@ -91,6 +95,15 @@ pub fn find(
         })
         .collect();
     per_tracklet.into_iter().flatten().collect()
+}
+
+/// Camera → its tracklets, in start order.
+fn by_camera<'a>(tracklets: &[&'a Tracklet]) -> BTreeMap<&'a str, Vec<usize>> {
+    let mut by_camera: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (i, t) in tracklets.iter().enumerate() {
+        by_camera.entry(t.camera_id.as_str()).or_default().push(i);
+    }
+    by_camera
 }
 
 fn network(
@@ -152,12 +165,10 @@ pub(crate) fn gap_s(a: &Tracklet, b: &Tracklet) -> f64 {
     (b.start_ns as f64 - a.end_ns as f64) * 1e-9
 }
 
-/// Camera → the other cameras whose ground coverage overlaps its own, both sorted.
-fn overlapping_cameras<'a>(
-    tracklets: &[&'a Tracklet],
-    by_camera: &BTreeMap<&'a str, Vec<usize>>,
-    pad_m: f64,
-) -> BTreeMap<&'a str, Vec<&'a str>> {
+/// Camera → the other cameras whose ground coverage (their tracklets' ground points, widened by `pad_m`)
+/// overlaps its own, both sorted.
+pub fn overlapping_cameras(tracklets: &[&Tracklet], pad_m: f64) -> BTreeMap<String, Vec<String>> {
+    let by_camera = by_camera(tracklets);
     let boxes: Vec<(&str, [f64; 4])> = by_camera
         .iter()
         .filter_map(|(c, idx)| {
@@ -173,12 +184,12 @@ fn overlapping_cameras<'a>(
                 .then_some((*c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m]))
         })
         .collect();
-    let mut out: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (x, (cx, bx)) in boxes.iter().enumerate() {
         for (cy, by) in &boxes[x + 1..] {
             if bx[0] <= by[2] && by[0] <= bx[2] && bx[1] <= by[3] && by[1] <= bx[3] {
-                out.entry(cx).or_default().push(cy);
-                out.entry(cy).or_default().push(cx);
+                out.entry(cx.to_string()).or_default().push(cy.to_string());
+                out.entry(cy.to_string()).or_default().push(cx.to_string());
             }
         }
     }

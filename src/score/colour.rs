@@ -81,6 +81,53 @@ impl ColourModels {
         r.sort_by(|a, b| a.camera_id.cmp(&b.camera_id));
         r
     }
+
+    /// The models [`records`](Self::records) wrote, for `cameras` (the scene's order).
+    pub fn from_records(records: &[ColourModel], cameras: &[Camera]) -> Result<Self, String> {
+        let mut models = Vec::with_capacity(cameras.len());
+        for c in cameras {
+            let r = records.iter().find(|r| r.camera_id == c.camera_id).ok_or_else(|| {
+                format!(
+                    "no argus.ColourModel of camera {:?}; expected one per camera",
+                    c.camera_id
+                )
+            })?;
+            let transfer = match r.transfer.len() {
+                0 => None,
+                n if n == 3 * GROUP * GROUP => {
+                    let mut m = [[[0.0; GROUP]; GROUP]; 3];
+                    for (k, v) in r.transfer.iter().enumerate() {
+                        m[k / (GROUP * GROUP)][(k / GROUP) % GROUP][k % GROUP] = *v;
+                    }
+                    Some(m)
+                }
+                n => {
+                    return Err(format!(
+                        "the argus.ColourModel of camera {:?} has {n} transfer values; expected 0 or {}",
+                        r.camera_id,
+                        3 * GROUP * GROUP
+                    ))
+                }
+            };
+            models.push(CameraColour {
+                camera_id: r.camera_id.clone(),
+                method: r.method,
+                value_gain: r.value_gain,
+                saturation_scale: r.saturation_scale,
+                hue_shift_deg: r.hue_shift_deg,
+                transfer,
+                vehicles: r.vehicles,
+            });
+        }
+        Ok(ColourModels {
+            index: models
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (c.camera_id.clone(), i))
+                .collect(),
+            cameras: models,
+        })
+    }
 }
 
 fn apply(c: &CameraColour, h: &[f64; BINS]) -> [f64; BINS] {

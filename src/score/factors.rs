@@ -231,6 +231,28 @@ impl LinkModels {
     fn get(&self, kind: LinkKind) -> &LinkModel {
         &self.0[&kind]
     }
+
+    /// The models [`records`](Self::records) wrote: one per link kind.
+    pub fn from_records(records: &[LinkModel]) -> Result<Self, String> {
+        let mut out = BTreeMap::new();
+        for r in records {
+            if out.insert(r.kind, r.clone()).is_some() {
+                return Err(format!(
+                    "two argus.LinkModel records of kind {}; expected one per kind",
+                    super::kind_name(r.kind)
+                ));
+            }
+        }
+        for kind in [LinkKind::Network, LinkKind::Overlap, LinkKind::Rejoin] {
+            if !out.contains_key(&kind) {
+                return Err(format!(
+                    "no argus.LinkModel of kind {}; expected one per kind",
+                    super::kind_name(kind)
+                ));
+            }
+        }
+        Ok(LinkModels(out))
+    }
 }
 
 /// Learns, per link kind, the prior, the colour distributions and the location spread from the candidates
@@ -467,21 +489,9 @@ fn fit_location(samples: &[(f64, f64)], growth: bool) -> Option<(f64, f64)> {
     Some((a.sqrt(), b.sqrt()))
 }
 
-/// Scores every candidate; sorted by (from id, to id). With `Similarity::Paper`, the calibration of the
-/// paper's product is fitted to the training candidates' terms first and kept in `links`.
-#[allow(clippy::too_many_arguments)]
-pub fn score_links(
-    found: &[Candidate],
-    tracklets: &[&Tracklet],
-    context: &Context<'_>,
-    links: &mut LinkModels,
-    transits: &[TransitModel],
-    training: &BTreeMap<usize, u64>,
-    params: &ScoreParams,
-    diagnostics: &mut Diagnostics,
-) -> Vec<LinkScore> {
-    // Each tracklet's rank in id order: candidates are put in (from id, to id) order by integers, not by
-    // comparing millions of strings.
+/// The candidates in (from id, to id) order, by each tracklet's rank in id order: integers, not millions of
+/// string comparisons.
+fn in_id_order<'c>(found: &'c [Candidate], tracklets: &[&Tracklet]) -> Vec<&'c Candidate> {
     let mut by_id: Vec<usize> = (0..tracklets.len()).collect();
     by_id.sort_by(|&a, &b| tracklets[a].tracklet_id.cmp(&tracklets[b].tracklet_id));
     let mut rank = vec![0usize; tracklets.len()];
@@ -490,28 +500,55 @@ pub fn score_links(
     }
     let mut order: Vec<&Candidate> = found.iter().collect();
     order.par_sort_unstable_by_key(|c| (rank[c.from], rank[c.to]));
-    let terms: Vec<LinkTerms> = order
+    order
+}
+
+/// `Similarity::Paper`: the calibration of the paper's product, fitted to the terms of the training
+/// candidates (`found` holds at least every candidate from a training tracklet) and kept in `links`.
+pub fn fit_paper(
+    found: &[Candidate],
+    tracklets: &[&Tracklet],
+    context: &Context<'_>,
+    links: &mut LinkModels,
+    transits: &[TransitModel],
+    training: &BTreeMap<usize, u64>,
+    params: &ScoreParams,
+) {
+    let labels = Labels::new(training);
+    let order = in_id_order(found, tracklets);
+    let samples: Vec<calibration::Sample> = order
         .par_iter()
-        .map(|c| link_terms(c, context, links.get(c.kind), transits, params))
+        .filter_map(|c| {
+            let right = labels.right(c, tracklets, context)?;
+            Some(calibration::Sample {
+                kind: c.kind,
+                hops: c.transit.map(|k| transits[k].hops),
+                log_similarity: link_terms(c, context, links.get(c.kind), transits, params).sum(),
+                right,
+            })
+        })
         .collect();
+    let fits = calibration::fit(&samples);
+    for (&kind, model) in links.0.iter_mut() {
+        model.paper_fits = fits.iter().filter(|f| f.kind == kind).cloned().collect();
+    }
+}
+
+/// Scores every candidate with the learned `links` (and, with `Similarity::Paper`, their calibration);
+/// sorted by (from id, to id).
+pub fn score_links(
+    found: &[Candidate],
+    tracklets: &[&Tracklet],
+    context: &Context<'_>,
+    links: &LinkModels,
+    transits: &[TransitModel],
+    params: &ScoreParams,
+    diagnostics: &mut Diagnostics,
+) -> Vec<LinkScore> {
+    let order = in_id_order(found, tracklets);
     let hops = |c: &Candidate| c.transit.map(|k| transits[k].hops);
     if params.similarity == Similarity::Paper {
-        let labels = Labels::new(training);
-        let samples: Vec<calibration::Sample> = order
-            .iter()
-            .zip(&terms)
-            .filter_map(|(c, t)| {
-                Some(calibration::Sample {
-                    kind: c.kind,
-                    hops: hops(c),
-                    log_similarity: t.sum(),
-                    right: labels.right(c, tracklets, context)?,
-                })
-            })
-            .collect();
-        let fits = calibration::fit(&samples);
-        for (&kind, model) in links.0.iter_mut() {
-            model.paper_fits = fits.iter().filter(|f| f.kind == kind).cloned().collect();
+        for (&kind, model) in &links.0 {
             let candidates = order.iter().filter(|c| c.kind == kind).count() as u64;
             if candidates > 0 && model.paper_fits.is_empty() {
                 diagnostics.add(
@@ -528,9 +565,9 @@ pub fn score_links(
     }
     order
         .par_iter()
-        .zip(terms)
-        .map(|(c, terms)| {
+        .map(|c| {
             let model = links.get(c.kind);
+            let terms = link_terms(c, context, model, transits, params);
             let x = terms.sum();
             // cost = −ln P_link, computed as softplus(−z) for P_link = σ(z): exact where P_link rounds to 1.
             let cost = match params.similarity {

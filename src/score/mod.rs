@@ -42,8 +42,9 @@ mod viz;
 
 pub use record::{
     ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
-    LinkScore, LinkTerms, ModelSource, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,
+    LinkScore, LinkTerms, ModelSource, ModelSummary, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,
 };
+pub use viz::{link_scene, LinkViz};
 
 use crate::log::record::RecordKind;
 use crate::log::{Diagnostic, Diagnostics};
@@ -67,7 +68,45 @@ pub fn record_kinds() -> Vec<RecordKind> {
         RecordKind::of::<LinkModel>(),
         RecordKind::of::<EndModel>(),
         RecordKind::of::<ScoreSummary>(),
+        RecordKind::of::<ModelSummary>(),
     ]
+}
+
+/// The stage name in a model file's provenance (`score --learn`).
+pub const LEARN_STAGE: &str = "score learn";
+/// The stage name in an apply shard's provenance (`score --model`): `argus merge` of the model file and the
+/// apply shards writes the stage `score`.
+pub const APPLY_STAGE: &str = "score apply";
+
+/// The topics the stage writes, in the order it writes them.
+pub const OUTPUT_TOPICS: [&str; 10] = [
+    "/score/tracklets",
+    "/score/links",
+    "/score/models/transits",
+    "/score/models/classes",
+    "/score/models/sizes",
+    "/score/models/colour",
+    "/score/models/links",
+    "/score/models/ends",
+    "/score/summary",
+    "/viz/score",
+];
+
+/// A model file's own topic, beside the `/score/models/...` topics of [`OUTPUT_TOPICS`] and the scene's
+/// cameras, areas and area links (what an apply needs of the scene).
+pub const MODEL_SUMMARY_TOPIC: &str = "/score/models/summary";
+
+/// What an apply shard's provenance records as its parameters: its block and the model's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ApplyParams {
+    /// Block `shard` of `shards` ([`camera_blocks`]).
+    pub shard: usize,
+    pub shards: usize,
+    /// The block's cameras.
+    pub cameras: Vec<String>,
+    /// The parameters the model was learned with.
+    pub score: ScoreParams,
 }
 
 /// How link similarities are formed.
@@ -318,6 +357,8 @@ pub enum ScoreError {
     DuplicateTracklet { index: usize, tracklet_id: String },
     #[error("the scene has {links} area links but no transit events; expected GPS transit events to learn transit times from")]
     NoTransits { links: usize },
+    #[error("the learned models: {0}")]
+    Model(String),
 }
 
 /// The learned models, as written on `/score/models/...`.
@@ -329,6 +370,17 @@ pub struct Models {
     pub colours: Vec<ColourModel>,
     pub links: Vec<LinkModel>,
     pub ends: Vec<EndModel>,
+}
+
+/// What `score --learn` makes: the models and what an apply needs besides them (a model file).
+#[derive(Clone, Debug, Default)]
+pub struct Learned {
+    pub models: Models,
+    pub summary: ModelSummary,
+    /// The training labels: tracklet id → probe vehicle id.
+    pub training: BTreeMap<String, u64>,
+    /// Sorted by code.
+    pub diagnostics: Vec<Diagnostic>,
 }
 
 /// What the stage makes.
@@ -348,19 +400,59 @@ pub struct ScoreOutput {
     pub diagnostics: Vec<Diagnostic>,
 }
 
-/// Runs the stage: checks the input, learns the models, finds and scores the candidates.
+/// What an apply makes for a block of from-cameras.
+#[derive(Clone, Debug, Default)]
+pub struct Applied {
+    /// The block's own tracklets, sorted by (start_ns, tracklet_id).
+    pub tracklets: Vec<TrackletScore>,
+    /// The candidates from the block's tracklets, sorted by (from_tracklet_id, to_tracklet_id).
+    pub links: Vec<LinkScore>,
+    /// The block's counts (tracklets and links its own, the training counts the model's).
+    pub summary: ScoreSummary,
+    /// Sorted by code.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Runs the stage: checks the input, learns the models, finds and scores the candidates. The same as
+/// [`learn`] and then [`apply`] to every camera, which is how it runs.
 pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput, ScoreError> {
-    params.validate().map_err(ScoreError::Params)?;
-    let camera_index: BTreeMap<&str, usize> = input
-        .cameras
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.camera_id.as_str(), i))
-        .collect();
+    let learned = learn(input, params)?;
+    let every: Vec<&str> = input.cameras.iter().map(|c| c.camera_id.as_str()).collect();
+    let applied = apply(
+        &ApplyInput {
+            cameras: input.cameras,
+            tracklets: input.tracklets,
+            areas: input.areas,
+            area_links: input.area_links,
+        },
+        &every,
+        &learned,
+        params,
+    )
+    .map_err(ScoreError::Model)?;
+    let mut diagnostics = Diagnostics::default();
+    for d in learned.diagnostics.iter().chain(&applied.diagnostics) {
+        diagnostics.add(&d.code, d.count, d.detail.clone());
+    }
+    let viz = viz::link_scene(&applied.links, &applied.tracklets, params.viz_lifetime_s);
+    Ok(ScoreOutput {
+        tracklets: applied.tracklets,
+        links: applied.links,
+        models: learned.models,
+        summary: applied.summary,
+        training: learned.training,
+        viz,
+        diagnostics: diagnostics.into_sorted(),
+    })
+}
+
+/// Checks the tracklets: each of a camera of the scene, no id twice.
+fn check_tracklets(cameras: &[Camera], tracklets: &[Tracklet]) -> Result<(), ScoreError> {
+    let camera_index: std::collections::BTreeSet<&str> = cameras.iter().map(|c| c.camera_id.as_str()).collect();
     let mut seen = std::collections::HashSet::new();
-    for (index, t) in input.tracklets.iter().enumerate() {
-        if !camera_index.contains_key(t.camera_id.as_str()) {
-            let known: Vec<&str> = camera_index.keys().copied().collect();
+    for (index, t) in tracklets.iter().enumerate() {
+        if !camera_index.contains(t.camera_id.as_str()) {
+            let known: Vec<&str> = camera_index.iter().copied().collect();
             return Err(ScoreError::UnknownCamera {
                 index,
                 tracklet_id: t.tracklet_id.clone(),
@@ -375,15 +467,29 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
             });
         }
     }
+    Ok(())
+}
+
+/// Tracklets in (start, id) order: the index every later step uses.
+fn sorted(tracklets: &[Tracklet]) -> Vec<&Tracklet> {
+    let mut sorted: Vec<&Tracklet> = tracklets.iter().collect();
+    sorted.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+    sorted
+}
+
+/// Learns the models from every tracklet (`score --learn`): the training set, transit, class, size, colour
+/// and end models, which cameras' coverages overlap, and the link models from the candidates of training
+/// tracklets (with `Similarity::Paper`, their calibration on those candidates' terms).
+pub fn learn(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<Learned, ScoreError> {
+    params.validate().map_err(ScoreError::Params)?;
+    check_tracklets(input.cameras, input.tracklets)?;
     if !input.area_links.is_empty() && input.transits.is_empty() {
         return Err(ScoreError::NoTransits {
             links: input.area_links.len(),
         });
     }
     let mut diagnostics = Diagnostics::default();
-    // Tracklets in (start, id) order: the index every later step uses.
-    let mut tracklets: Vec<&Tracklet> = input.tracklets.iter().collect();
-    tracklets.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+    let tracklets = sorted(input.tracklets);
 
     let training = probes::match_probes(&tracklets, input.gps, params, &mut diagnostics);
     note_missing_models(&tracklets, &training, &mut diagnostics);
@@ -393,50 +499,32 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
     let classes = models::learn_classes(&tracklets, &training, input, params, &mut diagnostics);
     let sizes = models::learn_sizes(&tracklets, &training, input.cameras);
     let ends = models::learn_ends(&tracklets, &training, &geometry, params);
+    let overlapping = candidates::overlapping_cameras(&tracklets, params.overlap_max_distance_m);
 
-    let found = candidates::find(&tracklets, &transits, &geometry, params);
+    let found = candidates::find(
+        &tracklets,
+        |i| training.contains_key(&i),
+        &transits,
+        &overlapping,
+        &geometry,
+        params,
+    );
     let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
     let mut links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
-    let scored = factors::score_links(
-        &found,
-        &tracklets,
-        &context,
-        &mut links,
-        &transits,
-        &training,
-        params,
-        &mut diagnostics,
-    );
-
-    let tracklet_scores = models::tracklet_scores(&tracklets, &ends, &geometry, params);
-    let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
-    for l in &scored {
-        *links_by_kind.entry(kind_name(l.kind).to_string()).or_default() += 1;
+    if params.similarity == Similarity::Paper {
+        factors::fit_paper(&found, &tracklets, &context, &mut links, &transits, &training, params);
     }
     let training_vehicles: std::collections::BTreeSet<u64> = training.values().copied().collect();
-    let summary = ScoreSummary {
+    let summary = ModelSummary {
         similarity: params.similarity.name().into(),
         colour_normalisation: params.colour_normalisation,
         tracklets: tracklets.len() as u64,
-        links_by_kind,
-        links: scored.len() as u64,
-        links_per_tracklet: if tracklets.is_empty() {
-            0.0
-        } else {
-            scored.len() as f64 / tracklets.len() as f64
-        },
         training_tracklets: training.len() as u64,
         training_vehicles: training_vehicles.len() as u64,
         transit_models: transits.len() as u64,
+        overlapping_cameras: overlapping,
     };
-    let viz = viz::link_scene(&scored, &tracklets, params.viz_lifetime_s);
-    let training = training
-        .iter()
-        .map(|(&i, &v)| (tracklets[i].tracklet_id.clone(), v))
-        .collect();
-    Ok(ScoreOutput {
-        tracklets: tracklet_scores,
-        links: scored,
+    Ok(Learned {
         models: Models {
             transits,
             classes: classes.records(),
@@ -446,10 +534,191 @@ pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput
             ends: ends.records(),
         },
         summary,
-        training,
-        viz,
+        training: training
+            .iter()
+            .map(|(&i, &v)| (tracklets[i].tracklet_id.clone(), v))
+            .collect(),
         diagnostics: diagnostics.into_sorted(),
     })
+}
+
+/// What an apply reads besides the learned models: the scene's geometry and the tracklets of the block's
+/// neighbourhood ([`neighbourhood`]; more are allowed and change nothing).
+pub struct ApplyInput<'a> {
+    /// Every camera of the scene, in the scene's order.
+    pub cameras: &'a [Camera],
+    /// Any order.
+    pub tracklets: &'a [Tracklet],
+    pub areas: &'a [ImageArea],
+    pub area_links: &'a [AreaLink],
+}
+
+/// The cameras whose tracklets the candidates from `block`'s tracklets can reach: the block's own
+/// (rejoins), the cameras a transit model leads to from one of the block's exit areas (network links, up to
+/// `max_hops` links: the models exist for those pairs), and the cameras whose coverage overlaps a block
+/// camera's (overlaps). Sorted.
+pub fn neighbourhood(block: &[&str], models: &Models, summary: &ModelSummary) -> Vec<String> {
+    let mut out: std::collections::BTreeSet<String> = block.iter().map(|c| c.to_string()).collect();
+    for m in &models.transits {
+        if block.contains(&m.from_camera_id.as_str()) {
+            out.insert(m.to_camera_id.clone());
+        }
+    }
+    for c in block {
+        out.extend(summary.overlapping_cameras.get(*c).into_iter().flatten().cloned());
+    }
+    out.into_iter().collect()
+}
+
+/// Applies the learned models to the candidates whose from-tracklet is of a camera of `block`
+/// (`score --model`). The models are read back from their records, so a model file gives what the learning
+/// pass had; the links are the single run's links from those tracklets, byte for byte. Fails, with what is
+/// wrong, on records that do not make a model of these cameras.
+pub fn apply(
+    input: &ApplyInput<'_>,
+    block: &[&str],
+    learned: &Learned,
+    params: &ScoreParams,
+) -> Result<Applied, String> {
+    params.validate()?;
+    let scene = ScoreInput {
+        cameras: input.cameras,
+        tracklets: input.tracklets,
+        areas: input.areas,
+        area_links: input.area_links,
+        transits: &[],
+        gps: &[],
+        identities: &[],
+    };
+    let m = &learned.models;
+    let classes = models::ClassModels::from_records(&m.classes, input.cameras)?;
+    let sizes = models::SizeModels::from_records(&m.sizes, input.cameras)?;
+    let colours = colour::ColourModels::from_records(&m.colours, input.cameras)?;
+    let links = factors::LinkModels::from_records(&m.links)?;
+    let ends = models::EndModels::from_records(&m.ends)?;
+    for t in &m.transits {
+        for camera in [&t.from_camera_id, &t.to_camera_id] {
+            if !input.cameras.iter().any(|c| &c.camera_id == camera) {
+                return Err(format!(
+                    "an argus.TransitModel names camera {camera:?}, which is not a camera of the scene"
+                ));
+            }
+        }
+    }
+    let mut diagnostics = Diagnostics::default();
+    let tracklets = sorted(input.tracklets);
+    let block: std::collections::BTreeSet<&str> = block.iter().copied().collect();
+    let in_block: Vec<bool> = tracklets.iter().map(|t| block.contains(t.camera_id.as_str())).collect();
+    let geometry = models::Geometry::new(&scene, params);
+    let found = candidates::find(
+        &tracklets,
+        |i| in_block[i],
+        &m.transits,
+        &learned.summary.overlapping_cameras,
+        &geometry,
+        params,
+    );
+    let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
+    let scored = factors::score_links(
+        &found,
+        &tracklets,
+        &context,
+        &links,
+        &m.transits,
+        params,
+        &mut diagnostics,
+    );
+    let own: Vec<&Tracklet> = tracklets
+        .iter()
+        .zip(&in_block)
+        .filter(|(_, &b)| b)
+        .map(|(t, _)| *t)
+        .collect();
+    let tracklet_scores = models::tracklet_scores(&own, &ends, &geometry, params);
+    let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
+    for l in &scored {
+        *links_by_kind.entry(kind_name(l.kind).to_string()).or_default() += 1;
+    }
+    let summary = summary_of(&learned.summary, own.len() as u64, links_by_kind, scored.len() as u64);
+    Ok(Applied {
+        tracklets: tracklet_scores,
+        links: scored,
+        summary,
+        diagnostics: diagnostics.into_sorted(),
+    })
+}
+
+/// The summary of `tracklets` tracklets and their links, with the model's training counts.
+fn summary_of(model: &ModelSummary, tracklets: u64, links_by_kind: BTreeMap<String, u64>, links: u64) -> ScoreSummary {
+    ScoreSummary {
+        similarity: model.similarity.clone(),
+        colour_normalisation: model.colour_normalisation,
+        tracklets,
+        links_by_kind,
+        links,
+        links_per_tracklet: if tracklets == 0 {
+            0.0
+        } else {
+            links as f64 / tracklets as f64
+        },
+        training_tracklets: model.training_tracklets,
+        training_vehicles: model.training_vehicles,
+        transit_models: model.transit_models,
+    }
+}
+
+/// The summary of the whole from the apply shards' summaries (the counts added up, the per-tracklet rate
+/// of the sums): what the single run writes. Fails, naming the shard, on shards of other models.
+pub fn merge_summaries(parts: &[ScoreSummary]) -> Result<ScoreSummary, String> {
+    let first = parts.first().ok_or("no summary to merge")?;
+    let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
+    let (mut tracklets, mut links) = (0u64, 0u64);
+    for (k, p) in parts.iter().enumerate() {
+        let model = |s: &ScoreSummary| {
+            (
+                s.similarity.clone(),
+                s.colour_normalisation,
+                s.training_tracklets,
+                s.training_vehicles,
+                s.transit_models,
+            )
+        };
+        if model(p) != model(first) {
+            return Err(format!(
+                "shard {k}'s summary has another model's counts (training tracklets {}, vehicles {}, transit models {}) than shard 0's ({}, {}, {}); expected shards of one model",
+                p.training_tracklets, p.training_vehicles, p.transit_models,
+                first.training_tracklets, first.training_vehicles, first.transit_models
+            ));
+        }
+        tracklets += p.tracklets;
+        links += p.links;
+        for (kind, n) in &p.links_by_kind {
+            *links_by_kind.entry(kind.clone()).or_default() += n;
+        }
+    }
+    let model = ModelSummary {
+        similarity: first.similarity.clone(),
+        colour_normalisation: first.colour_normalisation,
+        tracklets,
+        training_tracklets: first.training_tracklets,
+        training_vehicles: first.training_vehicles,
+        transit_models: first.transit_models,
+        overlapping_cameras: BTreeMap::new(),
+    };
+    Ok(summary_of(&model, tracklets, links_by_kind, links))
+}
+
+/// The blocks of `shards` for an apply: the cameras in the order of their tracklets' ids (`camera/…`, so
+/// that a block's links are a contiguous range of the single run's, which are sorted by id), camera i in
+/// block i·N/C, blocks of consecutive cameras as even as they come.
+pub fn camera_blocks(cameras: &[Camera], shards: usize) -> Vec<Vec<String>> {
+    let mut ids: Vec<&str> = cameras.iter().map(|c| c.camera_id.as_str()).collect();
+    ids.sort_by_key(|id| format!("{id}/"));
+    let mut blocks = vec![Vec::new(); shards];
+    for (i, id) in ids.iter().enumerate() {
+        blocks[i * shards / ids.len()].push(id.to_string());
+    }
+    blocks
 }
 
 /// Says which models a scene cannot give (a scene without images or GPS, such as WILDTRACK with simulated

@@ -294,6 +294,43 @@ impl ClassModels {
     pub fn index(&self, class: &str) -> Option<usize> {
         self.classes.binary_search_by(|c| c.as_str().cmp(class)).ok()
     }
+
+    /// The models [`records`](Self::records) wrote, for `cameras` (the scene's order): one record per camera,
+    /// every one with the same classes and prior.
+    pub fn from_records(records: &[ClassModel], cameras: &[Camera]) -> Result<Self, String> {
+        let first = records
+            .first()
+            .ok_or("no argus.ClassModel record; expected one per camera")?;
+        let mut confusion = Vec::with_capacity(cameras.len());
+        for c in cameras {
+            let r = records.iter().find(|r| r.camera_id == c.camera_id).ok_or_else(|| {
+                format!(
+                    "no argus.ClassModel of camera {:?}; expected one per camera",
+                    c.camera_id
+                )
+            })?;
+            let n = first.classes.len();
+            if r.classes != first.classes || r.prior != first.prior {
+                return Err(format!(
+                    "the argus.ClassModel of camera {:?} has other classes or another prior than that of {:?}; expected one class list and prior",
+                    r.camera_id, first.camera_id
+                ));
+            }
+            if r.confusion.len() != n || r.confusion.iter().any(|row| row.len() != n) {
+                return Err(format!(
+                    "the argus.ClassModel of camera {:?}: expected {n} rows of {n} values",
+                    r.camera_id
+                ));
+            }
+            confusion.push(r.confusion.clone());
+        }
+        Ok(ClassModels {
+            classes: first.classes.clone(),
+            prior: first.prior.clone(),
+            confusion,
+            records: records.to_vec(),
+        })
+    }
 }
 
 /// Class confusion per camera: from the configuration, else from the training tracklets (rows the probe
@@ -441,6 +478,32 @@ impl SizeModels {
         r.sort_by(|a, b| a.camera_id.cmp(&b.camera_id));
         r
     }
+
+    /// The models [`records`](Self::records) wrote, for `cameras` (the scene's order).
+    pub fn from_records(records: &[SizeModel], cameras: &[Camera]) -> Result<Self, String> {
+        let first = records
+            .first()
+            .ok_or("no argus.SizeModel record; expected one per camera")?;
+        let cameras = cameras
+            .iter()
+            .map(|c| {
+                records
+                    .iter()
+                    .find(|r| r.camera_id == c.camera_id)
+                    .map(|r| (r.bias_log, r.sd_log, r.vehicles))
+                    .ok_or_else(|| {
+                        format!(
+                            "no argus.SizeModel of camera {:?}; expected one per camera",
+                            c.camera_id
+                        )
+                    })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(SizeModels {
+            cameras,
+            population_sd_log: first.population_sd_log,
+        })
+    }
 }
 
 /// Smallest standard deviation of a log-size (1%), so that a perfect training sample cannot make the
@@ -552,6 +615,23 @@ impl EndModels {
             }
         }
         out
+    }
+
+    /// The models [`records`](Self::records) wrote.
+    pub fn from_records(records: &[EndModel]) -> Result<Self, String> {
+        let mut models = EndModels {
+            entry: BTreeMap::new(),
+            exit: BTreeMap::new(),
+        };
+        for r in records {
+            let map = match r.end.as_str() {
+                "entry" => &mut models.entry,
+                "exit" => &mut models.exit,
+                other => return Err(format!("an argus.EndModel of end {other:?}; expected entry or exit")),
+            };
+            map.insert(r.kind, (r.firsts_or_lasts, r.count));
+        }
+        Ok(models)
     }
 }
 

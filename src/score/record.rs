@@ -433,6 +433,45 @@ pub struct ScoreSummary {
     pub transit_models: u64,
 }
 
+/// What `score --learn` learned beyond the models, one record on `/score/models/summary` of a model file:
+/// what an apply (`score --model`) needs to find a block's neighbourhood and to count as the single run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSummary {
+    /// `ratio`, `paper` or `paper_product`, as in the summary.
+    pub similarity: String,
+    pub colour_normalisation: ColourNormalisation,
+    /// Tracklets learned from (all of them).
+    pub tracklets: u64,
+    /// Tracklets matched to a GPS probe vehicle (the training set), and the vehicles they belong to.
+    pub training_tracklets: u64,
+    pub training_vehicles: u64,
+    /// Area pairs with a learned transit time.
+    pub transit_models: u64,
+    /// Camera id → the other cameras whose ground coverage (their tracklets' ground points, widened by
+    /// `overlap_max_distance_m`) overlaps its own, both sorted: where overlap candidates are searched.
+    pub overlapping_cameras: std::collections::BTreeMap<String, Vec<String>>,
+}
+
+impl Record for ModelSummary {
+    const SCHEMA_NAME: &'static str = "argus.ModelSummary";
+    fn examples() -> Vec<Self> {
+        vec![ModelSummary {
+            similarity: "ratio".into(),
+            colour_normalisation: ColourNormalisation::Transfer,
+            tracklets: 2411,
+            training_tracklets: 702,
+            training_vehicles: 210,
+            transit_models: 5,
+            overlapping_cameras: [
+                ("cam_1".to_string(), vec!["cam_2".to_string()]),
+                ("cam_2".to_string(), vec!["cam_1".to_string()]),
+            ]
+            .into(),
+        }]
+    }
+}
+
 impl Record for TransitModel {
     const SCHEMA_NAME: &'static str = "argus.TransitModel";
     fn examples() -> Vec<Self> {
