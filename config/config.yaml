@@ -11,5 +11,8 @@ town_duration_min: 30
 town_seed: 1
 # Camera shards (`argus split --by camera --shards`): tracklets run once per shard.
 shards: 4
+# Blocks of from-cameras (`argus score --model --shards`): score's apply runs once per block, after one
+# `score --learn`.
+score_shards: 4
 # Peak memory each job may take, MB (what a cluster executor reserves).
 mem_mb: 2000

@@ -1,7 +1,8 @@
 """Per-job costs of the city chain, single process and sharded (the figures of docs/scale.md).
 
 Runs the chain on a generated town twice: one process per stage (as the Makefile does), and sharded as
-workflow/Snakefile runs it (split by camera, tracklets per shard, merge, score, associate), each job under
+workflow/Snakefile runs it (split by camera, tracklets per shard, merge; score --learn, score --model per block
+of cameras, merge; associate), each job under
 /usr/bin/time: CPU seconds (user + system), peak resident memory, bytes read (its input files) and written.
 Then the workflow itself on the same town (local executor, 2 cores) for its wall time, and a dry run for the
 time Snakemake takes to build its DAG. Prints markdown tables.
@@ -51,10 +52,12 @@ def main():
     ap.add_argument("--cameras", type=int, default=100)
     ap.add_argument("--minutes", type=int, default=60)
     ap.add_argument("--shards", type=int, default=8)
+    ap.add_argument("--score-shards", type=int, default=None, help="blocks of score's apply (default: --shards)")
     ap.add_argument("--no-workflow", action="store_true", help="skip the Snakemake run (the jobs' figures only)")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
+    score_shards = args.score_shards or args.shards
     out.mkdir(parents=True, exist_ok=True)
     town, scene = out / "town", out / "scene.mcap"
     header = "| job | wall s | CPU s | peak MB | MB in | MB out |\n|---|---|---|---|---|---|"
@@ -102,26 +105,48 @@ def main():
     sharded["merge"] = t[1]
     print(row("merge", t), flush=True)
 
-    # CPU of each stage both ways, from the jobs above (score and associate are one job either way).
+    tracklets = d / "tracklets.mcap"
+    model = d / "score-model.mcap"
+    t = timed([a, "-q", "score", tracklets, "--scene", scene, "--learn", "-o", model], [tracklets, scene], [model])
+    sharded["learn"], sharded["apply"] = t[1], 0.0
+    print(row("score --learn", t), flush=True)
+    applied = []
+    for k in range(score_shards):
+        part = d / f"scores-{k}.mcap"
+        t = timed([a, "-q", "score", tracklets, "--model", model, "--shards", score_shards, "--shard", k,
+                   "-o", part], [tracklets, model], [part])
+        sharded["apply"] += t[1]
+        print(row(f"score --model shard {k}", t), flush=True)
+        applied.append(part)
+    t = timed([a, "-q", "merge", model, *applied, "-o", d / "scores.mcap"], [model, *applied], [d / "scores.mcap"])
+    sharded["merge scores"] = t[1]
+    print(row("merge (scores)", t), flush=True)
+
+    # CPU of each stage both ways, from the jobs above (associate is one job either way).
     tracklets_sharded = sharded["split"] + sharded["shards"] + sharded["merge"]
+    score_sharded = sharded["learn"] + sharded["apply"] + sharded["merge scores"]
     single_chain = sum(cpu.values())
-    sharded_chain = single_chain - cpu["tracklets"] + tracklets_sharded
+    sharded_chain = single_chain - cpu["tracklets"] + tracklets_sharded - cpu["score"] + score_sharded
     print("\nCPU s per stage, single process and sharded, in this run\n")
     print("| stage | single | sharded | ratio |\n|---|---|---|---|")
     print(f"| tracklets (sharded: split {sharded['split']:.1f} + {args.shards} shards {sharded['shards']:.1f} + "
           f"merge {sharded['merge']:.1f}) | {cpu['tracklets']:.1f} | {tracklets_sharded:.1f} | "
           f"{tracklets_sharded / cpu['tracklets']:.2f} |")
+    print(f"| score (sharded: learn {sharded['learn']:.1f} + {score_shards} applies {sharded['apply']:.1f} + "
+          f"merge {sharded['merge scores']:.1f}) | {cpu['score']:.1f} | {score_sharded:.1f} | "
+          f"{score_sharded / cpu['score']:.2f} |")
     print(f"| chain (ingest, tracklets, score, associate) | {single_chain:.1f} | {sharded_chain:.1f} | "
           f"{sharded_chain / single_chain:.2f} |")
-    same = subprocess.run([str(a), "cat", str(d / "tracklets.mcap")], capture_output=True).stdout == \
-        subprocess.run([str(a), "cat", str(s / "tracklets.mcap")], capture_output=True).stdout
-    print(f"\nmerged tracklets carry the single run's messages: {same}")
+    for name in ["tracklets.mcap", "scores.mcap"]:
+        same = subprocess.run([str(a), "cat", str(d / name)], capture_output=True).stdout == \
+            subprocess.run([str(a), "cat", str(s / name)], capture_output=True).stdout
+        print(f"\nmerged {name} carries the single run's messages: {same}")
     if args.no_workflow:
         return
 
     wf = out / "workflow"
     config = ["--config", f"out={wf}", f"argus={a}", f"town_cameras={args.cameras}",
-              f"town_duration_min={args.minutes}", f"shards={args.shards}"]
+              f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={score_shards}"]
     smk = [str(args.snakemake), "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
            "--cores", "2", "--quiet", "all"]
     subprocess.run(["rm", "-rf", str(wf)], check=True)

@@ -2,9 +2,10 @@
 
 1. The chain run by hand, one process per stage (as the Makefile runs it): synth town, ingest, tracklets,
    score, associate.
-2. The workflow, local executor, 2 cores, the scene split into camera shards: the scene byte-identical to the
-   single run's; tracklets, links and trajectories carrying the same messages (`argus cat`: topic, log time,
-   data) as the single run's (the provenance differs: the merge names the shards).
+2. The workflow, local executor, 2 cores, the scene split into camera shards and score applied per block of
+   cameras: the scene byte-identical to the single run's; tracklets, links and trajectories carrying the same
+   messages (`argus cat`: topic, log time, data) as the single run's (the provenance differs: the merges name
+   the shards).
 3. Faults: a tracklets job is SIGKILLed while it runs; Snakemake runs it again (the profile's retries) and
    every output is the same bytes as the undisturbed workflow's. A corrupt shard fails its job with argus's
    one-line error while the other shards' jobs finish (--keep-going).
@@ -44,7 +45,7 @@ def snakemake_cmd(args, out, *extra):
         args.snakemake, "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
         "--cores", "2", "--quiet", "rules",
         "--config", f"out={out}", f"argus={args.argus}", f"town_cameras={args.cameras}",
-        f"town_duration_min={args.minutes}", f"shards={args.shards}", *extra,
+        f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={args.shards}", *extra,
     ]
 
 
@@ -128,8 +129,8 @@ def main():
         fail("no tracklets job was seen running, so none was killed")
     if proc.returncode != 0:
         fail(f"the workflow did not recover from the killed job (pid {victim}):\n{log}")
-    for rel in ["tracklets.mcap", "scores.mcap", "trajectories.mcap"] + [
-        f"tracklets/shard-{k}.mcap" for k in range(args.shards)
+    for rel in ["tracklets.mcap", "score-model.mcap", "scores.mcap", "trajectories.mcap"] + [
+        f"{stage}/shard-{k}.mcap" for stage in ["tracklets", "scores"] for k in range(args.shards)
     ]:
         if (killed / rel).read_bytes() != (city / rel).read_bytes():
             fail(f"after the kill, {rel} is not the undisturbed run's bytes")

@@ -121,10 +121,11 @@ pub fn run(
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
     ui.note(&format!(
-        "block {shard} of {shards}: cameras {} to {}, with the tracklets of {} cameras ({} tracklets)",
+        "block {shard} of {shards}: cameras {} to {}, reading the tracklets of {} of {} cameras ({} tracklets)",
         block[0],
         block[block.len() - 1],
         wanted.len(),
+        cameras.len(),
         tracklets.len()
     ));
     note_written(&path, &out.summary, ui);

@@ -341,6 +341,18 @@ pub struct ScoreInput<'a> {
     pub identities: &'a [CrossCameraIdentity],
 }
 
+impl<'a> ScoreInput<'a> {
+    /// What an apply reads of this input: the geometry and every tracklet.
+    pub fn apply_input(&self) -> ApplyInput<'a> {
+        ApplyInput {
+            cameras: self.cameras,
+            tracklets: self.tracklets,
+            areas: self.areas,
+            area_links: self.area_links,
+        }
+    }
+}
+
 /// Why the stage cannot run on its input.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ScoreError {
@@ -418,18 +430,7 @@ pub struct Applied {
 pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput, ScoreError> {
     let learned = learn(input, params)?;
     let every: Vec<&str> = input.cameras.iter().map(|c| c.camera_id.as_str()).collect();
-    let applied = apply(
-        &ApplyInput {
-            cameras: input.cameras,
-            tracklets: input.tracklets,
-            areas: input.areas,
-            area_links: input.area_links,
-        },
-        &every,
-        &learned,
-        params,
-    )
-    .map_err(ScoreError::Model)?;
+    let applied = apply(&input.apply_input(), &every, &learned, params).map_err(ScoreError::Model)?;
     let mut diagnostics = Diagnostics::default();
     for d in learned.diagnostics.iter().chain(&applied.diagnostics) {
         diagnostics.add(&d.code, d.count, d.detail.clone());

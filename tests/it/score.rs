@@ -694,6 +694,101 @@ fn overlapping_views_and_fragments_are_candidates() {
     );
     let rejoin = &out.links[0];
     assert!(rejoin.terms.location.unwrap() > 0.0, "{rejoin:?}");
+
+    // Applied per camera: C1's neighbourhood holds C2 by their overlapping coverage, and the two blocks'
+    // links, in block order, are the whole's.
+    let params = ScoreParams::default();
+    let learned = score::learn(&input, &params).unwrap();
+    assert_eq!(learned.summary.overlapping_cameras["C1"], ["C2"]);
+    assert_eq!(applied_in_blocks(&input, &learned, &params, 2), out.links);
+}
+
+/// The links of `learned` applied to each of `shards` camera blocks, each with the tracklets of its
+/// neighbourhood only, in block order.
+fn applied_in_blocks(
+    input: &ScoreInput<'_>,
+    learned: &score::Learned,
+    params: &ScoreParams,
+    shards: usize,
+) -> Vec<LinkScore> {
+    let mut links = Vec::new();
+    for block in score::camera_blocks(input.cameras, shards) {
+        let block: Vec<&str> = block.iter().map(String::as_str).collect();
+        let near = score::neighbourhood(&block, &learned.models, &learned.summary);
+        let tracklets: Vec<Tracklet> = input
+            .tracklets
+            .iter()
+            .filter(|t| near.contains(&t.camera_id))
+            .cloned()
+            .collect();
+        let apply_input = score::ApplyInput {
+            cameras: input.cameras,
+            tracklets: &tracklets,
+            areas: input.areas,
+            area_links: input.area_links,
+        };
+        links.extend(score::apply(&apply_input, &block, learned, params).unwrap().links);
+    }
+    links
+}
+
+/// Every learned model survives its record's trip through JSON bit for bit (serde_json's float_roundtrip:
+/// a re-parsed float prints as the same shortest digits only if it is the same float), and the models
+/// applied in camera blocks give the single run's links, byte for byte, with ratio and paper similarities.
+#[test]
+fn learned_models_round_trip_through_json_and_apply_per_block_as_the_whole() {
+    let town = town();
+    for similarity in [score::Similarity::Ratio, score::Similarity::Paper] {
+        let params = ScoreParams {
+            similarity,
+            ..ScoreParams::default()
+        };
+        let input = town.scene.input(&town.tracklets);
+        let learned = score::learn(&input, &params).unwrap();
+        fn round_trip<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug>(records: &[T]) {
+            for r in records {
+                let text = serde_json::to_string(r).unwrap();
+                let back: T = serde_json::from_str(&text).unwrap();
+                assert_eq!(serde_json::to_string(&back).unwrap(), text);
+                assert_eq!(&back, r);
+            }
+        }
+        let m = &learned.models;
+        round_trip(&m.transits);
+        round_trip(&m.classes);
+        round_trip(&m.sizes);
+        round_trip(&m.colours);
+        round_trip(&m.links);
+        round_trip(&m.ends);
+        round_trip(std::slice::from_ref(&learned.summary));
+        assert!(
+            m.transits.len() > 3 && learned.summary.training_tracklets > 50,
+            "{:?}",
+            learned.summary
+        );
+
+        let whole = score::score(&input, &params).unwrap();
+        for shards in [2, 3] {
+            let links = applied_in_blocks(&input, &learned, &params, shards);
+            assert_eq!(links.len(), whole.links.len(), "{similarity:?}, {shards} blocks");
+            for (a, b) in links.iter().zip(&whole.links) {
+                assert_eq!(serde_json::to_string(a).unwrap(), serde_json::to_string(b).unwrap());
+            }
+        }
+        let merged = score::merge_summaries(
+            &score::camera_blocks(&town.scene.cameras, 3)
+                .iter()
+                .map(|block| {
+                    let block: Vec<&str> = block.iter().map(String::as_str).collect();
+                    score::apply(&input.apply_input(), &block, &learned, &params)
+                        .unwrap()
+                        .summary
+                })
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        assert_eq!(merged, whole.summary);
+    }
 }
 
 /// The prior of network links is learned per number of hops: a vehicle seen in two cameras one apart was

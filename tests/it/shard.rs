@@ -48,24 +48,19 @@ fn assert_same_messages(a: &Path, b: &Path) {
 
 /// A town of 6 cameras × 4 minutes, ingested: (folder, scene).
 fn town(dir: &Path) -> PathBuf {
+    town_of(dir, &["--cameras", "6", "--duration-min", "4", "--seed", "5"])
+}
+
+/// `argus synth town` with `flags`, ingested: the scene.
+fn town_of(dir: &Path, flags: &[&str]) -> PathBuf {
     let raw = dir.join("town");
     let scene = dir.join("scene.mcap");
     ok(&argus(
-        [
-            "-q",
-            "synth",
-            "town",
-            "--cameras",
-            "6",
-            "--duration-min",
-            "4",
-            "--seed",
-            "5",
-            "--out-dir",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([raw.display().to_string()]),
+        ["-q", "synth", "town"]
+            .iter()
+            .chain(flags)
+            .map(|s| s.to_string())
+            .chain(["--out-dir".to_string(), raw.display().to_string()]),
     ));
     ok(&argus([
         "-q".as_ref(),
@@ -280,3 +275,202 @@ fn merge_refuses_mixed_or_corrupt_shards_naming_the_file() {
 }
 
 type OsArg = std::ffi::OsString;
+
+/// `score --learn`, then `score --model` on each of `shards` camera blocks, then `argus merge` of the model
+/// file and the apply shards, with `flags` on every score: the merged file.
+fn score_sharded(d: &Path, tracklets: &Path, scene: &Path, shards: usize, flags: &[&str]) -> PathBuf {
+    let model = d.join(format!("model-{shards}.mcap"));
+    let args = |extra: Vec<OsArg>| -> Vec<OsArg> {
+        let mut v: Vec<OsArg> = vec!["-q".into(), "score".into(), tracklets.into()];
+        v.extend(extra);
+        v.extend(flags.iter().map(OsArg::from));
+        v
+    };
+    ok(&argus(args(vec![
+        "--scene".into(),
+        scene.into(),
+        "--learn".into(),
+        "-o".into(),
+        model.clone().into(),
+    ])));
+    let mut merge: Vec<OsArg> = vec!["-q".into(), "merge".into(), model.clone().into()];
+    for k in 0..shards {
+        let part = d.join(format!("apply-{k}-of-{shards}.mcap"));
+        ok(&argus(args(vec![
+            "--model".into(),
+            model.clone().into(),
+            "--shards".into(),
+            shards.to_string().into(),
+            "--shard".into(),
+            k.to_string().into(),
+            "-o".into(),
+            part.clone().into(),
+        ])));
+        merge.push(part.into());
+    }
+    let merged = d.join(format!("scores-{shards}-blocks.mcap"));
+    merge.extend(["-o".into(), merged.clone().into()]);
+    ok(&argus(merge));
+    merged
+}
+
+/// Score learned once and applied in 2 to 4 blocks of cameras, merged, carries the single run's messages
+/// byte for byte (links, tracklet scores, models, summary, drawing), with the stage's provenance; associate
+/// on it gives the single run's trajectories.
+#[test]
+fn score_applied_in_camera_blocks_merged_equals_the_single_run() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let tracklets = d.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &scene, &"-o", &tracklets]);
+    let single = d.join("scores.mcap");
+    run(&[&"-q", &"score", &tracklets, &"--scene", &scene, &"-o", &single]);
+    let links = messages(&single).iter().filter(|m| m.0 == "/score/links").count();
+    assert!(links > 50, "{links} links: too few to say anything");
+    for shards in [2, 4] {
+        let merged = score_sharded(d, &tracklets, &scene, shards, &[]);
+        assert_same_messages(&single, &merged);
+        let p = LogReader::open(&merged).unwrap().provenance().unwrap().unwrap();
+        let q = LogReader::open(&single).unwrap().provenance().unwrap().unwrap();
+        assert_eq!((p.stage.as_str(), &p.params), ("score", &q.params));
+        assert_eq!(
+            p.diagnostics, q.diagnostics,
+            "the learning's and the shards' diagnostics add up"
+        );
+        assert_eq!(p.inputs.len(), shards + 1);
+    }
+    // A block reads the tracklets of its neighbourhood only (cam_6 ends the road: its own).
+    let model = d.join("model-4.mcap");
+    let o = argus([
+        OsArg::from("score"),
+        tracklets.clone().into(),
+        "--model".into(),
+        model.into(),
+        "--shards".into(),
+        "4".into(),
+        "--shard".into(),
+        "3".into(),
+        "-o".into(),
+        d.join("last.mcap").into(),
+    ]);
+    ok(&o);
+    assert!(
+        stderr(&o).contains("block 3 of 4: cameras cam_6 to cam_6, reading the tracklets of 1 of 6 cameras"),
+        "{}",
+        stderr(&o)
+    );
+    let (t_single, t_merged) = (d.join("t-single.mcap"), d.join("t-merged.mcap"));
+    run(&[&"-q", &"associate", &single, &"-o", &t_single]);
+    run(&[&"-q", &"associate", &d.join("scores-4-blocks.mcap"), &"-o", &t_merged]);
+    assert_same_messages(&t_single, &t_merged);
+}
+
+/// The paper's conditions (`--preset nocross-paper`, `--similarity paper`: the calibration is learned once
+/// and applied per block): the merged blocks carry the single run's messages.
+#[test]
+fn score_of_the_paper_preset_applied_in_blocks_equals_the_single_run() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town_of(d, &["--preset", "nocross-paper", "--duration-min", "6", "--seed", "2"]);
+    let tracklets = d.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &scene, &"-o", &tracklets]);
+    let single = d.join("scores.mcap");
+    run(&[
+        &"-q",
+        &"score",
+        &tracklets,
+        &"--scene",
+        &scene,
+        &"--similarity",
+        &"paper",
+        &"-o",
+        &single,
+    ]);
+    let merged = score_sharded(d, &tracklets, &scene, 3, &["--similarity", "paper"]);
+    assert_same_messages(&single, &merged);
+}
+
+/// A model file of another scene, a block naming no camera, a model of other parameters, and apply shards
+/// merged out of order or without their model each fail with one line naming the file and what was
+/// expected, and write nothing.
+#[test]
+fn score_shards_refuse_what_does_not_belong_together() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let tracklets = d.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &scene, &"-o", &tracklets]);
+    score_sharded(d, &tracklets, &scene, 2, &[]);
+    let model = d.join("model-2.mcap");
+    let other_dir = d.join("other");
+    std::fs::create_dir(&other_dir).unwrap();
+    let other_scene = town_of(&other_dir, &["--cameras", "6", "--duration-min", "3", "--seed", "9"]);
+    let other_tracklets = other_dir.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &other_scene, &"-o", &other_tracklets]);
+    let out = d.join("out.mcap");
+    let fails = |args: Vec<OsArg>, expected: &[&str]| {
+        let o = argus(args);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        for x in expected {
+            assert!(e.contains(x), "expected {x:?} in: {e}");
+        }
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        assert!(!out.exists());
+    };
+    let apply = |t: &Path, extra: &[&str]| -> Vec<OsArg> {
+        let mut v: Vec<OsArg> = vec!["score".into(), t.into(), "--model".into(), model.clone().into()];
+        v.extend(extra.iter().map(OsArg::from));
+        v.extend(["-o".into(), out.clone().into()]);
+        v
+    };
+    fails(
+        apply(&other_tracklets, &["--shards", "2", "--shard", "0"]),
+        &["model-2.mcap: learned from other tracklets", "tracklets.mcap"],
+    );
+    fails(
+        apply(&tracklets, &["--shards", "7", "--shard", "0"]),
+        &["--shards 7", "model-2.mcap has 6 cameras", "expected 1 to 6"],
+    );
+    fails(
+        apply(&tracklets, &["--shards", "2", "--shard", "2"]),
+        &["--shard 2 names no block of --shards 2", "expected 0 to 1"],
+    );
+    fails(
+        apply(&tracklets, &["--shards", "2", "--shard", "0", "--window-sigmas", "4"]),
+        &["model-2.mcap: learned with window_sigmas = 3.0, but this run has window_sigmas = 4.0"],
+    );
+    let scores = d.join("scores.mcap");
+    run(&[&"-q", &"score", &tracklets, &"--scene", &scene, &"-o", &scores]);
+    fails(
+        vec![
+            "score".into(),
+            tracklets.clone().into(),
+            "--model".into(),
+            scores.into(),
+            "-o".into(),
+            out.clone().into(),
+        ],
+        &["scores.mcap: not a model file; expected what `argus score --learn` writes"],
+    );
+    let (a0, a1) = (d.join("apply-0-of-2.mcap"), d.join("apply-1-of-2.mcap"));
+    let merge = |files: &[&Path]| -> Vec<OsArg> {
+        let mut v: Vec<OsArg> = vec!["merge".into()];
+        v.extend(files.iter().map(|f| OsArg::from(*f)));
+        v.extend(["-o".into(), out.clone().into()]);
+        v
+    };
+    fails(
+        merge(&[&model, &a1, &a0]),
+        &["apply-1-of-2.mcap: block 1 of 2; expected block 0 of 2"],
+    );
+    fails(
+        merge(&[&model, &a0]),
+        &["apply-0-of-2.mcap: block 0 of 2; expected block 0 of 1"],
+    );
+    fails(
+        merge(&[&a0, &a1]),
+        &["apply-0-of-2.mcap: written by `score apply`; expected the model file of `score --learn` first"],
+    );
+}
