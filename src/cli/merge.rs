@@ -286,18 +286,35 @@ fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], u
                         kind_of(r.path(), c, &kinds)?;
                     }
                 }
-                in_time_order(from, topic, |t, at_t| {
-                    for m in at_t.iter().flatten() {
+                let mut last_link: Option<(String, String)> = None;
+                let mut each = |t: u64, m: RawMessage| -> anyhow::Result<()> {
+                    {
+                        // The single run's order, which the blocks give when tracklet ids are `camera/…`:
+                        // checked, so that a merge that passes is that order.
+                        let unordered = |what: &str| {
+                            anyhow::anyhow!(
+                                "merge: topic {topic}: {what} comes after a later one of an earlier shard; expected apply shards whose blocks are ranges of tracklet ids (ids `camera/…`)"
+                            )
+                        };
                         match topic {
-                            "/score/tracklets" => tracklets.push(decoded(&m.data, topic, t)?),
+                            "/score/tracklets" => {
+                                let s: TrackletScore = decoded(&m.data, topic, t)?;
+                                if tracklets
+                                    .last()
+                                    .is_some_and(|p| (p.start_ns, &p.tracklet_id) >= (s.start_ns, &s.tracklet_id))
+                                {
+                                    return Err(unordered(&format!("tracklet {}", s.tracklet_id)));
+                                }
+                                tracklets.push(s);
+                            }
                             "/score/links" => {
                                 let l: LinkEnds = decoded(&m.data, topic, t)?;
-                                viz.add(
-                                    &l.from_tracklet_id,
-                                    &l.to_tracklet_id,
-                                    l.from_camera_id != l.to_camera_id,
-                                    l.p_link,
-                                );
+                                let key = (l.from_tracklet_id, l.to_tracklet_id);
+                                if last_link.as_ref().is_some_and(|p| *p >= key) {
+                                    return Err(unordered(&format!("link {} → {}", key.0, key.1)));
+                                }
+                                viz.add(&key.0, &key.1, l.from_camera_id != l.to_camera_id, l.p_link);
+                                last_link = Some(key);
                             }
                             _ => {}
                         }
@@ -315,7 +332,28 @@ fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], u
                         written += 1;
                     }
                     Ok(())
-                })?;
+                };
+                if topic == "/score/tracklets" {
+                    // At each tracklet's start: interleaved by time, equal times in block order.
+                    in_time_order(from, topic, |t, at_t| {
+                        at_t.into_iter().flatten().try_for_each(|m| each(t, m))
+                    })?;
+                } else {
+                    // At time 0 (links, models): one shard after another, streamed.
+                    for r in from {
+                        for m in r.raw_messages(Some(&[topic]))? {
+                            let m = m?;
+                            if m.log_time_ns != 0 {
+                                anyhow::bail!(
+                                    "{}: topic {topic}: a message at {} ns; expected every one at time 0, as score writes them",
+                                    r.path().display(),
+                                    m.log_time_ns
+                                );
+                            }
+                            each(0, m)?;
+                        }
+                    }
+                }
             }
         }
     }
