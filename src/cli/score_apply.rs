@@ -110,7 +110,8 @@ pub fn run(
     for d in &out.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
-    let mut w = LogWriter::create(&args.out)?;
+    // A shard, for merge to read: at the shards' zstd level, as split's and the tracklets of a shard are.
+    let mut w = LogWriter::create_shard(&args.out)?;
     write_all(
         &mut w,
         "/score/tracklets",
