@@ -156,7 +156,8 @@ fn expect_same_params(model: &Path, provenance: &Provenance, params: &ScoreParam
     )
 }
 
-/// The models, their summary, and the training-set size of a model file (as `score --learn` wrote them).
+/// The models and their summary of a model file (as `score --learn` wrote them; the training labels and the
+/// learning's diagnostics are not in it: an apply needs neither).
 pub(crate) fn read_model(reader: &LogReader) -> anyhow::Result<Learned> {
     let path = reader.path().display();
     let summaries: Vec<ModelSummary> = records(reader, score::MODEL_SUMMARY_TOPIC)?;

@@ -389,9 +389,9 @@ pub struct Models {
 pub struct Learned {
     pub models: Models,
     pub summary: ModelSummary,
-    /// The training labels: tracklet id → probe vehicle id.
+    /// The training labels: tracklet id → probe vehicle id (not in a model file: an apply does not need them).
     pub training: BTreeMap<String, u64>,
-    /// Sorted by code.
+    /// Sorted by code (the model file's provenance has them).
     pub diagnostics: Vec<Diagnostic>,
 }
 
