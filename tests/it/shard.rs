@@ -473,4 +473,37 @@ fn score_shards_refuse_what_does_not_belong_together() {
         merge(&[&a0, &a1]),
         &["apply-0-of-2.mcap: written by `score apply`; expected the model file of `score --learn` first"],
     );
+    // Block 1 of a model learned with other parameters, beside block 0 of this one.
+    let (model_b, b1) = (d.join("model-b.mcap"), d.join("b1.mcap"));
+    run(&[
+        &"-q",
+        &"score",
+        &tracklets,
+        &"--scene",
+        &scene,
+        &"--learn",
+        &"--window-sigmas",
+        &"4",
+        &"-o",
+        &model_b,
+    ]);
+    run(&[
+        &"-q",
+        &"score",
+        &tracklets,
+        &"--model",
+        &model_b,
+        &"--window-sigmas",
+        &"4",
+        &"--shards",
+        &"2",
+        &"--shard",
+        &"1",
+        &"-o",
+        &b1,
+    ]);
+    fails(
+        merge(&[&model, &a0, &b1]),
+        &["b1.mcap: applies another model", "none with", "model-2.mcap's content"],
+    );
 }
