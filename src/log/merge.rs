@@ -1,8 +1,8 @@
 //! The messages of a file with a chunk index, streamed in log-time order, equal times in file order.
 //!
 //! Chunks open in order of their first log time; a chunk opens before any message is handed out that it
-//! could precede, a message at the same time included, and pending messages are ordered by (log time, the
-//! chunk's offset, the message's offset in it). mcap's indexed reader hands out a message before a chunk
+//! could precede (an earlier one, or one at the same time of a later chunk), and pending messages are
+//! ordered by (log time, the chunk's offset, the message's offset in it). mcap's indexed reader hands out a message before a chunk
 //! that starts at the same time, so on chunks that overlap in time equal times came out in the order their
 //! chunks were opened. A chunk's decompressed records are freed once its last message has been handed out.
 
@@ -59,10 +59,13 @@ impl<'a> Merge<'a> {
             }
         }
         while let Some(&ci) = self.chunks.get(self.next) {
+            // Due when one of its messages could come before the next pending one: earlier, or at the same
+            // time from an earlier chunk (equal times go in chunk order). So a file whose messages share one
+            // time (score's links, all at 0) is read a chunk at a time, not opened whole.
             let due = self
                 .pending
                 .peek()
-                .is_none_or(|Reverse((t, ..))| ci.message_start_time <= *t);
+                .is_none_or(|Reverse((t, offset, ..))| (ci.message_start_time, ci.chunk_start_offset) < (*t, *offset));
             if !due {
                 break;
             }
