@@ -203,6 +203,60 @@ fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
     (lower, upper)
 }
 
+/// Both sides of a target's expected information without enumerating its subsets, nats: `(lower, upper)`
+/// around [`expected_target_information_whitened`] of the same whitened sensors (the same folding of the
+/// least likely looks beyond `exact_max_cameras`, the same certain looks), with the enumerated looks
+/// bracketed by [`mean_field_bracket`]. The objective is E_D[g(B + Σ_{i∈D} K_i)] over the detections D
+/// of the enumerated uncertain looks, B the certain and folded looks' information, so a bracket of that
+/// expectation given B is a bracket of the term. Costs 2n + 1 determinants for n enumerated looks, where
+/// the enumeration costs 2^n; a bounded term of [`expected_target_information_bounded`] lies in it too (a
+/// subtree taken at its Jensen end is below the whole's Jensen end).
+pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras: usize) -> (f64, f64) {
+    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
+    live.sort_by(|a, b| b.q.total_cmp(&a.q));
+    let (exact, folded) = live.split_at(live.len().min(exact_max_cameras));
+    let certain = exact.iter().take_while(|s| s.q >= 1.0).count();
+    let (certain, uncertain) = exact.split_at(certain);
+    let base: Matrix4<f64> = folded
+        .iter()
+        .map(|s| s.information * s.q.min(1.0))
+        .chain(certain.iter().map(|s| s.information))
+        .sum();
+    mean_field_bracket(&base, uncertain)
+}
+
+/// The bracket of E_D[g(J + Σ_{r∈D} K_r)] over independent detections (look r detects with chance q_r),
+/// g(A) = ½·ln|I + A|, in 2n + 1 determinants:
+///
+/// - above, Jensen on the concave g: g(J + Σ q_r K_r);
+/// - below, the mean field: with M_r = J + Σ_{i<r} q_i K_i,
+///   g(J) + Σ_r q_r·[g(M_r + K_r) − g(M_r)].
+///
+/// The lower side: the expectation telescopes over the looks in order,
+/// E[g(J + S_n)] = g(J) + Σ_r q_r·E[h_r(J + S_{r−1})] with S_r = Σ_{i≤r, i∈D} K_i and
+/// h_r(A) = g(A + K_r) − g(A) (look r detects independently of the looks before it). h_r is convex:
+/// h_r(A) = ½·∫₀¹ tr((I + A + t·K_r)⁻¹ K_r) dt, the inverse is operator convex on positive definite
+/// matrices and X ↦ tr(X K_r) is linear and monotone for K_r ⪰ 0. So E[h_r(J + S_{r−1})] ≥
+/// h_r(J + E S_{r−1}) = h_r(M_r) by Jensen. Each look's slack is the curvature of g along q_r K_r, of
+/// order q_r·(1 − q_r): the bracket is tight for looks that almost surely see or almost surely miss, and
+/// the looks are taken most certain first (by q·(1 − q)), so that the uncertain ones, last, spread their
+/// variance into no later look's increment.
+pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
+    let identity = Matrix4::identity();
+    let mut order: smallvec::SmallVec<[&Sensor; 12]> = looks.iter().copied().collect();
+    order.sort_by(|a, b| (a.q * (1.0 - a.q)).total_cmp(&(b.q * (1.0 - b.q))));
+    let mut mean = *j;
+    let mut at_mean = information_of(&identity, &mean);
+    let mut lower = at_mean;
+    for s in order {
+        let q = s.q.min(1.0);
+        lower += q * (information_of(&identity, &(mean + s.information)) - at_mean);
+        mean += s.information * q;
+        at_mean = information_of(&identity, &mean);
+    }
+    (lower, at_mean)
+}
+
 /// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
 /// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
 /// weights and sums are shared; None where the weight is 0. A subtree that `bounding` allows is one term
@@ -456,6 +510,37 @@ mod tests {
             }
         }
         assert!(bounded_some >= 20, "only {bounded_some} expectations bounded");
+    }
+
+    /// Guards the mean-field bracket: the enumerated expectation (every subset, or folded beyond the
+    /// enumerated looks) lies between its two sides, over visibilities near 0, ½ and 1.
+    #[test]
+    fn the_mean_field_bracket_holds_the_expectation() {
+        let mut tight = 0;
+        for case in 0..60u32 {
+            let n = 1 + (case % 14) as usize;
+            let sensors: Vec<Sensor> = (0..n)
+                .map(|i| {
+                    let x = (case * 37 + i as u32 * 23) % 101;
+                    let q = match x % 5 {
+                        0 => 1.0,
+                        1 => 1.0 - 1e-6 * (1.0 + x as f64),
+                        2 => 1e-4 * (1.0 + x as f64),
+                        _ => 0.05 + 0.9 * (x as f64 / 101.0),
+                    };
+                    sensor(q, 0.3 + (x % 11) as f64)
+                })
+                .collect();
+            for max in [4, 10] {
+                let exact = expected_target_information_whitened(&sensors, max);
+                let (lower, upper) = expected_target_information_bracket(&sensors, max);
+                let rounding = 1e-12 * (1.0 + exact.abs());
+                assert!(lower <= exact + rounding, "case {case}: lower {lower} above {exact}");
+                assert!(upper >= exact - rounding, "case {case}: upper {upper} below {exact}");
+                tight += usize::from(upper - lower < 1e-3 * (1.0 + exact));
+            }
+        }
+        assert!(tight >= 10, "only {tight} brackets narrower than 1e-3");
     }
 
     #[test]

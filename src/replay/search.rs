@@ -43,8 +43,8 @@
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    binary_entropy, expected_target_information_bounded, paper_target_information, prior_factor, whiten,
-    whitened_information, Bounded, Sensor,
+    binary_entropy, expected_target_information_bounded, expected_target_information_bracket,
+    paper_target_information, prior_factor, whiten, whitened_information, Bounded, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -238,6 +238,11 @@ struct Prepared {
     /// (0: every subset enumerated; see [`crate::replay::information::expected_target_information_bounded`]);
     /// only for targets whose expectation folds looks in (more live looks than `exact_max_cameras`).
     tolerance_nats: f64,
+    /// Whether the searches decide by intervals ([`GainInterval`]): the exact objective with non-negative
+    /// weights, a target that more cameras may see than its expectation enumerates, and not the
+    /// reference. Then a target whose expectation folds looks in has its gains bracketed, not
+    /// enumerated, until a choice needs them.
+    interval: bool,
     /// `[camera]`, row per setting (filled for representatives): the look's targets, whitened
     /// ([`LookTarget`]).
     look_targets: Vec<Ragged<LookTarget>>,
@@ -518,6 +523,7 @@ impl Prepared {
         };
         let submodular =
             bounded && problem.false_alarm_per_cell == 0.0 && (problem.objective == Objective::Paper || !folds);
+        let interval = !mode.reference && bounded && folds && problem.objective == Objective::Exact;
         Ok(Prepared {
             h_exist,
             p_log_p,
@@ -527,6 +533,7 @@ impl Prepared {
             bounded,
             submodular,
             tolerance_nats: mode.tolerance_nats,
+            interval,
             look_targets,
             whitened,
             layout,
@@ -945,6 +952,9 @@ struct Accumulator<'a> {
     /// Per target, Σ K over its looks that may see it (q > 0): no expectation over which of them detect
     /// exceeds ½·ln|I + Σ K|.
     all_information: Vec<Matrix4<f64>>,
+    /// Per target, Σ q·K over its looks (q at most 1): the mean information, whose ½·ln|I + ·| bounds its
+    /// expectation from above (Jensen).
+    mean_information: Vec<Matrix4<f64>>,
     /// Per target, while its exact expectation enumerates every subset of its looks with room for one
     /// more (the exact objective, fewer live looks than `exact_max_cameras`): each subset D of the looks
     /// that detect with its probability and Σ_{c∈D} K_c, so that one more look x costs one determinant
@@ -974,6 +984,7 @@ impl Clone for Accumulator<'_> {
             sensors: self.sensors.clone(),
             sensor_keys: self.sensor_keys.clone(),
             all_information: self.all_information.clone(),
+            mean_information: self.mean_information.clone(),
             subsets: self.subsets.clone(),
             target_terms: self.target_terms.clone(),
             target_gaps: self.target_gaps.clone(),
@@ -990,6 +1001,7 @@ impl Clone for Accumulator<'_> {
         self.sensors.clone_from(&source.sensors);
         self.sensor_keys.clone_from(&source.sensor_keys);
         self.all_information.clone_from(&source.all_information);
+        self.mean_information.clone_from(&source.mean_information);
         self.subsets.clone_from(&source.subsets);
         self.target_terms.clone_from(&source.target_terms);
         self.target_gaps.clone_from(&source.target_gaps);
@@ -1008,6 +1020,7 @@ impl<'a> Accumulator<'a> {
             sensors: vec![Vec::new(); problem.targets.len()],
             sensor_keys: vec![SensorKeys::new(); problem.targets.len()],
             all_information: vec![Matrix4::zeros(); problem.targets.len()],
+            mean_information: vec![Matrix4::zeros(); problem.targets.len()],
             subsets: vec![
                 (problem.objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
                 problem.targets.len()
@@ -1122,6 +1135,137 @@ impl<'a> Accumulator<'a> {
             exploration_nats: self.exploration_gain::<true>(c, a),
             bonus_nats: bonus,
         }))
+    }
+
+    /// Δ((c, a) | S) weighted, as an interval that holds it ([`GainInterval`]): the exploration, the
+    /// rewards and every target part as [`Accumulator::gain_with`] computes them, but for a target whose
+    /// expectation folds looks in and whose term with the look the memo does not know: that target's
+    /// term with the look is bracketed ([`expected_target_information_bracket`]), not enumerated. Where
+    /// nothing is bracketed the interval is the gain, the same bits as `gain_with(c, a, true)`.
+    fn gain_interval(&self, c: usize, a: usize) -> GainInterval {
+        let (problem, prep) = (self.problem, self.prep);
+        let a = prep.rep[c][a];
+        let bonus = problem.looks[c][a].bonus_nats;
+        let exploration = self.exploration_gain::<true>(c, a);
+        let mut parts = Vec::new();
+        let (mut exact, mut lower, mut upper, mut scale) = (0.0, 0.0, 0.0, 0.0);
+        let mut bracketed = false;
+        for x in prep.targets(c, a) {
+            let t = x.target as usize;
+            let current = self.target_terms[t];
+            let known = if self.sensors[t].is_empty() || self.subsets[t].is_some() {
+                Some(self.target_part(x, true))
+            } else {
+                self.folded_known(t, x).map(|with| with - current)
+            };
+            match known {
+                Some(v) => {
+                    parts.push(DeferredPart::Exact(v));
+                    exact += v;
+                    lower += v;
+                    upper += v;
+                    scale += v.abs() + current.abs();
+                }
+                None => {
+                    let sensors: smallvec::SmallVec<[Sensor; 12]> =
+                        self.sensors[t].iter().copied().chain([prep.sensor(x)]).collect();
+                    let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras);
+                    parts.push(DeferredPart::Folded {
+                        target: x.target,
+                        looks: self.sensors[t].len() as u32,
+                        look: *x,
+                        current,
+                    });
+                    lower += l - current;
+                    upper += u - current;
+                    scale += u.abs() + current.abs();
+                    bracketed = true;
+                }
+            }
+        }
+        if !bracketed {
+            let g = problem.total(Terms {
+                targets_nats: exact,
+                exploration_nats: exploration,
+                bonus_nats: bonus,
+            });
+            return GainInterval {
+                lo: g,
+                hi: g,
+                exact: Some(g),
+                parts,
+                exploration,
+                bonus,
+            };
+        }
+        let total = |targets: f64| {
+            problem.total(Terms {
+                targets_nats: targets,
+                exploration_nats: exploration,
+                bonus_nats: bonus,
+            })
+        };
+        // The enumeration and the bracket each round within 10⁻¹² of the magnitudes they sum; the
+        // margin is wider, so that the interval holds the computed gain, not only the exact one.
+        let margin = 1e-9
+            * (1.0
+                + problem.weight_targets * scale
+                + problem.weight_exploration * (exploration.abs() + 2.0 * prep.h_total)
+                + bonus.abs());
+        GainInterval {
+            lo: total(lower) - margin,
+            hi: total(upper) + margin,
+            exact: None,
+            parts,
+            exploration,
+            bonus,
+        }
+    }
+
+    /// Target t's term with look x where its expectation folds looks in, when the decision's memo knows
+    /// it on the target's present looks ([`Accumulator::folded_target_gain`]'s memo).
+    fn folded_known(&self, t: usize, x: &LookTarget) -> Option<f64> {
+        let memo = self.prep.folded_memo.borrow();
+        match memo.get(&(t, x.id, x.q.to_bits())) {
+            Some((keys, value)) if *keys == self.sensor_keys[t] => Some(*value),
+            _ => None,
+        }
+    }
+
+    /// The gain an interval holds, computed as [`Accumulator::gain_with`] computed it on the set of looks
+    /// the interval was taken on: each bracketed target's term enumerated on the looks it had then (the
+    /// first `looks` of its looks now; the greedy only adds looks), the parts summed in the same order.
+    fn resolve(&self, interval: &GainInterval) -> f64 {
+        if let Some(g) = interval.exact {
+            return g;
+        }
+        let mut targets = 0.0;
+        for part in &interval.parts {
+            targets += match *part {
+                DeferredPart::Exact(v) => v,
+                DeferredPart::Folded {
+                    target,
+                    looks,
+                    look,
+                    current,
+                } => {
+                    let t = target as usize;
+                    let extra = self.prep.sensor(&look);
+                    if looks as usize == self.sensors[t].len() {
+                        // The target's looks are those it had: its term then is its term now.
+                        self.folded_target_gain(t, &extra, Some(look.id))
+                    } else {
+                        let before = &self.sensors[t][..looks as usize];
+                        target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
+                    }
+                }
+            };
+        }
+        self.problem.total(Terms {
+            targets_nats: targets,
+            exploration_nats: interval.exploration,
+            bonus_nats: interval.bonus,
+        })
     }
 
     /// The targets' part of the gain of representative look a of camera c, the sums over their subsets
@@ -1310,6 +1454,10 @@ impl<'a> Accumulator<'a> {
                 lone.min(x.q.min(1.0) * 0.5 * m.dot(information))
             } else if self.sensors[t].is_empty() || self.lone_bounds_gain(t) {
                 lone
+            } else if self.prep.interval {
+                // Jensen over the looks weighted by their visibilities: every term of the expectation is
+                // ½·ln|I + J| with E[J] = Σ q·K.
+                whitened_information(&(self.mean_information[t] + information * x.q.min(1.0))) - self.target_terms[t]
             } else {
                 whitened_information(&(self.all_information[t] + information)) - self.target_terms[t]
             };
@@ -1413,6 +1561,7 @@ impl<'a> Accumulator<'a> {
             self.sensors[t].push(s);
             if s.q > 0.0 {
                 self.all_information[t] += s.information;
+                self.mean_information[t] += s.information * s.q.min(1.0);
             }
             let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
             let subsets = &mut self.subsets[t];
@@ -1477,6 +1626,42 @@ impl<'a> Accumulator<'a> {
             bonus_nats: self.bonus,
         }
     }
+}
+
+/// A weighted gain Δ((c, a) | S) known to lie in `lo..=hi` ([`Accumulator::gain_interval`]), with what
+/// computes it exactly later ([`Accumulator::resolve`]): the exploration and rewards as they were, and
+/// per target of the look its part, or where it was bracketed the target, how many looks it had and its
+/// term then.
+#[derive(Clone)]
+struct GainInterval {
+    lo: f64,
+    hi: f64,
+    /// The gain, once known (then `lo` = `hi` = it).
+    exact: Option<f64>,
+    parts: Vec<DeferredPart>,
+    exploration: f64,
+    bonus: f64,
+}
+
+impl GainInterval {
+    /// The interval made exact by `acc` ([`Accumulator::resolve`]).
+    fn settle(&mut self, acc: &Accumulator<'_>) -> f64 {
+        let g = acc.resolve(self);
+        (self.lo, self.hi, self.exact) = (g, g, Some(g));
+        g
+    }
+}
+
+/// One target's part of a [`GainInterval`].
+#[derive(Clone, Copy)]
+enum DeferredPart {
+    Exact(f64),
+    Folded {
+        target: u32,
+        looks: u32,
+        look: LookTarget,
+        current: f64,
+    },
 }
 
 /// The subsets of a target's looks and their information after one more look `s` (it detects with
@@ -1607,6 +1792,9 @@ struct Sweep<'a> {
     upper: Vec<f64>,
     /// Per representative setting, its gain when computed.
     gains: Vec<Option<f64>>,
+    /// Per representative setting, an interval that holds its gain when one was taken
+    /// ([`Accumulator::gain_interval`]; only where the searches decide by intervals).
+    intervals: Vec<Option<(f64, f64)>>,
 }
 
 impl<'a> Sweep<'a> {
@@ -1644,7 +1832,31 @@ impl<'a> Sweep<'a> {
             others_acc,
             upper,
             gains: vec![None; n],
+            intervals: vec![None; n],
         }
+    }
+
+    /// An interval that holds setting `a`'s weighted gain given the others: the gain where it is known
+    /// or nothing is bracketed ([`Accumulator::gain_interval`]).
+    fn interval(&mut self, a: usize) -> (f64, f64) {
+        let r = self.others_acc.prep.rep[self.camera][a];
+        if let Some(g) = self.gains[r] {
+            return (g, g);
+        }
+        if let Some(i) = self.intervals[r] {
+            return i;
+        }
+        let g = self.others_acc.gain_interval(self.camera, r);
+        if let Some(exact) = g.exact {
+            self.gains[r] = Some(exact);
+        }
+        self.intervals[r] = Some((g.lo, g.hi));
+        (g.lo, g.hi)
+    }
+
+    /// Whether setting `a`'s gain is known, not only held in an interval.
+    fn known(&self, a: usize) -> bool {
+        self.gains[self.others_acc.prep.rep[self.camera][a]].is_some()
     }
 
     /// Setting `a`'s weighted gain given the others (the same for settings with the same look).
@@ -1705,6 +1917,9 @@ impl<'a> Sweep<'a> {
             }
             // A gain below this is, added to the base, below the best beyond rounding.
             let beat = v - base - 1e-9 * (1.0 + v.abs() + base.abs());
+            if self.others_acc.prep.interval && self.interval(a).1 < beat {
+                continue;
+            }
             if let Ok(g) = self.gain_unless_below(a, beat) {
                 let value = base + g;
                 if value > v || (value == v && a < b) {
@@ -1714,6 +1929,52 @@ impl<'a> Sweep<'a> {
         }
         best
     }
+}
+
+/// One camera's step of coordinate ascent where the searches decide by intervals: the setting the exact
+/// step takes (from `current`, each other setting in order taken when its gain exceeds the best so far by
+/// more than rounding, 10⁻¹² relative), with gains held as intervals ([`Sweep::interval`]) and computed
+/// only where an interval does not decide a comparison. The threshold t(b) = b + 10⁻¹²·max(|b|, 1) rises
+/// with b for b ≥ 0, so g ≤ t(best) holds when g's upper end is at most t(best's lower end), and
+/// g > t(best) when g's lower end exceeds t(best's upper end); a best below 0 is made exact.
+fn ascend_by_intervals(sweep: &mut Sweep<'_>, current: usize) -> usize {
+    let threshold = |b: f64| b + 1e-12 * b.abs().max(1.0);
+    let mut best = (sweep.interval(current), current);
+    for a in 0..sweep.upper.len() {
+        if a == current {
+            continue;
+        }
+        loop {
+            let ((lo, hi), b) = best;
+            if lo < 0.0 && !sweep.known(b) {
+                best.0 = {
+                    let g = sweep.gain(b);
+                    (g, g)
+                };
+                continue;
+            }
+            // A setting whose bound is not an improvement is not computed (its gain is at most its bound).
+            if sweep.upper(a) <= threshold(lo) {
+                break;
+            }
+            let (a_lo, a_hi) = sweep.interval(a);
+            if a_hi <= threshold(lo) {
+                break;
+            }
+            if a_lo > threshold(hi) {
+                best = ((a_lo, a_hi), a);
+                break;
+            }
+            // Open: the best's gain first (later settings compare with it too), then this one's.
+            if !sweep.known(b) {
+                let g = sweep.gain(b);
+                best.0 = (g, g);
+            } else {
+                sweep.gain(a);
+            }
+        }
+    }
+    best.1
 }
 
 /// max(0, max_a Δ((c, a) | S)) for the set of looks `full`, weighted: settings in order of their upper
@@ -1742,6 +2003,10 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
             for (upper, a) in order {
                 if upper <= best {
                     break;
+                }
+                // A gain held at most `best` leaves the maximum as it is.
+                if full.prep.interval && full.gain_interval(c, a).hi <= best {
+                    continue;
                 }
                 if let Ok(g) = full.gain_unless_below(c, a, best) {
                     best = best.max(g);
@@ -2024,12 +2289,19 @@ fn descend(
 /// A candidate in the lazy greedy's queue: an upper bound on its gain (its gain when last computed, or
 /// [`NOT_COMPUTED`] a bound on it), then the lower camera and setting first on ties; `round` is the
 /// number of looks chosen when it was computed (the order ignores it).
+#[derive(Clone, Copy)]
 struct Candidate {
     gain: f64,
     camera: usize,
     setting: usize,
     round: usize,
+    /// In [`lazy_greedy_by_intervals`], the interval of the gain the key bounds ([`NO_INTERVAL`]: the
+    /// key is the gain).
+    interval: u32,
 }
+
+/// A [`Candidate`] whose key is its gain, not an interval's upper end.
+const NO_INTERVAL: u32 = u32::MAX;
 
 /// The round of a candidate whose key is a bound on its gain (on the empty set, or on a set of looks
 /// chosen so far), not its gain.
@@ -2263,6 +2535,141 @@ fn decomposed(
     Ok(whole)
 }
 
+/// The lazy greedy of [`greedy_search`] where the searches decide by intervals (`Prepared::interval`):
+/// the same pops, recomputations, choices and evaluation count as the lazy greedy over exact gains, with
+/// a recomputed gain held as an interval ([`Accumulator::gain_interval`]) and made exact only where
+/// the order of two keys depends on it.
+///
+/// The exact lazy greedy's run is fixed by the order of its keys: it pops the highest key (ties to the
+/// lower camera and setting), recomputes it when stale, and takes it when it is not below the next key.
+/// Here a key is an interval holding the exact one: the candidate popped (highest upper end) is the
+/// exact run's top when its lower end ranks above the next candidate's upper end, which ranks above
+/// every other key; a recomputed gain is taken when its lower end ranks above the next key's upper end,
+/// and put back when its upper end ranks below the next's lower end. Otherwise one of the two intervals
+/// is made exact ([`GainInterval::settle`], computed on the looks it was taken on, so the same bits as
+/// the exact run's key) and the comparison is made again; two candidates that share an interval (the
+/// same look) tie and rank by camera and setting. So every comparison decides as the exact run's
+/// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
+/// current gains where f is not submodular; the run is the same either way).
+fn lazy_greedy_by_intervals(
+    acc: &mut Accumulator<'_>,
+    heap: &mut BinaryHeap<Candidate>,
+    settings: &mut [Option<usize>],
+    evaluations: &mut u64,
+) {
+    let (problem, prep) = (acc.problem, acc.prep);
+    let n = settings.len();
+    let mut intervals: Vec<GainInterval> = Vec::new();
+    // This round's intervals per camera per representative look.
+    let mut this_round: Vec<Vec<Option<u32>>> = problem.looks.iter().map(|l| vec![None; l.len()]).collect();
+    // (lower end, upper end, exact) of a candidate's key.
+    let ends = |intervals: &[GainInterval], x: &Candidate| match x.interval {
+        NO_INTERVAL => (x.gain, x.gain, true),
+        i => {
+            let g = &intervals[i as usize];
+            (g.lo, g.hi, g.exact.is_some())
+        }
+    };
+    // Whether x's key surely ranks above y's.
+    let above = |intervals: &[GainInterval], x: &Candidate, y: &Candidate| {
+        if x.interval != NO_INTERVAL && x.interval == y.interval {
+            return Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
+        }
+        Candidate {
+            gain: ends(intervals, x).0,
+            ..*x
+        } > Candidate {
+            gain: ends(intervals, y).1,
+            ..*y
+        }
+    };
+    // The queue's head made a live candidate whose key is its interval's upper end as it is now.
+    let tidy = |heap: &mut BinaryHeap<Candidate>, intervals: &[GainInterval], settings: &[Option<usize>]| loop {
+        let Some(&head) = heap.peek() else { break };
+        if settings[head.camera].is_some() {
+            heap.pop();
+            continue;
+        }
+        let hi = ends(intervals, &head).1;
+        if hi < head.gain {
+            heap.pop();
+            heap.push(Candidate { gain: hi, ..head });
+            continue;
+        }
+        break;
+    };
+    let mut assigned = 0;
+    while assigned < n {
+        tidy(heap, &intervals, settings);
+        let Some(top) = heap.pop() else { break };
+        tidy(heap, &intervals, settings);
+        if let Some(&next) = heap.peek() {
+            if !above(&intervals, &top, &next) {
+                // Which key is the higher is open: the open one is made exact.
+                if !ends(&intervals, &top).2 {
+                    intervals[top.interval as usize].settle(acc);
+                } else {
+                    heap.pop();
+                    intervals[next.interval as usize].settle(acc);
+                    heap.push(next);
+                }
+                heap.push(top);
+                continue;
+            }
+        }
+        // `top` is the exact run's top: current, or recomputed (once per look and round).
+        let fresh = if top.round == assigned {
+            top
+        } else {
+            let r = prep.rep[top.camera][top.setting];
+            let id = match this_round[top.camera][r] {
+                Some(id) => id,
+                None => {
+                    intervals.push(acc.gain_interval(top.camera, r));
+                    let id = intervals.len() as u32 - 1;
+                    this_round[top.camera][r] = Some(id);
+                    id
+                }
+            };
+            Candidate {
+                gain: intervals[id as usize].hi,
+                round: assigned,
+                interval: id,
+                ..top
+            }
+        };
+        *evaluations += 1;
+        let take = loop {
+            tidy(heap, &intervals, settings);
+            let Some(&next) = heap.peek() else { break true };
+            if above(&intervals, &fresh, &next) {
+                break true;
+            }
+            if above(&intervals, &next, &fresh) {
+                break false;
+            }
+            if !ends(&intervals, &fresh).2 {
+                intervals[fresh.interval as usize].settle(acc);
+            } else {
+                heap.pop();
+                intervals[next.interval as usize].settle(acc);
+                heap.push(next);
+            }
+        };
+        if take {
+            acc.add(fresh.camera, fresh.setting);
+            settings[fresh.camera] = Some(fresh.setting);
+            assigned += 1;
+            this_round.iter_mut().flatten().for_each(|g| *g = None);
+        } else {
+            heap.push(Candidate {
+                gain: ends(&intervals, &fresh).1,
+                ..fresh
+            });
+        }
+    }
+}
+
 fn greedy_search(
     problem: &Problem,
     max_passes: usize,
@@ -2298,16 +2705,20 @@ fn greedy_search(
                 camera,
                 setting,
                 round,
+                interval: NO_INTERVAL,
             });
         }
     }
     let mut settings: Vec<Option<usize>> = vec![None; n];
     let mut assigned = 0;
+    if prep.interval {
+        lazy_greedy_by_intervals(&mut acc, &mut heap, &mut settings, &mut evaluations);
+    }
     // This round's gains, or bounds on them, per camera per representative look (the same look has the
     // same gain).
     let mut this_round: Vec<Vec<Option<Result<f64, f64>>>> =
         problem.looks.iter().map(|l| vec![None; l.len()]).collect();
-    while assigned < n {
+    while !prep.interval && assigned < n {
         let Some(top) = heap.pop() else { break };
         if settings[top.camera].is_some() {
             continue;
@@ -2379,6 +2790,15 @@ fn greedy_search(
                 sweeps[c] = Some(Sweep::after(before.clone(), &settings, c));
             }
             let sweep = sweeps[c].as_mut().expect("swept");
+            if prep.interval {
+                evaluations += problem.looks[c].len() as u64;
+                let best = ascend_by_intervals(sweep, settings[c]);
+                if best != settings[c] {
+                    settings[c] = best;
+                    changed = true;
+                }
+                continue;
+            }
             let mut best = (sweep.gain(settings[c]), settings[c]);
             evaluations += 1;
             for a in 0..problem.looks[c].len() {
