@@ -211,7 +211,10 @@ fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
 /// expectation given B is a bracket of the term. Costs 2n + 1 determinants for n enumerated looks, where
 /// the enumeration costs 2^n; a bounded term of [`expected_target_information_bounded`] lies in it too (a
 /// subtree taken at its Jensen end is below the whole's Jensen end).
-pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras: usize) -> (f64, f64) {
+///
+/// `depth` conditions on the first detections: 0 is the mean-field bracket of every enumerated look,
+/// d > 0 splits on which look detects first ([`conditioned_bracket`]).
+pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras: usize, depth: usize) -> (f64, f64) {
     let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
     live.sort_by(|a, b| b.q.total_cmp(&a.q));
     let (exact, folded) = live.split_at(live.len().min(exact_max_cameras));
@@ -222,7 +225,36 @@ pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras
         .map(|s| s.information * s.q.min(1.0))
         .chain(certain.iter().map(|s| s.information))
         .sum();
-    mean_field_bracket(&base, uncertain)
+    conditioned_bracket(&base, uncertain, depth)
+}
+
+/// The bracket of E_D[g(J + Σ_{r∈D} K_r)] split on the first `depth` detections: with the looks in
+/// order (most likely first), E = P(none)·g(J) + Σ_i P(looks before i miss, i detects)·E_i, where E_i is
+/// the expectation over the looks after i given J + K_i, bracketed the same way one level down and at
+/// the last level by [`mean_field_bracket`]. Both sides are weighted sums of brackets of the parts, so
+/// they bracket the whole. Splitting pays where the information is large beside the prior: then the
+/// jump from no detection to one is most of the expectation and of Jensen's slack, and the looks after
+/// a detection add little and nearly linearly. Costs about n²/2 determinants at depth 1.
+pub fn conditioned_bracket(j: &Matrix4<f64>, looks: &[&Sensor], depth: usize) -> (f64, f64) {
+    if depth == 0 || looks.len() <= 1 {
+        return mean_field_bracket(j, looks);
+    }
+    let (mut lower, mut upper, mut miss) = (0.0, 0.0, 1.0);
+    for (i, s) in looks.iter().enumerate() {
+        let first = miss * s.q.min(1.0);
+        if first > 0.0 {
+            let (l, u) = conditioned_bracket(&(j + s.information), &looks[i + 1..], depth - 1);
+            lower += first * l;
+            upper += first * u;
+        }
+        miss *= 1.0 - s.q.min(1.0);
+    }
+    if miss > 0.0 {
+        let none = miss * information_of(&Matrix4::identity(), j);
+        lower += none;
+        upper += none;
+    }
+    (lower, upper)
 }
 
 /// The bracket of E_D[g(J + Σ_{r∈D} K_r)] over independent detections (look r detects with chance q_r),
@@ -533,11 +565,23 @@ mod tests {
                 .collect();
             for max in [4, 10] {
                 let exact = expected_target_information_whitened(&sensors, max);
-                let (lower, upper) = expected_target_information_bracket(&sensors, max);
-                let rounding = 1e-12 * (1.0 + exact.abs());
-                assert!(lower <= exact + rounding, "case {case}: lower {lower} above {exact}");
-                assert!(upper >= exact - rounding, "case {case}: upper {upper} below {exact}");
-                tight += usize::from(upper - lower < 1e-3 * (1.0 + exact));
+                let mut upper_before = f64::INFINITY;
+                for depth in 0..3 {
+                    let (lower, upper) = expected_target_information_bracket(&sensors, max, depth);
+                    let rounding = 1e-12 * (1.0 + exact.abs());
+                    assert!(
+                        lower <= exact + rounding,
+                        "case {case}, depth {depth}: lower {lower} above {exact}"
+                    );
+                    assert!(
+                        upper >= exact - rounding,
+                        "case {case}, depth {depth}: upper {upper} below {exact}"
+                    );
+                    tight += usize::from(upper - lower < 1e-3 * (1.0 + exact));
+                    // Splitting lowers Jensen's side: the parts' means average to the whole's.
+                    assert!(upper <= upper_before + rounding, "case {case}, depth {depth}");
+                    upper_before = upper;
+                }
             }
         }
         assert!(tight >= 10, "only {tight} brackets narrower than 1e-3");

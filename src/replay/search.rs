@@ -43,8 +43,8 @@
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    binary_entropy, expected_target_information_bounded, expected_target_information_bracket,
-    paper_target_information, prior_factor, whiten, whitened_information, Bounded, Sensor,
+    binary_entropy, expected_target_information_bounded, expected_target_information_bracket, paper_target_information,
+    prior_factor, whiten, whitened_information, Bounded, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -971,6 +971,11 @@ struct Accumulator<'a> {
     /// Per cell, its room and slope at its state ([`room_and_slope`]).
     room_slope: Vec<(f64, f64)>,
     bonus: f64,
+    /// Whether `add` leaves the targets' terms to [`Accumulator::settle_terms`]: a sweep adds the other
+    /// cameras one by one and reads only the terms on all of them.
+    defer_terms: bool,
+    /// The targets whose terms wait for [`Accumulator::settle_terms`], each once.
+    unsettled: Vec<u32>,
 }
 
 /// A copy that reuses the target's buffers (`clone_from`): the branch and bound copies a node into a
@@ -992,6 +997,8 @@ impl Clone for Accumulator<'_> {
             cell_ids: self.cell_ids.clone(),
             room_slope: self.room_slope.clone(),
             bonus: self.bonus,
+            defer_terms: self.defer_terms,
+            unsettled: self.unsettled.clone(),
         }
     }
 
@@ -1009,6 +1016,8 @@ impl Clone for Accumulator<'_> {
         self.cell_ids.clone_from(&source.cell_ids);
         self.room_slope.clone_from(&source.room_slope);
         self.bonus = source.bonus;
+        self.defer_terms = source.defer_terms;
+        self.unsettled.clone_from(&source.unsettled);
     }
 }
 
@@ -1031,6 +1040,25 @@ impl<'a> Accumulator<'a> {
             cell_ids: vec![prep.unseen; problem.cells.len()],
             room_slope: prep.unseen_room_slope.clone(),
             bonus: 0.0,
+            defer_terms: false,
+            unsettled: Vec::new(),
+        }
+    }
+
+    /// The terms `add` left while `defer_terms` ([`Accumulator::defer_terms`]), computed as `add` computes
+    /// them (the same function of the same looks, through the same memo): each target's term on all its
+    /// looks, not on each of their prefixes.
+    fn settle_terms(&mut self) {
+        for t in std::mem::take(&mut self.unsettled) {
+            let t = t as usize;
+            let (last, before) = self.sensors[t].split_last().expect("an unsettled target has a look");
+            let mut memo = self.prep.term_memo.borrow_mut();
+            let key = (t, self.sensor_keys[t].clone());
+            let term = *memo
+                .entry(key)
+                .or_insert_with(|| target_term(self.problem, before, Some(last), self.prep.tolerance_nats));
+            self.target_terms[t] = term.value;
+            self.target_gaps[t] = term.gap;
         }
     }
 
@@ -1169,7 +1197,7 @@ impl<'a> Accumulator<'a> {
                 None => {
                     let sensors: smallvec::SmallVec<[Sensor; 12]> =
                         self.sensors[t].iter().copied().chain([prep.sensor(x)]).collect();
-                    let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras);
+                    let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, 0);
                     parts.push(DeferredPart::Folded {
                         target: x.target,
                         looks: self.sensors[t].len() as u32,
@@ -1196,6 +1224,7 @@ impl<'a> Accumulator<'a> {
                 parts,
                 exploration,
                 bonus,
+                depth: 0,
             };
         }
         let total = |targets: f64| {
@@ -1219,7 +1248,55 @@ impl<'a> Accumulator<'a> {
             parts,
             exploration,
             bonus,
+            depth: 0,
         }
+    }
+
+    /// `interval` with its bracketed targets split one level deeper on their first detections
+    /// ([`crate::replay::information::conditioned_bracket`]), on the looks each had when it was taken.
+    fn deepen(&self, interval: &mut GainInterval) {
+        let problem = self.problem;
+        interval.depth += 1;
+        let (mut lower, mut upper, mut scale) = (0.0, 0.0, 0.0);
+        for part in &interval.parts {
+            match *part {
+                DeferredPart::Exact(v) => {
+                    lower += v;
+                    upper += v;
+                    scale += v.abs();
+                }
+                DeferredPart::Folded {
+                    target,
+                    looks,
+                    look,
+                    current,
+                } => {
+                    let before = &self.sensors[target as usize][..looks as usize];
+                    let sensors: smallvec::SmallVec<[Sensor; 12]> =
+                        before.iter().copied().chain([self.prep.sensor(&look)]).collect();
+                    let (l, u) =
+                        expected_target_information_bracket(&sensors, problem.exact_max_cameras, interval.depth);
+                    lower += l - current;
+                    upper += u - current;
+                    scale += u.abs() + 2.0 * current.abs();
+                }
+            }
+        }
+        let total = |targets: f64| {
+            problem.total(Terms {
+                targets_nats: targets,
+                exploration_nats: interval.exploration,
+                bonus_nats: interval.bonus,
+            })
+        };
+        let margin = 1e-9
+            * (1.0
+                + problem.weight_targets * scale
+                + problem.weight_exploration * (interval.exploration.abs() + 2.0 * self.prep.h_total)
+                + interval.bonus.abs());
+        // Each bracket holds the gain: the narrower ends of the two.
+        interval.lo = interval.lo.max(total(lower) - margin);
+        interval.hi = interval.hi.min(total(upper) + margin);
     }
 
     /// Target t's term with look x where its expectation folds looks in, when the decision's memo knows
@@ -1546,7 +1623,14 @@ impl<'a> Accumulator<'a> {
             let (s, t) = (self.prep.sensor(x), x.target as usize);
             self.sensor_keys[t].push((x.id, s.q.to_bits()));
             let tolerance = self.prep.tolerance_nats;
-            let term = if self.sensors[t].is_empty() {
+            if self.defer_terms && !self.sensors[t].is_empty() {
+                if !self.unsettled.contains(&x.target) {
+                    self.unsettled.push(x.target);
+                }
+            }
+            let term = if self.defer_terms && !self.sensors[t].is_empty() {
+                Bounded::default()
+            } else if self.sensors[t].is_empty() {
                 target_term(self.problem, &[], Some(&s), tolerance)
             } else {
                 // The sweeps and the assessment add the same looks of a target in the same order.
@@ -1641,14 +1725,26 @@ struct GainInterval {
     parts: Vec<DeferredPart>,
     exploration: f64,
     bonus: f64,
+    /// How deep its brackets split on the first detections.
+    depth: usize,
 }
 
+/// How deep [`GainInterval::narrow`] splits brackets before it enumerates.
+const DEEPEST: usize = 2;
+
 impl GainInterval {
-    /// The interval made exact by `acc` ([`Accumulator::resolve`]).
-    fn settle(&mut self, acc: &Accumulator<'_>) -> f64 {
+    /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
+    /// exact ([`Accumulator::resolve`]).
+    fn narrow(&mut self, acc: &Accumulator<'_>) {
+        if self.exact.is_some() {
+            return;
+        }
+        if self.depth < DEEPEST {
+            acc.deepen(self);
+            return;
+        }
         let g = acc.resolve(self);
         (self.lo, self.hi, self.exact) = (g, g, Some(g));
-        g
     }
 }
 
@@ -1794,13 +1890,14 @@ struct Sweep<'a> {
     gains: Vec<Option<f64>>,
     /// Per representative setting, an interval that holds its gain when one was taken
     /// ([`Accumulator::gain_interval`]; only where the searches decide by intervals).
-    intervals: Vec<Option<(f64, f64)>>,
+    intervals: Vec<Option<GainInterval>>,
 }
 
 impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`.
     fn new(problem: &'a Problem, prep: &'a Prepared, settings: &[usize], c: usize) -> Sweep<'a> {
         let mut before = Accumulator::new(problem, prep);
+        before.defer_terms = prep.interval;
         for (c2, &a2) in settings.iter().enumerate().take(c) {
             before.add(c2, a2);
         }
@@ -1812,9 +1909,12 @@ impl<'a> Sweep<'a> {
     fn after(before: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
         let (problem, prep) = (before.problem, before.prep);
         let mut others_acc = before;
+        others_acc.defer_terms = prep.interval;
         for (c2, &a2) in settings.iter().enumerate().skip(c + 1) {
             others_acc.add(c2, a2);
         }
+        others_acc.settle_terms();
+        others_acc.defer_terms = false;
         let n = problem.looks[c].len();
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
@@ -1843,15 +1943,28 @@ impl<'a> Sweep<'a> {
         if let Some(g) = self.gains[r] {
             return (g, g);
         }
-        if let Some(i) = self.intervals[r] {
-            return i;
+        if let Some(i) = &self.intervals[r] {
+            return (i.lo, i.hi);
         }
         let g = self.others_acc.gain_interval(self.camera, r);
         if let Some(exact) = g.exact {
             self.gains[r] = Some(exact);
         }
-        self.intervals[r] = Some((g.lo, g.hi));
-        (g.lo, g.hi)
+        let ends = (g.lo, g.hi);
+        self.intervals[r] = Some(g);
+        ends
+    }
+
+    /// Setting `a`'s interval narrowed ([`GainInterval::narrow`]); past its deepest split, its gain
+    /// computed as [`Sweep::gain`] computes it.
+    fn narrow(&mut self, a: usize) {
+        let r = self.others_acc.prep.rep[self.camera][a];
+        match &mut self.intervals[r] {
+            Some(i) if i.exact.is_none() && i.depth < DEEPEST => i.narrow(&self.others_acc),
+            _ => {
+                self.gain(r);
+            }
+        }
     }
 
     /// Whether setting `a`'s gain is known, not only held in an interval.
@@ -1939,18 +2052,15 @@ impl<'a> Sweep<'a> {
 /// g > t(best) when g's lower end exceeds t(best's upper end); a best below 0 is made exact.
 fn ascend_by_intervals(sweep: &mut Sweep<'_>, current: usize) -> usize {
     let threshold = |b: f64| b + 1e-12 * b.abs().max(1.0);
-    let mut best = (sweep.interval(current), current);
+    let mut best = current;
     for a in 0..sweep.upper.len() {
         if a == current {
             continue;
         }
         loop {
-            let ((lo, hi), b) = best;
-            if lo < 0.0 && !sweep.known(b) {
-                best.0 = {
-                    let g = sweep.gain(b);
-                    (g, g)
-                };
+            let (lo, hi) = sweep.interval(best);
+            if lo < 0.0 && !sweep.known(best) {
+                sweep.gain(best);
                 continue;
             }
             // A setting whose bound is not an improvement is not computed (its gain is at most its bound).
@@ -1962,19 +2072,18 @@ fn ascend_by_intervals(sweep: &mut Sweep<'_>, current: usize) -> usize {
                 break;
             }
             if a_lo > threshold(hi) {
-                best = ((a_lo, a_hi), a);
+                best = a;
                 break;
             }
-            // Open: the best's gain first (later settings compare with it too), then this one's.
-            if !sweep.known(b) {
-                let g = sweep.gain(b);
-                best.0 = (g, g);
+            // Open: the wider of the two narrowed.
+            if !sweep.known(best) && (hi - lo >= a_hi - a_lo || sweep.known(a)) {
+                sweep.narrow(best);
             } else {
-                sweep.gain(a);
+                sweep.narrow(a);
             }
         }
     }
-    best.1
+    best
 }
 
 /// max(0, max_a Δ((c, a) | S)) for the set of looks `full`, weighted: settings in order of their upper
@@ -2546,7 +2655,7 @@ fn decomposed(
 /// exact run's top when its lower end ranks above the next candidate's upper end, which ranks above
 /// every other key; a recomputed gain is taken when its lower end ranks above the next key's upper end,
 /// and put back when its upper end ranks below the next's lower end. Otherwise one of the two intervals
-/// is made exact ([`GainInterval::settle`], computed on the looks it was taken on, so the same bits as
+/// is narrowed ([`GainInterval::narrow`]: split deeper, then computed on the looks it was taken on, the same bits as
 /// the exact run's key) and the comparison is made again; two candidates that share an interval (the
 /// same look) tie and rank by camera and setting. So every comparison decides as the exact run's
 /// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
@@ -2607,10 +2716,10 @@ fn lazy_greedy_by_intervals(
             if !above(&intervals, &top, &next) {
                 // Which key is the higher is open: the open one is made exact.
                 if !ends(&intervals, &top).2 {
-                    intervals[top.interval as usize].settle(acc);
+                    intervals[top.interval as usize].narrow(acc);
                 } else {
                     heap.pop();
-                    intervals[next.interval as usize].settle(acc);
+                    intervals[next.interval as usize].narrow(acc);
                     heap.push(next);
                 }
                 heap.push(top);
@@ -2649,10 +2758,10 @@ fn lazy_greedy_by_intervals(
                 break false;
             }
             if !ends(&intervals, &fresh).2 {
-                intervals[fresh.interval as usize].settle(acc);
+                intervals[fresh.interval as usize].narrow(acc);
             } else {
                 heap.pop();
-                intervals[next.interval as usize].settle(acc);
+                intervals[next.interval as usize].narrow(acc);
                 heap.push(next);
             }
         };
@@ -2780,6 +2889,7 @@ fn greedy_search(
         // The looks of the cameras before the one sweeping (their settings are this pass's), added as the
         // sweeps need them.
         let mut before = Accumulator::new(problem, &prep);
+        before.defer_terms = prep.interval;
         let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {

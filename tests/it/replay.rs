@@ -1006,3 +1006,50 @@ fn bounded_subsets_log_a_loss_that_holds() {
     }
     assert!(lossy >= 5, "only {lossy} of 30 decisions bounded a subset");
 }
+
+/// Guards the interval-decided greedy: on random networks whose targets are seen by more cameras than
+/// their expectation enumerates (the gains of those targets held as intervals, enumerated only where a
+/// comparison needs it), the decision is the reference's in every field and bit — the same choices,
+/// values, bound, runner-ups and evaluation count — with a loss bound of 0.
+#[test]
+fn interval_greedy_decides_as_the_reference() {
+    let mut rng = ChaCha8Rng::seed_from_u64(47);
+    let mut folded = 0;
+    for case in 0..60 {
+        let cameras = rng.random_range(5..=10);
+        let settings = rng.random_range(2..=6);
+        let mut problem = random_problem(&mut rng, cameras, settings, case % 2 == 0);
+        problem.exact_max_cameras = rng.random_range(2..=4);
+        // Visibilities near 0, near ½ and near 1, and information far above the prior's.
+        for look in problem.looks.iter_mut().flatten() {
+            for t in &mut look.targets {
+                t.w = match rng.random_range(0..4) {
+                    0 => 1.0 - rng.random_range(0.0..1e-3),
+                    1 => rng.random_range(0.3..0.7),
+                    2 => rng.random_range(0.0..0.05),
+                    _ => t.w,
+                };
+                t.information *= rng.random_range(1.0..400.0);
+            }
+        }
+        let mut seen = vec![std::collections::BTreeSet::new(); problem.targets.len()];
+        for (c, settings) in problem.looks.iter().enumerate() {
+            for t in settings.iter().flat_map(|l| &l.targets).filter(|t| t.w > 0.0) {
+                seen[t.target].insert(c);
+            }
+        }
+        // One component: the reference searches the whole network at once, the others per component.
+        if seen.iter().all(|s| s.len() <= problem.exact_max_cameras) || search::components(&problem).len() > 1 {
+            continue;
+        }
+        folded += 1;
+        let reference = search::greedy_reference_in(&problem, 20, &mut search::Scratch::default()).unwrap();
+        let d = search::greedy(&problem, 20).unwrap();
+        assert_eq!(d, reference, "case {case}");
+        assert_eq!(d.loss_bound_nats, 0.0, "case {case}");
+    }
+    assert!(
+        folded >= 30,
+        "only {folded} of 60 networks are one component with a target seen by many cameras"
+    );
+}
