@@ -34,11 +34,29 @@
 //!   live looks than the expectation enumerates); targets seen by fewer looks keep the incremental exact
 //!   expectation (the subsets kept per target, one determinant per subset for a new look).
 //!
-//!   The bounds settle a term's value, not the search's choice: the greedy compares values, each within
-//!   its bracket, rather than intervals. Deciding by intervals alone (enumerating only where the best
-//!   candidates' intervals overlap) would need intervals through the lazy queue, the sweeps and the
-//!   assessment; bounding the terms keeps the search as it is and states the cost of the approximation
-//!   per decision.
+//! - **Decisions by intervals, where a target folds looks in** (`Prepared::interval`: the exact objective,
+//!   a target more cameras may see than its expectation enumerates; never the reference). A gain is then
+//!   held as an interval ([`Accumulator::gain_interval`]): every part as the exact gain computes it but a
+//!   folded target's term with the look, which is bracketed without its 2^m subsets. With g(A) =
+//!   ½·ln|I + A| and the looks' detections independent (look r with chance q_r, whitened information
+//!   K_r), the term is E_D[g(B + Σ_{r∈D} K_r)] (B: the certain and folded looks). Above, Jensen on the
+//!   concave g: g(B + Σ q_r K_r), the looks weighted by their visibilities (also the folded targets'
+//!   upper bound in [`Accumulator::upper_gain`], in place of ½·ln|I + Σ K + K_x|). Below, the mean field:
+//!   the expectation telescopes, E = g(B) + Σ_r q_r·E[h_r(B + S_{r−1})] with S_r the detected information
+//!   of the first r looks and h_r(A) = g(A + K_r) − g(A); h_r is convex (½·∫₀¹ tr((I + A + tK_r)⁻¹K_r) dt,
+//!   the inverse operator convex), so E[h_r(B + S_{r−1})] ≥ h_r(B + E S_{r−1}) and
+//!   E ≥ g(B) + Σ_r q_r·[g(M_r + K_r) − g(M_r)], M_r = B + Σ_{i<r} q_i K_i. Both cost 2n + 1 determinants;
+//!   the slack of each look is of order q(1 − q). An open interval is narrowed by splitting on which look
+//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then computed
+//!   exactly on the looks it was taken on ([`Accumulator::resolve`]: the same function, the same bits).
+//!   [`lazy_greedy_by_intervals`] runs the exact lazy greedy's pops, recomputations and choices, taking a
+//!   candidate when its lower end ranks above the next key's upper end; the sweeps take a setting when
+//!   its lower end exceeds the best's threshold and skip it when its upper end does not reach it
+//!   ([`ascend_by_intervals`]); the assessment skips what an interval rules out. Every comparison is
+//!   decided as with exact gains, ties included (two keys of one look tie and rank by camera and
+//!   setting), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
+//!   tolerance of 0. A sweep also computes the other cameras' terms once on all of them
+//!   ([`Accumulator::settle_terms`]), not on each prefix as they are added.
 
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
