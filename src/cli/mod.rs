@@ -18,7 +18,6 @@ mod out;
 mod progress;
 mod replay;
 mod score;
-mod score_apply;
 mod split;
 mod synth;
 mod synth_cityflow;

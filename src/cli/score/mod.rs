@@ -2,6 +2,8 @@
 //! (`scores.mcap`); or, past one machine, learns them alone (`--learn`, a model file) and applies a model
 //! file to the candidates from a block of cameras (`--model`, an apply shard for `argus merge`).
 
+mod apply;
+
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
@@ -136,7 +138,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     params.validate().map_err(|e| anyhow::anyhow!("score: {e}"))?;
     let config_input = file.as_ref().map(|(name, text)| (Path::new(name), text.as_bytes()));
     if let Some(model) = &args.model {
-        return crate::cli::score_apply::run(&args, model, &params, config_input, ui);
+        return apply::run(&args, model, &params, config_input, ui);
     }
     let scene = args.scene.as_deref().expect("clap requires --scene without --model");
 

@@ -3,7 +3,7 @@
 
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, records, Kind};
-use crate::cli::score::{note_written, require_topic, Args};
+use super::{note_written, require_topic, Args};
 use crate::cli::{Outcome, Ui};
 use argus::log::provenance::sha256_hex;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
