@@ -3,6 +3,7 @@
 use crate::cli::Ui;
 use anyhow::Context;
 use argus::log::{LogReader, Provenance, Record};
+use indicatif::ProgressBar;
 use std::path::Path;
 
 /// Reads the optional config file, as (name for errors, text) for [`argus::config::resolve`].
@@ -82,6 +83,30 @@ pub fn records_shown<T: Record + Send>(
     reader.set_progress(None);
     ui.done(bar);
     out
+}
+
+/// One bar (`what`, in messages) for the records a stage decodes from several readers: out of the counts
+/// that each reader's summary gives for its topics, and counted as the readers decode. End it with
+/// [`reading_done`].
+pub fn reading_shown(readers: &mut [(&mut LogReader, &[&str])], what: &str, ui: &Ui) -> ProgressBar {
+    let counts: Option<u64> = readers
+        .iter()
+        .flat_map(|(reader, topics)| topics.iter().map(|t| reader.topic_message_count(t)))
+        .sum();
+    let bar = ui.progress(counts, what, "messages");
+    for (reader, _) in readers.iter_mut() {
+        let counter = bar.clone();
+        reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    }
+    bar
+}
+
+/// Ends a [`reading_shown`] bar: the readers stop reporting to it, and its last line is drawn now.
+pub fn reading_done(readers: &mut [&mut LogReader], bar: ProgressBar, ui: &Ui) {
+    for reader in readers.iter_mut() {
+        reader.set_progress(None);
+    }
+    ui.done(bar);
 }
 
 /// What an MCAP input is: the output of which stage.

@@ -201,6 +201,16 @@ impl Ui {
         progress::progress(self.draw, len, what, unit)
     }
 
+    /// Progress through `total` named steps of `what` (`what: <step>`, in steps done), begun one by one
+    /// with [`Steps::begin`] and ended with [`Steps::done`].
+    pub fn steps(&self, total: usize, what: &str) -> Steps {
+        Steps {
+            bar: self.progress(Some(total as u64), what, "steps"),
+            what: what.to_string(),
+            begun: false,
+        }
+    }
+
     /// Ends a progress started with [`Ui::progress`] at its full length (when it has one): a bar is cleared,
     /// and plain lines get their last line now, before the command's own notes.
     pub fn done(&self, bar: ProgressBar) {
@@ -219,6 +229,30 @@ impl Ui {
         if !self.quiet {
             eprintln!("{text}");
         }
+    }
+}
+
+/// Progress through named steps ([`Ui::steps`]).
+pub struct Steps {
+    bar: ProgressBar,
+    what: String,
+    begun: bool,
+}
+
+impl Steps {
+    /// Begins the step `name`: the one before it is done.
+    pub fn begin(&mut self, name: &str) {
+        if self.begun {
+            self.bar.inc(1);
+        }
+        self.begun = true;
+        self.bar.set_message(format!("{}: {name}", self.what));
+    }
+
+    /// Ends the last step (`what: total/total steps`).
+    pub fn done(self, ui: &Ui) {
+        self.bar.set_message(self.what);
+        ui.done(self.bar);
     }
 }
 

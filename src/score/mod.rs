@@ -428,9 +428,33 @@ pub struct Applied {
 /// Runs the stage: checks the input, learns the models, finds and scores the candidates. The same as
 /// [`learn`] and then [`apply`] to every camera, which is how it runs.
 pub fn score(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<ScoreOutput, ScoreError> {
-    let learned = learn(input, params)?;
+    score_reporting(input, params, &mut |_| {})
+}
+
+/// The steps of [`learn`], in order, as progress names them.
+pub const LEARN_STEPS: [&str; 4] = [
+    "matching GPS probes",
+    "learning transit, colour, class, size and end models",
+    "finding the training candidates",
+    "learning the link models",
+];
+
+/// The steps of [`apply`], in order.
+pub const APPLY_STEPS: [&str; 3] = ["finding candidates", "scoring links", "scoring tracklets"];
+
+/// The steps of [`score`]: learning's, applying's, and drawing the links.
+pub const SCORE_STEPS: usize = LEARN_STEPS.len() + APPLY_STEPS.len() + 1;
+
+/// [`score`], calling `step` with each of its [`SCORE_STEPS`] steps' names as the step begins.
+pub fn score_reporting(
+    input: &ScoreInput<'_>,
+    params: &ScoreParams,
+    step: &mut dyn FnMut(&'static str),
+) -> Result<ScoreOutput, ScoreError> {
+    let learned = learn_reporting(input, params, step)?;
     let every: Vec<&str> = input.cameras.iter().map(|c| c.camera_id.as_str()).collect();
-    let applied = apply(&input.apply_input(), &every, &learned, params).map_err(ScoreError::Model)?;
+    let applied = apply_reporting(&input.apply_input(), &every, &learned, params, step).map_err(ScoreError::Model)?;
+    step("drawing the links");
     let mut diagnostics = Diagnostics::default();
     for d in learned.diagnostics.iter().chain(&applied.diagnostics) {
         diagnostics.add(&d.code, d.count, d.detail.clone());
@@ -482,6 +506,15 @@ fn sorted(tracklets: &[Tracklet]) -> Vec<&Tracklet> {
 /// and end models, which cameras' coverages overlap, and the link models from the candidates of training
 /// tracklets (with `Similarity::Paper`, their calibration on those candidates' terms).
 pub fn learn(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<Learned, ScoreError> {
+    learn_reporting(input, params, &mut |_| {})
+}
+
+/// [`learn`], calling `step` with each of the [`LEARN_STEPS`] as it begins.
+pub fn learn_reporting(
+    input: &ScoreInput<'_>,
+    params: &ScoreParams,
+    step: &mut dyn FnMut(&'static str),
+) -> Result<Learned, ScoreError> {
     params.validate().map_err(ScoreError::Params)?;
     check_tracklets(input.cameras, input.tracklets)?;
     if !input.area_links.is_empty() && input.transits.is_empty() {
@@ -492,8 +525,10 @@ pub fn learn(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<Learned, Sc
     let mut diagnostics = Diagnostics::default();
     let tracklets = sorted(input.tracklets);
 
+    step(LEARN_STEPS[0]);
     let training = probes::match_probes(&tracklets, input.gps, params, &mut diagnostics);
     note_missing_models(&tracklets, &training, &mut diagnostics);
+    step(LEARN_STEPS[1]);
     let geometry = models::Geometry::new(input, params);
     let transits = models::learn_transits(input, &geometry, params, &mut diagnostics);
     let colours = colour::learn(&tracklets, &training, input.cameras, params, &mut diagnostics);
@@ -502,6 +537,7 @@ pub fn learn(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<Learned, Sc
     let ends = models::learn_ends(&tracklets, &training, &geometry, params);
     let overlapping = candidates::overlapping_cameras(&tracklets, params.overlap_max_distance_m);
 
+    step(LEARN_STEPS[2]);
     let found = candidates::find(
         &tracklets,
         |i| training.contains_key(&i),
@@ -510,6 +546,7 @@ pub fn learn(input: &ScoreInput<'_>, params: &ScoreParams) -> Result<Learned, Sc
         &geometry,
         params,
     );
+    step(LEARN_STEPS[3]);
     let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
     let mut links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
     if params.similarity == Similarity::Paper {
@@ -581,6 +618,17 @@ pub fn apply(
     learned: &Learned,
     params: &ScoreParams,
 ) -> Result<Applied, String> {
+    apply_reporting(input, block, learned, params, &mut |_| {})
+}
+
+/// [`apply`], calling `step` with each of the [`APPLY_STEPS`] as it begins.
+pub fn apply_reporting(
+    input: &ApplyInput<'_>,
+    block: &[&str],
+    learned: &Learned,
+    params: &ScoreParams,
+    step: &mut dyn FnMut(&'static str),
+) -> Result<Applied, String> {
     params.validate()?;
     let scene = ScoreInput {
         cameras: input.cameras,
@@ -611,6 +659,7 @@ pub fn apply(
     let block: std::collections::BTreeSet<&str> = block.iter().copied().collect();
     let in_block: Vec<bool> = tracklets.iter().map(|t| block.contains(t.camera_id.as_str())).collect();
     let geometry = models::Geometry::new(&scene, params);
+    step(APPLY_STEPS[0]);
     let found = candidates::find(
         &tracklets,
         |i| in_block[i],
@@ -619,6 +668,7 @@ pub fn apply(
         &geometry,
         params,
     );
+    step(APPLY_STEPS[1]);
     let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
     let scored = factors::score_links(
         &found,
@@ -635,6 +685,7 @@ pub fn apply(
         .filter(|(_, &b)| b)
         .map(|(t, _)| *t)
         .collect();
+    step(APPLY_STEPS[2]);
     let tracklet_scores = models::tracklet_scores(&own, &ends, &geometry, params);
     let mut links_by_kind: BTreeMap<String, u64> = BTreeMap::new();
     for l in &scored {

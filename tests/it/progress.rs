@@ -188,7 +188,7 @@ fn experiment_counts_replays() {
 }
 
 #[test]
-fn tracklets_count_cameras_and_associate_components() {
+fn tracklets_count_cameras_score_its_reading_steps_and_writing_and_associate_components() {
     let dir = scratch();
     let (tracklets, scores, trajectories) = (
         dir.path().join("tracklets.mcap"),
@@ -204,15 +204,35 @@ fn tracklets_count_cameras_and_associate_components() {
     let text = progress_of(&args, "tracklets");
     // The golden town has two cameras.
     assert_finished(&text, "tracklets", 2, "cameras");
-    ok(&argus([
-        "-q".as_ref(),
+    let args = [
         "score".as_ref(),
         tracklets.as_os_str(),
         "--scene".as_ref(),
         TOWN_SCENE.as_ref(),
         "-o".as_ref(),
         scores.as_os_str(),
-    ]));
+    ];
+    let text = progress_of(&args, "score: reading");
+    let scene_topics = [
+        "/scene/cameras",
+        "/scene/areas",
+        "/scene/area_links",
+        "/scene/transits",
+        "/scene/gps",
+        "/scene/identities",
+    ];
+    let read = messages_of(&tracklets.to_string_lossy(), |t| t == "/tracklets")
+        + messages_of(TOWN_SCENE, |t| scene_topics.contains(&t));
+    assert_finished(&text, "score: reading", read, "messages");
+    // Learning's 4 steps, applying's 3, drawing the links.
+    assert!(
+        text.lines().any(|l| l.starts_with("score: 8/8 steps (100%)")),
+        "score ends at 8/8 steps: {text}"
+    );
+    let written = messages_of(&scores.to_string_lossy(), |t| {
+        ["/score/tracklets", "/score/links", "/viz/score"].contains(&t)
+    });
+    assert_finished(&text, "score: writing", written, "messages");
     let args = [
         "associate".as_ref(),
         scores.as_os_str(),

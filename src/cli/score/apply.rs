@@ -1,9 +1,9 @@
 //! `argus score --model MODEL --shards N --shard K`: a model file applied to the candidates from one block of
 //! cameras, reading only the tracklets of the block's neighbourhood (an apply shard for `argus merge`).
 
-use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{expect_kind, records, Kind};
 use super::{note_written, require_topic, Args};
+use crate::cli::ingest::{report_diagnostics, write_all};
+use crate::cli::input::{expect_kind, reading_done, reading_shown, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::log::provenance::sha256_hex;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
@@ -34,7 +34,7 @@ pub fn run(
         })?;
     expect_same_params(model, &model_provenance, params)?;
 
-    let tracklet_reader = LogReader::open(&args.tracklets)?;
+    let mut tracklet_reader = LogReader::open(&args.tracklets)?;
     require_topic(
         &tracklet_reader,
         &args.tracklets,
@@ -81,7 +81,10 @@ pub fn run(
     let wanted: BTreeSet<String> = score::neighbourhood(&block, &learned.models, &learned.summary)
         .into_iter()
         .collect();
-    let tracklets = neighbourhood_tracklets(&tracklet_reader, &wanted)?;
+    let reading = reading_shown(&mut [(&mut tracklet_reader, &["/tracklets"])], "score: reading", ui);
+    let tracklets = neighbourhood_tracklets(&tracklet_reader, &wanted);
+    reading_done(&mut [&mut tracklet_reader], reading, ui);
+    let tracklets = tracklets?;
 
     let input = ApplyInput {
         cameras: &cameras,
@@ -89,8 +92,10 @@ pub fn run(
         areas: &areas,
         area_links: &area_links,
     };
-    let out = score::apply(&input, &block, &learned, params)
-        .map_err(|e| anyhow::anyhow!("score: {}: {e}", model.display()))?;
+    let mut steps = ui.steps(score::APPLY_STEPS.len(), "score --model");
+    let out = score::apply_reporting(&input, &block, &learned, params, &mut |name| steps.begin(name));
+    steps.done(ui);
+    let out = out.map_err(|e| anyhow::anyhow!("score: {}: {e}", model.display()))?;
 
     let apply_params = ApplyParams {
         shard,

@@ -5,7 +5,7 @@
 mod apply;
 
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{expect_kind, expect_made_from, read_config, records, Kind};
+use crate::cli::input::{expect_kind, expect_made_from, read_config, reading_done, reading_shown, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::sha256_hex;
@@ -118,6 +118,16 @@ pub struct Args {
     pub(crate) viz_lifetime_s: Option<f64>,
 }
 
+/// The scene's topics that score reads: cameras, areas, area links, transits, GPS fixes, identities.
+const SCENE_TOPICS: [&str; 6] = [
+    "/scene/cameras",
+    "/scene/areas",
+    "/scene/area_links",
+    "/scene/transits",
+    "/scene/gps",
+    "/scene/identities",
+];
+
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
     let flags = argus::flags! {
@@ -146,8 +156,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some((name, text)) = config_input {
         provenance.add_input(name, text);
     }
-    let tracklet_reader = LogReader::open(&args.tracklets)?;
-    let scene_reader = LogReader::open(scene)?;
+    let mut tracklet_reader = LogReader::open(&args.tracklets)?;
+    let mut scene_reader = LogReader::open(scene)?;
     require_topic(
         &tracklet_reader,
         &args.tracklets,
@@ -162,6 +172,14 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     )?;
     let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
     expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
+    let reading = reading_shown(
+        &mut [
+            (&mut tracklet_reader, &["/tracklets"]),
+            (&mut scene_reader, &SCENE_TOPICS),
+        ],
+        "score: reading",
+        ui,
+    );
     let ((tracklets_sha, scene_sha), read) = rayon::join(
         || {
             rayon::join(
@@ -170,16 +188,18 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             )
         },
         || -> anyhow::Result<_> {
+            let [cameras, areas, area_links, transits, gps, identities] = SCENE_TOPICS;
             let tracklets: Vec<Tracklet> = records(&tracklet_reader, "/tracklets")?;
-            let cameras: Vec<Camera> = records(&scene_reader, "/scene/cameras")?;
-            let areas: Vec<ImageArea> = records(&scene_reader, "/scene/areas")?;
-            let links: Vec<AreaLink> = records(&scene_reader, "/scene/area_links")?;
-            let transits: Vec<TransitEvent> = records(&scene_reader, "/scene/transits")?;
-            let gps: Vec<GpsFix> = records(&scene_reader, "/scene/gps")?;
-            let identities: Vec<CrossCameraIdentity> = records(&scene_reader, "/scene/identities")?;
+            let cameras: Vec<Camera> = records(&scene_reader, cameras)?;
+            let areas: Vec<ImageArea> = records(&scene_reader, areas)?;
+            let links: Vec<AreaLink> = records(&scene_reader, area_links)?;
+            let transits: Vec<TransitEvent> = records(&scene_reader, transits)?;
+            let gps: Vec<GpsFix> = records(&scene_reader, gps)?;
+            let identities: Vec<CrossCameraIdentity> = records(&scene_reader, identities)?;
             Ok((tracklets, cameras, areas, links, transits, gps, identities))
         },
     );
+    reading_done(&mut [&mut tracklet_reader, &mut scene_reader], reading, ui);
     let (tracklets, cameras, areas, links, transits, gps, identities) = read?;
     expect_made_from(
         &args.tracklets,
@@ -215,7 +235,10 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         score::ScoreError::Params(_) | score::ScoreError::Model(_) => anyhow::anyhow!("score: {e}"),
     };
     if args.learn {
-        let learned = score::learn(&input, &params).map_err(stage_error)?;
+        let mut steps = ui.steps(score::LEARN_STEPS.len(), "score --learn");
+        let learned = score::learn_reporting(&input, &params, &mut |name| steps.begin(name));
+        steps.done(ui);
+        let learned = learned.map_err(stage_error)?;
         for d in &learned.diagnostics {
             provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
         }
@@ -243,22 +266,37 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ));
         return Ok(Outcome::Success);
     }
-    let out = score::score(&input, &params).map_err(stage_error)?;
+    let mut steps = ui.steps(score::SCORE_STEPS, "score");
+    let out = score::score_reporting(&input, &params, &mut |name| steps.begin(name));
+    steps.done(ui);
+    let out = out.map_err(stage_error)?;
     for d in &out.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
 
     let mut w = LogWriter::create(&args.out)?;
+    let total = out.tracklets.len() + out.links.len() + out.viz.len();
+    let writing = ui.progress(Some(total as u64), "score: writing", "messages");
+    let shown = |n: usize| writing.inc(n as u64);
     write_all(
         &mut w,
         "/score/tracklets",
-        out.tracklets.iter().map(|t| (t.start_ns, t)),
+        out.tracklets.iter().inspect(|_| shown(1)).map(|t| (t.start_ns, t)),
     )?;
-    write_all(&mut w, "/score/links", out.links.iter().map(|l| (0, l)))?;
+    write_all(
+        &mut w,
+        "/score/links",
+        out.links.iter().inspect(|_| shown(1)).map(|l| (0, l)),
+    )?;
     write_models(&mut w, &out.models)?;
     write_all(&mut w, "/score/summary", std::iter::once((0, &out.summary)))?;
-    write_all(&mut w, "/viz/score", out.viz.iter().map(|(t, u)| (*t, u)))?;
+    write_all(
+        &mut w,
+        "/viz/score",
+        out.viz.iter().inspect(|_| shown(1)).map(|(t, u)| (*t, u)),
+    )?;
     let path = w.finish(&provenance)?;
+    ui.done(writing);
     report_diagnostics(&provenance, ui);
     note_written(&path, &out.summary, ui);
     Ok(Outcome::Success)
