@@ -117,16 +117,12 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             ));
         }
     }
-    let mut provenance = Provenance::new(&first.stage, &first.params);
-    let mut diagnostics = Diagnostics::default();
-    for ((path, r), p) in args.shards.iter().zip(&readers).zip(&provenances) {
-        provenance.add_input_digest(path, sha256_hex(r.bytes()));
-        provenance.carry_sources(p);
-        for d in &p.diagnostics {
-            diagnostics.add(&d.code, d.count, d.detail.clone());
-        }
-    }
-    provenance.diagnostics = diagnostics.into_sorted();
+    let provenance = merged_provenance(
+        Provenance::new(&first.stage, &first.params),
+        &args,
+        &readers,
+        &provenances,
+    );
 
     // The channels, in the order the shards first have them, each with its kind.
     let kinds = argus::record_kinds();
@@ -233,16 +229,7 @@ fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], u
             );
         }
     }
-    let mut provenance = Provenance::new("score", &params);
-    let mut diagnostics = Diagnostics::default();
-    for ((path, r), p) in args.shards.iter().zip(readers).zip(provenances) {
-        provenance.add_input_digest(path, sha256_hex(r.bytes()));
-        provenance.carry_sources(p);
-        for d in &p.diagnostics {
-            diagnostics.add(&d.code, d.count, d.detail.clone());
-        }
-    }
-    provenance.diagnostics = diagnostics.into_sorted();
+    let provenance = merged_provenance(Provenance::new("score", &params), args, readers, provenances);
 
     let kinds = argus::record_kinds();
     let shards: Vec<&LogReader> = shards.iter().collect();
@@ -383,6 +370,26 @@ struct LinkEnds {
 fn decoded<T: serde::de::DeserializeOwned>(data: &[u8], topic: &str, t: u64) -> anyhow::Result<T> {
     argus::log::reader::decode::<T>(data)
         .map_err(|(path, e)| anyhow::anyhow!("topic {topic}, message at {t} ns: field {path}: {e}"))
+}
+
+/// `provenance` with each shard an input, with its digest and its sources, and the shards' diagnostics added
+/// up.
+fn merged_provenance(
+    mut provenance: Provenance,
+    args: &Args,
+    readers: &[LogReader],
+    provenances: &[Provenance],
+) -> Provenance {
+    let mut diagnostics = Diagnostics::default();
+    for ((path, r), p) in args.shards.iter().zip(readers).zip(provenances) {
+        provenance.add_input_digest(path, sha256_hex(r.bytes()));
+        provenance.carry_sources(p);
+        for d in &p.diagnostics {
+            diagnostics.add(&d.code, d.count, d.detail.clone());
+        }
+    }
+    provenance.diagnostics = diagnostics.into_sorted();
+    provenance
 }
 
 /// Calls `f` with each time any reader has a message of `topic` at, in time order, and the readers' messages
