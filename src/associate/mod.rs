@@ -9,9 +9,11 @@
 //! link's confidence. Tracklets on no path are false alarms (their detections cost more than they explain).
 
 pub mod record;
+pub mod stitch;
 mod viz;
+pub mod window;
 
-pub use record::{AssociationStats, Trajectory, TrajectoryLink};
+pub use record::{AssociateWindow, AssociationStats, Trajectory, TrajectoryLink};
 
 use crate::flow::{self, GraphError, TrackletCosts, TrackletGraph, TrackletGraphBuilder};
 use crate::log::record::RecordKind;
@@ -23,7 +25,11 @@ use std::collections::BTreeMap;
 
 /// Every record type of this module (the crate's registry calls it).
 pub fn record_kinds() -> Vec<RecordKind> {
-    vec![RecordKind::of::<Trajectory>(), RecordKind::of::<AssociationStats>()]
+    vec![
+        RecordKind::of::<Trajectory>(),
+        RecordKind::of::<AssociationStats>(),
+        RecordKind::of::<AssociateWindow>(),
+    ]
 }
 
 /// Parameters of the association stage (units in the names).
@@ -279,22 +285,33 @@ impl Plan<'_> {
             trajectories.extend(part.trajectories);
         }
         stats.margin_searches = stats.links_used;
-        trajectories.sort_by(|a, b| {
-            let key = |t: &Trajectory| (t.start_ns, t.tracklet_ids[0].clone());
-            key(a).cmp(&key(b))
-        });
-        for (id, t) in trajectories.iter_mut().enumerate() {
-            t.trajectory_id = id as u64;
-        }
-        stats.trajectories = trajectories.len() as u64;
-        stats.tracklets_used = trajectories.iter().map(|t| t.tracklet_ids.len() as u64).sum();
-        stats.total_cost = trajectories.iter().map(|t| t.cost).sum();
-        let viz = viz::trajectory_scene(&trajectories, tracklets, params.viz_lifetime_s);
-        AssociateOutput {
-            trajectories,
-            stats,
-            viz,
-        }
+        numbered(trajectories, stats, tracklets, params)
+    }
+}
+
+/// The output of `trajectories` (ids not yet set) over `tracklets`: sorted and numbered by (start, first
+/// tracklet id), their counts and total cost in `stats`, and drawn.
+fn numbered(
+    mut trajectories: Vec<Trajectory>,
+    mut stats: AssociationStats,
+    tracklets: &[TrackletScore],
+    params: &AssociateParams,
+) -> AssociateOutput {
+    trajectories.sort_by(|a, b| {
+        let key = |t: &Trajectory| (t.start_ns, t.tracklet_ids[0].clone());
+        key(a).cmp(&key(b))
+    });
+    for (id, t) in trajectories.iter_mut().enumerate() {
+        t.trajectory_id = id as u64;
+    }
+    stats.trajectories = trajectories.len() as u64;
+    stats.tracklets_used = trajectories.iter().map(|t| t.tracklet_ids.len() as u64).sum();
+    stats.total_cost = trajectories.iter().map(|t| t.cost).sum();
+    let viz = viz::trajectory_scene(&trajectories, tracklets, params.viz_lifetime_s);
+    AssociateOutput {
+        trajectories,
+        stats,
+        viz,
     }
 }
 
@@ -417,33 +434,44 @@ fn trajectory(
     next_link: &BTreeMap<usize, usize>,
     margin_of: &BTreeMap<usize, f64>,
 ) -> Trajectory {
-    let first = &tracklets[path[0]];
-    let last = &tracklets[path[path.len() - 1]];
-    let mut cost = first.entry_cost + last.exit_cost;
-    let mut trajectory_links = Vec::with_capacity(path.len() - 1);
-    for (k, &i) in path.iter().enumerate() {
-        cost += tracklets[i].detection_cost;
-        if k + 1 < path.len() {
+    let trajectory_links = path[..path.len() - 1]
+        .iter()
+        .map(|i| {
             let link = *next_link
-                .get(&i)
+                .get(i)
                 .expect("consecutive tracklets of a path are joined by a link with flow");
             let l = &links[link];
-            cost += l.cost;
-            trajectory_links.push(TrajectoryLink {
+            TrajectoryLink {
                 from_tracklet_id: l.from_tracklet_id.clone(),
                 to_tracklet_id: l.to_tracklet_id.clone(),
                 cost: l.cost,
                 margin: margin_of[&link],
-            });
+            }
+        })
+        .collect();
+    let path: Vec<&TrackletScore> = path.iter().map(|&i| &tracklets[i]).collect();
+    trajectory_of(&path, trajectory_links)
+}
+
+/// The trajectory through `path`'s tracklets joined by `links` (one fewer, in order), its cost summed as
+/// the flow's path is: entry and exit, then each tracklet's own arc and the link out of it (its id is set
+/// once all are sorted).
+fn trajectory_of(path: &[&TrackletScore], links: Vec<TrajectoryLink>) -> Trajectory {
+    let (first, last) = (path[0], path[path.len() - 1]);
+    let mut cost = first.entry_cost + last.exit_cost;
+    for (k, t) in path.iter().enumerate() {
+        cost += t.detection_cost;
+        if let Some(l) = links.get(k) {
+            cost += l.cost;
         }
     }
     Trajectory {
         trajectory_id: 0,
-        tracklet_ids: path.iter().map(|&i| tracklets[i].tracklet_id.clone()).collect(),
-        camera_ids: path.iter().map(|&i| tracklets[i].camera_id.clone()).collect(),
+        tracklet_ids: path.iter().map(|t| t.tracklet_id.clone()).collect(),
+        camera_ids: path.iter().map(|t| t.camera_id.clone()).collect(),
         start_ns: first.start_ns,
-        end_ns: path.iter().map(|&i| tracklets[i].end_ns).max().unwrap_or(first.end_ns),
-        links: trajectory_links,
+        end_ns: path.iter().map(|t| t.end_ns).max().unwrap_or(first.end_ns),
+        links,
         cost,
     }
 }

@@ -71,6 +71,35 @@ pub struct AssociationStats {
     pub margin_searches: u64,
 }
 
+/// One time window of a network cut into overlapping windows (`argus associate --windows N --window K`), for
+/// `argus stitch`: where its core lies and what it holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AssociateWindow {
+    /// How many windows the scores are cut into, and which one this is (0, 1, ...).
+    pub windows: u64,
+    pub window: u64,
+    /// How far the window reaches past its core on each side, seconds.
+    pub overlap_s: f64,
+    /// The core [core_start_ns, core_end_ns): this window decides, for every tracklet that ends in it, whether
+    /// it is on a trajectory and the link that continues it. The cores of the N windows tile the scores' time
+    /// span (first start to last end) in N equal parts.
+    pub core_start_ns: u64,
+    pub core_end_ns: u64,
+    /// The window [start_ns, end_ns): the core widened by `overlap_s` each side. Its tracklets are those whose
+    /// [start, end] meets it, its links those between two of them.
+    pub start_ns: u64,
+    pub end_ns: u64,
+    /// Tracklets and candidate links in the window.
+    pub tracklets: u64,
+    pub links: u64,
+    /// Tracklets that end in the core (written on `/associate/window/tracklets`), and the links out of them:
+    /// in the window, and cut off (their to-tracklet lies past the window, so no window can choose them).
+    pub owned_tracklets: u64,
+    pub owned_links: u64,
+    pub cut_links: u64,
+}
+
 impl Record for Trajectory {
     const SCHEMA_NAME: &'static str = "argus.Trajectory";
     fn examples() -> Vec<Self> {
@@ -121,6 +150,26 @@ impl Record for AssociationStats {
             solver_clipped_arcs: 1,
             solver_pruned_nodes: 0,
             margin_searches: 1,
+        }]
+    }
+}
+
+impl Record for AssociateWindow {
+    const SCHEMA_NAME: &'static str = "argus.AssociateWindow";
+    fn examples() -> Vec<Self> {
+        vec![AssociateWindow {
+            windows: 4,
+            window: 1,
+            overlap_s: 120.0,
+            core_start_ns: 450_000_000_000,
+            core_end_ns: 900_000_000_000,
+            start_ns: 330_000_000_000,
+            end_ns: 1_020_000_000_000,
+            tracklets: 812,
+            links: 3_904,
+            owned_tracklets: 501,
+            owned_links: 2_470,
+            cut_links: 0,
         }]
     }
 }

@@ -5,6 +5,7 @@ use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
+use argus::associate::window::{Window, WindowSpec};
 use argus::associate::{self, AssociateParams};
 use argus::config;
 use argus::log::provenance::sha256_hex;
@@ -25,7 +26,15 @@ that link is forbidden.
 Reads /score/tracklets (argus.TrackletScore) and /score/links (argus.LinkScore). Writes /trajectories \
 (argus.Trajectory, at each trajectory's start, sorted by id), /associate/stats (argus.AssociationStats, at \
 time 0) and /viz/trajectories (foxglove.SceneUpdate: each trajectory as a line through its tracklets' ground \
-points, with its id, at its end). The solve time goes to stderr, never into the file.")]
+points, with its id, at its end). The solve time goes to stderr, never into the file.
+
+A network too large for one job: `--windows N --window K --overlap-s S` solves window K of N only. The \
+scores' time span (first tracklet start to last tracklet end) is cut into N equal cores; window K is core K \
+widened by S seconds each side, its network the tracklets whose time span meets the window and the links \
+between them. Its output is that network's associate output (stage `associate window`) plus \
+/associate/window (argus.AssociateWindow, at time 0: the core, the window, the counts) and \
+/associate/window/tracklets (argus.TrackletScore: the tracklets that end in the core, which the window \
+decides); `argus stitch` puts the N windows together.")]
 pub struct Args {
     /// Scores file (what `argus score` writes).
     scores: PathBuf,
@@ -38,6 +47,30 @@ pub struct Args {
     /// How long a finished trajectory stays drawn on /viz/trajectories, seconds [default: 30].
     #[arg(long, value_name = "S")]
     viz_lifetime_s: Option<f64>,
+    /// Cut the scores' time span into N windows and solve one of them (see below; with --window and
+    /// --overlap-s).
+    #[arg(long, value_name = "N", requires_all = ["window", "overlap_s"])]
+    windows: Option<u64>,
+    /// Which window to solve, 0 to N − 1.
+    #[arg(long, value_name = "K", requires = "windows")]
+    window: Option<u64>,
+    /// How far each window reaches past its core on each side, seconds (more than the longest link's gap
+    /// for links that the stitch can keep).
+    #[arg(long, value_name = "S", requires = "windows")]
+    overlap_s: Option<f64>,
+}
+
+/// The stage name of one window's output.
+pub(crate) const WINDOW_STAGE: &str = "associate window";
+
+/// What a window's provenance records as its parameters: the stage's, and which window of which cut.
+#[derive(serde::Serialize)]
+struct WindowParams<'a> {
+    #[serde(flatten)]
+    associate: &'a AssociateParams,
+    windows: u64,
+    window: u64,
+    overlap_s: f64,
 }
 
 /// The scores of a file: its tracklets and candidate links, as read.
@@ -77,16 +110,54 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s }?;
     let params: AssociateParams = config::resolve(file.as_ref().map(|(n, t)| (n.as_str(), t.as_str())), flags)?;
     params.validate().map_err(|e| anyhow::anyhow!("associate: {e}"))?;
-    let mut provenance = Provenance::new("associate", &params);
+    let spec = match (args.windows, args.window, args.overlap_s) {
+        (Some(windows), Some(window), Some(overlap_s)) => {
+            let spec = WindowSpec {
+                windows,
+                window,
+                overlap_s,
+            };
+            spec.validate().map_err(|e| anyhow::anyhow!("associate: {e}"))?;
+            Some(spec)
+        }
+        _ => None,
+    };
+    let mut provenance = match &spec {
+        Some(s) => Provenance::new(
+            WINDOW_STAGE,
+            &WindowParams {
+                associate: &params,
+                windows: s.windows,
+                window: s.window,
+                overlap_s: s.overlap_s,
+            },
+        ),
+        None => Provenance::new("associate", &params),
+    };
     if let Some((name, text)) = &file {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
     let (scores, sha256) = read_scores(&args.scores, "associate", true)?;
     provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
+    // The whole network is checked before a window is cut from it, so that its errors name the file's links.
+    if spec.is_some() {
+        associate::network(&scores.tracklets, &scores.links)
+            .with_context(|| format!("associate: {}", args.scores.display()))?;
+    }
+    let window = spec.map(|s| {
+        let mut window = Window::new(&scores.tracklets, &s);
+        let tracklets: Vec<TrackletScore> = scores.tracklets.iter().filter(|t| window.holds(t)).cloned().collect();
+        let links: Vec<LinkScore> = scores.links.iter().filter(|l| window.take(l)).cloned().collect();
+        let owned: Vec<&TrackletScore> = scores.tracklets.iter().filter(|t| window.owns(t)).collect();
+        (window.record().clone(), owned, tracklets, links)
+    });
+    let (tracklets, links) = match &window {
+        Some((_, _, tracklets, links)) => (&tracklets[..], &links[..]),
+        None => (&scores.tracklets[..], &scores.links[..]),
+    };
 
     let start = Instant::now();
-    let plan = associate::plan(&scores.tracklets, &scores.links)
-        .with_context(|| format!("associate: {}", args.scores.display()))?;
+    let plan = associate::plan(tracklets, links).with_context(|| format!("associate: {}", args.scores.display()))?;
     let bar = ui.progress(Some(plan.components() as u64), "associate", "components");
     let solved: Vec<_> = (0..plan.components())
         .into_par_iter()
@@ -108,6 +179,30 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     )?;
     write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
     write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
+    if let Some((record, owned, _, _)) = &window {
+        write_all(&mut w, "/associate/window", [(0, record)])?;
+        write_all(
+            &mut w,
+            "/associate/window/tracklets",
+            owned.iter().map(|t| (t.start_ns, *t)),
+        )?;
+        let r = record;
+        ui.note(&format!(
+            "window {} of {}: core [{}, {}) ns, window [{}, {}) ns: {} tracklets ({} owned) and {} links; {} links \
+             out of owned tracklets, {} of them cut off past the window",
+            r.window,
+            r.windows,
+            r.core_start_ns,
+            r.core_end_ns,
+            r.start_ns,
+            r.end_ns,
+            r.tracklets,
+            r.owned_tracklets,
+            r.links,
+            r.owned_links + r.cut_links,
+            r.cut_links
+        ));
+    }
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
     let s = &out.stats;

@@ -128,7 +128,7 @@ impl Kind {
         match stage {
             "tracklets" => Some(Kind::Tracklets),
             "score" => Some(Kind::Scores),
-            "associate" => Some(Kind::Trajectories),
+            "associate" | "associate window" | "stitch" => Some(Kind::Trajectories),
             "replay" => Some(Kind::Replay),
             "synth smoke" | "synth detections" | "synth rooftop" => Some(Kind::Scene),
             s if s.starts_with("ingest ") => Some(Kind::Scene),

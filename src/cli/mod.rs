@@ -19,6 +19,7 @@ mod progress;
 mod replay;
 mod score;
 mod split;
+mod stitch;
 mod synth;
 mod synth_cityflow;
 mod synth_detections;
@@ -131,6 +132,9 @@ pub enum Command {
     /// messages.
     #[command(after_help = EXIT_CODES)]
     Merge(merge::Args),
+    /// Overlapping time windows of one association (`associate --windows`) into one set of trajectories.
+    #[command(after_help = EXIT_CODES)]
+    Stitch(stitch::Args),
 }
 
 /// How a command ended when it did not fail with an error.
@@ -169,6 +173,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Score(args) => score::run(args, &ui),
         Command::Split(args) => split::run(args, &ui),
         Command::Merge(args) => merge::run(args, &ui),
+        Command::Stitch(args) => stitch::run(args, &ui),
     }
 }
 

@@ -1,9 +1,9 @@
 //! `argus score --model MODEL --shards N --shard K`: a model file applied to the candidates from one block of
 //! cameras, reading only the tracklets of the block's neighbourhood (an apply shard for `argus merge`).
 
+use super::{note_written, require_topic, Args};
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, records, Kind};
-use super::{note_written, require_topic, Args};
 use crate::cli::{Outcome, Ui};
 use argus::log::provenance::sha256_hex;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
