@@ -24,6 +24,7 @@ mod rooftop;
 mod schemas;
 mod score;
 mod shard;
+mod stitch;
 mod support;
 mod town;
 mod tracklets;
