@@ -186,7 +186,10 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             "/associate/window/tracklets",
             owned.iter().map(|t| (t.start_ns, *t)),
         )?;
-        let r = record;
+    }
+    let path = w.finish(&provenance)?;
+    report_diagnostics(&provenance, ui);
+    if let Some((r, _, _, _)) = &window {
         ui.note(&format!(
             "window {} of {}: core [{}, {}) ns, window [{}, {}) ns: {} tracklets ({} owned) and {} links; {} links \
              out of owned tracklets, {} of them cut off past the window",
@@ -203,8 +206,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             r.cut_links
         ));
     }
-    let path = w.finish(&provenance)?;
-    report_diagnostics(&provenance, ui);
     let s = &out.stats;
     ui.note(&format!(
         "wrote {}: {} trajectories of {} of {} tracklets, {} of {} candidate links used, cost {:.3}; network \

@@ -112,8 +112,9 @@ fn without_margins(mut trajectories: Vec<Trajectory>) -> Vec<Trajectory> {
 }
 
 /// With an overlap past the longest candidate link's gap, every window decides its own tracklets as the
-/// whole network's optimum does on this town, so the stitch of 2, 3 or 4 windows is the single run: the same
-/// trajectories, costs and drawing, and the optimum's total cost.
+/// whole network's optimum does on this town (not a guarantee: docs/scale.md), so the stitch of 1 (the
+/// whole), 2, 3 or 4 windows is the single run: the same trajectories, costs and drawing, and the
+/// optimum's total cost.
 #[test]
 fn stitched_windows_overlapping_past_the_longest_link_give_the_single_run() {
     let dir = scratch();
@@ -133,7 +134,7 @@ fn stitched_windows_overlapping_past_the_longest_link_give_the_single_run() {
     let used = expected.iter().map(|t| t.links.len()).sum::<usize>();
     assert!(used > 20, "{used} links used: too few to say anything");
     let single_stats: Vec<AssociationStats> = read(&single, "/associate/stats");
-    for n in [2, 3, 4] {
+    for n in [1, 2, 3, 4] {
         let windows: Vec<PathBuf> = (0..n).map(|k| window(d, &scores, n, k, overlap_s)).collect();
         let (out, o) = stitch(d, &windows, &format!("stitched-{n}.mcap"));
         ok(&o);
