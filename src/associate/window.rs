@@ -3,9 +3,11 @@
 //! on each side, and its network is the tracklets whose time span meets the window and the links between
 //! them. The window is solved as the whole would be ([`super::associate`]); it owns the tracklets that end
 //! in its core, and [`super::stitch`] takes from it their decisions (on a trajectory or not, and the link
-//! out of each).
+//! out of each). The links are seen one at a time ([`Window::take`]), so that a window job holds only its
+//! window's links.
 
 use super::record::AssociateWindow;
+use super::AssociateError;
 use crate::hash::FastMap;
 use crate::score::{LinkScore, TrackletScore};
 
@@ -107,24 +109,39 @@ impl<'a> Window<'a> {
         self.place.get(t.tracklet_id.as_str()).is_some_and(|p| p.owned)
     }
 
-    /// Whether the link is in the window (both its ends are), counting it; a link out of an owned tracklet
-    /// to one outside the window is counted as cut. An end that is not a tracklet is outside: the
-    /// whole network's check ([`super::network`]) names it.
-    pub fn take(&mut self, l: &LinkScore) -> bool {
-        let place = |id: &str| {
-            self.place.get(id).copied().unwrap_or(Place {
-                inside: false,
-                owned: false,
-            })
+    /// Whether link `index` of the scores is in the window (both its ends are), counting it; a link out of
+    /// an owned tracklet to one outside the window is counted as cut. Refuses, as [`super::network`] does,
+    /// a link whose end is not a tracklet or whose cost is not finite (the window sees every link once).
+    pub fn take(&mut self, index: usize, l: &LinkScore) -> Result<bool, AssociateError> {
+        let place = |field: &'static str, id: &String| {
+            self.place
+                .get(id.as_str())
+                .copied()
+                .ok_or_else(|| AssociateError::UnknownTracklet {
+                    index,
+                    from: l.from_tracklet_id.clone(),
+                    to: l.to_tracklet_id.clone(),
+                    field,
+                    id: id.clone(),
+                })
         };
-        let (from, to) = (place(&l.from_tracklet_id), place(&l.to_tracklet_id));
+        let from = place("from_tracklet_id", &l.from_tracklet_id)?;
+        let to = place("to_tracklet_id", &l.to_tracklet_id)?;
+        if !l.cost.is_finite() {
+            return Err(AssociateError::NonFiniteLinkCost {
+                index,
+                from: l.from_tracklet_id.clone(),
+                to: l.to_tracklet_id.clone(),
+                value: l.cost,
+            });
+        }
         let inside = from.inside && to.inside;
         self.record.links += u64::from(inside);
         if from.owned {
             self.record.owned_links += u64::from(inside);
             self.record.cut_links += u64::from(!inside);
         }
-        inside
+        Ok(inside)
     }
 
     /// The window's record, with the links counted so far.

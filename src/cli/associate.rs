@@ -6,7 +6,7 @@ use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::window::{Window, WindowSpec};
-use argus::associate::{self, AssociateParams};
+use argus::associate::{self, AssociateError, AssociateParams, AssociateWindow};
 use argus::config;
 use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
@@ -105,6 +105,51 @@ pub(crate) fn read_scores(path: &Path, command: &str, digest: bool) -> anyhow::R
     Ok((scores, sha256))
 }
 
+/// What a window of the scores adds to its network: its record, the tracklets it owns, and each of its
+/// links' index in the file.
+struct WindowScores {
+    record: AssociateWindow,
+    owned: Vec<TrackletScore>,
+    link_index: Vec<usize>,
+}
+
+/// Reads window `spec` of a scores file: every tracklet (checked as the whole network's), then the links one
+/// at a time, keeping the window's; with the file's SHA-256.
+fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String, WindowScores)> {
+    let reader = LogReader::open(path)?;
+    expect_kind(&reader, "associate", Kind::Scores)?;
+    let (sha256, read) = rayon::join(
+        || sha256_hex(reader.bytes()),
+        || -> anyhow::Result<(Scores, WindowScores)> {
+            let all: Vec<TrackletScore> = records(&reader, "/score/tracklets")?;
+            let context = || format!("associate: {}", path.display());
+            associate::network(&all, &[]).with_context(context)?;
+            let mut window = Window::new(&all, spec);
+            let (mut links, mut link_index) = (Vec::new(), Vec::new());
+            for (k, m) in reader.read::<LinkScore>("/score/links")?.enumerate() {
+                let l = m?.record;
+                if window.take(k, &l).with_context(context)? {
+                    links.push(l);
+                    link_index.push(k);
+                }
+            }
+            let record = window.record().clone();
+            let owned = all.iter().filter(|t| window.owns(t)).cloned().collect();
+            let tracklets = all.iter().filter(|t| window.holds(t)).cloned().collect();
+            Ok((
+                Scores { tracklets, links },
+                WindowScores {
+                    record,
+                    owned,
+                    link_index,
+                },
+            ))
+        },
+    );
+    let (scores, window) = read?;
+    Ok((scores, sha256, window))
+}
+
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
     let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s }?;
@@ -137,27 +182,32 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some((name, text)) = &file {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
-    let (scores, sha256) = read_scores(&args.scores, "associate", true)?;
-    provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
-    // The whole network is checked before a window is cut from it, so that its errors name the file's links.
-    if spec.is_some() {
-        associate::network(&scores.tracklets, &scores.links)
-            .with_context(|| format!("associate: {}", args.scores.display()))?;
-    }
-    let window = spec.map(|s| {
-        let mut window = Window::new(&scores.tracklets, &s);
-        let tracklets: Vec<TrackletScore> = scores.tracklets.iter().filter(|t| window.holds(t)).cloned().collect();
-        let links: Vec<LinkScore> = scores.links.iter().filter(|l| window.take(l)).cloned().collect();
-        let owned: Vec<&TrackletScore> = scores.tracklets.iter().filter(|t| window.owns(t)).collect();
-        (window.record().clone(), owned, tracklets, links)
-    });
-    let (tracklets, links) = match &window {
-        Some((_, _, tracklets, links)) => (&tracklets[..], &links[..]),
-        None => (&scores.tracklets[..], &scores.links[..]),
+    let (scores, window) = match &spec {
+        None => {
+            let (scores, sha256) = read_scores(&args.scores, "associate", true)?;
+            provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
+            (scores, None)
+        }
+        Some(spec) => {
+            let (scores, sha256, window) = read_window(&args.scores, spec)?;
+            provenance.add_input_digest(&args.scores, sha256);
+            (scores, Some(window))
+        }
     };
+    let (tracklets, links) = (&scores.tracklets[..], &scores.links[..]);
 
     let start = Instant::now();
-    let plan = associate::plan(tracklets, links).with_context(|| format!("associate: {}", args.scores.display()))?;
+    let plan = associate::plan(tracklets, links)
+        .map_err(|e| match (&window, e) {
+            // A window's links are a part of the file's: name a cycle's link by its index in the file.
+            (Some(w), AssociateError::Cycle { index, from, to }) => AssociateError::Cycle {
+                index: w.link_index[index],
+                from,
+                to,
+            },
+            (_, e) => e,
+        })
+        .with_context(|| format!("associate: {}", args.scores.display()))?;
     let bar = ui.progress(Some(plan.components() as u64), "associate", "components");
     let solved: Vec<_> = (0..plan.components())
         .into_par_iter()
@@ -179,17 +229,17 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     )?;
     write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
     write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
-    if let Some((record, owned, _, _)) = &window {
-        write_all(&mut w, "/associate/window", [(0, record)])?;
+    if let Some(window) = &window {
+        write_all(&mut w, "/associate/window", [(0, &window.record)])?;
         write_all(
             &mut w,
             "/associate/window/tracklets",
-            owned.iter().map(|t| (t.start_ns, *t)),
+            window.owned.iter().map(|t| (t.start_ns, t)),
         )?;
     }
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
-    if let Some((r, _, _, _)) = &window {
+    if let Some(WindowScores { record: r, .. }) = &window {
         ui.note(&format!(
             "window {} of {}: core [{}, {}) ns, window [{}, {}) ns: {} tracklets ({} owned) and {} links; {} links \
              out of owned tracklets, {} of them cut off past the window",
