@@ -474,3 +474,93 @@ fn components_follow_links_whatever_their_order() {
         vec![(vec![0, 2, 4, 5], vec![0, 1, 2]), (vec![1], vec![]), (vec![3], vec![])]
     );
 }
+
+/// Window `spec` of the scores solved alone, as `argus associate --windows` does it.
+fn solved_window(
+    tracklets: &[TrackletScore],
+    links: &[LinkScore],
+    spec: &associate::window::WindowSpec,
+) -> associate::stitch::WindowOutput {
+    let mut window = associate::window::Window::new(tracklets, spec);
+    let mut inside = Vec::new();
+    for (k, l) in links.iter().enumerate() {
+        if window.take(k, l).unwrap() {
+            inside.push(l.clone());
+        }
+    }
+    let held: Vec<TrackletScore> = tracklets.iter().filter(|t| window.holds(t)).cloned().collect();
+    let out = associate::associate(&held, &inside, &AssociateParams::default()).unwrap();
+    associate::stitch::WindowOutput {
+        window: window.record().clone(),
+        owned: tracklets.iter().filter(|t| window.owns(t)).cloned().collect(),
+        trajectories: out.trajectories,
+        stats: out.stats,
+    }
+}
+
+/// Windows of random networks, stitched: one window is the whole network's optimum, margins and all; any
+/// cut and overlap gives trajectories with every tracklet on at most one, each link a candidate from one
+/// trajectory's tracklet to the next, and a total cost no lower than the optimum's.
+#[test]
+fn windows_of_random_networks_stitch_into_valid_trajectories_no_cheaper_than_the_optimum() {
+    use associate::window::WindowSpec;
+    let params = AssociateParams::default();
+    for seed in [1, 2, 3] {
+        let (tracklets, links) = random_scores(300, seed, 1.0);
+        let whole = associate::associate(&tracklets, &links, &params).unwrap();
+        let candidates: std::collections::BTreeSet<(&str, &str)> = links
+            .iter()
+            .map(|l| (l.from_tracklet_id.as_str(), l.to_tracklet_id.as_str()))
+            .collect();
+        for windows in 1..=5u64 {
+            for overlap_s in [0.0, 3.0, 12.0, 40.0] {
+                let parts: Vec<_> = (0..windows)
+                    .map(|window| {
+                        let spec = WindowSpec {
+                            windows,
+                            window,
+                            overlap_s,
+                        };
+                        solved_window(&tracklets, &links, &spec)
+                    })
+                    .collect();
+                let stitched = associate::stitch::stitch(&parts, &params).unwrap().output;
+                let what = format!("seed {seed}, {windows} windows, overlap {overlap_s} s");
+                if windows == 1 {
+                    assert_eq!(stitched, whole, "{what}");
+                }
+                let mut seen = std::collections::BTreeSet::new();
+                for t in &stitched.trajectories {
+                    for (k, id) in t.tracklet_ids.iter().enumerate() {
+                        assert!(seen.insert(id.clone()), "{what}: {id} twice");
+                        if let Some(l) = t.links.get(k) {
+                            assert_eq!(&l.to_tracklet_id, &t.tracklet_ids[k + 1], "{what}");
+                            let key = (l.from_tracklet_id.as_str(), l.to_tracklet_id.as_str());
+                            assert!(candidates.contains(&key), "{what}: {key:?}");
+                        }
+                    }
+                }
+                assert_eq!(stitched.stats.candidate_links as usize, links.len(), "{what}");
+                assert!(
+                    stitched.stats.total_cost >= whole.stats.total_cost - 1e-9,
+                    "{what}: {} below the optimum {}",
+                    stitched.stats.total_cost,
+                    whole.stats.total_cost
+                );
+            }
+        }
+    }
+    // A window sees every link once and refuses a bad one as the whole network's check does.
+    let (tracklets, mut links) = four();
+    links[2].to_tracklet_id = "cam_9/0/0".into();
+    let spec = WindowSpec {
+        windows: 2,
+        window: 1,
+        overlap_s: 5.0,
+    };
+    let mut window = associate::window::Window::new(&tracklets, &spec);
+    assert_eq!(
+        window.take(2, &links[2]).unwrap_err(),
+        associate::network(&tracklets, &links).unwrap_err()
+    );
+}
