@@ -14,5 +14,10 @@ shards: 4
 # Blocks of from-cameras (`argus score --model --shards`): score's apply runs once per block, after one
 # `score --learn`.
 score_shards: 4
+# Time windows of associate (`argus associate --windows`, then `argus stitch`); 0: associate is one job.
+associate_windows: 0
+# How far each window reaches past its core, seconds: past the longest candidate link's gap for no link cut
+# (docs/scale.md has the gap to the single run's optimum).
+associate_overlap_s: 800
 # Peak memory each job may take, MB (what a cluster executor reserves).
 mem_mb: 2000
