@@ -132,21 +132,43 @@ pub fn short_decimal(negative: bool, int: &[u8], frac: &[u8]) -> Option<f64> {
 /// `text.parse::<f64>()`; `None` for any other text (an exponent, more digits), which the caller parses
 /// the standard library's way.
 pub fn decimal(text: &str) -> Option<f64> {
-    let bytes = text.as_bytes();
-    let (negative, rest) = match bytes.first() {
-        Some(b'-') => (true, &bytes[1..]),
-        Some(b'+') => (false, &bytes[1..]),
-        _ => (false, bytes),
+    decimal_prefix(text.as_bytes()).and_then(|(v, n)| (n == text.len()).then_some(v))
+}
+
+/// [`decimal`] of the longest `[+-]digits[.digits]` that `bytes` starts with, and how many bytes it takes,
+/// in one pass (for readers that scan a row once); `None` when no digit starts it or it has more than 15
+/// digits. What follows the number is the caller's to check.
+pub fn decimal_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
+    let (negative, sign) = match bytes.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
     };
-    let (int, frac) = match rest.iter().position(|&b| b == b'.') {
-        Some(point) => (&rest[..point], &rest[point + 1..]),
-        None => (rest, &rest[rest.len()..]),
+    // Wrapping: a significand of more than 15 digits is refused below, whatever it came to.
+    let mut significand = 0u64;
+    let mut digits = |from: usize| {
+        let mut at = from;
+        while let Some(&c) = bytes.get(at).filter(|c| c.is_ascii_digit()) {
+            significand = significand.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+            at += 1;
+        }
+        at
     };
-    let digits = |d: &[u8]| !d.is_empty() && d.iter().all(u8::is_ascii_digit);
-    if !digits(int) || !(frac.is_empty() && !rest.contains(&b'.') || digits(frac)) {
+    let int_end = digits(sign);
+    if int_end == sign {
         return None;
     }
-    short_decimal(negative, int, frac)
+    // A point counts only with a digit after it ("1." is not this form).
+    let end = match bytes.get(int_end..int_end + 2) {
+        Some([b'.', d]) if d.is_ascii_digit() => digits(int_end + 1),
+        _ => int_end,
+    };
+    let frac = if end == int_end { 0 } else { end - int_end - 1 };
+    if int_end - sign + frac > 15 {
+        return None;
+    }
+    let v = significand as f64 / POW10[frac];
+    Some((if negative { -v } else { v }, end))
 }
 
 #[cfg(test)]
@@ -201,6 +223,8 @@ mod tests {
                 Some(v) => {
                     fast += 1;
                     assert_eq!(Some(v.to_bits()), std.map(f64::to_bits), "{t:?}");
+                    let (prefix, n) = decimal_prefix(format!("{t},9").as_bytes()).expect("a number starts it");
+                    assert_eq!((prefix.to_bits(), n), (v.to_bits(), t.len()), "{t:?}");
                 }
                 None => assert!(
                     std.is_none()

@@ -121,6 +121,7 @@ impl MotParams {
 }
 
 /// One parsed row, before it becomes a record.
+#[derive(Debug)]
 struct Row {
     line: u64,
     frame: u64,
@@ -135,6 +136,134 @@ struct Row {
 
 /// The most columns a MOT row has (MOT15's ten); a longer row keeps its count for the checks but no more fields.
 const MAX_COLUMNS: usize = 10;
+
+/// ASCII whitespace as `char::is_whitespace` (and so `str::trim`) has it, the line feed aside (it ends a row).
+fn is_blank(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\x0B' | b'\x0C' | b'\r')
+}
+
+/// How a row's columns are separated, as [`split_columns`] decides: by commas when the row has one, else by
+/// whitespace.
+#[derive(Clone, Copy, PartialEq)]
+enum Split {
+    Unknown,
+    Commas,
+    Blanks,
+}
+
+/// The fast path of [`parse_rows`]: the row starting at `bytes[start]`, read in one pass, when its columns are
+/// plain decimals (as [`crate::parse::decimal`] reads them) separated by commas or by ASCII blanks and it
+/// passes every check of [`checked_row`], which gives the same row for it; with where the next row starts.
+/// `None` for any other row, which `checked_row` then reads or rejects.
+fn plain_row(bytes: &[u8], start: usize, line: u64) -> Option<(Row, usize)> {
+    let mut at = start;
+    let mut split = Split::Unknown;
+    // Skips blanks; whether there were any.
+    let skip_blanks = |at: &mut usize| {
+        let from = *at;
+        while bytes.get(*at).copied().is_some_and(is_blank) {
+            *at += 1;
+        }
+        *at > from
+    };
+    // After a column and the blanks that follow it (`blanks`: there were some): Some(true) when another
+    // column follows (past its comma), Some(false) at the row's end (past its '\n').
+    let separator = |at: &mut usize, blanks: bool, split: &mut Split| match bytes.get(*at) {
+        Some(b'\n') => {
+            *at += 1;
+            Some(false)
+        }
+        None => Some(false),
+        Some(b',') if *split != Split::Blanks => {
+            *split = Split::Commas;
+            *at += 1;
+            Some(true)
+        }
+        Some(b',') => None,
+        Some(_) if blanks && *split != Split::Commas => {
+            *split = Split::Blanks;
+            Some(true)
+        }
+        Some(_) => None,
+    };
+    // Columns 1-7 (frame to conf) are numbers; of the rest only 8 and 9 of a nine-column row are read.
+    let mut values = [1.0; 7];
+    let mut count = 0;
+    let mut more = true;
+    while more && count < values.len() {
+        skip_blanks(&mut at);
+        let (v, n) = crate::parse::decimal_prefix(&bytes[at..])?;
+        at += n;
+        values[count] = v;
+        count += 1;
+        let blanks = skip_blanks(&mut at);
+        more = separator(&mut at, blanks, &mut split)?;
+    }
+    let mut rest = [(0, 0); 2];
+    while more {
+        let from = at;
+        if split == Split::Commas {
+            while bytes.get(at).is_some_and(|&b| b != b',' && b != b'\n') {
+                at += 1;
+            }
+        } else {
+            // A comma, or whitespace other than ASCII blanks, would split the row otherwise.
+            while let Some(&b) = bytes.get(at).filter(|&&b| b != b'\n' && !is_blank(b)) {
+                if b == b',' || !b.is_ascii() {
+                    return None;
+                }
+                at += 1;
+            }
+        }
+        if let Some(range) = rest.get_mut(count - values.len()) {
+            *range = (from, at);
+        }
+        count += 1;
+        let blanks = split == Split::Blanks && skip_blanks(&mut at);
+        more = separator(&mut at, blanks, &mut split)?;
+    }
+    if count < 6 {
+        return None;
+    }
+    // `checked_row`'s whole numbers: a plain decimal is one when it has no fraction and is within ±9e15.
+    let whole = |v: f64| (v.fract() == 0.0 && v.abs() <= 9e15).then_some(v as i64);
+    let [frame, id, left, top, width, height, conf] = values;
+    let (frame, id) = (whole(frame).filter(|&f| f >= 1)?, whole(id)?);
+    if !(width > 0.0 && height > 0.0) {
+        return None;
+    }
+    let (class, visibility) = if count == 9 {
+        let column = |(from, to): (usize, usize)| {
+            let (mut from, mut to) = (from, to);
+            skip_blanks(&mut from);
+            while to > from && is_blank(bytes[to - 1]) {
+                to -= 1;
+            }
+            let text = &bytes[from..to];
+            crate::parse::decimal_prefix(text).and_then(|(v, n)| (n == text.len()).then_some(v))
+        };
+        let class = whole(column(rest[0])?)?;
+        let visibility = column(rest[1]).filter(|v| (0.0..=1.0).contains(v))?;
+        (u32::try_from(class).ok(), Some(visibility))
+    } else {
+        (None, None)
+    };
+    let row = Row {
+        line,
+        frame: frame as u64,
+        id,
+        bbox: BoxPx {
+            left_px: left - 1.0,
+            top_px: top - 1.0,
+            width_px: width,
+            height_px: height,
+        },
+        conf,
+        class,
+        visibility,
+    };
+    Some((row, at))
+}
 
 /// Splits a row at commas (each column trimmed) or, without a comma, at whitespace, into `out`; returns how
 /// many columns the row has, which may be more than `out` holds.
@@ -161,104 +290,137 @@ fn split_columns<'a>(row: &'a str, out: &mut [&'a str; MAX_COLUMNS]) -> usize {
     count
 }
 
-fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
-    let mut rows = Vec::with_capacity(text.bytes().filter(|&b| b == b'\n').count() + 1);
-    let mut columns = [""; MAX_COLUMNS];
-    for (i, raw) in text.lines().enumerate() {
-        let line = i as u64 + 1;
-        let trimmed = raw.trim();
-        if trimmed.is_empty() {
-            continue;
+/// One row (a line of the file, `raw`) read and checked column by column, for any row [`plain_row`] does not
+/// take: `None` for a blank line, or an error naming the line, the column, its value and what was expected.
+fn checked_row<'a>(
+    file: &str,
+    line: u64,
+    raw: &'a str,
+    columns: &mut [&'a str; MAX_COLUMNS],
+) -> Result<Option<Row>, ParseError> {
+    let trimmed = raw.trim();
+    if trimmed.is_empty() {
+        return Ok(None);
+    }
+    let count = split_columns(trimmed, columns);
+    let fields = &*columns;
+    if count < 6 {
+        return Err(ParseError::at_line(
+            file,
+            line,
+            "",
+            trimmed,
+            "at least 6 columns: frame,id,left,top,width,height",
+        ));
+    }
+    let number = |k: usize, name: &str| -> Result<f64, ParseError> {
+        if let Some(v) = crate::parse::decimal(fields[k]) {
+            return Ok(v);
         }
-        let count = split_columns(trimmed, &mut columns);
-        let fields = &columns;
-        if count < 6 {
-            return Err(ParseError::at_line(
-                file,
-                line,
-                "",
-                trimmed,
-                "at least 6 columns: frame,id,left,top,width,height",
-            ));
+        match fields[k].parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(ParseError::at_line(file, line, name, fields[k], "a finite number")),
         }
-        let number = |k: usize, name: &str| -> Result<f64, ParseError> {
-            if let Some(v) = crate::parse::decimal(fields[k]) {
+    };
+    let integer = |k: usize, name: &str| -> Result<i64, ParseError> {
+        // Most files write whole numbers as such; "3.0" and "3e0" take the number's path.
+        if let Ok(v) = fields[k].parse::<i64>() {
+            if v.unsigned_abs() <= 9_000_000_000_000_000 {
                 return Ok(v);
             }
-            match fields[k].parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(ParseError::at_line(file, line, name, fields[k], "a finite number")),
-            }
-        };
-        let integer = |k: usize, name: &str| -> Result<i64, ParseError> {
-            // Most files write whole numbers as such; "3.0" and "3e0" take the number's path.
-            if let Ok(v) = fields[k].parse::<i64>() {
-                if v.unsigned_abs() <= 9_000_000_000_000_000 {
-                    return Ok(v);
-                }
-            }
-            let v = number(k, name)?;
-            if v.fract() != 0.0 || v.abs() > 9e15 {
-                return Err(ParseError::at_line(file, line, name, fields[k], "a whole number"));
-            }
-            Ok(v as i64)
-        };
-        let frame = integer(0, "frame")?;
-        if frame < 1 {
+        }
+        let v = number(k, name)?;
+        if v.fract() != 0.0 || v.abs() > 9e15 {
+            return Err(ParseError::at_line(file, line, name, fields[k], "a whole number"));
+        }
+        Ok(v as i64)
+    };
+    let frame = integer(0, "frame")?;
+    if frame < 1 {
+        return Err(ParseError::at_line(
+            file,
+            line,
+            "frame",
+            fields[0],
+            "a frame number ≥ 1",
+        ));
+    }
+    let id = integer(1, "id")?;
+    let (left, top, width, height) = (
+        number(2, "left")?,
+        number(3, "top")?,
+        number(4, "width")?,
+        number(5, "height")?,
+    );
+    for (name, v, k) in [("width", width, 4), ("height", height, 5)] {
+        if v <= 0.0 {
+            return Err(ParseError::at_line(file, line, name, fields[k], "a size > 0"));
+        }
+    }
+    let conf = if count > 6 { number(6, "conf")? } else { 1.0 };
+    // Nine columns: MOT16+ ground truth (flag, class, visibility); ten: MOT15 (conf, x, y, z).
+    let (class, visibility) = if count == 9 {
+        let class = integer(7, "class")?;
+        let visibility = number(8, "visibility")?;
+        if !(0.0..=1.0).contains(&visibility) {
             return Err(ParseError::at_line(
                 file,
                 line,
-                "frame",
-                fields[0],
-                "a frame number ≥ 1",
+                "visibility",
+                fields[8],
+                "a fraction in [0, 1]",
             ));
         }
-        let id = integer(1, "id")?;
-        let (left, top, width, height) = (
-            number(2, "left")?,
-            number(3, "top")?,
-            number(4, "width")?,
-            number(5, "height")?,
-        );
-        for (name, v, k) in [("width", width, 4), ("height", height, 5)] {
-            if v <= 0.0 {
-                return Err(ParseError::at_line(file, line, name, fields[k], "a size > 0"));
-            }
+        (u32::try_from(class).ok(), Some(visibility))
+    } else {
+        (None, None)
+    };
+    let bbox = BoxPx {
+        left_px: left - 1.0,
+        top_px: top - 1.0,
+        width_px: width,
+        height_px: height,
+    };
+    Ok(Some(Row {
+        line,
+        frame: frame as u64,
+        id,
+        bbox,
+        conf,
+        class,
+        visibility,
+    }))
+}
+
+/// The rows of a file in its order, blank lines skipped.
+fn read_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
+    let bytes = text.as_bytes();
+    let mut rows = Vec::with_capacity(bytes.iter().filter(|&&b| b == b'\n').count() + 1);
+    let mut columns = [""; MAX_COLUMNS];
+    let (mut start, mut line) = (0, 0);
+    // Rows as `str::lines` gives them: a row ends at '\n' (a '\r' before it is trimmed with the row).
+    while start < bytes.len() {
+        line += 1;
+        if let Some((row, next)) = plain_row(bytes, start, line) {
+            rows.push(row);
+            start = next;
+            continue;
         }
-        let conf = if count > 6 { number(6, "conf")? } else { 1.0 };
-        // Nine columns: MOT16+ ground truth (flag, class, visibility); ten: MOT15 (conf, x, y, z).
-        let (class, visibility) = if count == 9 {
-            let class = integer(7, "class")?;
-            let visibility = number(8, "visibility")?;
-            if !(0.0..=1.0).contains(&visibility) {
-                return Err(ParseError::at_line(
-                    file,
-                    line,
-                    "visibility",
-                    fields[8],
-                    "a fraction in [0, 1]",
-                ));
-            }
-            (u32::try_from(class).ok(), Some(visibility))
-        } else {
-            (None, None)
-        };
-        let bbox = BoxPx {
-            left_px: left - 1.0,
-            top_px: top - 1.0,
-            width_px: width,
-            height_px: height,
-        };
-        rows.push(Row {
-            line,
-            frame: frame as u64,
-            id,
-            bbox,
-            conf,
-            class,
-            visibility,
-        });
+        let end = bytes[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |k| start + k);
+        if let Some(row) = checked_row(file, line, &text[start..end], &mut columns)? {
+            rows.push(row);
+        }
+        start = end + 1;
     }
+    Ok(rows)
+}
+
+/// [`read_rows`] sorted by (frame, id), with no (frame, id) twice.
+fn parse_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
+    let mut rows = read_rows(file, text)?;
     rows.sort_unstable_by_key(|r| (r.frame, r.id, r.line));
     // Sorted, a repeated (frame, id) sits next to its first row; the file's first repeat is the earliest line
     // among the rows that follow an equal key.
@@ -600,6 +762,101 @@ mod tests {
             ),
             "{e}"
         );
+    }
+
+    /// The one-pass reader (`plain_row`) gives the rows, and the errors, that reading every row column by
+    /// column (`checked_row`) gives, to the bit.
+    #[test]
+    fn the_fast_path_reads_rows_as_the_checked_path_does() {
+        fn checked_rows(text: &str) -> Result<Vec<Row>, ParseError> {
+            let mut columns = [""; MAX_COLUMNS];
+            let mut rows = Vec::new();
+            for (k, raw) in text.lines().enumerate() {
+                rows.extend(checked_row("f.txt", k as u64 + 1, raw, &mut columns)?);
+            }
+            Ok(rows)
+        }
+        let check = |text: &str| {
+            let (fast, checked) = (read_rows("f.txt", text), checked_rows(text));
+            assert_eq!(format!("{fast:?}"), format!("{checked:?}"), "{text:?}");
+        };
+        let values = [
+            "1",
+            "2",
+            "-1",
+            "+3",
+            "-0",
+            "0",
+            "007",
+            "3.0",
+            "3.",
+            ".5",
+            "1.5",
+            "-12.75",
+            "0.5",
+            "1e3",
+            "nan",
+            "inf",
+            "1234567890123456",
+            "999999999999999",
+            "99999999999999999",
+            "abc",
+            "",
+            " 4 ",
+            "\t5\x0b",
+            "\u{a0}6",
+            "7\u{a0}",
+            "1 2",
+            "0.25\r",
+            "x",
+            "\u{e9}",
+            "1\u{a0}2",
+        ];
+        let separators = [",", ", ", " ,", " ", "\t", "  ", ",,", " , "];
+        let ends = ["\n", "\r\n", "", " \n", "\u{a0}\n", "\n\n", "\r", ","];
+        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        for _ in 0..20_000 {
+            let columns = 4 + next(8);
+            let separator = separators[next(separators.len())];
+            let mut text = String::new();
+            for _ in 0..1 + next(3) {
+                for k in 0..columns {
+                    if k > 0 {
+                        // Mostly one separator a row; now and then another.
+                        text.push_str(if next(10) == 0 {
+                            separators[next(separators.len())]
+                        } else {
+                            separator
+                        });
+                    }
+                    // Mostly plain numbers that pass the checks.
+                    text.push_str(if next(4) == 0 {
+                        values[next(values.len())]
+                    } else {
+                        values[next(4)]
+                    });
+                }
+                text.push_str(ends[next(ends.len())]);
+            }
+            check(&text);
+        }
+        for text in [
+            "1,1,399,182,121,229,1,-1,-1,-1\r\n1,2,282,201,92,184,1,-1,-1,-1\r\n",
+            "1 9 499.485000 157.830000 31.030000 75.170000 -1 -1 -1 -1\n",
+            "1,1,1,1,3,4,1,1,0.5\n1,2,1,1,3,4,0,7,1.0\n1,3,1,1,3,4,1,-2,1\n1,4,1,1,3,4,1,1,1.5\n",
+            "  1,1,1,1,3,4  \n\n\t\n2 1 1 1 3 4\n2 1 1 1 3 4 , 5\n",
+            "1,1,1,1,3,4,1,\u{e9},x,\u{a0}\n1 1 1 1 3 4 1 \u{e9} x\n1 1 1 1 3 4 1 1\u{a0}1\n",
+            "",
+            "\n",
+        ] {
+            check(text);
+        }
     }
 
     #[test]
