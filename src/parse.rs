@@ -138,6 +138,7 @@ pub fn decimal(text: &str) -> Option<f64> {
 /// [`decimal`] of the longest `[+-]digits[.digits]` that `bytes` starts with, and how many bytes it takes,
 /// in one pass (for readers that scan a row once); `None` when no digit starts it or it has more than 15
 /// digits. What follows the number is the caller's to check.
+#[inline]
 pub fn decimal_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
     let (negative, sign) = match bytes.first() {
         Some(b'-') => (true, 1),
@@ -167,7 +168,9 @@ pub fn decimal_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
     if int_end - sign + frac > 15 {
         return None;
     }
-    let v = significand as f64 / POW10[frac];
+    // Below 10^15 the significand is exact as an i64 and as an f64; a whole number needs no division (by 1).
+    let v = significand as i64 as f64;
+    let v = if frac == 0 { v } else { v / POW10[frac] };
     Some((if negative { -v } else { v }, end))
 }
 

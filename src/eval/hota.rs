@@ -141,7 +141,7 @@ pub fn hota<T>(frames: &[Frame<T>], similarity: impl Fn(&T, &T) -> f64) -> HotaC
     }
     let mut truth_frames = vec![0u64; truth_index.len()];
     let mut hypothesis_frames = vec![0u64; hypothesis_index.len()];
-    let mut sims: Vec<f64> = Vec::new();
+    let mut sims: Vec<f64> = Vec::with_capacity(frames.iter().map(|f| f.truth.len() * f.hypotheses.len()).sum());
     let mut potential: FastMap<(usize, usize), f64> = FastMap::default();
     let (mut row_sum, mut col_sum) = (Vec::new(), Vec::new());
     let (mut t0, mut h0) = (0, 0);

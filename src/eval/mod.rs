@@ -73,32 +73,35 @@ pub fn frames_from<T>(
     truth: impl IntoIterator<Item = (u64, u64, T)>,
     hypotheses: impl IntoIterator<Item = (u64, u64, T)>,
 ) -> Vec<Frame<T>> {
-    // A stable sort keeps the order within a frame, and costs one pass on rows already in frame order.
-    let mut truth: Vec<_> = truth.into_iter().collect();
-    truth.sort_by_key(|r| r.0);
-    let mut hypotheses: Vec<_> = hypotheses.into_iter().collect();
-    hypotheses.sort_by_key(|r| r.0);
-    let (mut truth, mut hypotheses) = (truth.into_iter().peekable(), hypotheses.into_iter().peekable());
+    // A stable sort keeps the order within a frame; rows already in frame order (as ingest gives them) need
+    // none, nor the buffer it would allocate.
+    let sorted = |mut rows: Vec<(u64, u64, T)>| {
+        if !rows.is_sorted_by_key(|r| r.0) {
+            rows.sort_by_key(|r| r.0);
+        }
+        rows
+    };
+    let truth = sorted(truth.into_iter().collect());
+    let hypotheses = sorted(hypotheses.into_iter().collect());
+    // The rows of `frame` at the head of `rest`, taken from it into a vector of their size.
+    fn take<T>(rest: &mut std::vec::IntoIter<(u64, u64, T)>, frame: u64) -> Vec<(u64, T)> {
+        let n = rest.as_slice().iter().take_while(|r| r.0 == frame).count();
+        rest.by_ref().take(n).map(|(_, id, shape)| (id, shape)).collect()
+    }
+    let (mut truth, mut hypotheses) = (truth.into_iter(), hypotheses.into_iter());
     let mut frames = Vec::new();
     loop {
-        let frame = match (truth.peek(), hypotheses.peek()) {
+        let frame = match (truth.as_slice().first(), hypotheses.as_slice().first()) {
             (Some(t), Some(h)) => t.0.min(h.0),
             (Some(t), None) => t.0,
             (None, Some(h)) => h.0,
             (None, None) => return frames,
         };
-        let mut f = Frame {
+        frames.push(Frame {
             frame,
-            truth: Vec::new(),
-            hypotheses: Vec::new(),
-        };
-        while let Some((_, id, shape)) = truth.next_if(|r| r.0 == frame) {
-            f.truth.push((id, shape));
-        }
-        while let Some((_, id, shape)) = hypotheses.next_if(|r| r.0 == frame) {
-            f.hypotheses.push((id, shape));
-        }
-        frames.push(f);
+            truth: take(&mut truth, frame),
+            hypotheses: take(&mut hypotheses, frame),
+        });
     }
 }
 

@@ -134,6 +134,14 @@ struct Row {
     visibility: Option<f64>,
 }
 
+impl Row {
+    /// A result row's track: None for id −1, a plain detection ([`result_rows`] lets no other negative id
+    /// through).
+    fn track_id(&self) -> Option<u64> {
+        u64::try_from(self.id).ok()
+    }
+}
+
 /// The most columns a MOT row has (MOT15's ten); a longer row keeps its count for the checks but no more fields.
 const MAX_COLUMNS: usize = 10;
 
@@ -395,7 +403,12 @@ fn checked_row<'a>(
 /// The rows of a file in its order, blank lines skipped.
 fn read_rows(file: &str, text: &str) -> Result<Vec<Row>, ParseError> {
     let bytes = text.as_bytes();
-    let mut rows = Vec::with_capacity(bytes.iter().filter(|&&b| b == b'\n').count() + 1);
+    // A row a line: counted in blocks whose count fits a byte, which the compiler turns into vector code.
+    let lines: usize = bytes
+        .chunks(255)
+        .map(|block| usize::from(block.iter().fold(0u8, |n, &b| n + u8::from(b == b'\n'))))
+        .sum();
+    let mut rows = Vec::with_capacity(lines + 1);
     let mut columns = [""; MAX_COLUMNS];
     let (mut start, mut line) = (0, 0);
     // Rows as `str::lines` gives them: a row ends at '\n' (a '\r' before it is trimmed with the row).
@@ -521,37 +534,36 @@ fn truth_rows(file: &str, text: &str, params: &MotParams, provenance: &mut Prove
     Ok(rows)
 }
 
-/// The rows of a results file, boxes fitted to the image, with their track ids (None for id −1, a plain
-/// detection).
+/// The rows of a results file, boxes fitted to the image; ids are ≥ 0 or −1 (a plain detection, see
+/// [`Row::track_id`]).
 fn result_rows(
     file: &str,
     text: &str,
     params: &MotParams,
     provenance: &mut Provenance,
-) -> Result<Vec<(Row, Option<u64>)>, ParseError> {
-    let rows = parse_rows(file, text)?;
-    let mut out = Vec::with_capacity(rows.len());
-    for mut row in rows {
-        let track_id = match row.id {
-            -1 => None,
-            id if id >= 0 => Some(id as u64),
-            id => {
-                return Err(ParseError::at_line(
-                    file,
-                    row.line,
-                    "id",
-                    &id.to_string(),
-                    "a track id ≥ 0, or -1",
-                ))
-            }
-        };
-        let Some(bbox) = fit_to_image(file, &row, params, provenance)? else {
+) -> Result<Vec<Row>, ParseError> {
+    let mut rows = parse_rows(file, text)?;
+    let mut kept = 0;
+    for k in 0..rows.len() {
+        let row = &rows[k];
+        if row.id < -1 {
+            return Err(ParseError::at_line(
+                file,
+                row.line,
+                "id",
+                &row.id.to_string(),
+                "a track id ≥ 0, or -1",
+            ));
+        }
+        let Some(bbox) = fit_to_image(file, row, params, provenance)? else {
             continue;
         };
-        row.bbox = bbox;
-        out.push((row, track_id));
+        rows[k].bbox = bbox;
+        rows.swap(kept, k);
+        kept += 1;
     }
-    Ok(out)
+    rows.truncate(kept);
+    Ok(rows)
 }
 
 /// Ground truth: every row with a non-zero "consider" flag becomes an [`ImageTruth`]; rows flagged 0 (MOT16+
@@ -584,11 +596,11 @@ pub fn parse_results(
 ) -> Result<Vec<Detection>, ParseError> {
     Ok(result_rows(file, text, params, provenance)?
         .into_iter()
-        .map(|(row, track_id)| Detection {
+        .map(|row| Detection {
             t_ns: params.t_ns(row.frame),
             frame: row.frame,
             camera_id: params.sequence.clone(),
-            track_id,
+            track_id: row.track_id(),
             box_in_image: row.bbox,
             score: row.conf,
             class: row.class.map(|c| c.to_string()),
@@ -626,7 +638,7 @@ pub fn track_boxes(
 ) -> Result<Vec<FrameBox>, ParseError> {
     result_rows(file, text, params, provenance)?
         .into_iter()
-        .map(|(row, track_id)| match track_id {
+        .map(|row| match row.track_id() {
             Some(id) => Ok((row.frame, id, row.bbox)),
             None => Err(ParseError::at_line(
                 file,
