@@ -1641,10 +1641,8 @@ impl<'a> Accumulator<'a> {
             let (s, t) = (self.prep.sensor(x), x.target as usize);
             self.sensor_keys[t].push((x.id, s.q.to_bits()));
             let tolerance = self.prep.tolerance_nats;
-            if self.defer_terms && !self.sensors[t].is_empty() {
-                if !self.unsettled.contains(&x.target) {
-                    self.unsettled.push(x.target);
-                }
+            if self.defer_terms && !self.sensors[t].is_empty() && !self.unsettled.contains(&x.target) {
+                self.unsettled.push(x.target);
             }
             let term = if self.defer_terms && !self.sensors[t].is_empty() {
                 Bounded::default()
@@ -2711,19 +2709,20 @@ fn lazy_greedy_by_intervals(
         }
     };
     // The queue's head made a live candidate whose key is its interval's upper end as it is now.
-    let tidy = |heap: &mut BinaryHeap<Candidate>, intervals: &[GainInterval], settings: &[Option<usize>]| loop {
-        let Some(&head) = heap.peek() else { break };
-        if settings[head.camera].is_some() {
-            heap.pop();
-            continue;
+    let tidy = |heap: &mut BinaryHeap<Candidate>, intervals: &[GainInterval], settings: &[Option<usize>]| {
+        while let Some(&head) = heap.peek() {
+            if settings[head.camera].is_some() {
+                heap.pop();
+                continue;
+            }
+            let hi = ends(intervals, &head).1;
+            if hi < head.gain {
+                heap.pop();
+                heap.push(Candidate { gain: hi, ..head });
+                continue;
+            }
+            break;
         }
-        let hi = ends(intervals, &head).1;
-        if hi < head.gain {
-            heap.pop();
-            heap.push(Candidate { gain: hi, ..head });
-            continue;
-        }
-        break;
     };
     let mut assigned = 0;
     while assigned < n {
