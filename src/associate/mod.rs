@@ -128,28 +128,7 @@ pub fn network(tracklets: &[TrackletScore], links: &[LinkScore]) -> Result<Track
         });
     }
     for (k, l) in links.iter().enumerate() {
-        let end = |field: &'static str, id: &String| {
-            index
-                .get(id.as_str())
-                .copied()
-                .ok_or_else(|| AssociateError::UnknownTracklet {
-                    index: k,
-                    from: l.from_tracklet_id.clone(),
-                    to: l.to_tracklet_id.clone(),
-                    field,
-                    id: id.clone(),
-                })
-        };
-        let from = end("from_tracklet_id", &l.from_tracklet_id)?;
-        let to = end("to_tracklet_id", &l.to_tracklet_id)?;
-        if !l.cost.is_finite() {
-            return Err(AssociateError::NonFiniteLinkCost {
-                index: k,
-                from: l.from_tracklet_id.clone(),
-                to: l.to_tracklet_id.clone(),
-                value: l.cost,
-            });
-        }
+        let (from, to) = link_ends(k, l, |id| index.get(id).copied())?;
         builder.add_link(from as u32, to as u32, l.cost);
     }
     let pairs: Vec<(u32, u32)> = links
@@ -165,6 +144,35 @@ pub fn network(tracklets: &[TrackletScore], links: &[LinkScore]) -> Result<Track
         GraphError::Cycle { .. } => cycle_link(tracklets.len(), &pairs, links),
         other => unreachable!("tracklets and links were checked before building: {other}"),
     })
+}
+
+/// The ends of link `index` as `place` finds its tracklets, its cost checked finite: what every network
+/// checks of a link, the errors naming the link's index in the scores.
+fn link_ends<P: Copy>(
+    index: usize,
+    l: &LinkScore,
+    place: impl Fn(&str) -> Option<P>,
+) -> Result<(P, P), AssociateError> {
+    let end = |field: &'static str, id: &String| {
+        place(id.as_str()).ok_or_else(|| AssociateError::UnknownTracklet {
+            index,
+            from: l.from_tracklet_id.clone(),
+            to: l.to_tracklet_id.clone(),
+            field,
+            id: id.clone(),
+        })
+    };
+    let from = end("from_tracklet_id", &l.from_tracklet_id)?;
+    let to = end("to_tracklet_id", &l.to_tracklet_id)?;
+    if !l.cost.is_finite() {
+        return Err(AssociateError::NonFiniteLinkCost {
+            index,
+            from: l.from_tracklet_id.clone(),
+            to: l.to_tracklet_id.clone(),
+            value: l.cost,
+        });
+    }
+    Ok((from, to))
 }
 
 /// The error naming a link on a cycle: the network's cycle detection, run on the links alone (tracklets as

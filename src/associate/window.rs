@@ -113,28 +113,7 @@ impl<'a> Window<'a> {
     /// an owned tracklet to one outside the window is counted as cut. Refuses, as [`super::network`] does,
     /// a link whose end is not a tracklet or whose cost is not finite (the window sees every link once).
     pub fn take(&mut self, index: usize, l: &LinkScore) -> Result<bool, AssociateError> {
-        let place = |field: &'static str, id: &String| {
-            self.place
-                .get(id.as_str())
-                .copied()
-                .ok_or_else(|| AssociateError::UnknownTracklet {
-                    index,
-                    from: l.from_tracklet_id.clone(),
-                    to: l.to_tracklet_id.clone(),
-                    field,
-                    id: id.clone(),
-                })
-        };
-        let from = place("from_tracklet_id", &l.from_tracklet_id)?;
-        let to = place("to_tracklet_id", &l.to_tracklet_id)?;
-        if !l.cost.is_finite() {
-            return Err(AssociateError::NonFiniteLinkCost {
-                index,
-                from: l.from_tracklet_id.clone(),
-                to: l.to_tracklet_id.clone(),
-                value: l.cost,
-            });
-        }
+        let (from, to) = super::link_ends(index, l, |id| self.place.get(id).copied())?;
         let inside = from.inside && to.inside;
         self.record.links += u64::from(inside);
         if from.owned {
