@@ -72,16 +72,12 @@ pub fn records_shown<T: Record + Send>(
             .with_context(|| format!("{}: topic {topic}", path.display()))?;
         Ok(records.into_iter().map(|s| s.record).collect())
     };
-    let count = reader.topic_message_count(topic);
-    if count == Some(0) {
+    if reader.topic_message_count(topic) == Some(0) {
         return read(reader);
     }
-    let bar = ui.progress(count, &format!("{command}: {topic}"), "messages");
-    let counter = bar.clone();
-    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    let bar = reading_shown(&mut [(reader, &[topic])], &format!("{command}: {topic}"), ui);
     let out = read(reader);
-    reader.set_progress(None);
-    ui.done(bar);
+    reading_done(&mut [reader], bar, ui);
     out
 }
 

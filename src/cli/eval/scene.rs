@@ -2,7 +2,7 @@
 //! per camera and across cameras.
 
 use super::{write_folder, write_report};
-use crate::cli::input::{expect_kind, expect_made_from, read_config, records_shown, Kind};
+use crate::cli::input::{expect_kind, expect_made_from, read_config, reading_done, reading_shown, records_shown, Kind};
 use crate::cli::out::{out, outln};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
@@ -228,16 +228,9 @@ pub(crate) fn read_truth(
 /// converted), the messages decoded shown as progress.
 fn labelled_detections(reader: &mut LogReader, command: &str, ui: &Ui) -> anyhow::Result<Vec<LabelledDetection>> {
     const TOPIC: &str = "/scene/detections";
-    let bar = ui.progress(
-        reader.topic_message_count(TOPIC),
-        &format!("{command}: {TOPIC}"),
-        "messages",
-    );
-    let counter = bar.clone();
-    reader.set_progress(Some(std::sync::Arc::new(move |n| counter.inc(n))));
+    let bar = reading_shown(&mut [(reader, &[TOPIC])], &format!("{command}: {TOPIC}"), ui);
     let out = reader.read_all_as::<Detection, _>(TOPIC, decode_labelled);
-    reader.set_progress(None);
-    ui.done(bar);
+    reading_done(&mut [reader], bar, ui);
     let out = out.with_context(|| format!("{}: topic {TOPIC}", reader.path().display()))?;
     Ok(out.into_iter().map(|s| s.record).collect())
 }
