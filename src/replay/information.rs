@@ -127,6 +127,28 @@ pub struct Bounded {
     pub gap: f64,
 }
 
+/// A target's looks as its expectation takes them: the live ones (q > 0) most likely first (the sort is
+/// stable, so ties keep the cameras' order), the first `exact_max_cameras` enumerated and the rest folded
+/// in at their expected information; of the enumerated, the certain ones (q = 1) are in every term with
+/// weight 1, so they are folded in exactly too. Returns the folded information, the enumerated looks and
+/// the index of the first uncertain one among them.
+fn enumerated_looks(
+    sensors: &[Sensor],
+    exact_max_cameras: usize,
+) -> (Matrix4<f64>, smallvec::SmallVec<[&Sensor; 12]>, usize) {
+    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
+    live.sort_by(|a, b| b.q.total_cmp(&a.q));
+    let exact = live.len().min(exact_max_cameras);
+    let certain = live[..exact].iter().take_while(|s| s.q >= 1.0).count();
+    let base: Matrix4<f64> = live[exact..]
+        .iter()
+        .map(|s| s.information * s.q.min(1.0))
+        .chain(live[..certain].iter().map(|s| s.information))
+        .sum();
+    live.truncate(exact);
+    (base, live, certain)
+}
+
 /// [`expected_target_information_whitened`], with subtrees of the subsets bounded instead of enumerated
 /// when `tolerance_nats` > 0. The subsets are enumerated depth first, one camera's detection decided per
 /// level; a node of weight w (the probability of the detections decided so far) with information J so
@@ -141,18 +163,8 @@ pub fn expected_target_information_bounded(
     exact_max_cameras: usize,
     tolerance_nats: f64,
 ) -> Bounded {
-    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
-    // Most likely first; the sort is stable, so ties keep the cameras' order.
-    live.sort_by(|a, b| b.q.total_cmp(&a.q));
-    let (exact, folded) = live.split_at(live.len().min(exact_max_cameras));
-    // Certain cameras (q = 1) are in every term with weight 1: fold them in exactly.
-    let certain = exact.iter().take_while(|s| s.q >= 1.0).count();
-    let (certain, uncertain) = exact.split_at(certain);
-    let base: Matrix4<f64> = folded
-        .iter()
-        .map(|s| s.information * s.q.min(1.0))
-        .chain(certain.iter().map(|s| s.information))
-        .sum();
+    let (base, live, first_uncertain) = enumerated_looks(sensors, exact_max_cameras);
+    let uncertain = &live[first_uncertain..];
     // Each subset D (bit i of its mask: whether the i-th uncertain camera detects) has the weight
     // Π q_i or (1 − q_i) and the information base + Σ_{i∈D} K_i, both built in the order of i; the
     // subsets' terms are summed in the order of their masks.
@@ -215,17 +227,8 @@ fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
 /// `depth` conditions on the first detections: 0 is the mean-field bracket of every enumerated look,
 /// d > 0 splits on which look detects first ([`conditioned_bracket`]).
 pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras: usize, depth: usize) -> (f64, f64) {
-    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
-    live.sort_by(|a, b| b.q.total_cmp(&a.q));
-    let (exact, folded) = live.split_at(live.len().min(exact_max_cameras));
-    let certain = exact.iter().take_while(|s| s.q >= 1.0).count();
-    let (certain, uncertain) = exact.split_at(certain);
-    let base: Matrix4<f64> = folded
-        .iter()
-        .map(|s| s.information * s.q.min(1.0))
-        .chain(certain.iter().map(|s| s.information))
-        .sum();
-    conditioned_bracket(&base, uncertain, depth)
+    let (base, live, first_uncertain) = enumerated_looks(sensors, exact_max_cameras);
+    conditioned_bracket(&base, &live[first_uncertain..], depth)
 }
 
 /// The bracket of E_D[g(J + Σ_{r∈D} K_r)] split on the first `depth` detections: with the looks in
