@@ -150,6 +150,14 @@ fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String
     Ok((scores, sha256, window))
 }
 
+/// What associate writes of its output, and stitch of the windows': `/trajectories`, `/associate/stats`,
+/// `/viz/trajectories`.
+pub(crate) fn write_trajectories(w: &mut LogWriter, out: &associate::AssociateOutput) -> anyhow::Result<()> {
+    write_all(w, "/trajectories", out.trajectories.iter().map(|t| (t.start_ns, t)))?;
+    write_all(w, "/associate/stats", [(0, &out.stats)])?;
+    write_all(w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))
+}
+
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let file = read_config(args.config.as_deref())?;
     let flags = argus::flags! { "viz_lifetime_s" => args.viz_lifetime_s }?;
@@ -222,13 +230,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let associate_s = start.elapsed().as_secs_f64();
 
     let mut w = LogWriter::create(&args.out)?;
-    write_all(
-        &mut w,
-        "/trajectories",
-        out.trajectories.iter().map(|t| (t.start_ns, t)),
-    )?;
-    write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
-    write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
+    write_trajectories(&mut w, &out)?;
     if let Some(window) = &window {
         write_all(&mut w, "/associate/window", [(0, &window.record)])?;
         write_all(

@@ -1,7 +1,7 @@
 //! `argus stitch`: the windows of `argus associate --windows N --window K` into one trajectories file.
 
-use crate::cli::associate::WINDOW_STAGE;
-use crate::cli::ingest::{report_diagnostics, write_all};
+use crate::cli::associate::{write_trajectories, WINDOW_STAGE};
+use crate::cli::ingest::report_diagnostics;
 use crate::cli::input::records;
 use crate::cli::{Outcome, Ui};
 use argus::associate::stitch::{self, WindowOutput};
@@ -123,13 +123,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     let out = &stitched.output;
     let mut w = LogWriter::create(&args.out)?;
-    write_all(
-        &mut w,
-        "/trajectories",
-        out.trajectories.iter().map(|t| (t.start_ns, t)),
-    )?;
-    write_all(&mut w, "/associate/stats", [(0, &out.stats)])?;
-    write_all(&mut w, "/viz/trajectories", out.viz.iter().map(|(t, u)| (*t, u)))?;
+    write_trajectories(&mut w, out)?;
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
     let s = &out.stats;
