@@ -748,7 +748,12 @@ fn vehicles(params: &TownParams, layout: &Layout) -> Vec<Target> {
             params.vehicles_per_hour * params.leave(entry - 1)
         };
         for t0 in arrivals(&mut rng, per_hour, -warm_up_s, end_s) {
-            out.push(drive(params, layout, entry, t0, &mut rng));
+            // Every trip is drawn (the stream's draws stay the same), but only those still on the road at
+            // the recording's start are kept: the warm-up grows with the road, the town's memory must not.
+            let target = drive(params, layout, entry, t0, &mut rng);
+            if target.last_s() >= 0.0 {
+                out.push(target);
+            }
         }
     }
     out
