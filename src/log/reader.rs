@@ -442,6 +442,16 @@ impl LogReader {
         topic: &str,
         decode_as: impl Fn(&[u8]) -> Result<O, (String, String)> + Sync,
     ) -> Result<Vec<Stamped<O>>, LogError> {
+        self.read_kept_as::<S, O>(topic, |data| decode_as(data).map(Some))
+    }
+
+    /// As [`read_all_as`](Self::read_all_as), keeping only the messages that `decode_as` gives `Some` for:
+    /// memory is held for the kept records only, chunk by chunk.
+    pub fn read_kept_as<S: Record, O: Send>(
+        &self,
+        topic: &str,
+        decode_as: impl Fn(&[u8]) -> Result<Option<O>, (String, String)> + Sync,
+    ) -> Result<Vec<Stamped<O>>, LogError> {
         use rayon::prelude::*;
         let decode_error = |log_time_ns, sequence, (json_path, message)| LogError::Decode {
             path: self.path.clone(),
@@ -455,16 +465,18 @@ impl LogReader {
             return self
                 .read::<S>(topic)?
                 .raw
-                .map(|m| {
-                    let m = m?;
-                    let record = decode_as(&m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
+                .filter_map(|m| {
+                    let kept = m.and_then(|m| {
+                        let record = decode_as(&m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
+                        Ok(record.map(|record| Stamped {
+                            log_time_ns: m.log_time_ns,
+                            record,
+                        }))
+                    });
                     if let Some(p) = &self.progress {
                         p(1);
                     }
-                    Ok(Stamped {
-                        log_time_ns: m.log_time_ns,
-                        record,
-                    })
+                    kept.transpose()
                 })
                 .collect();
         };
@@ -487,12 +499,15 @@ impl LogReader {
             .par_iter()
             .map(|ci| {
                 let mut out = Vec::new();
-                let decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<O>>| {
-                    let record = decode_as(m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))?;
-                    out.push(Stamped {
-                        log_time_ns: m.log_time_ns,
-                        record,
-                    });
+                let mut decoded = 0u64;
+                let mut decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<O>>| {
+                    decoded += 1;
+                    if let Some(record) = decode_as(m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))? {
+                        out.push(Stamped {
+                            log_time_ns: m.log_time_ns,
+                            record,
+                        });
+                    }
                     Ok::<(), LogError>(())
                 };
                 let start = usize::try_from(ci.chunk_start_offset).ok();
@@ -515,7 +530,7 @@ impl LogReader {
                     }
                 })??;
                 if let Some(p) = &self.progress {
-                    p(out.len() as u64);
+                    p(decoded);
                 }
                 Ok(out)
             })

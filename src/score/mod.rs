@@ -40,6 +40,7 @@ pub mod record;
 pub mod truth;
 mod viz;
 
+pub use probes::Grounds;
 pub use record::{
     ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
     LinkScore, LinkTerms, ModelSource, ModelSummary, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,

@@ -22,7 +22,77 @@ const MAX_FIX_GAP_NS: u64 = 3_000_000_000;
 /// Side of the grid cells that assign fixes to cameras, metres.
 const CELL_M: f64 = 100.0;
 
+/// Where each camera's tracklets lie on the ground: the only places a GPS fix can match a tracklet. Built
+/// from the tracklets alone, so a reader can keep only the fixes that [`Grounds::keeps`] (a city's GPS is
+/// mostly between cameras) and [`match_probes`] gives the same training set from those.
+pub struct Grounds {
+    /// Per camera with ground points (by id, sorted): its tracklets' indices and its ground bounding box,
+    /// widened by the match distance and margin.
+    cameras: Vec<(Vec<usize>, [f64; 4])>,
+    /// Cell → the cameras whose box meets it. Looked up only, never iterated.
+    grid: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl Grounds {
+    pub fn new(tracklets: &[&Tracklet], params: &ScoreParams) -> Grounds {
+        let mut cameras: BTreeMap<&str, (Vec<usize>, [f64; 4])> = BTreeMap::new();
+        for (i, t) in tracklets.iter().enumerate() {
+            let entry = cameras.entry(t.camera_id.as_str()).or_insert_with(|| {
+                (
+                    Vec::new(),
+                    [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                )
+            });
+            entry.0.push(i);
+            for p in t.path.iter().filter_map(|p| p.point_in_world_m) {
+                let b = &mut entry.1;
+                b[0] = b[0].min(p[0]);
+                b[1] = b[1].min(p[1]);
+                b[2] = b[2].max(p[0]);
+                b[3] = b[3].max(p[1]);
+            }
+        }
+        let pad = params.probe_match_distance_m + params.probe_match_margin_m;
+        let cameras: Vec<(Vec<usize>, [f64; 4])> = cameras
+            .into_values()
+            .filter(|(_, b)| b[0].is_finite())
+            .map(|(indices, b)| (indices, [b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad]))
+            .collect();
+        let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (k, (_, b)) in cameras.iter().enumerate() {
+            for cx in cell(b[0])..=cell(b[2]) {
+                for cy in cell(b[1])..=cell(b[3]) {
+                    grid.entry((cx, cy)).or_default().push(k);
+                }
+            }
+        }
+        Grounds { cameras, grid }
+    }
+
+    /// The cameras (indices into `cameras`) whose ground holds the fix.
+    fn holding(&self, f: &GpsFix) -> impl Iterator<Item = usize> + '_ {
+        let [x, y] = f.point_in_world_m;
+        self.grid
+            .get(&(cell(x), cell(y)))
+            .into_iter()
+            .flatten()
+            .copied()
+            .filter(move |&k| {
+                let b = self.cameras[k].1;
+                x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3]
+            })
+    }
+
+    /// Whether the fix lies on some camera's ground: a fix that does not is never compared with a
+    /// tracklet.
+    pub fn keeps(&self, f: &GpsFix) -> bool {
+        self.holding(f).next().is_some()
+    }
+}
+
 /// The training labels: index into `tracklets` → probe vehicle id, for the tracklets matched to one.
+/// `gps` may hold every fix of the scene or only those the tracklets' [`Grounds`] keep: the result is the
+/// same.
 pub fn match_probes(
     tracklets: &[&Tracklet],
     gps: &[GpsFix],
@@ -32,56 +102,18 @@ pub fn match_probes(
     if gps.is_empty() {
         return BTreeMap::new();
     }
-    // Per camera (by id, sorted): its tracklets' indices and its ground bounding box, widened by the match
-    // distance.
-    let mut cameras: BTreeMap<&str, (Vec<usize>, [f64; 4])> = BTreeMap::new();
-    for (i, t) in tracklets.iter().enumerate() {
-        let entry = cameras.entry(t.camera_id.as_str()).or_insert_with(|| {
-            (
-                Vec::new(),
-                [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
-            )
-        });
-        entry.0.push(i);
-        for p in t.path.iter().filter_map(|p| p.point_in_world_m) {
-            let b = &mut entry.1;
-            b[0] = b[0].min(p[0]);
-            b[1] = b[1].min(p[1]);
-            b[2] = b[2].max(p[0]);
-            b[3] = b[3].max(p[1]);
-        }
-    }
-    let pad = params.probe_match_distance_m + params.probe_match_margin_m;
-    let boxes: Vec<(&str, [f64; 4])> = cameras
-        .iter()
-        .filter(|(_, (_, b))| b[0].is_finite())
-        .map(|(c, (_, b))| (*c, [b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad]))
-        .collect();
-    // Looked up only, never iterated.
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    for (k, (_, b)) in boxes.iter().enumerate() {
-        for cx in cell(b[0])..=cell(b[2]) {
-            for cy in cell(b[1])..=cell(b[3]) {
-                grid.entry((cx, cy)).or_default().push(k);
-            }
-        }
-    }
-    let mut fixes_of: Vec<Vec<&GpsFix>> = vec![Vec::new(); boxes.len()];
+    let grounds = Grounds::new(tracklets, params);
+    let mut fixes_of: Vec<Vec<&GpsFix>> = vec![Vec::new(); grounds.cameras.len()];
     for f in gps {
-        let [x, y] = f.point_in_world_m;
-        if let Some(ks) = grid.get(&(cell(x), cell(y))) {
-            for &k in ks {
-                let b = boxes[k].1;
-                if x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] {
-                    fixes_of[k].push(f);
-                }
-            }
+        for k in grounds.holding(f) {
+            fixes_of[k].push(f);
         }
     }
-    let jobs: Vec<(&[usize], Vec<&GpsFix>)> = boxes
+    let jobs: Vec<(&[usize], Vec<&GpsFix>)> = grounds
+        .cameras
         .iter()
         .zip(fixes_of)
-        .map(|((c, _), f)| (cameras[c].0.as_slice(), f))
+        .map(|((indices, _), f)| (indices.as_slice(), f))
         .collect();
     let results: Vec<(Vec<(usize, u64)>, u64)> = jobs
         .into_par_iter()

@@ -9,6 +9,7 @@ use crate::cli::input::{expect_kind, expect_made_from, read_config, reading_done
 use crate::cli::{Outcome, Ui};
 use argus::config;
 use argus::log::provenance::sha256_hex;
+use argus::log::reader::decode;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
@@ -194,7 +195,16 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             let areas: Vec<ImageArea> = records(&scene_reader, areas)?;
             let links: Vec<AreaLink> = records(&scene_reader, area_links)?;
             let transits: Vec<TransitEvent> = records(&scene_reader, transits)?;
-            let gps: Vec<GpsFix> = records(&scene_reader, gps)?;
+            // Only the fixes on some camera's ground are ever compared with a tracklet: a city's GPS is mostly
+            // between cameras, and the others are not held.
+            let grounds = score::Grounds::new(&tracklets.iter().collect::<Vec<_>>(), &params);
+            let gps: Vec<GpsFix> = scene_reader
+                .read_kept_as::<GpsFix, GpsFix>(gps, |data| {
+                    decode::<GpsFix>(data).map(|f| grounds.keeps(&f).then_some(f))
+                })?
+                .into_iter()
+                .map(|s| s.record)
+                .collect();
             let identities: Vec<CrossCameraIdentity> = records(&scene_reader, identities)?;
             Ok((tracklets, cameras, areas, links, transits, gps, identities))
         },
