@@ -10,7 +10,7 @@ use crate::log::record::{Record, RecordKind};
 use crate::viz::{Color, LinePrimitive, LineType, LocationFix, Point3, Pose, SceneEntity, TextPrimitive, Time};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 /// Every record type of this module (the crate's registry calls it).
 pub fn record_kinds() -> Vec<RecordKind> {
@@ -309,15 +309,18 @@ fn crossings(p: [f64; 2], q: [f64; 2], polygon: &[[f64; 2]]) -> Vec<f64> {
 /// fixes (the crossing time would be a guess): the state is taken afresh from the fix after the gap.
 pub struct TransitTracker {
     areas: Vec<GeoArea>,
+    /// Where the areas are: only an area whose box a fix or a track segment meets is tested against it.
+    index: AreaIndex,
     max_gap_ns: u64,
-    /// Per vehicle: the last fix and, per area, whether that fix was inside.
-    vehicles: BTreeMap<u64, (GpsFix, Vec<bool>)>,
+    /// Per vehicle: the last fix and the areas (indices, sorted) that fix was inside.
+    vehicles: BTreeMap<u64, (GpsFix, Vec<usize>)>,
     gaps: u64,
 }
 
 impl TransitTracker {
     pub fn new(areas: Vec<GeoArea>, max_gap_ns: u64) -> Self {
         TransitTracker {
+            index: AreaIndex::new(&areas),
             areas,
             max_gap_ns,
             vehicles: BTreeMap::new(),
@@ -333,34 +336,46 @@ impl TransitTracker {
     /// Adds the next fix of its vehicle (fixes of one vehicle come in time order) and appends the crossings
     /// since the vehicle's previous fix to `out`, in time order.
     pub fn push(&mut self, fix: &GpsFix, out: &mut Vec<TransitEvent>) {
-        let inside_now = |areas: &[GeoArea]| -> Vec<bool> {
-            areas
-                .iter()
-                .map(|a| point_in_polygon(fix.point_in_world_m, &a.polygon_in_world_m))
+        let q = fix.point_in_world_m;
+        let inside_now = |areas: &[GeoArea], index: &AreaIndex| -> Vec<usize> {
+            index
+                .near(q, q)
+                .into_iter()
+                .filter(|&k| point_in_polygon(q, &areas[k].polygon_in_world_m))
                 .collect()
         };
         let Some((last, inside)) = self.vehicles.get_mut(&fix.vehicle_id) else {
-            let state = inside_now(&self.areas);
+            let state = inside_now(&self.areas, &self.index);
             self.vehicles.insert(fix.vehicle_id, (fix.clone(), state));
             return;
         };
         let dt_ns = fix.t_ns.saturating_sub(last.t_ns);
         if dt_ns > self.max_gap_ns {
             self.gaps += 1;
-            *inside = inside_now(&self.areas);
+            *inside = inside_now(&self.areas, &self.index);
             *last = fix.clone();
             return;
         }
-        let (p, q) = (last.point_in_world_m, fix.point_in_world_m);
+        let p = last.point_in_world_m;
         let start = out.len();
-        for (area, inside) in self.areas.iter().zip(inside.iter_mut()) {
+        for k in self.index.near(p, q) {
+            let area = &self.areas[k];
             for u in crossings(p, q, &area.polygon_in_world_m) {
-                *inside = !*inside;
+                let now_inside = match inside.binary_search(&k) {
+                    Ok(at) => {
+                        inside.remove(at);
+                        false
+                    }
+                    Err(at) => {
+                        inside.insert(at, k);
+                        true
+                    }
+                };
                 out.push(TransitEvent {
                     t_ns: last.t_ns + (u * dt_ns as f64).round() as u64,
                     vehicle_id: fix.vehicle_id,
                     geo_area_id: area.geo_area_id.clone(),
-                    event: if *inside {
+                    event: if now_inside {
                         TransitKind::Enter
                     } else {
                         TransitKind::Leave
@@ -371,6 +386,71 @@ impl TransitTracker {
         }
         out[start..].sort_by(|a, b| a.t_ns.cmp(&b.t_ns).then_with(|| a.geo_area_id.cmp(&b.geo_area_id)));
         *last = fix.clone();
+    }
+}
+
+/// The areas' bounding boxes on a grid of cells, so that a fix is tested against the areas near it and not
+/// against every area of a city. A point outside an area's box is outside the area, and a segment whose box
+/// misses the area's box crosses none of its edges; the boxes are widened by [`AreaIndex::MARGIN_M`] so that
+/// rounding near an edge never decides that, and the areas found are tested exactly as before.
+struct AreaIndex {
+    boxes: Vec<[f64; 4]>,
+    /// Cell → the areas (indices, ascending) whose box meets it. Looked up only, never iterated.
+    cells: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl AreaIndex {
+    const CELL_M: f64 = 100.0;
+    const MARGIN_M: f64 = 1.0;
+
+    fn new(areas: &[GeoArea]) -> Self {
+        let mut boxes = Vec::with_capacity(areas.len());
+        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (k, a) in areas.iter().enumerate() {
+            let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            for v in &a.polygon_in_world_m {
+                b = [b[0].min(v[0]), b[1].min(v[1]), b[2].max(v[0]), b[3].max(v[1])];
+            }
+            let m = Self::MARGIN_M;
+            let b = [b[0] - m, b[1] - m, b[2] + m, b[3] + m];
+            if b[0].is_finite() && b[1].is_finite() && b[2].is_finite() && b[3].is_finite() {
+                for cx in Self::cell(b[0])..=Self::cell(b[2]) {
+                    for cy in Self::cell(b[1])..=Self::cell(b[3]) {
+                        cells.entry((cx, cy)).or_default().push(k);
+                    }
+                }
+            }
+            boxes.push(b);
+        }
+        AreaIndex { boxes, cells }
+    }
+
+    fn cell(v: f64) -> i64 {
+        (v / Self::CELL_M).floor() as i64
+    }
+
+    /// The areas (indices, ascending) whose box meets the box of the segment p→q.
+    fn near(&self, p: [f64; 2], q: [f64; 2]) -> Vec<usize> {
+        let lo = [p[0].min(q[0]), p[1].min(q[1])];
+        let hi = [p[0].max(q[0]), p[1].max(q[1])];
+        if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+            // Not a place on the ground: every area is tested, as without the index.
+            return (0..self.boxes.len()).collect();
+        }
+        let mut out = Vec::new();
+        for cx in Self::cell(lo[0])..=Self::cell(hi[0]) {
+            for cy in Self::cell(lo[1])..=Self::cell(hi[1]) {
+                for &k in self.cells.get(&(cx, cy)).into_iter().flatten() {
+                    let b = self.boxes[k];
+                    if lo[0] <= b[2] && hi[0] >= b[0] && lo[1] <= b[3] && hi[1] >= b[1] {
+                        out.push(k);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 }
 
