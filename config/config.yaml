@@ -9,7 +9,8 @@ out: out/city
 town_cameras: 16
 town_duration_min: 30
 town_seed: 1
-# Camera shards (`argus split --by camera --shards`): tracklets run once per shard.
+# Camera shards (`argus ingest nocross --shards`, the files `argus split --by camera --shards` writes):
+# tracklets run once per shard.
 shards: 4
 # Blocks of from-cameras (`argus score --model --shards`): score's apply runs once per block, after one
 # `score --learn`.

@@ -1,11 +1,13 @@
 """Per-job costs of the city chain, single process and sharded (the figures of docs/scale.md).
 
 Runs the chain on a generated town twice: one process per stage (as the Makefile does), and sharded as
-workflow/Snakefile runs it (split by camera, tracklets per shard, merge; score --learn, score --model per block
-of cameras, merge; associate), each job under
+workflow/Snakefile runs it (ingest writing the scene and its camera shards, tracklets per shard, merge; score
+--learn, score --model per block of cameras, merge; associate), each job under
 /usr/bin/time: CPU seconds (user + system), peak resident memory, bytes read (its input files) and written.
 Then the workflow itself on the same town (local executor, 2 cores) for its wall time, and a dry run for the
-time Snakemake takes to build its DAG. Prints markdown tables.
+time Snakemake takes to build its DAG. Prints markdown tables. `argus split` of the single run's scene is
+timed beside them (what the workflow ran before ingest wrote the shards; not part of either chain), and its
+shards compared with ingest's byte for byte.
 """
 
 import argparse
@@ -90,10 +92,10 @@ def main():
     subprocess.run(["rm", "-rf", str(d)], check=True)
     d.mkdir()
     print("\nsharded\n\n" + header)
-    t = timed([a, "-q", "split", scene, "--by", "camera", "--shards", args.shards, "--out-dir", d / "split"],
-              [scene], [d / "split"])
-    sharded = {"split": t[1], "shards": 0.0}
-    print(row("split", t), flush=True)
+    t = timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", d / "scene.mcap", "--shards", args.shards,
+               "--out-dir", d / "split"], [town], [d / "scene.mcap", d / "split"])
+    sharded = {"ingest": t[1], "shards": 0.0}
+    print(row("ingest nocross --shards", t), flush=True)
     parts = []
     for k in range(args.shards):
         shard, part = d / "split" / f"shard-{k}.mcap", d / f"tracklets-{k}.mcap"
@@ -107,7 +109,8 @@ def main():
 
     tracklets = d / "tracklets.mcap"
     model = d / "score-model.mcap"
-    t = timed([a, "-q", "score", tracklets, "--scene", scene, "--learn", "-o", model], [tracklets, scene], [model])
+    t = timed([a, "-q", "score", tracklets, "--scene", d / "scene.mcap", "--learn", "-o", model],
+              [tracklets, d / "scene.mcap"], [model])
     sharded["learn"], sharded["apply"] = t[1], 0.0
     print(row("score --learn", t), flush=True)
     applied = []
@@ -122,16 +125,29 @@ def main():
     sharded["merge scores"] = t[1]
     print(row("merge (scores)", t), flush=True)
 
+    # The split the workflow ran before ingest wrote the shards, for comparison (in neither chain).
+    t = timed([a, "-q", "split", scene, "--by", "camera", "--shards", args.shards, "--out-dir", s / "split"],
+              [scene], [s / "split"])
+    print("\nfor comparison (in neither chain)\n\n" + header + "\n" + row("split (of the single run's scene)", t))
+    same_shards = all((s / "split" / f"shard-{k}.mcap").read_bytes() == (d / "split" / f"shard-{k}.mcap").read_bytes()
+                      for k in range(args.shards))
+    same_scene = scene.read_bytes() == (d / "scene.mcap").read_bytes()
+
     # CPU of each stage both ways, from the jobs above (associate is one job either way).
-    tracklets_sharded = sharded["split"] + sharded["shards"] + sharded["merge"]
+    ingest_tracklets_single = cpu["ingest"] + cpu["tracklets"]
+    ingest_tracklets_sharded = sharded["ingest"] + sharded["shards"] + sharded["merge"]
     score_sharded = sharded["learn"] + sharded["apply"] + sharded["merge scores"]
     single_chain = sum(cpu.values())
-    sharded_chain = single_chain - cpu["tracklets"] + tracklets_sharded - cpu["score"] + score_sharded
+    sharded_chain = single_chain - ingest_tracklets_single + ingest_tracklets_sharded - cpu["score"] + score_sharded
     print("\nCPU s per stage, single process and sharded, in this run\n")
     print("| stage | single | sharded | ratio |\n|---|---|---|---|")
-    print(f"| tracklets (sharded: split {sharded['split']:.1f} + {args.shards} shards {sharded['shards']:.1f} + "
-          f"merge {sharded['merge']:.1f}) | {cpu['tracklets']:.1f} | {tracklets_sharded:.1f} | "
-          f"{tracklets_sharded / cpu['tracklets']:.2f} |")
+    print(f"| ingest (sharded: the scene and {args.shards} shards) | {cpu['ingest']:.1f} | {sharded['ingest']:.1f} | "
+          f"{sharded['ingest'] / cpu['ingest']:.2f} |")
+    print(f"| tracklets (sharded: {args.shards} shards {sharded['shards']:.1f} + merge {sharded['merge']:.1f}) | "
+          f"{cpu['tracklets']:.1f} | {sharded['shards'] + sharded['merge']:.1f} | "
+          f"{(sharded['shards'] + sharded['merge']) / cpu['tracklets']:.2f} |")
+    print(f"| ingest and tracklets | {ingest_tracklets_single:.1f} | {ingest_tracklets_sharded:.1f} | "
+          f"{ingest_tracklets_sharded / ingest_tracklets_single:.2f} |")
     print(f"| score (sharded: learn {sharded['learn']:.1f} + {score_shards} applies {sharded['apply']:.1f} + "
           f"merge {sharded['merge scores']:.1f}) | {cpu['score']:.1f} | {score_sharded:.1f} | "
           f"{score_sharded / cpu['score']:.2f} |")
@@ -141,6 +157,8 @@ def main():
         same = subprocess.run([str(a), "cat", str(d / name)], capture_output=True).stdout == \
             subprocess.run([str(a), "cat", str(s / name)], capture_output=True).stdout
         print(f"\nmerged {name} carries the single run's messages: {same}")
+    print(f"\ningest's scene is the single run's bytes: {same_scene}; its {args.shards} shards are the bytes of "
+          f"`argus split` of the single run's scene: {same_shards}")
     if args.no_workflow:
         return
 
@@ -151,16 +169,15 @@ def main():
            "--cores", "2", "--quiet", "all"]
     subprocess.run(["rm", "-rf", str(wf)], check=True)
     wf.mkdir()
-    # The workflow starts from the town already made: link it in, so that synth and ingest are up to date.
+    # The workflow starts from the town already made: link it in, so that synth is up to date.
     (wf / "town").symlink_to(town)
-    (wf / "scene.mcap").symlink_to(scene)
     start = time.monotonic()
     subprocess.run(smk + ["--dry-run"] + config, cwd=ROOT, check=True, capture_output=True)
     dag = time.monotonic() - start
     start = time.monotonic()
     subprocess.run(smk + config, cwd=ROOT, check=True, capture_output=True)
     whole = time.monotonic() - start
-    print(f"\nworkflow (local executor, 2 cores): {whole:.1f} s wall for split..associate; "
+    print(f"\nworkflow (local executor, 2 cores): {whole:.1f} s wall for ingest..associate; "
           f"its dry run (DAG, no jobs): {dag:.1f} s")
 
 

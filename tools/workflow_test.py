@@ -1,11 +1,14 @@
 """The Snakemake workflow (workflow/Snakefile) against the single-machine chain, and its faults.
 
 1. The chain run by hand, one process per stage (as the Makefile runs it): synth town, ingest, tracklets,
-   score, associate.
-2. The workflow, local executor, 2 cores, the scene split into camera shards and score applied per block of
-   cameras: the scene byte-identical to the single run's; tracklets, links and trajectories carrying the same
-   messages (`argus cat`: topic, log time, data) as the single run's (the provenance differs: the merges name
-   the shards).
+   score, associate; and `argus split` of the scene, and associate in time windows stitched.
+2. The workflow, local executor, 2 cores, ingest writing the scene and its camera shards in one job and score
+   applied per block of cameras: the scene and every shard byte-identical to the single run's scene and its
+   split; tracklets, links and trajectories carrying the same messages (`argus cat`: topic, log time, data) as
+   the single run's (the provenance differs: the merges name the shards). Then the workflow with associate in
+   time windows (`associate_windows`) and `argus stitch`: its trajectories carry the messages of the windows
+   stitched by hand from the single run's scores, and, with the overlap past the longest link on this town,
+   the single run's trajectories.
 3. Faults: a tracklets job is SIGKILLed while it runs; Snakemake runs it again (the profile's retries) and
    every output is the same bytes as the undisturbed workflow's. A corrupt shard fails its job with argus's
    one-line error while the other shards' jobs finish (--keep-going).
@@ -65,10 +68,10 @@ def argus_children(out):
     return found
 
 
-def start_from_scene(done, fresh):
-    """A workflow folder holding `done`'s town and scene, times kept."""
+def start_from_scene(done, fresh, more=()):
+    """A workflow folder holding `done`'s town, scene and shards (and `more` of its files), times kept."""
     fresh.mkdir()
-    for name in ["town", "scene.mcap"]:
+    for name in ["town", "scene.mcap", "split", *more]:
         subprocess.run(["cp", "-a", str(done / name), str(fresh / name)], check=True)
 
 
@@ -80,6 +83,8 @@ def main():
     ap.add_argument("--cameras", type=int, default=16)
     ap.add_argument("--minutes", type=int, default=30)
     ap.add_argument("--shards", type=int, default=4)
+    ap.add_argument("--windows", type=int, default=3, help="associate's time windows in the second workflow run")
+    ap.add_argument("--overlap-s", type=int, default=800, help="their overlap, seconds")
     args = ap.parse_args()
     args.argus = args.argus.resolve()
     out = args.out.resolve()
@@ -98,6 +103,13 @@ def main():
     run([a, "-q", "score", single / "tracklets.mcap", "--scene", single / "scene.mcap", "-o", single / "scores.mcap"])
     run([a, "-q", "associate", single / "scores.mcap", "-o", single / "trajectories.mcap"])
     print(f"single run: {time.monotonic() - start:.1f} s")
+    run([a, "-q", "split", single / "scene.mcap", "--by", "camera", "--shards", args.shards,
+         "--out-dir", single / "split"])
+    windows = [single / "associate" / f"window-{k}.mcap" for k in range(args.windows)]
+    for k, window in enumerate(windows):
+        run([a, "-q", "associate", single / "scores.mcap", "--windows", args.windows, "--window", k,
+             "--overlap-s", args.overlap_s, "-o", window])
+    run([a, "-q", "stitch", *windows, "-o", single / "stitched.mcap"])
 
     # 2. The workflow, undisturbed.
     city = out / "city-a"
@@ -106,13 +118,38 @@ def main():
     print(f"workflow, {args.shards} shards: {time.monotonic() - start:.1f} s")
     if (city / "scene.mcap").read_bytes() != (single / "scene.mcap").read_bytes():
         fail("the workflow's scene.mcap is not the single run's bytes")
+    shards = sorted(p.name for p in (city / "split").iterdir())
+    if shards != sorted(p.name for p in (single / "split").iterdir()):
+        fail(f"the workflow's shards {shards} are not those of `argus split` of the single run's scene")
+    for name in shards:
+        if (city / "split" / name).read_bytes() != (single / "split" / name).read_bytes():
+            fail(f"ingest's split/{name} is not the bytes of `argus split` of the single run's scene")
+    print(f"  scene and its {len(shards)} shards: the bytes of the single run's ingest and split")
     for name, what in [("tracklets.mcap", "tracklets"), ("scores.mcap", "links"), ("trajectories.mcap", "trajectories")]:
         if cat(a, city / name) != cat(a, single / name):
             fail(f"{what}: {city / name} does not carry the single run's messages")
         print(f"  {what}: the same messages as the single run")
 
-    # 3a. A tracklets job killed while it runs (from the scene already made: copied with its times, so that
-    # Snakemake finds synth and ingest done).
+    # 2b. Associate in time windows and stitched, from the scores already made (copied with their times).
+    windowed = out / "city-w"
+    start_from_scene(city, windowed, ["tracklets", "tracklets.mcap", "score-model.mcap", "scores",
+                                      "scores.mcap"])
+    start = time.monotonic()
+    run(snakemake_cmd(args, windowed, f"associate_windows={args.windows}", f"associate_overlap_s={args.overlap_s}"))
+    print(f"workflow, {args.windows} associate windows of {args.overlap_s} s overlap: "
+          f"{time.monotonic() - start:.1f} s")
+    if sorted(p.name for p in (windowed / "associate").iterdir()) != sorted(w.name for w in windows):
+        fail(f"the workflow's windows are not {[w.name for w in windows]}")
+    stitched = cat(a, windowed / "trajectories.mcap")
+    if stitched != cat(a, single / "stitched.mcap"):
+        fail("stitched trajectories: not the messages of the single run's windows stitched by hand")
+    print("  stitched trajectories: the same messages as the single run's windows stitched")
+    if stitched != cat(a, single / "trajectories.mcap"):
+        fail(f"stitched trajectories: not the single run's trajectories (overlap {args.overlap_s} s)")
+    print("  stitched trajectories: the same messages as the single run's associate")
+
+    # 3a. A tracklets job killed while it runs (from the scene and shards already made: copied with their
+    # times, so that Snakemake finds synth and ingest done).
     killed = out / "city-b"
     start_from_scene(city, killed)
     proc = subprocess.Popen([str(c) for c in snakemake_cmd(args, killed)], cwd=ROOT,
@@ -142,7 +179,6 @@ def main():
     # 3b. A corrupt shard.
     corrupt = out / "city-c"
     start_from_scene(city, corrupt)
-    run(snakemake_cmd(args, corrupt, "--until", "split"))
     bad = corrupt / "split" / "shard-1.mcap"
     bad.write_bytes(bad.read_bytes()[: bad.stat().st_size // 2])
     r = subprocess.run([str(c) for c in snakemake_cmd(args, corrupt, "--keep-going")], cwd=ROOT,

@@ -2,6 +2,7 @@
 
 mod associate;
 mod bench;
+mod camera_shards;
 mod cat;
 mod diff;
 mod eval;

@@ -1,4 +1,5 @@
-//! Past one machine: `argus split` by camera, the stages on each shard, `argus merge`, against the single run.
+//! Past one machine: `argus split` by camera (and `argus ingest --shards`, which writes the same shards), the
+//! stages on each shard, `argus merge`, against the single run.
 
 use argus::log::LogReader;
 use std::path::{Path, PathBuf};
@@ -182,6 +183,125 @@ fn tracklets_of_camera_shards_merged_equal_the_single_run_and_so_do_links_and_tr
     run(&[&"-q", &"associate", &scores_single, &"-o", &t_single]);
     run(&[&"-q", &"associate", &scores_merged, &"-o", &t_merged]);
     assert_same_messages(&t_single, &t_merged);
+}
+
+/// `ingest nocross --shards N --out-dir DIR` writes the scene plain ingest writes and the shards `argus split`
+/// of that scene writes, byte for byte (guards the workflow, which no longer runs split, against drift
+/// between the two writers of shards).
+#[test]
+fn ingest_writes_the_scene_and_the_shards_split_writes() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let split = d.join("split");
+    run(&[
+        &"-q",
+        &"split",
+        &scene,
+        &"--by",
+        &"camera",
+        &"--shards",
+        &"4",
+        &"--out-dir",
+        &split,
+    ]);
+    let (both, raw) = (d.join("both"), d.join("town"));
+    let (scene_b, split_b) = (both.join("scene.mcap"), both.join("split"));
+    run(&[
+        &"-q",
+        &"ingest",
+        &"nocross",
+        &"--dir",
+        &raw,
+        &"-o",
+        &scene_b,
+        &"--shards",
+        &"4",
+        &"--out-dir",
+        &split_b,
+    ]);
+    assert!(
+        std::fs::read(&scene).unwrap() == std::fs::read(&scene_b).unwrap(),
+        "the scene is not plain ingest's"
+    );
+    let names = |dir: &Path| {
+        let mut n: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        n.sort();
+        n
+    };
+    assert_eq!(names(&split_b), names(&split));
+    for name in names(&split) {
+        assert!(
+            std::fs::read(split.join(&name)).unwrap() == std::fs::read(split_b.join(&name)).unwrap(),
+            "{name} is not split's bytes"
+        );
+    }
+    // Run again over its own outputs: the same bytes (the shards' folder replaces an earlier split's).
+    run(&[
+        &"-q",
+        &"ingest",
+        &"nocross",
+        &"--dir",
+        &raw,
+        &"-o",
+        &scene_b,
+        &"--shards",
+        &"4",
+        &"--out-dir",
+        &split_b,
+    ]);
+    assert!(std::fs::read(split.join("shard-3.mcap")).unwrap() == std::fs::read(split_b.join("shard-3.mcap")).unwrap());
+}
+
+/// Shards ingest cannot write fail before anything is written, with one line naming the flag.
+#[test]
+fn ingest_refuses_shards_it_cannot_write() {
+    let dir = scratch();
+    let d = dir.path();
+    town(d);
+    let raw = d.join("town");
+    let (scene, split) = (d.join("out").join("scene.mcap"), d.join("out").join("split"));
+    let ingest = |out: &Path, shards: &str, out_dir: &Path| {
+        argus([
+            OsArg::from("ingest"),
+            "nocross".into(),
+            "--dir".into(),
+            raw.clone().into(),
+            "-o".into(),
+            out.into(),
+            "--shards".into(),
+            shards.into(),
+            "--out-dir".into(),
+            out_dir.into(),
+        ])
+    };
+    let too_many = ingest(&scene, "7", &split);
+    assert_eq!(too_many.status.code(), Some(2));
+    let e = stderr(&too_many);
+    assert!(e.contains("ingest nocross: --shards 7: expected 1 to 6 (the scene's cameras)"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    let inside = ingest(&split.join("scene.mcap"), "2", &split);
+    assert_eq!(inside.status.code(), Some(2));
+    let e = stderr(&inside);
+    assert!(e.contains("is inside --out-dir"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(!scene.exists() && !split.exists());
+    let alone = argus([
+        OsArg::from("ingest"),
+        "nocross".into(),
+        "--dir".into(),
+        raw.clone().into(),
+        "-o".into(),
+        scene.clone().into(),
+        "--shards".into(),
+        "2".into(),
+    ]);
+    assert_eq!(alone.status.code(), Some(2));
+    assert!(stderr(&alone).contains("--out-dir"), "{}", stderr(&alone));
+    assert!(!scene.exists());
 }
 
 /// Shards that do not belong together, or a corrupt one, fail with one line naming the file, and nothing is

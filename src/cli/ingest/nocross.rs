@@ -1,7 +1,7 @@
 //! `argus ingest nocross`: NOCrossCamera-style raw files (cameras, areas, detections, GPS, identities) into a
 //! scene. The detections and GPS files are streamed: read, validated and written record by record.
 
-use crate::cli::ingest::report_diagnostics;
+use crate::cli::ingest::{report_diagnostics, SceneOut, ShardsOut};
 use crate::cli::input::read_config;
 use crate::cli::input::read_input;
 use crate::cli::{Outcome, Ui};
@@ -10,7 +10,7 @@ use argus::config;
 use argus::ingest::nocross::{self, Areas, DetectionOptions, DetectionReader, GpsReader, NocrossParams};
 use argus::ingest::outside::OutsideImage;
 use argus::log::provenance::Provenance;
-use argus::log::{LogWriter, Record};
+use argus::log::Record;
 use argus::scene::traffic::{self, TransitTracker};
 use argus::scene::viz::camera_entity;
 use argus::viz::{SceneUpdate, Time};
@@ -53,6 +53,15 @@ pub struct Args {
     /// GPS fixes further apart than this are not interpolated, seconds [default: 5].
     #[arg(long, value_name = "S")]
     gps_max_gap_s: Option<f64>,
+    /// Also write the scene's camera shards, N blocks of consecutive cameras, into --out-dir while the scene is
+    /// written: the files `argus split SCENE --by camera --shards N` would write (see `argus split --help`),
+    /// without reading the scene again [default: no shards].
+    #[arg(long, value_name = "N", requires = "out_dir")]
+    shards: Option<usize>,
+    /// Folder of the camera shards (with --shards): shard-0.mcap, shard-1.mcap, ..., written whole, replacing
+    /// only an earlier split's.
+    #[arg(long, value_name = "DIR", requires = "shards")]
+    out_dir: Option<PathBuf>,
 }
 
 /// Which file to read for one input: the explicit flag, else the folder's file (if `optional`, only when it
@@ -148,7 +157,17 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         None => Vec::new(),
     };
 
-    let mut w = LogWriter::create(&args.out)?;
+    let inputs: Vec<PathBuf> = [Some(&cameras_path), Some(&detections_path)]
+        .into_iter()
+        .chain([areas_path.as_ref(), gps_path.as_ref(), identities_path.as_ref()])
+        .flatten()
+        .cloned()
+        .collect();
+    let shards = args
+        .shards
+        .zip(args.out_dir.as_deref())
+        .map(|(shards, out_dir)| ShardsOut { shards, out_dir });
+    let mut w = SceneOut::create("ingest nocross", &args.out, shards, &cameras.cameras, &inputs)?;
     write_static(&mut w, "/scene/cameras", &cameras.cameras)?;
     write_static(&mut w, "/scene/areas", &areas.areas)?;
     write_static(&mut w, "/scene/area_links", &areas.links)?;
@@ -255,7 +274,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         );
     }
 
-    let path = w.finish(&provenance)?;
+    let (path, shards) = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
     let per_camera: Vec<String> = if cameras.cameras.len() <= 8 {
         cameras
@@ -277,10 +296,26 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         areas.links.len(),
         identities.len(),
     ));
+    if let Some((dir, counts)) = shards {
+        ui.note(&format!(
+            "wrote {}: {} shards by camera, {} to {} messages each",
+            dir.display(),
+            counts.len(),
+            counts.iter().min().expect("at least one shard"),
+            counts.iter().max().expect("at least one shard"),
+        ));
+    }
     Ok(Outcome::Success)
 }
 
 /// Writes records at time 0 on `topic`; an empty list makes no channel.
-fn write_static<T: Record>(w: &mut LogWriter, topic: &str, records: &[T]) -> anyhow::Result<()> {
-    crate::cli::ingest::write_all(w, topic, records.iter().map(|r| (0, r)))
+fn write_static<T: Record>(w: &mut SceneOut, topic: &str, records: &[T]) -> anyhow::Result<()> {
+    if records.is_empty() {
+        return Ok(());
+    }
+    let mut channel = w.channel::<T>(topic)?;
+    for r in records {
+        w.write(&mut channel, 0, r)?;
+    }
+    Ok(())
 }
