@@ -281,7 +281,10 @@ fn ingest_refuses_shards_it_cannot_write() {
     let too_many = ingest(&scene, "7", &split);
     assert_eq!(too_many.status.code(), Some(2));
     let e = stderr(&too_many);
-    assert!(e.contains("ingest nocross: --shards 7: expected 1 to 6 (the scene's cameras)"), "{e}");
+    assert!(
+        e.contains("ingest nocross: --shards 7: expected 1 to 6 (the scene's cameras)"),
+        "{e}"
+    );
     assert_eq!(e.trim().lines().count(), 1, "{e}");
     let inside = ingest(&split.join("scene.mcap"), "2", &split);
     assert_eq!(inside.status.code(), Some(2));

@@ -135,7 +135,10 @@ impl SceneOut {
             None => None,
             Some(s) => {
                 let inside = |dir: &Path| {
-                    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+                    let parent = out
+                        .parent()
+                        .filter(|p| !p.as_os_str().is_empty())
+                        .unwrap_or(Path::new("."));
                     match (parent.canonicalize(), dir.canonicalize()) {
                         (Ok(p), Ok(d)) => p.starts_with(d),
                         _ => out.starts_with(dir),
@@ -169,7 +172,12 @@ impl SceneOut {
     }
 
     /// Writes one record at `log_time_ns` to the scene and, if its type has a camera, to its camera's shard.
-    pub fn write<T: Record>(&mut self, channel: &mut SceneChannel<T>, log_time_ns: u64, record: &T) -> anyhow::Result<()> {
+    pub fn write<T: Record>(
+        &mut self,
+        channel: &mut SceneChannel<T>,
+        log_time_ns: u64,
+        record: &T,
+    ) -> anyhow::Result<()> {
         // The scene's writer checks the record (no NaN or infinity) and encodes it; the shard gets the same
         // encoding.
         self.scene.write(&mut channel.scene, log_time_ns, record)?;
@@ -215,7 +223,9 @@ fn file_sha256(path: &Path) -> anyhow::Result<String> {
     let mut hasher = Sha256::new();
     let mut block = vec![0u8; 1 << 20];
     loop {
-        let n = file.read(&mut block).with_context(|| format!("reading {}", path.display()))?;
+        let n = file
+            .read(&mut block)
+            .with_context(|| format!("reading {}", path.display()))?;
         if n == 0 {
             break;
         }
