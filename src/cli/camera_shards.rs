@@ -56,6 +56,12 @@ pub struct TopicShards {
     channels: Vec<Option<Channel<Encoded>>>,
 }
 
+/// The shards' folder once in place, and the number of records in each shard.
+pub struct Written {
+    pub dir: PathBuf,
+    pub counts: Vec<u64>,
+}
+
 /// The shard files being written into their folder, which appears whole on [`CameraShards::finish`].
 pub struct CameraShards {
     folder: OutputFolder,
@@ -150,9 +156,8 @@ impl CameraShards {
     }
 
     /// Completes every shard, each with its provenance (stage `split`: how it was cut, its cameras, and the
-    /// scene by name and `sha256` digest), and renames the folder into place. Returns the folder and the
-    /// number of records in each shard.
-    pub fn finish(self, scene: &Path, sha256: &str) -> anyhow::Result<(PathBuf, Vec<u64>)> {
+    /// scene by name and `sha256` digest), and renames the folder into place.
+    pub fn finish(self, scene: &Path, sha256: &str) -> anyhow::Result<Written> {
         let shards = self.writers.len();
         for (k, w) in self.writers.into_iter().enumerate() {
             let params = ShardParams {
@@ -165,6 +170,9 @@ impl CameraShards {
             provenance.add_input_digest(scene, sha256.to_string());
             w.finish(&provenance)?;
         }
-        Ok((self.folder.finish()?, self.counts))
+        Ok(Written {
+            dir: self.folder.finish()?,
+            counts: self.counts,
+        })
     }
 }

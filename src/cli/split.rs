@@ -1,7 +1,7 @@
 //! `argus split`: a scene into shards that stages can run on apart (`--by camera`: each shard the records of
 //! a block of cameras), for running past one machine; `argus merge` puts the stages' outputs together.
 
-use crate::cli::camera_shards::{By, CameraShards};
+use crate::cli::camera_shards::{By, CameraShards, Written};
 use crate::cli::input::{expect_kind, Kind};
 use crate::cli::merge::{channels_in_order, kind_of};
 use crate::cli::{Outcome, Ui};
@@ -77,7 +77,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             shards.write_json(&mut topic, m.log_time_ns, &m.data, at)?;
         }
     }
-    let (path, counts) = shards.finish(&args.scene, &sha256)?;
+    let Written { dir: path, counts } = shards.finish(&args.scene, &sha256)?;
     ui.note(&format!(
         "wrote {}: {} shards of {} cameras by camera, {} to {} messages each; {}",
         path.display(),

@@ -6,7 +6,7 @@ mod mot;
 mod nocross;
 mod wildtrack;
 
-use crate::cli::camera_shards::{CameraShards, TopicShards};
+use crate::cli::camera_shards::{CameraShards, TopicShards, Written};
 use crate::cli::{Outcome, Ui};
 use argus::ingest::Scene;
 use argus::log::{Channel, LogWriter, Provenance, Record, RecordKind};
@@ -198,9 +198,9 @@ impl SceneOut {
 
     /// Completes the scene with its provenance and renames it into place; then the shards, whose provenance
     /// names the scene and its digest, and their folder. Returns the scene's path and, with shards, their
-    /// folder and the number of records in each. A failure of the shards removes the scene, so that the
+    /// folder and counts. A failure of the shards removes the scene, so that the
     /// command leaves neither.
-    pub fn finish(self, provenance: &Provenance) -> anyhow::Result<(PathBuf, Option<(PathBuf, Vec<u64>)>)> {
+    pub fn finish(self, provenance: &Provenance) -> anyhow::Result<(PathBuf, Option<Written>)> {
         let path = self.scene.finish(provenance)?;
         let Some(shards) = self.shards else {
             return Ok((path, None));

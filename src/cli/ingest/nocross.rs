@@ -1,6 +1,7 @@
 //! `argus ingest nocross`: NOCrossCamera-style raw files (cameras, areas, detections, GPS, identities) into a
 //! scene. The detections and GPS files are streamed: read, validated and written record by record.
 
+use crate::cli::camera_shards::Written;
 use crate::cli::ingest::{report_diagnostics, SceneOut, ShardsOut};
 use crate::cli::input::read_config;
 use crate::cli::input::read_input;
@@ -296,7 +297,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         areas.links.len(),
         identities.len(),
     ));
-    if let Some((dir, counts)) = shards {
+    if let Some(Written { dir, counts }) = shards {
         ui.note(&format!(
             "wrote {}: {} shards by camera, {} to {} messages each",
             dir.display(),
