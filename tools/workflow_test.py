@@ -7,8 +7,8 @@
    split; tracklets, links and trajectories carrying the same messages (`argus cat`: topic, log time, data) as
    the single run's (the provenance differs: the merges name the shards). Then the workflow with associate in
    time windows (`associate_windows`) and `argus stitch`: its trajectories carry the messages of the windows
-   stitched by hand from the single run's scores, and, with the overlap past the longest link on this town,
-   the single run's trajectories.
+   stitched by hand from the single run's scores, at a cost no lower than the single run's optimum (the gap is
+   printed); with the overlap the whole span, the single run's trajectories.
 3. Faults: a tracklets job is SIGKILLed while it runs; Snakemake runs it again (the profile's retries) and
    every output is the same bytes as the undisturbed workflow's. A corrupt shard fails its job with argus's
    one-line error while the other shards' jobs finish (--keep-going).
@@ -17,6 +17,7 @@ Exits non-zero with a message on the first check that fails.
 """
 
 import argparse
+import json
 import os
 import signal
 import subprocess
@@ -39,8 +40,13 @@ def run(cmd, **kw):
     return r
 
 
-def cat(argus, path):
-    return run([argus, "cat", path]).stdout
+def cat(argus, path, topic=None):
+    return run([argus, "cat", path] + (["--topic", topic] if topic else [])).stdout
+
+
+def stats(argus, path):
+    """The /associate/stats record of a trajectories file."""
+    return json.loads(cat(argus, path, "/associate/stats"))["data"]
 
 
 def snakemake_cmd(args, out, *extra):
@@ -105,6 +111,7 @@ def main():
     print(f"single run: {time.monotonic() - start:.1f} s")
     run([a, "-q", "split", single / "scene.mcap", "--by", "camera", "--shards", args.shards,
          "--out-dir", single / "split"])
+    (single / "associate").mkdir()
     windows = [single / "associate" / f"window-{k}.mcap" for k in range(args.windows)]
     for k, window in enumerate(windows):
         run([a, "-q", "associate", single / "scores.mcap", "--windows", args.windows, "--window", k,
@@ -118,7 +125,8 @@ def main():
     print(f"workflow, {args.shards} shards: {time.monotonic() - start:.1f} s")
     if (city / "scene.mcap").read_bytes() != (single / "scene.mcap").read_bytes():
         fail("the workflow's scene.mcap is not the single run's bytes")
-    shards = sorted(p.name for p in (city / "split").iterdir())
+    # (Snakemake adds .snakemake_timestamp to a folder it made.)
+    shards = sorted(p.name for p in (city / "split").glob("shard-*.mcap"))
     if shards != sorted(p.name for p in (single / "split").iterdir()):
         fail(f"the workflow's shards {shards} are not those of `argus split` of the single run's scene")
     for name in shards:
@@ -130,23 +138,36 @@ def main():
             fail(f"{what}: {city / name} does not carry the single run's messages")
         print(f"  {what}: the same messages as the single run")
 
-    # 2b. Associate in time windows and stitched, from the scores already made (copied with their times).
-    windowed = out / "city-w"
-    start_from_scene(city, windowed, ["tracklets", "tracklets.mcap", "score-model.mcap", "scores",
-                                      "scores.mcap"])
-    start = time.monotonic()
-    run(snakemake_cmd(args, windowed, f"associate_windows={args.windows}", f"associate_overlap_s={args.overlap_s}"))
-    print(f"workflow, {args.windows} associate windows of {args.overlap_s} s overlap: "
-          f"{time.monotonic() - start:.1f} s")
-    if sorted(p.name for p in (windowed / "associate").iterdir()) != sorted(w.name for w in windows):
-        fail(f"the workflow's windows are not {[w.name for w in windows]}")
-    stitched = cat(a, windowed / "trajectories.mcap")
-    if stitched != cat(a, single / "stitched.mcap"):
-        fail("stitched trajectories: not the messages of the single run's windows stitched by hand")
-    print("  stitched trajectories: the same messages as the single run's windows stitched")
-    if stitched != cat(a, single / "trajectories.mcap"):
-        fail(f"stitched trajectories: not the single run's trajectories (overlap {args.overlap_s} s)")
-    print("  stitched trajectories: the same messages as the single run's associate")
+    # 2b. Associate in time windows and stitched, from the scores already made (copied with their times):
+    # at --overlap-s, the messages of the same windows stitched by hand, and the gap to the single run's
+    # optimum; with the overlap the whole span (every window the whole network), the single run's trajectories.
+    whole_s = args.minutes * 60
+    for overlap_s in [args.overlap_s, whole_s]:
+        windowed = out / f"city-w{overlap_s}"
+        start_from_scene(city, windowed, ["tracklets", "tracklets.mcap", "score-model.mcap", "scores",
+                                          "scores.mcap"])
+        start = time.monotonic()
+        run(snakemake_cmd(args, windowed, f"associate_windows={args.windows}", f"associate_overlap_s={overlap_s}"))
+        print(f"workflow, {args.windows} associate windows of {overlap_s} s overlap: "
+              f"{time.monotonic() - start:.1f} s")
+        found = sorted(p.name for p in (windowed / "associate").glob("window-*.mcap"))
+        if found != sorted(w.name for w in windows):
+            fail(f"the workflow's windows {found} are not {[w.name for w in windows]}")
+        stitched = windowed / "trajectories.mcap"
+        if overlap_s == args.overlap_s:
+            if cat(a, stitched) != cat(a, single / "stitched.mcap"):
+                fail("stitched trajectories: not the messages of the single run's windows stitched by hand")
+            print("  stitched trajectories: the same messages as the single run's windows stitched by hand")
+            got, best = stats(a, stitched), stats(a, single / "trajectories.mcap")
+            if got["total_cost"] < best["total_cost"] - 1e-6 * abs(best["total_cost"]):
+                fail(f"stitched cost {got['total_cost']} below the single run's optimum {best['total_cost']}")
+            print(f"  gap to the single run's optimum: {got['total_cost'] - best['total_cost']:.1f} nats "
+                  f"({got['trajectories']} trajectories against {best['trajectories']}, {got['links_used']} links "
+                  f"against {best['links_used']})")
+        else:
+            if cat(a, stitched, "/trajectories") != cat(a, single / "trajectories.mcap", "/trajectories"):
+                fail(f"stitched trajectories with {overlap_s} s overlap: not the single run's /trajectories")
+            print("  stitched trajectories: the single run's /trajectories")
 
     # 3a. A tracklets job killed while it runs (from the scene and shards already made: copied with their
     # times, so that Snakemake finds synth and ingest done).

@@ -1,4 +1,4 @@
-//! `argus ingest FORMAT`: raw annotations into `scene.mcap`.
+//! `argus ingest FORMAT`: raw annotations into `scene.mcap` (with `ingest nocross --shards`, also its camera shards).
 
 pub(crate) mod cityflow;
 mod cvml;
