@@ -54,6 +54,9 @@ def main():
     ap.add_argument("--shards", type=int, default=8)
     ap.add_argument("--score-shards", type=int, default=None, help="blocks of score's apply (default: --shards)")
     ap.add_argument("--no-workflow", action="store_true", help="skip the Snakemake run (the jobs' figures only)")
+    ap.add_argument("--windows", type=int, default=0,
+                    help="also run associate as this many time windows of the merged scores, and their stitch")
+    ap.add_argument("--overlap-s", type=float, default=800.0, help="the windows' overlap (with --windows)")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
@@ -121,6 +124,16 @@ def main():
     t = timed([a, "-q", "merge", model, *applied, "-o", d / "scores.mcap"], [model, *applied], [d / "scores.mcap"])
     sharded["merge scores"] = t[1]
     print(row("merge (scores)", t), flush=True)
+    if args.windows:
+        scores, cut = d / "scores.mcap", []
+        for k in range(args.windows):
+            part = d / f"window-{k}.mcap"
+            t = timed([a, "-q", "associate", scores, "--windows", args.windows, "--window", k,
+                       "--overlap-s", args.overlap_s, "-o", part], [scores], [part])
+            print(row(f"associate window {k} (overlap {args.overlap_s:g} s)", t), flush=True)
+            cut.append(part)
+        t = timed([a, "-q", "stitch", *cut, "-o", d / "trajectories.mcap"], cut, [d / "trajectories.mcap"])
+        print(row("stitch", t), flush=True)
 
     # CPU of each stage both ways, from the jobs above (associate is one job either way).
     tracklets_sharded = sharded["split"] + sharded["shards"] + sharded["merge"]

@@ -8,7 +8,6 @@ use anyhow::Context;
 use argus::associate::window::{Window, WindowSpec};
 use argus::associate::{self, AssociateError, AssociateParams, AssociateWindow};
 use argus::config;
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::score::{LinkScore, TrackletScore};
 use rayon::prelude::*;
@@ -85,7 +84,7 @@ pub(crate) fn read_scores(path: &Path, command: &str, digest: bool) -> anyhow::R
     let reader = LogReader::open(path)?;
     expect_kind(&reader, command, Kind::Scores)?;
     let (sha256, read) = rayon::join(
-        || digest.then(|| sha256_hex(reader.bytes())),
+        || digest.then(|| reader.sha256_hex()).transpose(),
         || -> anyhow::Result<Scores> {
             Ok(Scores {
                 tracklets: records(&reader, "/score/tracklets")?,
@@ -102,7 +101,7 @@ pub(crate) fn read_scores(path: &Path, command: &str, digest: bool) -> anyhow::R
             scores.links.len()
         );
     }
-    Ok((scores, sha256))
+    Ok((scores, sha256?))
 }
 
 /// What a window of the scores adds to its network: its record, the tracklets it owns, and each of its
@@ -119,7 +118,7 @@ fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String
     let reader = LogReader::open(path)?;
     expect_kind(&reader, "associate", Kind::Scores)?;
     let (sha256, read) = rayon::join(
-        || sha256_hex(reader.bytes()),
+        || reader.sha256_hex(),
         || -> anyhow::Result<(Scores, WindowScores)> {
             let all: Vec<TrackletScore> = records(&reader, "/score/tracklets")?;
             let context = || format!("associate: {}", path.display());
@@ -147,7 +146,7 @@ fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String
         },
     );
     let (scores, window) = read?;
-    Ok((scores, sha256, window))
+    Ok((scores, sha256?, window))
 }
 
 /// What associate writes of its output, and stitch of the windows': `/trajectories`, `/associate/stats`,

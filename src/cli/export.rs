@@ -6,7 +6,6 @@ use crate::cli::input::{expect_kind, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::associate::Trajectory;
 use argus::export::{self, MotSequence};
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, OutputFolder, Provenance};
 use std::path::{Path, PathBuf};
 
@@ -127,7 +126,7 @@ fn run_aicity(a: AicityArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let mut provenance = Provenance::new(COMMAND, &());
     let reader = LogReader::open(&a.trajectories)?;
     expect_kind(&reader, COMMAND, Kind::Trajectories)?;
-    provenance.add_input_digest(&a.trajectories, sha256_hex(reader.bytes()));
+    provenance.add_input_digest(&a.trajectories, reader.sha256_hex()?);
     let trajectories: Vec<Trajectory> = records(&reader, &a.trajectories, "/trajectories")?;
     let (tracklets, _) = read_tracklets(&a.tracklets, &mut provenance, COMMAND, ui)?;
     let (truth, cameras) = read_truth(&a.scene, &mut provenance, COMMAND, ui)?;

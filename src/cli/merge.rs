@@ -3,7 +3,7 @@
 
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
-use argus::log::provenance::{sha256_hex, SPLIT_STAGE};
+use argus::log::provenance::SPLIT_STAGE;
 use argus::log::{json_bytes, ChannelInfo, Diagnostics, LogReader, LogWriter, Provenance, RawMessage, RecordKind};
 use argus::score::{self, ApplyParams, LinkViz, ScoreParams, ScoreSummary, TrackletScore};
 use argus::viz::SceneUpdate;
@@ -122,7 +122,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         &args,
         &readers,
         &provenances,
-    );
+    )?;
 
     // The channels, in the order the shards first have them, each with its kind.
     let kinds = argus::record_kinds();
@@ -193,7 +193,7 @@ fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], u
     let params: ScoreParams = serde_json::from_value(provenances[0].params.clone()).map_err(|e| {
         anyhow::anyhow!("{model_name}: the parameters in its provenance: {e}; expected a model file of this argus")
     })?;
-    let model_sha = sha256_hex(model.bytes());
+    let model_sha = model.sha256_hex()?;
     for (k, (r, p)) in shards.iter().zip(&provenances[1..]).enumerate() {
         let path = r.path().display();
         if p.stage != score::APPLY_STAGE {
@@ -229,7 +229,7 @@ fn merge_score(args: &Args, readers: &[LogReader], provenances: &[Provenance], u
             );
         }
     }
-    let provenance = merged_provenance(Provenance::new("score", &params), args, readers, provenances);
+    let provenance = merged_provenance(Provenance::new("score", &params), args, readers, provenances)?;
 
     let kinds = argus::record_kinds();
     let shards: Vec<&LogReader> = shards.iter().collect();
@@ -379,17 +379,17 @@ fn merged_provenance(
     args: &Args,
     readers: &[LogReader],
     provenances: &[Provenance],
-) -> Provenance {
+) -> anyhow::Result<Provenance> {
     let mut diagnostics = Diagnostics::default();
     for ((path, r), p) in args.shards.iter().zip(readers).zip(provenances) {
-        provenance.add_input_digest(path, sha256_hex(r.bytes()));
+        provenance.add_input_digest(path, r.sha256_hex()?);
         provenance.carry_sources(p);
         for d in &p.diagnostics {
             diagnostics.add(&d.code, d.count, d.detail.clone());
         }
     }
     provenance.diagnostics = diagnostics.into_sorted();
-    provenance
+    Ok(provenance)
 }
 
 /// Calls `f` with each time any reader has a message of `topic` at, in time order, and the readers' messages

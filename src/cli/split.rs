@@ -4,7 +4,7 @@
 use crate::cli::input::{expect_kind, Kind};
 use crate::cli::merge::{channels_in_order, kind_of};
 use crate::cli::{Outcome, Ui};
-use argus::log::provenance::{sha256_hex, SPLIT_STAGE};
+use argus::log::provenance::SPLIT_STAGE;
 use argus::log::{json_bytes, Channel, Encoded, LogReader, LogWriter, OutputFolder, Provenance, RecordKind};
 use argus::scene::Camera;
 use serde::Serialize;
@@ -85,7 +85,7 @@ fn earlier_split(dir: &std::path::Path) -> bool {
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let reader = LogReader::open(&args.scene)?;
     expect_kind(&reader, "split", Kind::Scene)?;
-    let sha256 = sha256_hex(reader.bytes());
+    let sha256 = reader.sha256_hex()?;
     let cameras: Vec<Camera> = crate::cli::input::records(&reader, "/scene/cameras")?;
     if cameras.is_empty() {
         anyhow::bail!(

@@ -6,7 +6,6 @@ use crate::cli::input::records;
 use crate::cli::{Outcome, Ui};
 use argus::associate::stitch::{self, WindowOutput};
 use argus::associate::{AssociateParams, AssociateWindow, AssociationStats};
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use std::path::PathBuf;
 
@@ -69,7 +68,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
             }
             Some((first_path, q)) => same_cut(path, &p, first_path, q)?,
         }
-        provenance.add_input_digest(path, sha256_hex(reader.bytes()));
+        provenance.add_input_digest(path, reader.sha256_hex()?);
         let window: Vec<AssociateWindow> = records(&reader, "/associate/window")?;
         let stats: Vec<AssociationStats> = records(&reader, "/associate/stats")?;
         for (topic, n) in [("/associate/window", window.len()), ("/associate/stats", stats.len())] {

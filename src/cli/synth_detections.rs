@@ -5,7 +5,6 @@ use crate::cli::ingest::report_diagnostics;
 use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GeoArea, GpsFix, ImageArea, TransitEvent};
 use argus::scene::{Camera, GroundTruth, ImageTruth};
@@ -87,7 +86,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     let reader = LogReader::open(&args.scene)?;
     expect_kind(&reader, "synth detections", Kind::Scene)?;
-    provenance.add_input_digest(&args.scene, sha256_hex(reader.bytes()));
+    provenance.add_input_digest(&args.scene, reader.sha256_hex()?);
     let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
     let truth: Vec<ImageTruth> = records(&reader, "/scene/image_truth")?;
     let identities: Vec<CrossCameraIdentity> = records(&reader, "/scene/identities")?;

@@ -4,7 +4,6 @@ use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record, Stamped};
 use argus::scene::traffic::ImageArea;
 use argus::scene::{Camera, Detection};
@@ -138,7 +137,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     }
     // The input's digest is computed while its detections are decoded.
     let (sha256, read) = rayon::join(
-        || sha256_hex(reader.bytes()),
+        || reader.sha256_hex(),
         || -> anyhow::Result<_> {
             let cameras: Vec<Camera> = records(&reader, "/scene/cameras")?;
             let areas: Vec<ImageArea> = records(&reader, "/scene/areas")?;
@@ -147,9 +146,8 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         },
     );
     let (cameras, areas, detections) = read?;
-    // The file's bytes are not needed once decoded (the largest scenes are as large as their detections).
     drop(reader);
-    provenance.add_input_digest(&args.scene, sha256);
+    provenance.add_input_digest(&args.scene, sha256?);
     if cameras.is_empty() {
         anyhow::bail!(
             "tracklets: {}: topic /scene/cameras has no argus.Camera records; expected the scene's cameras",

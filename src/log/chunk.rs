@@ -8,6 +8,7 @@
 //! for files without a chunk index.
 
 use crate::log::layout::{self, Cursor, OP_CHUNK, OP_MESSAGE};
+use crate::log::source::{Fault, Source};
 use std::collections::BTreeSet;
 use std::ops::Range;
 
@@ -122,23 +123,22 @@ thread_local! {
     static DECOMPRESSING: std::cell::RefCell<Decompressing> = std::cell::RefCell::default();
 }
 
-/// Every record of the data section in file order, chunks opened in place of chunk records (their CRC checked
-/// before their records are read). `f` gets each record and, for one inside a chunk, the chunk's offset.
-/// `corrupt` turns a description of the damage into `f`'s error type.
+/// Every record of the data section in file order, read front to back, chunks opened in place of chunk
+/// records (their CRC checked before their records are read). `f` gets each record and, for one inside a
+/// chunk, the chunk's offset. `fault` turns damage or a failed read into `f`'s error type.
 pub(crate) fn for_each_record<E>(
-    bytes: &[u8],
+    source: &Source,
     data: Range<usize>,
-    corrupt: impl Fn(String) -> E,
+    fault: impl Fn(Fault) -> E,
     mut f: impl FnMut(layout::Rec<'_>, Option<usize>) -> Result<(), E>,
 ) -> Result<(), E> {
-    for rec in layout::records(bytes, data) {
-        let rec = rec.map_err(&corrupt)?;
+    layout::walk(source, data, &fault, |rec, _| {
         if rec.opcode != OP_CHUNK {
             f(rec, None)?;
-            continue;
+            return Ok(true);
         }
         let at = rec.offset;
-        let in_chunk = |detail: String| corrupt(format!("chunk at offset {at}: {detail}"));
+        let in_chunk = |detail: String| fault(Fault::Corrupt(format!("chunk at offset {at}: {detail}")));
         let header = layout::chunk(rec.body).map_err(in_chunk)?;
         with_records(&header, |records_bytes| {
             for inner in layout::records(records_bytes, 0..records_bytes.len()) {
@@ -147,6 +147,6 @@ pub(crate) fn for_each_record<E>(
             Ok(())
         })
         .map_err(in_chunk)??;
-    }
-    Ok(())
+        Ok(true)
+    })
 }

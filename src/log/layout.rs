@@ -4,7 +4,10 @@
 //! [`check`] runs when a file is opened, so mcap's parsers only ever see records whose fields fit in their
 //! record and indexes that point at records of the right kind; `chunk::for_each_record` walks the data
 //! section with its chunks opened. Errors say where: the record's offset in the file (and in its chunk).
+//! Both read the file front to back a block at a time ([`walk`]), never whole.
 
+use crate::log::source::{Fault, Sequential, Source};
+use std::borrow::Cow;
 use std::ops::Range;
 
 pub(crate) const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -105,8 +108,6 @@ impl<'a> Cursor<'a> {
 
 /// A chunk record's header and its compressed records.
 pub(crate) struct Chunk<'a> {
-    /// Log times of the chunk's first and last message.
-    pub(crate) times_ns: (u64, u64),
     pub(crate) uncompressed_size: usize,
     pub(crate) crc: u32,
     pub(crate) compression: &'a str,
@@ -116,16 +117,48 @@ pub(crate) struct Chunk<'a> {
 /// Parses a chunk record's body, refusing an uncompressed size that its compressed bytes cannot hold and
 /// compressions that argus cannot read (the specification's three: zstd, lz4 and none).
 pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
-    let mut c = Cursor { bytes: body };
+    let (head, at) = chunk_head(body, body.len())?;
+    Ok(Chunk {
+        uncompressed_size: head.uncompressed_size,
+        crc: head.crc,
+        compression: head.compression,
+        compressed: &body[at..at + head.compressed_len],
+    })
+}
+
+/// A chunk's header without its compressed records: what its index repeats.
+pub(crate) struct ChunkHead<'a> {
+    /// Log times of the chunk's first and last message.
+    pub(crate) times_ns: (u64, u64),
+    pub(crate) uncompressed_size: usize,
+    pub(crate) crc: u32,
+    pub(crate) compression: &'a str,
+    pub(crate) compressed_len: usize,
+}
+
+/// The most bytes of a chunk's body before its compressed records, with a compression name argus reads.
+const CHUNK_HEAD_MAX: usize = 2 * 8 + 8 + 4 + 4 + 4 + 8;
+
+/// Parses the header of a chunk record's body of `body_len` bytes from `prefix`, its first bytes (the whole
+/// body, or at least [`CHUNK_HEAD_MAX`] of them): checked as [`chunk`] checks it. Also gives where the
+/// compressed records start in the body.
+pub(crate) fn chunk_head(prefix: &[u8], body_len: usize) -> Result<(ChunkHead<'_>, usize), String> {
+    let mut c = Cursor { bytes: prefix };
     let times_ns = (c.u64("the start time")?, c.u64("the end time")?);
     let uncompressed_size = c.u64("the uncompressed size")?;
     let crc = c.u32("the CRC")?;
     let compression = c.string("the compression name")?;
-    let compressed = c.bytes64("the records")?;
+    let compressed_len = c.u64("the records")?;
+    let at = prefix.len() - c.bytes.len();
+    let remain = body_len - at;
+    let compressed_len = usize::try_from(compressed_len)
+        .ok()
+        .filter(|&n| n <= remain)
+        .ok_or_else(|| format!("the records is {compressed_len} bytes long, {remain} remain"))?;
     let most = match compression {
-        "" => compressed.len(),
-        "zstd" => compressed.len().saturating_mul(ZSTD_MAX_RATIO),
-        "lz4" => compressed.len().saturating_mul(LZ4_MAX_RATIO),
+        "" => compressed_len,
+        "zstd" => compressed_len.saturating_mul(ZSTD_MAX_RATIO),
+        "lz4" => compressed_len.saturating_mul(LZ4_MAX_RATIO),
         other => return Err(format!("compression {other:?} is not supported (zstd, lz4 or none)")),
     };
     let uncompressed_size = usize::try_from(uncompressed_size)
@@ -133,17 +166,17 @@ pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
         .filter(|&n| n == most || (n < most && !compression.is_empty()))
         .ok_or_else(|| {
             format!(
-                "its uncompressed size of {uncompressed_size} bytes does not fit its {} compressed bytes",
-                compressed.len()
+                "its uncompressed size of {uncompressed_size} bytes does not fit its {compressed_len} compressed bytes"
             )
         })?;
-    Ok(Chunk {
+    let head = ChunkHead {
         times_ns,
         uncompressed_size,
         crc,
         compression,
-        compressed,
-    })
+        compressed_len,
+    };
+    Ok((head, at))
 }
 
 /// A message record's header and data.
@@ -252,6 +285,15 @@ pub(crate) struct Rec<'a> {
 
 /// The records of `bytes[range]`, each one's length and fields checked before it is handed out.
 pub(crate) fn records(bytes: &[u8], range: Range<usize>) -> impl Iterator<Item = Result<Rec<'_>, String>> {
+    records_from(bytes, range, 0)
+}
+
+/// As [`records`], for bytes that start at offset `base` of the file: offsets are the file's.
+pub(crate) fn records_from(
+    bytes: &[u8],
+    range: Range<usize>,
+    base: usize,
+) -> impl Iterator<Item = Result<Rec<'_>, String>> {
     let mut at = range.start;
     let end = range.end;
     std::iter::from_fn(move || {
@@ -266,7 +308,7 @@ pub(crate) fn records(bytes: &[u8], range: Range<usize>) -> impl Iterator<Item =
             let body = c.take(len, "the record")?;
             fields(opcode, body)?;
             Ok(Rec {
-                offset: at,
+                offset: base + at,
                 opcode,
                 body,
             })
@@ -277,12 +319,56 @@ pub(crate) fn records(bytes: &[u8], range: Range<usize>) -> impl Iterator<Item =
                 Some(Ok(rec))
             }
             Err(detail) => {
-                let detail = format!("record at offset {at}: {detail}");
+                let detail = format!("record at offset {}: {detail}", base + at);
                 at = end;
                 Some(Err(detail))
             }
         }
     })
+}
+
+/// The records of `range` of `source` in order, each checked as [`records`] checks it, read front to back
+/// (a file a block at a time): `f` gets each record with all its bytes (head and body) and says whether to go
+/// on. `fault` turns damage or a failed read into `f`'s error type.
+pub(crate) fn walk<E>(
+    source: &Source,
+    range: Range<usize>,
+    fault: impl Fn(Fault) -> E,
+    mut f: impl FnMut(Rec<'_>, &[u8]) -> Result<bool, E>,
+) -> Result<(), E> {
+    let mut reader = source.sequential(range.end);
+    let mut at = range.start;
+    while at < range.end {
+        let (rec, bytes) = next_record(&mut reader, at, range.end).map_err(&fault)?;
+        at += bytes.len();
+        if !f(rec, bytes)? {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// The record at `at` (before `end`) and its bytes, checked as [`records`] checks it.
+fn next_record<'r>(reader: &'r mut Sequential<'_>, at: usize, end: usize) -> Result<(Rec<'r>, &'r [u8]), Fault> {
+    let within = |detail: String| Fault::Corrupt(format!("record at offset {at}: {detail}"));
+    let head = reader.get(at..end.min(at + RECORD_HEAD))?;
+    let mut c = Cursor { bytes: head };
+    let opcode = c.take(1, "the opcode").map_err(within)?[0];
+    let len = c.u64("the record length").map_err(within)?;
+    let remain = end - at - RECORD_HEAD;
+    let len = usize::try_from(len)
+        .ok()
+        .filter(|&n| n <= remain)
+        .ok_or_else(|| within(format!("the record is {len} bytes long, {remain} remain")))?;
+    let bytes = reader.get(at..at + RECORD_HEAD + len)?;
+    let body = &bytes[RECORD_HEAD..];
+    fields(opcode, body).map_err(within)?;
+    let rec = Rec {
+        offset: at,
+        opcode,
+        body,
+    };
+    Ok((rec, bytes))
 }
 
 /// Where the sections of a checked file are.
@@ -295,20 +381,18 @@ pub(crate) struct Sections {
 
 /// Checks the whole file's layout: the footer, every record of the data and summary sections (chunks' headers
 /// included, not their compressed records), both CRCs, and that every index points at a record of its kind.
-pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
-    let footer_at = bytes
-        .len()
+/// The data section is read front to back once; the summary whole; an index's target where it points.
+pub(crate) fn check(source: &Source) -> Result<Sections, Fault> {
+    let file_len = source.len();
+    let footer_at = file_len
         .checked_sub(MAGIC.len() + FOOTER_LEN)
         .filter(|&at| at >= MAGIC.len())
-        .ok_or_else(|| format!("{} bytes are too few for a header and a footer", bytes.len()))?;
-    let mut footer = Cursor {
-        bytes: &bytes[footer_at..bytes.len() - MAGIC.len()],
-    };
+        .ok_or_else(|| format!("{file_len} bytes are too few for a header and a footer"))?;
+    let footer_bytes = source.read(footer_at..file_len - MAGIC.len())?;
+    let mut footer = Cursor { bytes: &footer_bytes };
     let (opcode, len) = (footer.take(1, "the footer")?[0], footer.u64("the footer")?);
     if opcode != OP_FOOTER || len != (FOOTER_LEN - RECORD_HEAD) as u64 {
-        return Err(format!(
-            "no footer record at offset {footer_at} (opcode {opcode:#04x}, length {len})"
-        ));
+        return Err(format!("no footer record at offset {footer_at} (opcode {opcode:#04x}, length {len})").into());
     }
     let summary_start = footer.u64("the summary start")?;
     let summary_offset_start = footer.u64("the summary offset start")?;
@@ -316,67 +400,78 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
 
     let mut data_end = None;
     let mut first = true;
-    for rec in records(bytes, MAGIC.len()..footer_at) {
-        let rec = rec?;
-        if first && rec.opcode != OP_HEADER {
-            return Err(format!(
-                "the first record (offset {}) is of opcode {:#04x}, not a header",
-                rec.offset, rec.opcode
-            ));
-        }
-        first = false;
-        if rec.opcode == OP_DATA_END {
+    // The data section's CRC covers the bytes before its data end record, the leading magic included.
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(&source.read(0..MAGIC.len())?);
+    walk(
+        source,
+        MAGIC.len()..footer_at,
+        |fault| fault,
+        |rec, bytes| {
+            if first && rec.opcode != OP_HEADER {
+                return Err(format!(
+                    "the first record (offset {}) is of opcode {:#04x}, not a header",
+                    rec.offset, rec.opcode
+                )
+                .into());
+            }
+            first = false;
+            if rec.opcode != OP_DATA_END {
+                crc.update(bytes);
+                return Ok(true);
+            }
             let saved = u32::from_le_bytes(rec.body[..4].try_into().expect("checked by fields"));
-            let computed = crc32fast::hash(&bytes[..rec.offset]);
+            let computed = crc.clone().finalize();
             if saved != 0 && saved != computed {
                 return Err(format!(
                     "data section CRC mismatch (bytes 0..{}: the data end record says {saved:#010x}, the bytes give {computed:#010x})",
                     rec.offset
-                ));
+                )
+                .into());
             }
-            data_end = Some(rec.offset + RECORD_HEAD + rec.body.len());
-            break;
-        }
-    }
+            data_end = Some(rec.offset + bytes.len());
+            Ok(false)
+        },
+    )?;
     let data_end = data_end.ok_or("the data section has no data end record")?;
 
     let summary = data_end..footer_at;
     if summary_start != 0 && summary_start != data_end as u64 {
         return Err(format!(
             "the footer says the summary starts at offset {summary_start}, the data section ends at {data_end}"
-        ));
+        )
+        .into());
     }
     if summary_start == 0 && !summary.is_empty() {
         return Err(format!(
             "the footer says there is no summary, yet {} bytes lie between the data section and the footer",
             summary.len()
-        ));
+        )
+        .into());
     }
     if summary_offset_start != 0 && !(data_end as u64..=footer_at as u64).contains(&summary_offset_start) {
         return Err(format!(
             "the footer's summary offset start {summary_offset_start} is outside the summary (offsets {data_end}..{footer_at})"
-        ));
+        )
+        .into());
     }
+    // The summary and the footer up to its CRC, which covers them.
+    let mut tail_reader = source.sequential(footer_at + FOOTER_LEN - 4);
+    let tail = tail_reader.get(data_end..footer_at + FOOTER_LEN - 4)?;
     if summary_crc != 0 {
-        // The summary CRC covers the summary and the footer up to the CRC itself.
-        let computed = crc32fast::hash(&bytes[data_end..footer_at + FOOTER_LEN - 4]);
+        let computed = crc32fast::hash(tail);
         if computed != summary_crc {
             return Err(format!(
                 "summary CRC mismatch (bytes {data_end}..{}: the footer says {summary_crc:#010x}, the bytes give {computed:#010x})",
                 footer_at + FOOTER_LEN - 4
-            ));
+            )
+            .into());
         }
     }
     let data = MAGIC.len()..data_end;
-    let at_record = |offset: u64, length: u64, opcode: u8, what: &str| -> Result<Rec<'_>, String> {
-        let found = usize::try_from(offset)
-            .ok()
-            .filter(|o| data.contains(o))
-            .and_then(|o| records(bytes, o..data.end).next()?.ok())
-            .filter(|r| r.opcode == opcode && (RECORD_HEAD + r.body.len()) as u64 == length);
-        found.ok_or_else(|| format!("{what} points at offset {offset} ({length} bytes), where no such record is"))
-    };
-    for rec in records(bytes, summary.clone()) {
+    let at_record =
+        |offset: u64, length: u64, opcode: u8, what: &str| target(source, &data, offset, length, opcode, what);
+    for rec in records_from(&tail[..summary.len()], 0..summary.len(), data_end) {
         let rec = rec?;
         let mut c = Cursor { bytes: rec.body };
         let at = rec.offset;
@@ -391,16 +486,18 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
                 let compression = c.string("compression")?;
                 let sizes = (c.u64("size")?, c.u64("size")?);
                 let what = format!("the chunk index at offset {at}");
-                let chunk = chunk(at_record(offset, length, OP_CHUNK, &what)?.body)?;
+                let (prefix, body_len) = at_record(offset, length, OP_CHUNK, &what)?;
+                let (chunk, _) = chunk_head(&prefix, body_len)?;
                 let in_chunk = (
                     chunk.times_ns,
                     chunk.compression,
-                    (chunk.compressed.len() as u64, chunk.uncompressed_size as u64),
+                    (chunk.compressed_len as u64, chunk.uncompressed_size as u64),
                 );
                 if in_chunk != (times_ns, compression, sizes) {
                     return Err(format!(
                         "{what} disagrees with the chunk at offset {offset} on its times, compression or sizes"
-                    ));
+                    )
+                    .into());
                 }
                 // Readers pick chunks by the channels of this map, so it must name exactly the message
                 // indexes that follow the chunk.
@@ -411,13 +508,15 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
                     .filter(|r| r.end <= data.end)
                     .ok_or_else(|| format!("{what}: its message indexes lie outside the data section"))?;
                 let mut channels = Vec::new();
-                for rec in records(bytes, indexes.clone()) {
+                let index_bytes = source.read(indexes.clone())?;
+                for rec in records_from(&index_bytes, 0..indexes.len(), indexes.start) {
                     let rec = rec?;
                     if rec.opcode != OP_MESSAGE_INDEX {
                         return Err(format!(
                             "{what}: a record of opcode {:#04x} among its message indexes",
                             rec.opcode
-                        ));
+                        )
+                        .into());
                     }
                     channels.push((Cursor { bytes: rec.body }.u16("channel")?, rec.offset as u64));
                 }
@@ -430,19 +529,18 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
                 if named != channels {
                     return Err(format!(
                         "{what} names message indexes {named:?} (channel, offset); {channels:?} follow the chunk"
-                    ));
+                    )
+                    .into());
                 }
             }
             OP_METADATA_INDEX => {
                 let (offset, length) = (c.u64("offset")?, c.u64("length")?);
                 let name = c.string("name")?;
                 let what = format!("the metadata index at offset {at}");
-                let target = at_record(offset, length, OP_METADATA, &what)?;
-                let found = Cursor { bytes: target.body }.string("name")?;
+                let (body, _) = at_record(offset, length, OP_METADATA, &what)?;
+                let found = Cursor { bytes: &body }.string("name")?;
                 if found != name {
-                    return Err(format!(
-                        "{what} names {name:?}, the record at offset {offset} {found:?}"
-                    ));
+                    return Err(format!("{what} names {name:?}, the record at offset {offset} {found:?}").into());
                 }
             }
             OP_ATTACHMENT_INDEX => {
@@ -463,11 +561,51 @@ pub(crate) fn check(bytes: &[u8]) -> Result<Sections, String> {
                 if !fits {
                     return Err(format!(
                         "the summary offset at offset {at} points at {start} ({length} bytes), outside the summary"
-                    ));
+                    )
+                    .into());
                 }
             }
             _ => {}
         }
     }
     Ok(Sections { data, summary })
+}
+
+/// The record an index points at (`offset`, `length` bytes with its head, of kind `opcode`, in the data
+/// section), checked as [`records`] would check it there: its body, or for a chunk the body's first bytes
+/// (up to [`CHUNK_HEAD_MAX`], enough for its header), and the body's length.
+fn target<'s>(
+    source: &'s Source,
+    data: &Range<usize>,
+    offset: u64,
+    length: u64,
+    opcode: u8,
+    what: &str,
+) -> Result<(Cow<'s, [u8]>, usize), Fault> {
+    let none = || {
+        Fault::Corrupt(format!(
+            "{what} points at offset {offset} ({length} bytes), where no such record is"
+        ))
+    };
+    let Some(at) = usize::try_from(offset).ok().filter(|o| data.contains(o)) else {
+        return Err(none());
+    };
+    let head = source.read(at..data.end.min(at + RECORD_HEAD))?;
+    if head.len() < RECORD_HEAD || head[0] != opcode {
+        return Err(none());
+    }
+    let len = u64::from_le_bytes(head[1..].try_into().expect("9 bytes"));
+    if len > (data.end - at - RECORD_HEAD) as u64 || (RECORD_HEAD as u64).checked_add(len) != Some(length) {
+        return Err(none());
+    }
+    let len = len as usize;
+    let body_at = at + RECORD_HEAD;
+    if opcode == OP_CHUNK {
+        let prefix = source.read(body_at..body_at + len.min(CHUNK_HEAD_MAX))?;
+        chunk_head(&prefix, len).map_err(|_| none())?;
+        return Ok((prefix, len));
+    }
+    let body = source.read(body_at..body_at + len)?;
+    fields(opcode, &body).map_err(|_| none())?;
+    Ok((body, len))
 }

@@ -8,12 +8,14 @@
 
 use crate::log::chunk;
 use crate::log::layout::{self, Cursor, OP_CHUNK, OP_MESSAGE};
+use crate::log::source::{Fault, Source};
 use mcap::records::ChunkIndex;
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
 
 pub(crate) struct Merge<'a> {
-    bytes: &'a [u8],
+    /// The file, whose chunks are read as they open.
+    source: &'a Source,
     /// Chunks by (first log time, offset); `next` is the first one not opened.
     chunks: Vec<&'a ChunkIndex>,
     next: usize,
@@ -28,7 +30,7 @@ pub(crate) struct Merge<'a> {
 }
 
 impl<'a> Merge<'a> {
-    pub(crate) fn new(bytes: &'a [u8], indexes: &'a [ChunkIndex], wanted: Option<BTreeSet<u16>>) -> Self {
+    pub(crate) fn new(source: &'a Source, indexes: &'a [ChunkIndex], wanted: Option<BTreeSet<u16>>) -> Self {
         let mut chunks: Vec<&ChunkIndex> = indexes
             .iter()
             .filter(|ci| match &wanted {
@@ -41,7 +43,7 @@ impl<'a> Merge<'a> {
             .collect();
         chunks.sort_by_key(|ci| (ci.message_start_time, ci.chunk_start_offset));
         Merge {
-            bytes,
+            source,
             chunks,
             next: 0,
             wanted,
@@ -51,8 +53,8 @@ impl<'a> Merge<'a> {
         }
     }
 
-    /// The next message; the error says what is wrong with which chunk.
-    pub(crate) fn next(&mut self) -> Option<Result<layout::Message<'_>, String>> {
+    /// The next message; the error says what is wrong with which chunk, or that reading it failed.
+    pub(crate) fn next(&mut self) -> Option<Result<layout::Message<'_>, Fault>> {
         if let Some(slot) = self.last.take() {
             if self.open[slot].as_ref().is_some_and(|(_, left)| *left == 0) {
                 self.open[slot] = None;
@@ -70,10 +72,15 @@ impl<'a> Merge<'a> {
                 break;
             }
             self.next += 1;
-            if let Err(detail) = self.open_chunk(ci) {
+            if let Err(fault) = self.open_chunk(ci) {
                 self.chunks.clear();
                 self.pending.clear();
-                return Some(Err(format!("chunk at offset {}: {detail}", ci.chunk_start_offset)));
+                return Some(Err(match fault {
+                    Fault::Corrupt(detail) => {
+                        Fault::Corrupt(format!("chunk at offset {}: {detail}", ci.chunk_start_offset))
+                    }
+                    io => io,
+                }));
             }
         }
         let Reverse((_, _, at, slot)) = self.pending.pop()?;
@@ -83,23 +90,19 @@ impl<'a> Merge<'a> {
         let record = layout::records(records, at..records.len())
             .next()
             .expect("a pending message was read from this offset");
-        Some(record.and_then(|r| layout::message(r.body)))
+        Some(record.and_then(|r| layout::message(r.body)).map_err(Fault::Corrupt))
     }
 
-    fn open_chunk(&mut self, ci: &ChunkIndex) -> Result<(), String> {
-        let start = usize::try_from(ci.chunk_start_offset).ok();
-        let end = start.and_then(|s| s.checked_add(usize::try_from(ci.chunk_length).ok()?));
-        let record = start
-            .zip(end)
-            .and_then(|(s, e)| self.bytes.get(s..e))
-            .ok_or("the chunk index points past the end of the file")?;
-        let mut c = Cursor { bytes: record };
-        let op = c.take(1, "the opcode")?[0];
-        if op != OP_CHUNK {
-            return Err(format!("the chunk index points at a record of opcode {op:#04x}"));
-        }
-        let header = layout::chunk(c.bytes64("the chunk body")?)?;
-        let records = chunk::with_records(&header, <[u8]>::to_vec)?;
+    fn open_chunk(&mut self, ci: &ChunkIndex) -> Result<(), Fault> {
+        let records = with_chunk_record(self.source, ci, |record| {
+            let mut c = Cursor { bytes: record };
+            let op = c.take(1, "the opcode")?[0];
+            if op != OP_CHUNK {
+                return Err(format!("the chunk index points at a record of opcode {op:#04x}"));
+            }
+            let header = layout::chunk(c.bytes64("the chunk body")?)?;
+            chunk::with_records(&header, <[u8]>::to_vec)
+        })??;
         let slot = self.open.iter().position(Option::is_none).unwrap_or(self.open.len());
         let mut count = 0;
         for rec in layout::records(&records, 0..records.len()) {
@@ -121,5 +124,15 @@ impl<'a> Merge<'a> {
             self.open[slot] = Some((records, count));
         }
         Ok(())
+    }
+}
+
+/// Calls `f` with the bytes of the chunk record that `ci` points at, read from the file.
+pub(crate) fn with_chunk_record<R>(source: &Source, ci: &ChunkIndex, f: impl FnOnce(&[u8]) -> R) -> Result<R, Fault> {
+    let start = usize::try_from(ci.chunk_start_offset).ok();
+    let end = start.and_then(|s| s.checked_add(usize::try_from(ci.chunk_length).ok()?));
+    match start.zip(end).filter(|&(s, e)| s <= e && e <= source.len()) {
+        Some((s, e)) => Ok(source.with_bytes(s..e, f)?),
+        None => Err("the chunk index points past the end of the file".into()),
     }
 }

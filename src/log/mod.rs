@@ -13,6 +13,7 @@ pub mod output;
 pub mod provenance;
 pub mod reader;
 pub mod record;
+mod source;
 pub mod topics;
 pub mod validate;
 pub mod writer;

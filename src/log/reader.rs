@@ -1,16 +1,20 @@
 //! The MCAP reader: chosen topics in log-time order, decoded into typed records.
 //!
-//! A file is read into memory once. Files with a chunk index (all that argus writes) are streamed through
-//! mcap's indexed reader in log-time order; others are scanned linearly and sorted (stably, so messages with
-//! equal log times keep their file order). [`LogReader::verify`] is the strict pass of the inspection
-//! commands: every record parsed, every chunk's CRC checked.
+//! A file is never read into memory whole: opening it reads it front to back once for its layout and CRCs
+//! (`layout::check`) and keeps its summary; messages are then read a chunk at a time from where the chunk
+//! index says (positioned reads), so a reader holds the chunks it is decoding and what it hands out, not the
+//! file. Files with a chunk index (all that argus writes) are streamed in log-time order by [`Merge`]; others
+//! are scanned front to back and sorted (stably, so messages with equal log times keep their file order).
+//! [`LogReader::verify`] is the strict pass of the inspection commands: every record parsed, every chunk's
+//! CRC checked. [`LogReader::from_bytes`] reads bytes already in memory the same way.
 
 use crate::log::chunk;
 use crate::log::error::LogError;
 use crate::log::layout::{self, MAGIC};
-use crate::log::merge::Merge;
+use crate::log::merge::{self, Merge};
 use crate::log::provenance::{Provenance, METADATA_NAME};
 use crate::log::record::Record;
+use crate::log::source::{Fault, Source};
 use std::collections::{BTreeMap, BTreeSet};
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -62,7 +66,7 @@ pub struct ChannelStats {
 
 pub struct LogReader {
     path: PathBuf,
-    bytes: Vec<u8>,
+    source: Source,
     /// The data section's byte range, its layout checked by [`layout::check`].
     data: Range<usize>,
     summary: Option<mcap::Summary>,
@@ -76,44 +80,62 @@ pub struct LogReader {
 pub type Progress = Arc<dyn Fn(u64) + Send + Sync>;
 
 impl LogReader {
-    /// Reads `path` and its summary. Fails on a missing file, a file that is not MCAP, a file cut short
+    /// Opens `path` and reads its summary. Fails on a missing file, a file that is not MCAP, a file cut short
     /// (no footer and closing magic), and a corrupt one: a length, count or offset that does not fit in what
     /// remains, a record that does not fit its kind, or a CRC of the data section or summary that does not
-    /// match.
+    /// match. A regular file is read a piece at a time, never whole; anything else (a pipe) is read whole.
     pub fn open(path: &Path) -> Result<Self, LogError> {
-        let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        let io = |source| LogError::Io {
             path: path.to_path_buf(),
             source,
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let metadata = file.metadata().map_err(io)?;
+        if !metadata.is_file() {
+            return Self::from_bytes(path, std::fs::read(path).map_err(io)?);
+        }
+        let len = usize::try_from(metadata.len()).map_err(|_| {
+            io(std::io::Error::new(
+                std::io::ErrorKind::Unsupported,
+                "the file is larger than this machine can address",
+            ))
         })?;
-        Self::from_bytes(path, bytes)
+        Self::from_source(path, Source::File { file, len })
     }
 
     /// As [`open`](Self::open), for bytes already in memory; `path` is the name used in errors.
     pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, LogError> {
-        let path = path.to_path_buf();
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(LogError::NotMcap { path });
-        }
-        if bytes.len() < 2 * MAGIC.len() || &bytes[bytes.len() - MAGIC.len()..] != MAGIC {
-            return Err(LogError::Truncated {
-                path,
-                detail: format!("{} bytes, no closing magic", bytes.len()),
+        Self::from_source(path, Source::Memory(bytes))
+    }
+
+    fn from_source(path: &Path, source: Source) -> Result<Self, LogError> {
+        let named = |f| fault(path, f);
+        let len = source.len();
+        let magic = |at: usize| -> Result<bool, LogError> {
+            Ok(&source.read(at..at + MAGIC.len()).map_err(|e| named(e.into()))?[..] == MAGIC)
+        };
+        if len < MAGIC.len() || !magic(0)? {
+            return Err(LogError::NotMcap {
+                path: path.to_path_buf(),
             });
         }
-        let sections = layout::check(&bytes).map_err(|detail| LogError::Corrupt {
-            path: path.clone(),
-            detail,
-        })?;
+        if len < 2 * MAGIC.len() || !magic(len - MAGIC.len())? {
+            return Err(LogError::Truncated {
+                path: path.to_path_buf(),
+                detail: format!("{len} bytes, no closing magic"),
+            });
+        }
+        let sections = layout::check(&source).map_err(named)?;
         let data = sections.data;
-        let summary = match mcap::Summary::read(&bytes) {
+        let summary = match read_summary(&source).map_err(|e| named(e.into()))? {
             // A summary may repeat channels without their schemas (the schemas are in the data section):
             // its indexes and statistics still hold, and the channels come from the data section.
-            Err(mcap::McapError::UnknownSchema(..)) => Some(indexes_only(&bytes, sections.summary, &path)?),
-            other => other.map_err(|e| classify(&path, e))?,
+            Err(mcap::McapError::UnknownSchema(..)) => Some(indexes_only(&source, sections.summary, path)?),
+            other => other.map_err(|e| classify(path, e))?,
         };
         let mut reader = LogReader {
-            path,
-            bytes,
+            path: path.to_path_buf(),
+            source,
             data,
             summary,
             channels: BTreeMap::new(),
@@ -151,9 +173,15 @@ impl LogReader {
         )
     }
 
-    /// The file's bytes, e.g. for a content digest.
-    pub fn bytes(&self) -> &[u8] {
-        &self.bytes
+    /// The lower-case hex SHA-256 of the file's bytes (its content digest in a provenance), read a block at a
+    /// time.
+    pub fn sha256_hex(&self) -> Result<String, LogError> {
+        self.source.sha256_hex().map_err(|e| fault(&self.path, e.into()))
+    }
+
+    /// Damage or a failed read of this file, as the error that names it.
+    fn fault(&self, f: Fault) -> LogError {
+        fault(&self.path, f)
     }
 
     /// All channels, sorted by topic, then id.
@@ -179,57 +207,62 @@ impl LogReader {
         };
         let mut schemas: BTreeMap<u16, (String, String, Arc<[u8]>)> = BTreeMap::new();
         let mut channels: BTreeMap<u16, Arc<ChannelInfo>> = BTreeMap::new();
-        chunk::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, chunk_at| {
-            // Where the record is, for errors only (formatted when one occurs).
-            let at = || match chunk_at {
-                Some(chunk) => format!("record at offset {} of the chunk at offset {chunk}", rec.offset),
-                None => format!("record at offset {}", rec.offset),
-            };
-            match rec.opcode {
-                layout::OP_SCHEMA | layout::OP_CHANNEL => {
-                    match mcap::parse_record(rec.opcode, rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))? {
-                        mcap::records::Record::Schema { header, data } => {
-                            schemas.insert(header.id, (header.name, header.encoding, Arc::from(&data[..])));
+        chunk::for_each_record(
+            &self.source,
+            self.data.clone(),
+            |f| self.fault(f),
+            |rec, chunk_at| {
+                // Where the record is, for errors only (formatted when one occurs).
+                let at = || match chunk_at {
+                    Some(chunk) => format!("record at offset {} of the chunk at offset {chunk}", rec.offset),
+                    None => format!("record at offset {}", rec.offset),
+                };
+                match rec.opcode {
+                    layout::OP_SCHEMA | layout::OP_CHANNEL => {
+                        match mcap::parse_record(rec.opcode, rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))? {
+                            mcap::records::Record::Schema { header, data } => {
+                                schemas.insert(header.id, (header.name, header.encoding, Arc::from(&data[..])));
+                            }
+                            mcap::records::Record::Channel(c) => {
+                                let (schema_name, schema_encoding, schema_data) = match c.schema_id {
+                                    0 => (String::new(), String::new(), Arc::from(&[][..])),
+                                    id => schemas.get(&id).cloned().ok_or_else(|| {
+                                        corrupt(format!(
+                                            "{}: channel {} refers to schema {id}, not defined before it",
+                                            at(),
+                                            c.id
+                                        ))
+                                    })?,
+                                };
+                                let info = ChannelInfo {
+                                    id: c.id,
+                                    topic: c.topic,
+                                    schema_name,
+                                    schema_encoding,
+                                    schema_data,
+                                    message_encoding: c.message_encoding,
+                                };
+                                channels.insert(c.id, Arc::new(info));
+                            }
+                            _ => unreachable!("parse_record gives the record of the opcode it is given"),
                         }
-                        mcap::records::Record::Channel(c) => {
-                            let (schema_name, schema_encoding, schema_data) = match c.schema_id {
-                                0 => (String::new(), String::new(), Arc::from(&[][..])),
-                                id => schemas.get(&id).cloned().ok_or_else(|| {
-                                    corrupt(format!(
-                                        "{}: channel {} refers to schema {id}, not defined before it",
-                                        at(),
-                                        c.id
-                                    ))
-                                })?,
-                            };
-                            let info = ChannelInfo {
-                                id: c.id,
-                                topic: c.topic,
-                                schema_name,
-                                schema_encoding,
-                                schema_data,
-                                message_encoding: c.message_encoding,
-                            };
-                            channels.insert(c.id, Arc::new(info));
-                        }
-                        _ => unreachable!("parse_record gives the record of the opcode it is given"),
                     }
+                    layout::OP_MESSAGE => {
+                        let m = layout::message(rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))?;
+                        let channel = channels.get(&m.channel_id).ok_or_else(|| {
+                            corrupt(format!(
+                                "{}: a message on channel {}, which is not defined before it",
+                                at(),
+                                m.channel_id
+                            ))
+                        })?;
+                        on_message(channel, m)?;
+                    }
+                    _ => {}
                 }
-                layout::OP_MESSAGE => {
-                    let m = layout::message(rec.body).map_err(|e| corrupt(format!("{}: {e}", at())))?;
-                    let channel = channels.get(&m.channel_id).ok_or_else(|| {
-                        corrupt(format!(
-                            "{}: a message on channel {}, which is not defined before it",
-                            at(),
-                            m.channel_id
-                        ))
-                    })?;
-                    on_message(channel, m)?;
-                }
-                _ => {}
-            }
-            Ok(())
-        })?;
+                Ok(())
+            },
+        )?;
         Ok(channels)
     }
 
@@ -239,25 +272,26 @@ impl LogReader {
         match &self.summary {
             Some(s) if !s.metadata_indexes.is_empty() => {
                 for index in &s.metadata_indexes {
-                    let m = mcap::read::metadata(&self.bytes, index).map_err(|e| classify(&self.path, e))?;
+                    let m = self.metadata_at(index)?;
                     out.insert(m.name, m.metadata);
                 }
             }
             _ => {
-                let corrupt = |detail| LogError::Corrupt {
-                    path: self.path.clone(),
-                    detail,
-                };
-                chunk::for_each_record(&self.bytes, self.data.clone(), corrupt, |rec, _| {
-                    if rec.opcode == layout::OP_METADATA {
-                        if let mcap::records::Record::Metadata(m) =
-                            mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
-                        {
-                            out.insert(m.name, m.metadata);
+                chunk::for_each_record(
+                    &self.source,
+                    self.data.clone(),
+                    |f| self.fault(f),
+                    |rec, _| {
+                        if rec.opcode == layout::OP_METADATA {
+                            if let mcap::records::Record::Metadata(m) =
+                                mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
+                            {
+                                out.insert(m.name, m.metadata);
+                            }
                         }
-                    }
-                    Ok(())
-                })?;
+                        Ok(())
+                    },
+                )?;
             }
         }
         Ok(out)
@@ -271,29 +305,53 @@ impl LogReader {
         };
         let mut out = Vec::new();
         // Attachments are never inside chunks: the top-level records are enough.
-        for rec in layout::records(&self.bytes, self.data.clone()) {
-            let rec = rec.map_err(corrupt)?;
-            if rec.opcode != layout::OP_ATTACHMENT {
-                continue;
-            }
-            let (fields, crc) = rec.body.split_at(rec.body.len() - 4);
-            let crc = u32::from_le_bytes(crc.try_into().expect("4 bytes"));
-            if crc != 0 && crc32fast::hash(fields) != crc {
-                return Err(corrupt(format!("attachment at offset {}: CRC mismatch", rec.offset)));
-            }
-            if let mcap::records::Record::Attachment { header, data, .. } =
-                mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
-            {
-                out.push(AttachmentInfo {
-                    name: header.name,
-                    media_type: header.media_type,
-                    log_time_ns: header.log_time,
-                    create_time_ns: header.create_time,
-                    size: data.len() as u64,
-                });
-            }
-        }
+        layout::walk(
+            &self.source,
+            self.data.clone(),
+            |f| self.fault(f),
+            |rec, _| {
+                if rec.opcode != layout::OP_ATTACHMENT {
+                    return Ok(true);
+                }
+                let (fields, crc) = rec.body.split_at(rec.body.len() - 4);
+                let crc = u32::from_le_bytes(crc.try_into().expect("4 bytes"));
+                if crc != 0 && crc32fast::hash(fields) != crc {
+                    return Err(corrupt(format!("attachment at offset {}: CRC mismatch", rec.offset)));
+                }
+                if let mcap::records::Record::Attachment { header, data, .. } =
+                    mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(&self.path, e))?
+                {
+                    out.push(AttachmentInfo {
+                        name: header.name,
+                        media_type: header.media_type,
+                        log_time_ns: header.log_time,
+                        create_time_ns: header.create_time,
+                        size: data.len() as u64,
+                    });
+                }
+                Ok(true)
+            },
+        )?;
         Ok(out)
+    }
+
+    /// The metadata record that `index` points at, read where it is.
+    fn metadata_at(&self, index: &mcap::records::MetadataIndex) -> Result<mcap::records::Metadata, LogError> {
+        let bad_index = || classify(&self.path, mcap::McapError::BadIndex);
+        let start = usize::try_from(index.offset).map_err(|_| bad_index())?;
+        let end = index
+            .offset
+            .checked_add(index.length)
+            .and_then(|e| usize::try_from(e).ok())
+            .filter(|&e| e <= self.source.len() && start <= e)
+            .ok_or_else(bad_index)?;
+        let record = self.source.read(start..end).map_err(|e| self.fault(e.into()))?;
+        // mcap reads it as it would in the whole file: the record alone, at offset 0.
+        let local = mcap::records::MetadataIndex {
+            offset: 0,
+            ..index.clone()
+        };
+        mcap::read::metadata(&record, &local).map_err(|e| classify(&self.path, e))
     }
 
     /// The `argus.provenance` record, if the file has one.
@@ -376,7 +434,7 @@ impl LogReader {
     pub fn raw_messages(&self, topics: Option<&[&str]>) -> Result<RawMessages<'_>, LogError> {
         let wanted: Option<BTreeSet<String>> = topics.map(|t| t.iter().map(|s| s.to_string()).collect());
         let indexed = self.summary.as_ref().filter(|s| !s.chunk_indexes.is_empty());
-        let source = match indexed {
+        let stream = match indexed {
             Some(summary) => {
                 let ids = wanted.as_ref().map(|w| {
                     self.channels
@@ -385,7 +443,7 @@ impl LogReader {
                         .map(|c| c.id)
                         .collect()
                 });
-                Source::Merged(Merge::new(&self.bytes, &summary.chunk_indexes, ids))
+                Stream::Merged(Merge::new(&self.source, &summary.chunk_indexes, ids))
             }
             None => {
                 let mut all = Vec::new();
@@ -401,10 +459,10 @@ impl LogReader {
                     Ok(())
                 })?;
                 all.sort_by_key(|m| m.log_time_ns);
-                Source::Sorted(all.into_iter())
+                Stream::Sorted(all.into_iter())
             }
         };
-        Ok(RawMessages { reader: self, source })
+        Ok(RawMessages { reader: self, stream })
     }
 
     /// Records of type `T` on `topic`, in log-time order, with their log times. The channel must carry
@@ -495,24 +553,22 @@ impl LogReader {
                     });
                     Ok::<(), LogError>(())
                 };
-                let start = usize::try_from(ci.chunk_start_offset).ok();
-                let end = start.and_then(|s| s.checked_add(usize::try_from(ci.chunk_length).ok()?));
-                let record =
-                    start
-                        .zip(end)
-                        .and_then(|(s, e)| self.bytes.get(s..e))
-                        .ok_or_else(|| LogError::Corrupt {
-                            path: self.path.clone(),
-                            detail: format!(
-                                "chunk index points past the end of the file (offset {})",
-                                ci.chunk_start_offset
-                            ),
-                        })?;
-                chunk::for_each_message(record, &ids, |m| decode_one(m, &mut out)).map_err(|detail| {
-                    LogError::Corrupt {
+                let decoded = merge::with_chunk_record(&self.source, ci, |record| {
+                    chunk::for_each_message(record, &ids, |m| decode_one(m, &mut out))
+                })
+                .map_err(|f| match f {
+                    Fault::Corrupt(_) => LogError::Corrupt {
                         path: self.path.clone(),
-                        detail: format!("chunk at offset {}: {detail}", ci.chunk_start_offset),
-                    }
+                        detail: format!(
+                            "chunk index points past the end of the file (offset {})",
+                            ci.chunk_start_offset
+                        ),
+                    },
+                    io => self.fault(io),
+                })?;
+                decoded.map_err(|detail| LogError::Corrupt {
+                    path: self.path.clone(),
+                    detail: format!("chunk at offset {}: {detail}", ci.chunk_start_offset),
                 })??;
                 if let Some(p) = &self.progress {
                     p(out.len() as u64);
@@ -539,7 +595,7 @@ impl LogReader {
     }
 }
 
-enum Source<'a> {
+enum Stream<'a> {
     Merged(Merge<'a>),
     Sorted(std::vec::IntoIter<RawMessage>),
 }
@@ -547,7 +603,7 @@ enum Source<'a> {
 /// Iterator over undecoded messages, from [`LogReader::raw_messages`].
 pub struct RawMessages<'a> {
     reader: &'a LogReader,
-    source: Source<'a>,
+    stream: Stream<'a>,
 }
 
 /// A message as [`RawMessages::next_with`] hands it out, without copying its bytes.
@@ -562,8 +618,8 @@ impl RawMessages<'_> {
     /// The next message, handed to `f` without copying.
     fn next_with<R>(&mut self, f: impl FnOnce(Borrowed<'_>) -> R) -> Option<Result<R, LogError>> {
         let reader = self.reader;
-        match &mut self.source {
-            Source::Sorted(it) => it.next().map(|m| {
+        match &mut self.stream {
+            Stream::Sorted(it) => it.next().map(|m| {
                 Ok(f(Borrowed {
                     channel: &m.channel,
                     sequence: m.sequence,
@@ -571,11 +627,8 @@ impl RawMessages<'_> {
                     data: &m.data,
                 }))
             }),
-            Source::Merged(merge) => Some(match merge.next()? {
-                Err(detail) => Err(LogError::Corrupt {
-                    path: reader.path.clone(),
-                    detail,
-                }),
+            Stream::Merged(merge) => Some(match merge.next()? {
+                Err(f) => Err(reader.fault(f)),
                 Ok(m) => reader.channel(m.channel_id).map(|channel| {
                     f(Borrowed {
                         channel: &channel,
@@ -665,23 +718,68 @@ pub fn decode<T: serde::de::DeserializeOwned>(data: &[u8]) -> Result<T, (String,
 }
 
 /// The summary's indexes and statistics, without its channels and schemas.
-fn indexes_only(bytes: &[u8], summary: Range<usize>, path: &Path) -> Result<mcap::Summary, LogError> {
+fn indexes_only(source: &Source, summary: Range<usize>, path: &Path) -> Result<mcap::Summary, LogError> {
     use mcap::records::Record as R;
     let mut out = mcap::Summary::default();
-    for rec in layout::records(bytes, summary) {
-        let rec = rec.map_err(|detail| LogError::Corrupt {
-            path: path.to_path_buf(),
-            detail,
-        })?;
-        match mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(path, e))? {
-            R::Statistics(s) => out.stats = Some(s),
-            R::ChunkIndex(c) => out.chunk_indexes.push(c),
-            R::AttachmentIndex(a) => out.attachment_indexes.push(a),
-            R::MetadataIndex(m) => out.metadata_indexes.push(m),
-            _ => {}
+    let parsed = source.with_bytes(summary.clone(), |bytes| {
+        for rec in layout::records_from(bytes, 0..bytes.len(), summary.start) {
+            let rec = rec.map_err(|detail| LogError::Corrupt {
+                path: path.to_path_buf(),
+                detail,
+            })?;
+            match mcap::parse_record(rec.opcode, rec.body).map_err(|e| classify(path, e))? {
+                R::Statistics(s) => out.stats = Some(s),
+                R::ChunkIndex(c) => out.chunk_indexes.push(c),
+                R::AttachmentIndex(a) => out.attachment_indexes.push(a),
+                R::MetadataIndex(m) => out.metadata_indexes.push(m),
+                _ => {}
+            }
+        }
+        Ok(())
+    });
+    parsed.map_err(|e| fault(path, e.into()))??;
+    Ok(out)
+}
+
+/// The summary as mcap reads it (`mcap::Summary::read`, which wants the whole file in memory), its reads
+/// and seeks served by `source`. The outer error is a failed read.
+fn read_summary(source: &Source) -> std::io::Result<mcap::McapResult<Option<mcap::Summary>>> {
+    use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    let len = source.len() as u64;
+    let mut reader = SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(len));
+    let mut at: u64 = 0;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Err(e) => return Ok(Err(e)),
+            Ok(SummaryReadEvent::ReadRequest(n)) => {
+                let start = at.min(len) as usize;
+                let end = at.saturating_add(n as u64).min(len) as usize;
+                let read = source.with_bytes(start..end, |bytes| {
+                    reader.insert(n)[..bytes.len()].copy_from_slice(bytes);
+                    bytes.len()
+                })?;
+                at += read as u64;
+                reader.notify_read(read);
+            }
+            Ok(SummaryReadEvent::SeekRequest(to)) => {
+                // As a cursor over the file seeks: before the start is an error, past the end is allowed.
+                let target = match to {
+                    std::io::SeekFrom::Start(n) => Some(n),
+                    std::io::SeekFrom::End(d) => len.checked_add_signed(d),
+                    std::io::SeekFrom::Current(d) => at.checked_add_signed(d),
+                };
+                let Some(target) = target else {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidInput,
+                        "invalid seek to a negative or overflowing position",
+                    ));
+                };
+                at = target;
+                reader.notify_seeked(at);
+            }
         }
     }
-    Ok(out)
+    Ok(Ok(reader.finish()))
 }
 
 fn channel_info(c: &mcap::Channel<'_>) -> ChannelInfo {
@@ -696,6 +794,20 @@ fn channel_info(c: &mcap::Channel<'_>) -> ChannelInfo {
         schema_encoding,
         schema_data,
         message_encoding: c.message_encoding.clone(),
+    }
+}
+
+/// Damage in `path` (corrupt) or a failed read of it, as the error that names it.
+fn fault(path: &Path, f: Fault) -> LogError {
+    match f {
+        Fault::Corrupt(detail) => LogError::Corrupt {
+            path: path.to_path_buf(),
+            detail,
+        },
+        Fault::Io(source) => LogError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
     }
 }
 

@@ -152,10 +152,21 @@ struct Seen {
 }
 
 fn seen(bytes: Vec<u8>, good: Option<&argus::log::LogReader>) -> Result<Seen, String> {
+    seen_by(
+        argus::log::LogReader::from_bytes(Path::new("flipped.mcap"), bytes),
+        good,
+    )
+}
+
+/// What [`seen`] sees, through a reader already opened (or the error of opening it).
+fn seen_by(
+    r: Result<argus::log::LogReader, argus::log::LogError>,
+    good: Option<&argus::log::LogReader>,
+) -> Result<Seen, String> {
     use argus::log::diff::{diff, DiffOptions};
     use argus::scene::GroundTruth;
     let s = |e: argus::log::LogError| e.to_string();
-    let r = argus::log::LogReader::from_bytes(Path::new("flipped.mcap"), bytes).map_err(s)?;
+    let r = r.map_err(s)?;
     let stats = r.verify().map_err(s)?;
     let metadata = r.metadata().map_err(s)?;
     let provenance = r.provenance().map_err(s)?.map(|p| format!("{p:?}"));
@@ -291,5 +302,39 @@ fn flipped_bytes_through_the_binary() {
         assert_eq!(o.status.code(), Some(2), "replay on byte {at} flipped: {}", stderr(&o));
         assert!(stderr(&o).contains("corrupt MCAP file"), "{}", stderr(&o));
         assert!(!out.exists(), "no output from a corrupt input");
+    }
+}
+
+/// A file on disk, read a piece at a time, is seen as its bytes in memory are: the intact file, every byte
+/// flipped (with and without the file's CRCs) and every cut give the same records or the same error.
+#[test]
+fn on_disk_every_flipped_byte_and_every_cut_reads_as_in_memory() {
+    let dir = scratch();
+    let bytes = small_file(dir.path());
+    let good_reader = argus::log::LogReader::from_bytes(Path::new("small.mcap"), bytes.clone()).unwrap();
+    let path = dir.path().join("flipped.mcap");
+    let shown = path.display().to_string();
+    let check = |file: &[u8], case: &str| {
+        std::fs::write(&path, file).unwrap();
+        let on_disk = seen_by(argus::log::LogReader::open(&path), Some(&good_reader))
+            .map_err(|e| e.replace(&shown, "flipped.mcap"));
+        let in_memory = seen(file.to_vec(), Some(&good_reader));
+        assert!(
+            on_disk == in_memory,
+            "{case}: on disk {on_disk:?}, in memory {in_memory:?}"
+        );
+    };
+    let mut no_crcs = bytes.clone();
+    crate::support::without_file_crcs(&mut no_crcs);
+    for (file, crcs) in [(&bytes, "with CRCs"), (&no_crcs, "without CRCs")] {
+        check(file, crcs);
+        for at in 0..file.len() {
+            let mut flipped = file.clone();
+            flipped[at] ^= 0xff;
+            check(&flipped, &format!("byte {at} flipped, {crcs}"));
+        }
+    }
+    for cut in 0..bytes.len() {
+        check(&bytes[..cut], &format!("cut at {cut}"));
     }
 }

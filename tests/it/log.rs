@@ -431,3 +431,93 @@ fn attachments_are_listed_and_their_crc_checked() {
         "{e}"
     );
 }
+
+/// A file larger than the reader's blocks (1 MiB), of many chunks that overlap in time: read from disk a piece
+/// at a time it gives what its bytes in memory give (records, order, statistics, metadata), and its digest is
+/// the SHA-256 of its bytes.
+#[test]
+fn a_file_on_disk_reads_as_its_bytes_in_memory() {
+    let dir = scratch();
+    let path = dir.path().join("large.mcap");
+    let mut w = LogWriter::create(&path).unwrap();
+    let mut logs = w.channel::<Log>("/viz/log").unwrap();
+    let mut a = w.channel::<GroundTruth>("/a").unwrap();
+    // Hex of a fixed xorshift sequence: it hardly compresses, so the file spans several blocks.
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    for i in 0..6000u64 {
+        let mut message = String::new();
+        for _ in 0..40 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            message.push_str(&format!("{state:016x}"));
+        }
+        let t_ns = (i % 1500) * 1_000_000;
+        let line = Log {
+            timestamp: Time::ZERO,
+            level: LogLevel::Info,
+            message,
+            name: "test".into(),
+            file: String::new(),
+            line: 0,
+        };
+        w.write(&mut logs, t_ns, &line).unwrap();
+        w.write(&mut a, t_ns, &truth(t_ns, i)).unwrap();
+    }
+    w.finish(&provenance()).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.len() > 3 << 20, "{} bytes", bytes.len());
+
+    let on_disk = LogReader::open(&path).unwrap();
+    let in_memory = LogReader::from_bytes(&path, bytes.clone()).unwrap();
+    assert_eq!(
+        on_disk.sha256_hex().unwrap(),
+        argus::log::provenance::sha256_hex(&bytes)
+    );
+    assert_eq!(on_disk.sha256_hex().unwrap(), in_memory.sha256_hex().unwrap());
+    assert_eq!(on_disk.verify().unwrap(), in_memory.verify().unwrap());
+    assert_eq!(on_disk.metadata().unwrap(), in_memory.metadata().unwrap());
+    let raw = |r: &LogReader, topics: Option<&[&str]>| -> Vec<(String, u32, u64, Vec<u8>)> {
+        r.raw_messages(topics)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (m.channel.topic.clone(), m.sequence, m.log_time_ns, m.data)
+            })
+            .collect()
+    };
+    let all = raw(&on_disk, None);
+    assert_eq!(all.len(), 12_000);
+    assert!(all == raw(&in_memory, None), "every message, in the same order");
+    assert!(raw(&on_disk, Some(&["/a"])) == raw(&in_memory, Some(&["/a"])));
+    let read_all = on_disk.read_all::<GroundTruth>("/a").unwrap();
+    assert_eq!(read_all, in_memory.read_all::<GroundTruth>("/a").unwrap());
+    let streamed: Vec<_> = on_disk.read::<GroundTruth>("/a").unwrap().map(Result::unwrap).collect();
+    assert_eq!(read_all, streamed);
+    assert_eq!(on_disk.read_all::<Log>("/viz/log").unwrap().len(), 6000);
+}
+
+/// Regression: a file that shrinks after it was opened (another process rewriting it) is a read error naming
+/// the file, not a panic or a silent short read.
+#[test]
+fn a_file_cut_after_it_was_opened_is_an_error_naming_it() {
+    let dir = scratch();
+    let path = dir.path().join("shrinking.mcap");
+    let mut w = LogWriter::create(&path).unwrap();
+    let mut a = w.channel::<GroundTruth>("/a").unwrap();
+    for i in 0..100 {
+        w.write(&mut a, i, &truth(i, i)).unwrap();
+    }
+    w.finish(&provenance()).unwrap();
+    let r = LogReader::open(&path).unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&path)
+        .unwrap()
+        .set_len(100)
+        .unwrap();
+    let e = r.read_all::<GroundTruth>("/a").unwrap_err().to_string();
+    assert!(e.starts_with(&path.display().to_string()), "{e}");
+    let e = r.sha256_hex().unwrap_err();
+    assert!(format!("{:#}", anyhow::Error::from(e)).contains("shorter than"));
+}

@@ -14,7 +14,6 @@ use argus::eval::record::Matching;
 use argus::eval::scene::{scene_truth, SceneTruth};
 use argus::eval::tracklets::{evaluate_tracklets, SceneEvalParams, TrackletEval};
 use argus::eval::{Counts, HotaCounts, MetricsRecord, TrackletTruth};
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance, Record};
 use argus::report::metrics::metric_bars;
 use argus::report::scene::{
@@ -137,7 +136,7 @@ fn open(
 ) -> anyhow::Result<(LogReader, Option<Provenance>)> {
     let reader = LogReader::open(path)?;
     let own = expect_kind(&reader, command, kind)?;
-    provenance.add_input_digest(path, sha256_hex(reader.bytes()));
+    provenance.add_input_digest(path, reader.sha256_hex()?);
     Ok((reader, own))
 }
 

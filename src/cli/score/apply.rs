@@ -5,7 +5,6 @@ use super::{note_written, require_topic, Args};
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, reading_done, reading_shown, records, Kind};
 use crate::cli::{Outcome, Ui};
-use argus::log::provenance::sha256_hex;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, ImageArea};
 use argus::scene::Camera;
@@ -42,10 +41,8 @@ pub fn run(
         "argus.Tracklet records (what `argus tracklets` writes)",
     )?;
     let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
-    let (tracklets_sha, model_sha) = rayon::join(
-        || sha256_hex(tracklet_reader.bytes()),
-        || sha256_hex(model_reader.bytes()),
-    );
+    let (tracklets_sha, model_sha) = rayon::join(|| tracklet_reader.sha256_hex(), || model_reader.sha256_hex());
+    let (tracklets_sha, model_sha) = (tracklets_sha?, model_sha?);
     if !model_provenance.inputs.iter().any(|i| i.sha256 == tracklets_sha) {
         let inputs: Vec<&str> = model_provenance.inputs.iter().map(|i| i.name.as_str()).collect();
         anyhow::bail!(

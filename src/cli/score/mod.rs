@@ -8,7 +8,6 @@ use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, reading_done, reading_shown, records, Kind};
 use crate::cli::{Outcome, Ui};
 use argus::config;
-use argus::log::provenance::sha256_hex;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
@@ -181,12 +180,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ui,
     );
     let ((tracklets_sha, scene_sha), read) = rayon::join(
-        || {
-            rayon::join(
-                || sha256_hex(tracklet_reader.bytes()),
-                || sha256_hex(scene_reader.bytes()),
-            )
-        },
+        || rayon::join(|| tracklet_reader.sha256_hex(), || scene_reader.sha256_hex()),
         || -> anyhow::Result<_> {
             let [cameras, areas, area_links, transits, gps, identities] = SCENE_TOPICS;
             let tracklets: Vec<Tracklet> = records(&tracklet_reader, "/tracklets")?;
@@ -201,6 +195,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     );
     reading_done(&mut [&mut tracklet_reader, &mut scene_reader], reading, ui);
     let (tracklets, cameras, areas, links, transits, gps, identities) = read?;
+    let (tracklets_sha, scene_sha) = (tracklets_sha?, scene_sha?);
     expect_made_from(
         &args.tracklets,
         tracklets_provenance.as_ref(),
