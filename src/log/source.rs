@@ -142,7 +142,9 @@ thread_local! {
 /// the size of a large block freed, after which a stage's large temporary vectors come from the heap and are
 /// not given back (freeing a 1 MiB block at open raised `argus tracklets`' peak on a shard from 230 to 311 MB).
 fn take_buffer() -> Vec<u8> {
-    BUFFER.with(std::cell::Cell::take)
+    let mut buffer = BUFFER.with(std::cell::Cell::take);
+    buffer.clear();
+    buffer
 }
 
 /// Gives a buffer from [`take_buffer`] back to this thread, unless it grew past what is worth keeping.

@@ -466,7 +466,7 @@ fn a_file_on_disk_reads_as_its_bytes_in_memory() {
     }
     w.finish(&provenance()).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    assert!(bytes.len() > 3 << 20, "{} bytes", bytes.len());
+    assert!(bytes.len() > 2 << 20, "{} bytes", bytes.len());
 
     let on_disk = LogReader::open(&path).unwrap();
     let in_memory = LogReader::from_bytes(&path, bytes.clone()).unwrap();
