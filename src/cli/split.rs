@@ -5,7 +5,6 @@ use crate::cli::camera_shards::{By, CameraShards, Written};
 use crate::cli::input::{expect_kind, Kind};
 use crate::cli::merge::{channels_in_order, kind_of};
 use crate::cli::{Outcome, Ui};
-use argus::log::provenance::sha256_hex;
 use argus::log::LogReader;
 use argus::scene::Camera;
 use std::path::PathBuf;
@@ -41,7 +40,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     let By::Camera = args.by;
     let reader = LogReader::open(&args.scene)?;
     expect_kind(&reader, "split", Kind::Scene)?;
-    let sha256 = sha256_hex(reader.bytes());
+    let sha256 = reader.sha256_hex()?;
     let cameras: Vec<Camera> = crate::cli::input::records(&reader, "/scene/cameras")?;
     if cameras.is_empty() {
         anyhow::bail!(
