@@ -557,9 +557,9 @@ impl LogReader {
             .par_iter()
             .map(|ci| {
                 let mut out = Vec::new();
-                let mut decoded = 0u64;
+                let mut messages = 0u64;
                 let mut decode_one = |m: chunk::ChunkMessage<'_>, out: &mut Vec<Stamped<O>>| {
-                    decoded += 1;
+                    messages += 1;
                     if let Some(record) = decode_as(m.data).map_err(|e| decode_error(m.log_time_ns, m.sequence, e))? {
                         out.push(Stamped {
                             log_time_ns: m.log_time_ns,
@@ -586,7 +586,7 @@ impl LogReader {
                     detail: format!("chunk at offset {}: {detail}", ci.chunk_start_offset),
                 })??;
                 if let Some(p) = &self.progress {
-                    p(decoded);
+                    p(messages);
                 }
                 Ok(out)
             })
