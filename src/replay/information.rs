@@ -151,13 +151,19 @@ fn enumerated_looks(
 
 /// [`expected_target_information_whitened`], with subtrees of the subsets bounded instead of enumerated
 /// when `tolerance_nats` > 0. The subsets are enumerated depth first, one camera's detection decided per
-/// level; a node of weight w (the probability of the detections decided so far) with information J so
-/// far and the cameras R still undecided holds the terms w·E_R[½·ln|I + J + Σ_{r∈D_R} K_r|]. That
-/// expectation has a bracket ([`bracket`]: Jensen above, the looks in order below); near the root, where
-/// the bracket is narrower than `tolerance_nats`, the node's terms are taken at its upper end and w times
-/// its width is added to `gap`. So the value is never below the enumerated one and at most `gap` ≤
-/// `tolerance_nats` above it, and is exactly it, bit for bit, when nothing is bounded (always with a
-/// tolerance of 0).
+/// level, the miss before the detection; a node of weight w (the probability of the detections decided
+/// so far) with information J so far and the cameras R still undecided holds the terms
+/// w·E_R[½·ln|I + J + Σ_{r∈D_R} K_r|]. That expectation has a bracket ([`bracket`]: Jensen above, the
+/// looks in order below); where w times its width fits in what is left of `tolerance_nats` (the widths
+/// taken so far, weighted, subtracted), the node's terms are taken at its upper end and w times the width
+/// is added to `gap`. The weight is what makes this pay: with looks that almost surely see (visibilities
+/// 1 − 10⁻⁵), every subtree below a miss weighs 10⁻⁵ and is one bracket, so a term costs about n²/2
+/// determinants for n looks where the enumeration costs 2ⁿ. A bracket is tried at the root and where w
+/// times the width of the last bracket tried above it fits ([`Bounding`]), so that looks near ½, whose
+/// brackets are wide, cost no brackets below the root. The value is never below the enumerated one and
+/// at most `gap` ≤ `tolerance_nats` above it, and is exactly it, bit for bit, when nothing is bounded
+/// (always with a tolerance of 0). Each bounded node is taken at its own Jensen end, so by concavity the
+/// value is at most Jensen's bound of the whole, g(B + Σ q K).
 pub fn expected_target_information_bounded(
     sensors: &[Sensor],
     exact_max_cameras: usize,
@@ -173,7 +179,7 @@ pub fn expected_target_information_bounded(
         tolerance_nats,
         gap: 0.0,
     };
-    subset_terms(uncertain, 0, 0, 1.0, base, &mut terms, &mut bounding);
+    subset_terms(uncertain, 0, 0, 1.0, base, f64::INFINITY, &mut terms, &mut bounding);
     let mut total = 0.0;
     for term in terms.into_iter().flatten() {
         total += term;
@@ -185,15 +191,18 @@ pub fn expected_target_information_bounded(
 }
 
 /// What [`subset_terms`] needs to bound a subtree: the tolerance and the widths of the brackets taken so
-/// far (each weighted by its subtree's probability).
+/// far (each weighted by its subtree's probability), which the tolerance bounds.
 struct Bounding {
     tolerance_nats: f64,
     gap: f64,
 }
 
-/// Subtrees are bounded only this near the root (the first decided cameras): deeper, a bracket costs
-/// about what enumerating its few subsets does.
-const BOUNDED_DEPTH: usize = 3;
+impl Bounding {
+    /// Whether a subtree of weight `weight` whose bracket is `width` wide may be taken at its upper end.
+    fn fits(&self, weight: f64, width: f64) -> bool {
+        self.gap + weight * width <= self.tolerance_nats
+    }
+}
 
 /// The bracket of E_D[½·ln|I + J + Σ_{r∈D} K_r|] over independent detections of `rest`, with g = ½·ln|I + ·|:
 /// above, Jensen on the concave g, g(J + Σ q_r K_r); below, the looks in order, each adding at least its
@@ -295,13 +304,17 @@ pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
 /// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
 /// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
 /// weights and sums are shared; None where the weight is 0. A subtree that `bounding` allows is one term
-/// at the upper end of its bracket ([`expected_target_information_bounded`]).
+/// at the upper end of its bracket ([`expected_target_information_bounded`]); `width` is the width of
+/// the last bracket tried above this node (infinite when none was), what a bracket here is expected to
+/// be: one is tried only where the weight times that fits, or at the root.
+#[allow(clippy::too_many_arguments)]
 fn subset_terms(
     uncertain: &[&Sensor],
     i: usize,
     mask: usize,
     weight: f64,
     j: Matrix4<f64>,
+    mut width: f64,
     terms: &mut [Option<f64>],
     bounding: &mut Bounding,
 ) {
@@ -315,21 +328,29 @@ fn subset_terms(
         // Every subset below has weight 0 (the weights are finite products).
         return;
     }
-    if bounding.tolerance_nats > 0.0 && i < BOUNDED_DEPTH && uncertain.len() - i >= 3 {
+    // Below three looks a bracket costs about what enumerating the subsets does.
+    if bounding.tolerance_nats > 0.0 && uncertain.len() - i >= 3 && (i == 0 || bounding.fits(weight, width)) {
         let (lower, upper) = bracket(&j, &uncertain[i..]);
-        if upper - lower <= bounding.tolerance_nats {
+        width = upper - lower;
+        // A width of 0 or below is rounding: enumerated, and no bracket tried below, so that a gap of 0
+        // means nothing was bounded.
+        if width > 0.0 && bounding.fits(weight, width) {
             terms[mask] = Some(weight * upper);
-            bounding.gap += weight * (upper - lower).max(0.0);
+            bounding.gap += weight * width;
             return;
         }
+        if width <= 0.0 {
+            width = f64::INFINITY;
+        }
     }
-    subset_terms(uncertain, i + 1, mask, weight * (1.0 - s.q), j, terms, bounding);
+    subset_terms(uncertain, i + 1, mask, weight * (1.0 - s.q), j, width, terms, bounding);
     subset_terms(
         uncertain,
         i + 1,
         mask | (1 << i),
         weight * s.q,
         j + s.information,
+        width,
         terms,
         bounding,
     );
@@ -545,6 +566,42 @@ mod tests {
             }
         }
         assert!(bounded_some >= 20, "only {bounded_some} expectations bounded");
+    }
+
+    /// Guards what the interval search assumes of a bounded term: it lies in every bracket of the
+    /// enumerated one (any depth) once the upper end is raised by the tolerance — and not always without
+    /// that: a subtree bounded above the depth of a split is at its Jensen end, above the split's.
+    #[test]
+    fn bounded_terms_lie_in_the_brackets_raised_by_the_tolerance() {
+        let mut above_a_split = 0;
+        for case in 0..60u32 {
+            let n = 4 + (case % 8) as usize;
+            let sensors: Vec<Sensor> = (0..n)
+                .map(|i| {
+                    let x = (case * 41 + i as u32 * 13) % 89;
+                    let q = match x % 3 {
+                        0 | 1 => 1.0 - 1e-5 * (1.0 + (x % 7) as f64),
+                        _ => 0.2 + 0.6 * (x as f64 / 89.0),
+                    };
+                    sensor(q, 0.2 + (x % 5) as f64 * 0.3)
+                })
+                .collect();
+            for tolerance in [1e-6, 1e-4] {
+                let b = expected_target_information_bounded(&sensors, 10, tolerance);
+                assert!(b.gap <= tolerance, "case {case}");
+                for depth in 0..3 {
+                    let (lower, upper) = expected_target_information_bracket(&sensors, 10, depth);
+                    let rounding = 1e-12 * (1.0 + upper.abs());
+                    assert!(b.value >= lower - rounding, "case {case}, depth {depth}");
+                    assert!(b.value <= upper + tolerance + rounding, "case {case}, depth {depth}");
+                    above_a_split += usize::from(depth > 0 && b.value > upper + rounding);
+                }
+            }
+        }
+        assert!(
+            above_a_split > 0,
+            "no bounded term above a split bracket: the raise would not be needed"
+        );
     }
 
     /// Guards the mean-field bracket: the enumerated expectation (every subset, or folded beyond the

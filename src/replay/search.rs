@@ -1216,6 +1216,8 @@ impl<'a> Accumulator<'a> {
                     let sensors: smallvec::SmallVec<[Sensor; 12]> =
                         self.sensors[t].iter().copied().chain([prep.sensor(x)]).collect();
                     let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, 0);
+                    // A bounded term lies up to the tolerance above the exact one the bracket holds.
+                    let u = u + prep.tolerance_nats;
                     parts.push(DeferredPart::Folded {
                         target: x.target,
                         looks: self.sensors[t].len() as u32,
@@ -1294,6 +1296,7 @@ impl<'a> Accumulator<'a> {
                         before.iter().copied().chain([self.prep.sensor(&look)]).collect();
                     let (l, u) =
                         expected_target_information_bracket(&sensors, problem.exact_max_cameras, interval.depth);
+                    let u = u + self.prep.tolerance_nats;
                     lower += l - current;
                     upper += u - current;
                     scale += u.abs() + 2.0 * current.abs();
@@ -1745,8 +1748,22 @@ struct GainInterval {
     depth: usize,
 }
 
-/// How deep [`GainInterval::narrow`] splits brackets before it enumerates.
+/// How deep [`GainInterval::narrow`] splits brackets before it enumerates, with a tolerance of 0
+/// ([`Prepared::deepest`]).
 const DEEPEST: usize = 2;
+
+impl Prepared {
+    /// How deep an interval's brackets are split before its gain is computed: [`DEEPEST`] where every
+    /// subset is enumerated; with a tolerance, none, since a bounded term whose looks almost surely see
+    /// costs fewer determinants than the bracket split once (about n²/2 against n²).
+    fn deepest(&self) -> usize {
+        if self.tolerance_nats > 0.0 {
+            0
+        } else {
+            DEEPEST
+        }
+    }
+}
 
 impl GainInterval {
     /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
@@ -1755,7 +1772,7 @@ impl GainInterval {
         if self.exact.is_some() {
             return;
         }
-        if self.depth < DEEPEST {
+        if self.depth < acc.prep.deepest() {
             acc.deepen(self);
             return;
         }
@@ -1976,7 +1993,7 @@ impl<'a> Sweep<'a> {
     fn narrow(&mut self, a: usize) {
         let r = self.others_acc.prep.rep[self.camera][a];
         match &mut self.intervals[r] {
-            Some(i) if i.exact.is_none() && i.depth < DEEPEST => i.narrow(&self.others_acc),
+            Some(i) if i.exact.is_none() && i.depth < self.others_acc.prep.deepest() => i.narrow(&self.others_acc),
             _ => {
                 self.gain(r);
             }
