@@ -52,11 +52,8 @@
 //!   exactly on the looks it was taken on ([`Accumulator::resolve`]: the same function, the same bits).
 //!   With a tolerance the searched term is the bounded one, which lies up to the tolerance above the
 //!   enumerated term the brackets hold (a subtree bounded above a split's depth is at its own Jensen end,
-//!   above the split's), so each bracket's upper end is raised by the tolerance; the brackets are not
-//!   split (a bounded term costs fewer determinants than a split) and an open interval is narrowed one
-//!   target at a time, its widest bracket computed first ([`Accumulator::narrow_one`]). Without the raise
-//!   the margin for rounding covered one such target, not the 200 of a zoom-1 view, and the choices
-//!   depended on the order in which intervals were narrowed.
+//!   above the split's), so each bracket's upper end is raised by the tolerance, and an open interval is
+//!   computed at once, not split (a bounded term costs fewer determinants than a split).
 //!   [`lazy_greedy_by_intervals`] runs the exact lazy greedy's pops, recomputations and choices, taking a
 //!   candidate when its lower end ranks above the next key's upper end; the sweeps take a setting when
 //!   its lower end exceeds the best's threshold and skip it when its upper end does not reach it
@@ -1231,7 +1228,6 @@ impl<'a> Accumulator<'a> {
                         looks: self.sensors[t].len() as u32,
                         look: *x,
                         current,
-                        bracket: (l, u),
                     });
                     lower += l - current;
                     upper += u - current;
@@ -1299,7 +1295,6 @@ impl<'a> Accumulator<'a> {
                     looks,
                     look,
                     current,
-                    ..
                 } => {
                     let before = &self.sensors[target as usize][..looks as usize];
                     let sensors: smallvec::SmallVec<[Sensor; 12]> =
@@ -1349,101 +1344,31 @@ impl<'a> Accumulator<'a> {
         }
         let mut targets = 0.0;
         for part in &interval.parts {
-            targets += self.resolve_part(part);
+            targets += match *part {
+                DeferredPart::Exact(v) => v,
+                DeferredPart::Folded {
+                    target,
+                    looks,
+                    look,
+                    current,
+                } => {
+                    let t = target as usize;
+                    let extra = self.prep.sensor(&look);
+                    if looks as usize == self.sensors[t].len() {
+                        // The target's looks are those it had: its term then is its term now.
+                        self.folded_target_gain(t, &extra, Some(look.id))
+                    } else {
+                        let before = &self.sensors[t][..looks as usize];
+                        target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
+                    }
+                }
+            };
         }
         self.problem.total(Terms {
             targets_nats: targets,
             exploration_nats: interval.exploration,
             bonus_nats: interval.bonus,
         })
-    }
-
-    /// A part's gain as [`Accumulator::gain_with`] computed it on the set of looks the interval was
-    /// taken on: a bracketed target's term enumerated on the looks it had then (the first `looks` of its
-    /// looks now; the greedy only adds looks), minus its term then.
-    fn resolve_part(&self, part: &DeferredPart) -> f64 {
-        match *part {
-            DeferredPart::Exact(v) => v,
-            DeferredPart::Folded {
-                target,
-                looks,
-                look,
-                current,
-                ..
-            } => {
-                let t = target as usize;
-                let extra = self.prep.sensor(&look);
-                if looks as usize == self.sensors[t].len() {
-                    // The target's looks are those it had: its term then is its term now.
-                    self.folded_target_gain(t, &extra, Some(look.id))
-                } else {
-                    let before = &self.sensors[t][..looks as usize];
-                    target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
-                }
-            }
-        }
-    }
-
-    /// `interval` narrowed by one target, with a tolerance: its widest bracketed part (the first of the
-    /// widest) computed ([`Accumulator::resolve_part`]) and its ends summed again from its parts, as
-    /// [`Accumulator::gain_interval`] sums them; once no part is bracketed, the gain, the parts summed
-    /// in their order as [`Accumulator::resolve`] sums them (the same bits).
-    fn narrow_one(&self, interval: &mut GainInterval) {
-        let mut widest: Option<(usize, f64)> = None;
-        for (i, part) in interval.parts.iter().enumerate() {
-            if let DeferredPart::Folded { bracket: (l, u), .. } = *part {
-                if widest.is_none_or(|(_, w)| u - l > w) {
-                    widest = Some((i, u - l));
-                }
-            }
-        }
-        if let Some((i, _)) = widest {
-            interval.parts[i] = DeferredPart::Exact(self.resolve_part(&interval.parts[i]));
-        }
-        let problem = self.problem;
-        let total = |targets: f64| {
-            problem.total(Terms {
-                targets_nats: targets,
-                exploration_nats: interval.exploration,
-                bonus_nats: interval.bonus,
-            })
-        };
-        let (mut exact, mut lower, mut upper, mut scale, mut open) = (0.0, 0.0, 0.0, 0.0, false);
-        for part in &interval.parts {
-            match *part {
-                DeferredPart::Exact(v) => {
-                    exact += v;
-                    lower += v;
-                    upper += v;
-                    scale += v.abs();
-                }
-                DeferredPart::Folded {
-                    current,
-                    bracket: (l, u),
-                    ..
-                } => {
-                    lower += l - current;
-                    upper += u - current;
-                    scale += u.abs() + 2.0 * current.abs();
-                    open = true;
-                }
-            }
-        }
-        if !open {
-            let g = total(exact);
-            (interval.lo, interval.hi, interval.exact) = (g, g, Some(g));
-            return;
-        }
-        // As in `gain_interval`: wide enough to hold the computed gain, not only the exact one.
-        let margin = 1e-9
-            * (1.0
-                + problem.weight_targets * scale
-                + problem.weight_exploration * (interval.exploration.abs() + 2.0 * self.prep.h_total)
-                + interval.bonus.abs());
-        // Both hold the gain: the narrower ends, so that an interval never widens (the lazy greedy's
-        // keys bound their intervals' upper ends).
-        interval.lo = interval.lo.max(total(lower) - margin);
-        interval.hi = interval.hi.min(total(upper) + margin);
     }
 
     /// The targets' part of the gain of representative look a of camera c, the sums over their subsets
@@ -1846,15 +1771,10 @@ impl Prepared {
 }
 
 impl GainInterval {
-    /// The interval narrowed by `acc`: with a tolerance, by one target ([`Accumulator::narrow_one`]);
-    /// else its brackets split one level deeper, or past [`DEEPEST`] made exact
-    /// ([`Accumulator::resolve`]).
+    /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
+    /// exact ([`Accumulator::resolve`]).
     fn narrow(&mut self, acc: &Accumulator<'_>) {
         if self.exact.is_some() {
-            return;
-        }
-        if acc.prep.tolerance_nats > 0.0 {
-            acc.narrow_one(self);
             return;
         }
         if self.depth < acc.prep.deepest() {
@@ -1866,8 +1786,7 @@ impl GainInterval {
     }
 }
 
-/// One target's part of a [`GainInterval`]: its gain, or where it is bracketed, its term `current`
-/// without the look and the bracket of its term with it, the upper end raised by the tolerance.
+/// One target's part of a [`GainInterval`].
 #[derive(Clone, Copy)]
 enum DeferredPart {
     Exact(f64),
@@ -1876,7 +1795,6 @@ enum DeferredPart {
         looks: u32,
         look: LookTarget,
         current: f64,
-        bracket: (f64, f64),
     },
 }
 
@@ -2079,15 +1997,8 @@ impl<'a> Sweep<'a> {
     /// computed as [`Sweep::gain`] computes it.
     fn narrow(&mut self, a: usize) {
         let r = self.others_acc.prep.rep[self.camera][a];
-        let prep = self.others_acc.prep;
         match &mut self.intervals[r] {
-            Some(i) if i.exact.is_none() && prep.tolerance_nats > 0.0 => {
-                // One target at a time; once every part is computed, the same bits as `Sweep::gain`
-                // (the others' looks do not change during a sweep).
-                i.narrow(&self.others_acc);
-                self.gains[r] = i.exact;
-            }
-            Some(i) if i.exact.is_none() && i.depth < prep.deepest() => i.narrow(&self.others_acc),
+            Some(i) if i.exact.is_none() && i.depth < self.others_acc.prep.deepest() => i.narrow(&self.others_acc),
             _ => {
                 self.gain(r);
             }
