@@ -20,12 +20,13 @@
 //!   [`greedy_reference_in`] is the search as it was, the whole network at once, kept as the reference.
 //! - **Bounded subsets, where a target is seen by many looks.** A target seen by more live looks than
 //!   `exact_max_cameras` costs 2^m determinants per gain in the exact expectation over which looks
-//!   detect. [`greedy_bounded_in`] enumerates the subsets depth first and, near the root, brackets a
-//!   subtree's expectation without enumerating it: above by Jensen on the concave ln det,
-//!   ½·ln|I + J + Σ q K|; below by the looks in order, each adding at least its gain with every look before
-//!   it detecting ([`crate::replay::information::expected_target_information_bounded`]). Where the bracket
-//!   is narrower than the tolerance the subtree is taken at its upper end; elsewhere it is enumerated, so
-//!   the enumeration goes only where the bounds cannot settle the value. Every bounded value is an upper
+//!   detect. [`greedy_bounded_in`] enumerates the subsets depth first and brackets a subtree's
+//!   expectation without enumerating it: above by Jensen on the concave ln det, ½·ln|I + J + Σ q K|;
+//!   below by the looks in order, each adding at least its gain with every look before it detecting
+//!   ([`crate::replay::information::expected_target_information_bounded`]). Where the subtree's weight
+//!   times its bracket's width fits in what is left of the tolerance, the subtree is taken at its upper
+//!   end; elsewhere it is enumerated, so the enumeration goes only where the bounds cannot settle the
+//!   value (below the miss of a look that almost surely sees, one bracket stands for the whole subtree). Every bounded value is an upper
 //!   bound of the exact one, so wherever the logged bound holds for the objective the search used it holds
 //!   for the exact objective too, and the decision's `loss_bound_nats` (the chosen settings' bracket
 //!   widths, weighted by their subtrees' probabilities; at most the tolerance per target) is the most the
@@ -49,6 +50,10 @@
 //!   the slack of each look is of order q(1 − q). An open interval is narrowed by splitting on which look
 //!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then computed
 //!   exactly on the looks it was taken on ([`Accumulator::resolve`]: the same function, the same bits).
+//!   With a tolerance the searched term is the bounded one, which lies up to the tolerance above the
+//!   enumerated term the brackets hold (a subtree bounded above a split's depth is at its own Jensen end,
+//!   above the split's), so each bracket's upper end is raised by the tolerance, and an open interval is
+//!   computed at once, not split (a bounded term costs fewer determinants than a split).
 //!   [`lazy_greedy_by_intervals`] runs the exact lazy greedy's pops, recomputations and choices, taking a
 //!   candidate when its lower end ranks above the next key's upper end; the sweeps take a setting when
 //!   its lower end exceeds the best's threshold and skip it when its upper end does not reach it
@@ -1216,6 +1221,8 @@ impl<'a> Accumulator<'a> {
                     let sensors: smallvec::SmallVec<[Sensor; 12]> =
                         self.sensors[t].iter().copied().chain([prep.sensor(x)]).collect();
                     let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, 0);
+                    // A bounded term lies up to the tolerance above the exact one the bracket holds.
+                    let u = u + prep.tolerance_nats;
                     parts.push(DeferredPart::Folded {
                         target: x.target,
                         looks: self.sensors[t].len() as u32,
@@ -1294,6 +1301,7 @@ impl<'a> Accumulator<'a> {
                         before.iter().copied().chain([self.prep.sensor(&look)]).collect();
                     let (l, u) =
                         expected_target_information_bracket(&sensors, problem.exact_max_cameras, interval.depth);
+                    let u = u + self.prep.tolerance_nats;
                     lower += l - current;
                     upper += u - current;
                     scale += u.abs() + 2.0 * current.abs();
@@ -1745,8 +1753,22 @@ struct GainInterval {
     depth: usize,
 }
 
-/// How deep [`GainInterval::narrow`] splits brackets before it enumerates.
+/// How deep [`GainInterval::narrow`] splits brackets before it enumerates, with a tolerance of 0
+/// ([`Prepared::deepest`]).
 const DEEPEST: usize = 2;
+
+impl Prepared {
+    /// How deep an interval's brackets are split before its gain is computed: [`DEEPEST`] where every
+    /// subset is enumerated; with a tolerance, none, since a bounded term whose looks almost surely see
+    /// costs fewer determinants than the bracket split once (about n²/2 against n²).
+    fn deepest(&self) -> usize {
+        if self.tolerance_nats > 0.0 {
+            0
+        } else {
+            DEEPEST
+        }
+    }
+}
 
 impl GainInterval {
     /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
@@ -1755,7 +1777,7 @@ impl GainInterval {
         if self.exact.is_some() {
             return;
         }
-        if self.depth < DEEPEST {
+        if self.depth < acc.prep.deepest() {
             acc.deepen(self);
             return;
         }
@@ -1976,7 +1998,7 @@ impl<'a> Sweep<'a> {
     fn narrow(&mut self, a: usize) {
         let r = self.others_acc.prep.rep[self.camera][a];
         match &mut self.intervals[r] {
-            Some(i) if i.exact.is_none() && i.depth < DEEPEST => i.narrow(&self.others_acc),
+            Some(i) if i.exact.is_none() && i.depth < self.others_acc.prep.deepest() => i.narrow(&self.others_acc),
             _ => {
                 self.gain(r);
             }
