@@ -5,7 +5,8 @@ workflow/Snakefile runs it (ingest writing the scene and its camera shards, trac
 --learn, score --model per block of cameras, merge; associate), each job under
 /usr/bin/time: CPU seconds (user + system), peak resident memory, bytes read (its input files) and written.
 Then the workflow itself on the same town (local executor, 2 cores) for its wall time, and a dry run for the
-time Snakemake takes to build its DAG. Prints markdown tables. `argus split` of the single run's scene is
+time Snakemake takes to build its DAG. Prints markdown tables. With --sharded-only, only the sharded chain (a
+city whose single-process jobs do not fit one machine), its CPU per camera-hour and its largest job's peak. `argus split` of the single run's scene is
 timed beside them (what the workflow ran before ingest wrote the shards; not part of either chain), and its
 shards compared with ingest's byte for byte.
 """
@@ -46,6 +47,54 @@ def row(name, t):
     return f"| {name} | {wall:.1f} | {cpu:.1f} | {peak:.0f} | {bytes_in / 1e6:.1f} | {bytes_out / 1e6:.1f} |"
 
 
+def run_sharded(a, args, town, d, score_shards, header=True):
+    """The chain as the workflow runs it, each job timed and printed; [(job, timed(...))] in order."""
+    subprocess.run(["rm", "-rf", str(d)], check=True)
+    d.mkdir()
+    jobs = []
+
+    def job(name, cmd, inputs, outputs):
+        t = timed(cmd, inputs, outputs)
+        print(row(name, t), flush=True)
+        jobs.append((name, t))
+
+    if header:
+        print("\nsharded\n\n| job | wall s | CPU s | peak MB | MB in | MB out |\n|---|---|---|---|---|---|")
+    job("ingest nocross --shards", [a, "-q", "ingest", "nocross", "--dir", town, "-o", d / "scene.mcap", "--shards",
+                                    args.shards, "--out-dir", d / "split"], [town], [d / "scene.mcap", d / "split"])
+    parts = []
+    for k in range(args.shards):
+        shard, part = d / "split" / f"shard-{k}.mcap", d / f"tracklets-{k}.mcap"
+        job(f"tracklets shard {k}", [a, "-q", "tracklets", shard, "-o", part], [shard], [part])
+        parts.append(part)
+    tracklets = d / "tracklets.mcap"
+    job("merge", [a, "-q", "merge", *parts, "-o", tracklets], parts, [tracklets])
+    model = d / "score-model.mcap"
+    job("score --learn", [a, "-q", "score", tracklets, "--scene", d / "scene.mcap", "--learn", "-o", model],
+        [tracklets, d / "scene.mcap"], [model])
+    applied = []
+    for k in range(score_shards):
+        part = d / f"scores-{k}.mcap"
+        job(f"score --model shard {k}", [a, "-q", "score", tracklets, "--model", model, "--shards", score_shards,
+                                         "--shard", k, "-o", part], [tracklets, model], [part])
+        applied.append(part)
+    scores = d / "scores.mcap"
+    job("merge (scores)", [a, "-q", "merge", model, *applied, "-o", scores], [model, *applied], [scores])
+    if args.windows:
+        cut = []
+        for k in range(args.windows):
+            part = d / f"window-{k}.mcap"
+            job(f"associate window {k} (overlap {args.overlap_s:g} s)",
+                [a, "-q", "associate", scores, "--windows", args.windows, "--window", k, "--overlap-s",
+                 args.overlap_s, "-o", part], [scores], [part])
+            cut.append(part)
+        job("stitch", [a, "-q", "stitch", *cut, "-o", d / "trajectories.mcap"], cut, [d / "trajectories.mcap"])
+    elif args.sharded_only:
+        job("associate", [a, "-q", "associate", scores, "-o", d / "trajectories.mcap"], [scores],
+            [d / "trajectories.mcap"])
+    return jobs
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--argus", type=Path, required=True)
@@ -59,6 +108,9 @@ def main():
     ap.add_argument("--windows", type=int, default=0,
                     help="also run associate as this many time windows of the merged scores, and their stitch")
     ap.add_argument("--overlap-s", type=float, default=800.0, help="the windows' overlap (with --windows)")
+    ap.add_argument("--sharded-only", action="store_true",
+                    help="only the sharded chain, for a city whose single-process jobs do not fit one machine: "
+                         "prints its CPU per camera-hour and its largest job's peak memory")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
@@ -70,6 +122,17 @@ def main():
     if not town.exists():
         rows.append(row("synth town", timed([a, "-q", "synth", "town", "--cameras", args.cameras, "--duration-min",
                                              args.minutes, "--seed", 1, "--out-dir", town], [], [town])))
+    if args.sharded_only:
+        print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards\n\n"
+              + "\n".join([header] + rows), flush=True)
+        d = out / "sharded"
+        jobs = run_sharded(a, args, town, d, score_shards, header=False)
+        camera_hours = args.cameras * args.minutes / 60
+        cpu = sum(t[1] for _, t in jobs)
+        name, peak = max(((n, t[2]) for n, t in jobs), key=lambda j: j[1])
+        print(f"\nsharded chain: {cpu:.1f} CPU s, {cpu / camera_hours:.3f} CPU s per camera-hour "
+              f"({camera_hours:g} camera-hours); largest peak {peak:.0f} MB ({name})")
+        return
     # Ingest runs every time (the town is kept): it is the first job of both paths, measured in this run.
     scene.unlink(missing_ok=True)
     ingest = timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", scene], [town], [scene])
@@ -92,51 +155,12 @@ def main():
         print(row(name, t), flush=True)
 
     d = out / "sharded"
-    subprocess.run(["rm", "-rf", str(d)], check=True)
-    d.mkdir()
-    print("\nsharded\n\n" + header)
-    t = timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", d / "scene.mcap", "--shards", args.shards,
-               "--out-dir", d / "split"], [town], [d / "scene.mcap", d / "split"])
-    sharded = {"ingest": t[1], "shards": 0.0}
-    print(row("ingest nocross --shards", t), flush=True)
-    parts = []
-    for k in range(args.shards):
-        shard, part = d / "split" / f"shard-{k}.mcap", d / f"tracklets-{k}.mcap"
-        t = timed([a, "-q", "tracklets", shard, "-o", part], [shard], [part])
-        sharded["shards"] += t[1]
-        print(row(f"tracklets shard {k}", t), flush=True)
-        parts.append(part)
-    t = timed([a, "-q", "merge", *parts, "-o", d / "tracklets.mcap"], parts, [d / "tracklets.mcap"])
-    sharded["merge"] = t[1]
-    print(row("merge", t), flush=True)
-
-    tracklets = d / "tracklets.mcap"
-    model = d / "score-model.mcap"
-    t = timed([a, "-q", "score", tracklets, "--scene", d / "scene.mcap", "--learn", "-o", model],
-              [tracklets, d / "scene.mcap"], [model])
-    sharded["learn"], sharded["apply"] = t[1], 0.0
-    print(row("score --learn", t), flush=True)
-    applied = []
-    for k in range(score_shards):
-        part = d / f"scores-{k}.mcap"
-        t = timed([a, "-q", "score", tracklets, "--model", model, "--shards", score_shards, "--shard", k,
-                   "-o", part], [tracklets, model], [part])
-        sharded["apply"] += t[1]
-        print(row(f"score --model shard {k}", t), flush=True)
-        applied.append(part)
-    t = timed([a, "-q", "merge", model, *applied, "-o", d / "scores.mcap"], [model, *applied], [d / "scores.mcap"])
-    sharded["merge scores"] = t[1]
-    print(row("merge (scores)", t), flush=True)
-    if args.windows:
-        scores, cut = d / "scores.mcap", []
-        for k in range(args.windows):
-            part = d / f"window-{k}.mcap"
-            t = timed([a, "-q", "associate", scores, "--windows", args.windows, "--window", k,
-                       "--overlap-s", args.overlap_s, "-o", part], [scores], [part])
-            print(row(f"associate window {k} (overlap {args.overlap_s:g} s)", t), flush=True)
-            cut.append(part)
-        t = timed([a, "-q", "stitch", *cut, "-o", d / "trajectories.mcap"], cut, [d / "trajectories.mcap"])
-        print(row("stitch", t), flush=True)
+    jobs = dict(run_sharded(a, args, town, d, score_shards))
+    sharded = {"ingest": jobs["ingest nocross --shards"][1],
+               "shards": sum(t[1] for n, t in jobs.items() if n.startswith("tracklets shard")),
+               "merge": jobs["merge"][1], "learn": jobs["score --learn"][1],
+               "apply": sum(t[1] for n, t in jobs.items() if n.startswith("score --model shard")),
+               "merge scores": jobs["merge (scores)"][1]}
 
     # The split the workflow ran before ingest wrote the shards, for comparison (in neither chain).
     t = timed([a, "-q", "split", scene, "--by", "camera", "--shards", args.shards, "--out-dir", s / "split"],
