@@ -818,3 +818,32 @@ fn skip_links_learn_a_smaller_prior_than_direct_ones() {
     assert!(skip.prior < direct.prior / 5.0, "{:?}", network.hop_priors);
     assert!(direct.right_links >= 20, "{:?}", network.hop_priors);
 }
+
+/// `score` holds only the GPS fixes on some camera's ground (`score::Grounds`): learning from those alone
+/// makes the same models, training set and diagnostics as learning from every fix of the scene.
+#[test]
+fn learning_from_the_fixes_on_the_cameras_ground_learns_what_every_fix_does() {
+    let t = town();
+    let params = ScoreParams::default();
+    let refs: Vec<&Tracklet> = t.tracklets.iter().collect();
+    let grounds = score::Grounds::new(&refs, &params);
+    let kept: Vec<GpsFix> = t.scene.gps.iter().filter(|f| grounds.keeps(f)).cloned().collect();
+    assert!(
+        !kept.is_empty() && kept.len() < t.scene.gps.len(),
+        "{} of {} fixes kept: the test needs fixes on and off the cameras' ground",
+        kept.len(),
+        t.scene.gps.len()
+    );
+    let every = score::learn(&t.scene.input(&t.tracklets), &params).unwrap();
+    let mut input = t.scene.input(&t.tracklets);
+    input.gps = &kept;
+    let on_ground = score::learn(&input, &params).unwrap();
+    assert!(!every.training.is_empty());
+    assert_eq!(every.training, on_ground.training);
+    assert_eq!(format!("{:?}", every.models), format!("{:?}", on_ground.models));
+    assert_eq!(format!("{:?}", every.summary), format!("{:?}", on_ground.summary));
+    assert_eq!(
+        format!("{:?}", every.diagnostics),
+        format!("{:?}", on_ground.diagnostics)
+    );
+}
