@@ -16,6 +16,7 @@ pub mod window;
 pub use record::{AssociateWindow, AssociationStats, Trajectory, TrajectoryLink};
 
 use crate::flow::{self, GraphError, TrackletCosts, TrackletGraph, TrackletGraphBuilder};
+use crate::hash::FastMap;
 use crate::log::record::RecordKind;
 use crate::score::{LinkScore, TrackletScore};
 use crate::viz::SceneUpdate;
@@ -93,55 +94,89 @@ pub enum AssociateError {
     Cycle { index: usize, from: String, to: String },
 }
 
+/// A candidate link as the network needs it: its ends, as indices into the stage's tracklets, and its arc
+/// cost (−ln P_link). What associate holds of each of millions of links, where a [`LinkScore`] would hold
+/// four ids and the terms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkArc {
+    pub from: u32,
+    pub to: u32,
+    pub cost: f64,
+}
+
+/// The tracklets of a network by id, checked: each once, with finite costs. It makes the links' arcs
+/// ([`TrackletIndex::arc`]).
+pub struct TrackletIndex<'a> {
+    index: FastMap<&'a str, u32>,
+}
+
+impl<'a> TrackletIndex<'a> {
+    /// The index of `tracklets`, refusing a tracklet that appears again or has a cost that is not finite.
+    pub fn new(tracklets: &'a [TrackletScore]) -> Result<Self, AssociateError> {
+        let mut index: FastMap<&str, u32> = FastMap::default();
+        index.reserve(tracklets.len());
+        for (i, t) in tracklets.iter().enumerate() {
+            if let Some(&first) = index.get(t.tracklet_id.as_str()) {
+                return Err(AssociateError::DuplicateTracklet {
+                    index: i,
+                    first: first as usize,
+                    tracklet_id: t.tracklet_id.clone(),
+                });
+            }
+            for (field, value) in [
+                ("entry_cost", t.entry_cost),
+                ("detection_cost", t.detection_cost),
+                ("exit_cost", t.exit_cost),
+            ] {
+                if !value.is_finite() {
+                    return Err(AssociateError::NonFiniteTrackletCost {
+                        index: i,
+                        tracklet_id: t.tracklet_id.clone(),
+                        field,
+                        value,
+                    });
+                }
+            }
+            index.insert(&t.tracklet_id, i as u32);
+        }
+        Ok(TrackletIndex { index })
+    }
+
+    /// Link `index` of the scores as an arc between these tracklets, refusing a link whose end is not one of
+    /// them or whose cost is not finite.
+    pub fn arc(&self, index: usize, l: &LinkScore) -> Result<LinkArc, AssociateError> {
+        let (from, to) = link_ends(index, l, |id| self.index.get(id).copied())?;
+        Ok(LinkArc { from, to, cost: l.cost })
+    }
+
+    /// Every link of the scores as an arc ([`TrackletIndex::arc`]), in order.
+    pub fn arcs(&self, links: &[LinkScore]) -> Result<Vec<LinkArc>, AssociateError> {
+        links.iter().enumerate().map(|(k, l)| self.arc(k, l)).collect()
+    }
+}
+
 /// The flow network of the scores: tracklet `i` of the builder is `tracklets[i]`, link arc `k` is
 /// `links[k]`.
 pub fn network(tracklets: &[TrackletScore], links: &[LinkScore]) -> Result<TrackletGraph, AssociateError> {
-    let mut index: BTreeMap<&str, usize> = BTreeMap::new();
+    let arcs = TrackletIndex::new(tracklets)?.arcs(links)?;
+    network_of(tracklets, &arcs)
+}
+
+/// [`network`] of checked tracklets ([`TrackletIndex`]) and their links' arcs; refuses links on a cycle.
+pub fn network_of(tracklets: &[TrackletScore], arcs: &[LinkArc]) -> Result<TrackletGraph, AssociateError> {
     let mut builder = TrackletGraphBuilder::new();
-    for (i, t) in tracklets.iter().enumerate() {
-        if let Some(&first) = index.get(t.tracklet_id.as_str()) {
-            return Err(AssociateError::DuplicateTracklet {
-                index: i,
-                first,
-                tracklet_id: t.tracklet_id.clone(),
-            });
-        }
-        index.insert(&t.tracklet_id, i);
-        for (field, value) in [
-            ("entry_cost", t.entry_cost),
-            ("detection_cost", t.detection_cost),
-            ("exit_cost", t.exit_cost),
-        ] {
-            if !value.is_finite() {
-                return Err(AssociateError::NonFiniteTrackletCost {
-                    index: i,
-                    tracklet_id: t.tracklet_id.clone(),
-                    field,
-                    value,
-                });
-            }
-        }
+    for t in tracklets {
         builder.add_tracklet(TrackletCosts {
             entry: t.entry_cost,
             detection: t.detection_cost,
             exit: t.exit_cost,
         });
     }
-    for (k, l) in links.iter().enumerate() {
-        let (from, to) = link_ends(k, l, |id| index.get(id).copied())?;
-        builder.add_link(from as u32, to as u32, l.cost);
+    for a in arcs {
+        builder.add_link(a.from, a.to, a.cost);
     }
-    let pairs: Vec<(u32, u32)> = links
-        .iter()
-        .map(|l| {
-            (
-                index[l.from_tracklet_id.as_str()] as u32,
-                index[l.to_tracklet_id.as_str()] as u32,
-            )
-        })
-        .collect();
     builder.build().map_err(|e| match e {
-        GraphError::Cycle { .. } => cycle_link(tracklets.len(), &pairs, links),
+        GraphError::Cycle { .. } => cycle_link(tracklets, arcs),
         other => unreachable!("tracklets and links were checked before building: {other}"),
     })
 }
@@ -177,17 +212,21 @@ fn link_ends<P: Copy>(
 
 /// The error naming a link on a cycle: the network's cycle detection, run on the links alone (tracklets as
 /// nodes), so that the arc it names is a link.
-fn cycle_link(tracklet_count: usize, pairs: &[(u32, u32)], links: &[LinkScore]) -> AssociateError {
-    let arcs = pairs
+fn cycle_link(tracklets: &[TrackletScore], arcs: &[LinkArc]) -> AssociateError {
+    let links = arcs
         .iter()
-        .map(|&(tail, head)| flow::Arc { tail, head, cost: 0.0 })
+        .map(|a| flow::Arc {
+            tail: a.from,
+            head: a.to,
+            cost: 0.0,
+        })
         .collect();
-    let n = tracklet_count as u32;
-    match flow::Graph::new(tracklet_count + 2, n, n + 1, arcs) {
+    let n = tracklets.len() as u32;
+    match flow::Graph::new(tracklets.len() + 2, n, n + 1, links) {
         Err(GraphError::Cycle { arc, .. }) => AssociateError::Cycle {
             index: arc,
-            from: links[arc].from_tracklet_id.clone(),
-            to: links[arc].to_tracklet_id.clone(),
+            from: tracklets[arcs[arc].from as usize].tracklet_id.clone(),
+            to: tracklets[arcs[arc].to as usize].tracklet_id.clone(),
         },
         other => unreachable!("the network has a cycle, so its links do: {other:?}"),
     }
@@ -218,7 +257,7 @@ pub fn associate(
     params: &AssociateParams,
 ) -> Result<AssociateOutput, AssociateError> {
     use rayon::prelude::*;
-    let plan = plan(tracklets, links)?;
+    let plan = plan(tracklets, TrackletIndex::new(tracklets)?.arcs(links)?)?;
     let solved: Vec<SolvedComponent> = (0..plan.components()).into_par_iter().map(|c| plan.solve(c)).collect();
     Ok(plan.finish(solved, params))
 }
@@ -228,33 +267,19 @@ pub fn associate(
 /// component order, gets [`associate`]'s output.
 pub struct Plan<'a> {
     tracklets: &'a [TrackletScore],
-    links: &'a [LinkScore],
-    ends: Vec<(usize, usize)>,
+    arcs: Vec<LinkArc>,
     parts: Vec<Component>,
 }
 
 /// One component's optimum, for [`Plan::finish`].
 pub struct SolvedComponent(Solved);
 
-/// The network checked and cut into the connected components of its link graph.
-pub fn plan<'a>(tracklets: &'a [TrackletScore], links: &'a [LinkScore]) -> Result<Plan<'a>, AssociateError> {
-    network(tracklets, links)?;
-    let index: BTreeMap<&str, usize> = tracklets
-        .iter()
-        .enumerate()
-        .map(|(i, t)| (t.tracklet_id.as_str(), i))
-        .collect();
-    let ends: Vec<(usize, usize)> = links
-        .iter()
-        .map(|l| (index[l.from_tracklet_id.as_str()], index[l.to_tracklet_id.as_str()]))
-        .collect();
-    let parts = components(tracklets.len(), &ends);
-    Ok(Plan {
-        tracklets,
-        links,
-        ends,
-        parts,
-    })
+/// The network of checked tracklets ([`TrackletIndex`]) and their links' arcs, checked for cycles and cut
+/// into the connected components of its link graph.
+pub fn plan(tracklets: &[TrackletScore], arcs: Vec<LinkArc>) -> Result<Plan<'_>, AssociateError> {
+    network_of(tracklets, &arcs)?;
+    let parts = components(tracklets.len(), &arcs);
+    Ok(Plan { tracklets, arcs, parts })
 }
 
 impl Plan<'_> {
@@ -265,13 +290,13 @@ impl Plan<'_> {
 
     /// Solves component `c`, with its links' margins.
     pub fn solve(&self, c: usize) -> SolvedComponent {
-        SolvedComponent(solve_component(&self.parts[c], self.tracklets, self.links, &self.ends))
+        SolvedComponent(solve_component(&self.parts[c], self.tracklets, &self.arcs))
     }
 
     /// The trajectories and statistics of the whole network from every component's optimum, in component
     /// order.
     pub fn finish(self, solved: Vec<SolvedComponent>, params: &AssociateParams) -> AssociateOutput {
-        let (tracklets, links, parts) = (self.tracklets, self.links, self.parts);
+        let (tracklets, links, parts) = (self.tracklets, self.arcs, self.parts);
         let solved = solved.into_iter().map(|SolvedComponent(s)| s);
         let mut trajectories: Vec<Trajectory> = Vec::new();
         let mut stats = AssociationStats {
@@ -331,9 +356,9 @@ pub struct Component {
     pub links: Vec<usize>,
 }
 
-/// The connected components of `tracklet_count` tracklets joined by links with the ends `ends` (indices of
-/// `from` and `to`), ordered by their first tracklet; a tracklet without links is a component of its own.
-pub fn components(tracklet_count: usize, ends: &[(usize, usize)]) -> Vec<Component> {
+/// The connected components of `tracklet_count` tracklets joined by the links `arcs`, ordered by their first
+/// tracklet; a tracklet without links is a component of its own.
+pub fn components(tracklet_count: usize, arcs: &[LinkArc]) -> Vec<Component> {
     let mut parent: Vec<usize> = (0..tracklet_count).collect();
     fn root(parent: &mut [usize], mut v: usize) -> usize {
         while parent[v] != v {
@@ -342,8 +367,8 @@ pub fn components(tracklet_count: usize, ends: &[(usize, usize)]) -> Vec<Compone
         }
         v
     }
-    for &(a, b) in ends {
-        let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+    for a in arcs {
+        let (ra, rb) = (root(&mut parent, a.from as usize), root(&mut parent, a.to as usize));
         // The smaller index becomes the root, so that a component's root is its first tracklet.
         if ra != rb {
             parent[ra.max(rb)] = ra.min(rb);
@@ -362,8 +387,8 @@ pub fn components(tracklet_count: usize, ends: &[(usize, usize)]) -> Vec<Compone
         }
         parts[of_root[r]].tracklets.push(v);
     }
-    for (k, &(a, _)) in ends.iter().enumerate() {
-        let r = root(&mut parent, a);
+    for (k, a) in arcs.iter().enumerate() {
+        let r = root(&mut parent, a.from as usize);
         parts[of_root[r]].links.push(k);
     }
     parts
@@ -377,12 +402,7 @@ struct Solved {
 }
 
 /// Solves one component's network exactly and reads its trajectories with their links' margins.
-fn solve_component(
-    part: &Component,
-    tracklets: &[TrackletScore],
-    links: &[LinkScore],
-    ends: &[(usize, usize)],
-) -> Solved {
+fn solve_component(part: &Component, tracklets: &[TrackletScore], arcs: &[LinkArc]) -> Solved {
     let local = |global: usize| {
         part.tracklets
             .binary_search(&global)
@@ -398,8 +418,8 @@ fn solve_component(
         });
     }
     for &k in &part.links {
-        let (from, to) = ends[k];
-        builder.add_link(local(from), local(to), links[k].cost);
+        let a = arcs[k];
+        builder.add_link(local(a.from as usize), local(a.to as usize), a.cost);
     }
     let network = builder
         .build()
@@ -412,8 +432,8 @@ fn solve_component(
     let mut used: Vec<(usize, u32)> = Vec::new();
     for (j, &k) in part.links.iter().enumerate() {
         if solution.arc_flow[link_arc(j) as usize] {
-            let previous = next_link.insert(ends[k].0, k);
-            debug_assert!(previous.is_none(), "one unit leaves {}", links[k].from_tracklet_id);
+            let previous = next_link.insert(arcs[k].from as usize, k);
+            debug_assert!(previous.is_none(), "one unit leaves tracklet {}", arcs[k].from);
             used.push((k, link_arc(j)));
         }
     }
@@ -424,7 +444,7 @@ fn solve_component(
         .iter()
         .map(|path| {
             let path: Vec<usize> = path.iter().map(|&i| part.tracklets[i as usize]).collect();
-            trajectory(&path, tracklets, links, &next_link, &margin_of)
+            trajectory(&path, tracklets, arcs, &next_link, &margin_of)
         })
         .collect();
     Solved {
@@ -438,7 +458,7 @@ fn solve_component(
 fn trajectory(
     path: &[usize],
     tracklets: &[TrackletScore],
-    links: &[LinkScore],
+    arcs: &[LinkArc],
     next_link: &BTreeMap<usize, usize>,
     margin_of: &BTreeMap<usize, f64>,
 ) -> Trajectory {
@@ -448,11 +468,11 @@ fn trajectory(
             let link = *next_link
                 .get(i)
                 .expect("consecutive tracklets of a path are joined by a link with flow");
-            let l = &links[link];
+            let a = arcs[link];
             TrajectoryLink {
-                from_tracklet_id: l.from_tracklet_id.clone(),
-                to_tracklet_id: l.to_tracklet_id.clone(),
-                cost: l.cost,
+                from_tracklet_id: tracklets[a.from as usize].tracklet_id.clone(),
+                to_tracklet_id: tracklets[a.to as usize].tracklet_id.clone(),
+                cost: a.cost,
                 margin: margin_of[&link],
             }
         })

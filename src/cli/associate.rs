@@ -6,7 +6,7 @@ use crate::cli::input::{expect_kind, read_config, records, Kind};
 use crate::cli::{Outcome, Ui};
 use anyhow::Context;
 use argus::associate::window::{Window, WindowSpec};
-use argus::associate::{self, AssociateError, AssociateParams, AssociateWindow};
+use argus::associate::{self, AssociateError, AssociateParams, AssociateWindow, LinkArc, TrackletIndex};
 use argus::config;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::score::{LinkScore, TrackletScore};
@@ -78,30 +78,65 @@ pub(crate) struct Scores {
     pub links: Vec<LinkScore>,
 }
 
-/// Reads /score/tracklets and /score/links of a scores file, for `command`; `digest` also returns the file's
-/// SHA-256 (computed meanwhile).
-pub(crate) fn read_scores(path: &Path, command: &str, digest: bool) -> anyhow::Result<(Scores, Option<String>)> {
+/// Reads /score/tracklets and /score/links of a scores file whole, for `command`.
+pub(crate) fn read_scores(path: &Path, command: &str) -> anyhow::Result<Scores> {
     let reader = LogReader::open(path)?;
     expect_kind(&reader, command, Kind::Scores)?;
+    let scores = Scores {
+        tracklets: records(&reader, "/score/tracklets")?,
+        links: records(&reader, "/score/links")?,
+    };
+    if scores.tracklets.is_empty() && !scores.links.is_empty() {
+        return Err(no_tracklets(path, scores.links.len() as u64));
+    }
+    Ok(scores)
+}
+
+/// The error of a scores file with links but no tracklets.
+fn no_tracklets(path: &Path, links: u64) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: topic /score/tracklets has no argus.TrackletScore records but /score/links has {links}; expected the \
+         tracklets the links join",
+        path.display()
+    )
+}
+
+/// The network associate solves: its tracklets and its links' arcs (all of the file's, or a window's).
+struct Network {
+    tracklets: Vec<TrackletScore>,
+    arcs: Vec<LinkArc>,
+}
+
+/// Reads the whole network of a scores file, one link at a time (associate holds each as its arc), with the
+/// file's SHA-256.
+fn read_network(path: &Path) -> anyhow::Result<(Network, String)> {
+    let reader = LogReader::open(path)?;
+    expect_kind(&reader, "associate", Kind::Scores)?;
     let (sha256, read) = rayon::join(
-        || digest.then(|| reader.sha256_hex()).transpose(),
-        || -> anyhow::Result<Scores> {
-            Ok(Scores {
-                tracklets: records(&reader, "/score/tracklets")?,
-                links: records(&reader, "/score/links")?,
-            })
+        || reader.sha256_hex(),
+        || -> anyhow::Result<Network> {
+            let tracklets: Vec<TrackletScore> = records(&reader, "/score/tracklets")?;
+            let mut links = reader.read::<LinkScore>("/score/links")?;
+            if tracklets.is_empty() {
+                let count = links.try_fold(0u64, |n, m| m.map(|_| n + 1))?;
+                if count > 0 {
+                    return Err(no_tracklets(path, count));
+                }
+                return Ok(Network {
+                    tracklets,
+                    arcs: Vec::new(),
+                });
+            }
+            let context = || format!("associate: {}", path.display());
+            let index = TrackletIndex::new(&tracklets).with_context(context)?;
+            let mut arcs = Vec::new();
+            for (k, m) in links.enumerate() {
+                arcs.push(index.arc(k, &m?.record).with_context(context)?);
+            }
+            Ok(Network { tracklets, arcs })
         },
     );
-    let scores = read?;
-    if scores.tracklets.is_empty() && !scores.links.is_empty() {
-        anyhow::bail!(
-            "{}: topic /score/tracklets has no argus.TrackletScore records but /score/links has {}; expected the \
-             tracklets the links join",
-            path.display(),
-            scores.links.len()
-        );
-    }
-    Ok((scores, sha256?))
+    Ok((read?, sha256?))
 }
 
 /// What a window of the scores adds to its network: its record, the tracklets it owns, and each of its
@@ -113,30 +148,31 @@ struct WindowScores {
 }
 
 /// Reads window `spec` of a scores file: every tracklet (checked as the whole network's), then the links one
-/// at a time, keeping the window's; with the file's SHA-256.
-fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String, WindowScores)> {
+/// at a time, keeping the window's as arcs; with the file's SHA-256.
+fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Network, String, WindowScores)> {
     let reader = LogReader::open(path)?;
     expect_kind(&reader, "associate", Kind::Scores)?;
     let (sha256, read) = rayon::join(
         || reader.sha256_hex(),
-        || -> anyhow::Result<(Scores, WindowScores)> {
+        || -> anyhow::Result<(Network, WindowScores)> {
             let all: Vec<TrackletScore> = records(&reader, "/score/tracklets")?;
             let context = || format!("associate: {}", path.display());
-            associate::network(&all, &[]).with_context(context)?;
+            TrackletIndex::new(&all).with_context(context)?;
             let mut window = Window::new(&all, spec);
-            let (mut links, mut link_index) = (Vec::new(), Vec::new());
+            let tracklets: Vec<TrackletScore> = all.iter().filter(|t| window.holds(t)).cloned().collect();
+            let index = TrackletIndex::new(&tracklets).expect("a part of checked tracklets is checked");
+            let (mut arcs, mut link_index) = (Vec::new(), Vec::new());
             for (k, m) in reader.read::<LinkScore>("/score/links")?.enumerate() {
                 let l = m?.record;
                 if window.take(k, &l).with_context(context)? {
-                    links.push(l);
+                    arcs.push(index.arc(k, &l).expect("the window holds both ends of its links"));
                     link_index.push(k);
                 }
             }
             let record = window.record().clone();
             let owned = all.iter().filter(|t| window.owns(t)).cloned().collect();
-            let tracklets = all.iter().filter(|t| window.holds(t)).cloned().collect();
             Ok((
-                Scores { tracklets, links },
+                Network { tracklets, arcs },
                 WindowScores {
                     record,
                     owned,
@@ -145,8 +181,8 @@ fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Scores, String
             ))
         },
     );
-    let (scores, window) = read?;
-    Ok((scores, sha256?, window))
+    let (network, window) = read?;
+    Ok((network, sha256?, window))
 }
 
 /// What associate writes of its output, and stitch of the windows': `/trajectories`, `/associate/stats`,
@@ -189,22 +225,21 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some((name, text)) = &file {
         provenance.add_input(Path::new(name), text.as_bytes());
     }
-    let (scores, window) = match &spec {
+    let (network, window) = match &spec {
         None => {
-            let (scores, sha256) = read_scores(&args.scores, "associate", true)?;
-            provenance.add_input_digest(&args.scores, sha256.expect("asked for the digest"));
-            (scores, None)
+            let (network, sha256) = read_network(&args.scores)?;
+            provenance.add_input_digest(&args.scores, sha256);
+            (network, None)
         }
         Some(spec) => {
-            let (scores, sha256, window) = read_window(&args.scores, spec)?;
+            let (network, sha256, window) = read_window(&args.scores, spec)?;
             provenance.add_input_digest(&args.scores, sha256);
-            (scores, Some(window))
+            (network, Some(window))
         }
     };
-    let (tracklets, links) = (&scores.tracklets[..], &scores.links[..]);
 
     let start = Instant::now();
-    let plan = associate::plan(tracklets, links)
+    let plan = associate::plan(&network.tracklets, network.arcs)
         .map_err(|e| match (&window, e) {
             // A window's links are a part of the file's: name a cycle's link by its index in the file.
             (Some(w), AssociateError::Cycle { index, from, to }) => AssociateError::Cycle {

@@ -135,7 +135,7 @@ fn solve(args: SolveArgs) -> anyhow::Result<Outcome> {
 fn export(args: ExportArgs, ui: &Ui) -> anyhow::Result<Outcome> {
     let (graph, what) = match (&args.scores, args.random) {
         (Some(path), _) => {
-            let (scores, _) = read_scores(path, "flow export", false)?;
+            let scores = read_scores(path, "flow export")?;
             let network = associate::network(&scores.tracklets, &scores.links)
                 .with_context(|| format!("flow export: {}", path.display()))?;
             let what = format!("{} tracklets, {} links", scores.tracklets.len(), scores.links.len());

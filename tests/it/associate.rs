@@ -467,7 +467,8 @@ fn components_solved_apart_give_the_optimum_of_the_whole_network() {
 /// The components of a small graph: ordered by their first tracklet, isolated tracklets on their own.
 #[test]
 fn components_follow_links_whatever_their_order() {
-    let parts = associate::components(6, &[(4, 5), (0, 2), (2, 4)]);
+    let arc = |from, to| associate::LinkArc { from, to, cost: 0.0 };
+    let parts = associate::components(6, &[arc(4, 5), arc(0, 2), arc(2, 4)]);
     let got: Vec<(Vec<usize>, Vec<usize>)> = parts.into_iter().map(|c| (c.tracklets, c.links)).collect();
     assert_eq!(
         got,

@@ -64,7 +64,7 @@ pub(super) fn bench_associate(args: AssociateArgs) -> anyhow::Result<Outcome> {
     let mut last = None;
     for _ in 0..args.runs {
         let start = Instant::now();
-        let (scores, _) = crate::cli::associate::read_scores(&scores_path, "bench associate", false)?;
+        let scores = crate::cli::associate::read_scores(&scores_path, "bench associate")?;
         read.push(start.elapsed().as_secs_f64());
         let start = Instant::now();
         let out = associate(&scores.tracklets, &scores.links, &params)
