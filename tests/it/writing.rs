@@ -626,6 +626,28 @@ fn wait_for_temporary(child: &std::process::Child, dir: &Path) {
     std::thread::sleep(Duration::from_millis(200));
 }
 
+/// The write end of the FIFO at `path`, once its reader has opened it (at most 60 s).
+fn fifo_writer(path: &Path) -> std::fs::File {
+    use std::os::unix::fs::OpenOptionsExt;
+    let start = Instant::now();
+    loop {
+        // Without a reader, a non-blocking open for writing fails (ENXIO) rather than waiting.
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)
+        {
+            Ok(f) => return f,
+            Err(e) => assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "no reader of {} after 60 s: {e}",
+                path.display()
+            ),
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 fn signal(child: &std::process::Child, signal: i32) {
     let pid = libc::pid_t::try_from(child.id()).unwrap();
     // SAFETY: sending a signal to our own child.
@@ -672,7 +694,8 @@ fn signals_remove_the_temporaries_and_the_next_run_sweeps_a_killed_ones() {
         temporaries(dir.path())
     );
 
-    // SIGTERM while an MCAP stage streams its output: ingest of a town of ten minutes (6 MB of detections).
+    // SIGTERM while an MCAP stage streams its output: ingest of a town whose detections come through a FIFO
+    // that this test holds open, so the stage is still writing when the signal comes, however fast the build.
     let town = scratch();
     let town_dir = town.path().join("town");
     ok(&argus([
@@ -682,10 +705,16 @@ fn signals_remove_the_temporaries_and_the_next_run_sweeps_a_killed_ones() {
         "--cameras",
         "4",
         "--duration-min",
-        "10",
+        "2",
         "--out-dir",
         &s(&town_dir),
     ]));
+    let detections = town_dir.join("detections.csv");
+    let rows = std::fs::read_to_string(&detections).unwrap();
+    std::fs::remove_file(&detections).unwrap();
+    let fifo = std::ffi::CString::new(s(&detections)).unwrap();
+    // SAFETY: a NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0);
     let mut child = spawn(&v(&[
         "ingest",
         "nocross",
@@ -694,9 +723,13 @@ fn signals_remove_the_temporaries_and_the_next_run_sweeps_a_killed_ones() {
         "-o",
         &s(&dir.path().join("scene.mcap")),
     ]));
+    let mut writer = fifo_writer(&detections);
+    let head: String = rows.lines().take(50).map(|l| format!("{l}\n")).collect();
+    std::io::Write::write_all(&mut writer, head.as_bytes()).unwrap();
     wait_for_temporary(&child, dir.path());
     signal(&child, libc::SIGTERM);
     assert_eq!(child.wait().unwrap().code(), Some(143));
+    drop(writer);
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,
