@@ -13,9 +13,10 @@
 //! its first kind (network, overlap, rejoin).
 
 use super::models::Geometry;
+use super::probes::PathFacts;
 use super::record::{EndKind, LinkKind, TransitModel};
 use super::ScoreParams;
-use crate::tracklets::Tracklet;
+use crate::tracklets::{Tracklet, TrackletPoint};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
@@ -167,18 +168,15 @@ pub(crate) fn gap_s(a: &Tracklet, b: &Tracklet) -> f64 {
 
 /// Camera → the other cameras whose ground coverage (their tracklets' ground points, widened by `pad_m`)
 /// overlaps its own, both sorted.
-pub fn overlapping_cameras(tracklets: &[&Tracklet], pad_m: f64) -> BTreeMap<String, Vec<String>> {
+/// `facts[i]` are what `tracklets[i]`'s whole path gives.
+pub fn overlapping_cameras(tracklets: &[&Tracklet], facts: &[&PathFacts], pad_m: f64) -> BTreeMap<String, Vec<String>> {
     let by_camera = by_camera(tracklets);
     let boxes: Vec<(&str, [f64; 4])> = by_camera
         .iter()
         .filter_map(|(c, idx)| {
             let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-            for p in idx
-                .iter()
-                .flat_map(|&i| tracklets[i].path.iter())
-                .filter_map(|p| p.point_in_world_m)
-            {
-                b = [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])];
+            for g in idx.iter().filter_map(|&i| facts[i].ground_box) {
+                b = [b[0].min(g[0]), b[1].min(g[1]), b[2].max(g[2]), b[3].max(g[3])];
             }
             b[0].is_finite()
                 .then_some((*c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m]))
@@ -289,6 +287,29 @@ pub(crate) fn end_velocity(t: &Tracklet) -> Option<[f64; 2]> {
         .or(points.first())?;
     let dt = (t1 - t0) as f64 * 1e-9;
     (dt > 0.0).then(|| [(p1[0] - p0[0]) / dt, (p1[1] - p0[1]) / dt])
+}
+
+/// `path` cut to the detections that learning reads of a tracklet whose camera's coverage overlaps no
+/// other's: the first and the last (where it begins and ends in the image, [`Geometry::end_kind`]), and the
+/// first and the last with a ground point and the one [`end_velocity`] takes the velocity from. Its
+/// [`end_velocity`] is the whole path's.
+pub(crate) fn cut_path(path: &mut Vec<TrackletPoint>) {
+    let ground: Vec<usize> = (0..path.len()).filter(|&k| path[k].point_in_world_m.is_some()).collect();
+    let mut keep: Vec<usize> = Vec::with_capacity(5);
+    keep.extend(path.len().checked_sub(1).map(|last| [0, last]).into_iter().flatten());
+    if let (Some(&first), Some(&last)) = (ground.first(), ground.last()) {
+        let t1 = path[last].t_ns;
+        let from = ground.iter().rev().find(|&&k| t1 - path[k].t_ns >= VELOCITY_SPAN_NS);
+        keep.extend([first, last, *from.unwrap_or(&first)]);
+    }
+    keep.sort_unstable();
+    keep.dedup();
+    let mut k = 0;
+    path.retain(|_| {
+        let kept = keep.binary_search(&k).is_ok();
+        k += 1;
+        kept
+    });
 }
 
 /// Where `a` would be `gap_s` after its end, at its end velocity (its end point when it has no velocity).

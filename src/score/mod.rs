@@ -40,7 +40,7 @@ pub mod record;
 pub mod truth;
 mod viz;
 
-pub use probes::Grounds;
+pub use probes::{Grounds, PathFacts};
 pub use record::{
     ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
     LinkScore, LinkTerms, ModelSource, ModelSummary, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,
@@ -503,6 +503,36 @@ fn sorted(tracklets: &[Tracklet]) -> Vec<&Tracklet> {
     sorted
 }
 
+/// Tracklets in (start, id) order, each beside its path's facts (`facts[i]` of `tracklets[i]`).
+fn sorted_with<'a>(tracklets: &'a [Tracklet], facts: &'a [PathFacts]) -> (Vec<&'a Tracklet>, Vec<&'a PathFacts>) {
+    let mut order: Vec<usize> = (0..tracklets.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (a, b) = (&tracklets[a], &tracklets[b]);
+        (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id))
+    });
+    order.iter().map(|&i| (&tracklets[i], &facts[i])).unzip()
+}
+
+/// `t` as learning holds it when its camera's coverage overlaps no other's: its path cut to the few
+/// detections learning reads of it, beside what learning needs of the whole path. A city's tracklets held
+/// so take a fraction of their memory; [`learn_cut`] of them gives [`learn`]'s models.
+pub fn cut_for_learning(mut t: Tracklet) -> (Tracklet, PathFacts) {
+    let mut facts = PathFacts::of(&t);
+    candidates::cut_path(&mut t.path);
+    facts.whole = false;
+    (t, facts)
+}
+
+/// The cameras whose coverage overlaps another's ([`ModelSummary::overlapping_cameras`]), from the
+/// tracklets and their paths' facts (`facts[i]` of `tracklets[i]`, the paths whole or cut): learning needs
+/// these cameras' tracklets whole (their overlap candidates compare the paths).
+pub fn overlapping_cameras(tracklets: &[Tracklet], facts: &[PathFacts], params: &ScoreParams) -> Vec<String> {
+    let (tracklets, facts) = sorted_with(tracklets, facts);
+    candidates::overlapping_cameras(&tracklets, &facts, params.overlap_max_distance_m)
+        .into_keys()
+        .collect()
+}
+
 /// Learns the models from every tracklet (`score --learn`): the training set, transit, class, size, colour
 /// and end models, which cameras' coverages overlap, and the link models from the candidates of training
 /// tracklets (with `Similarity::Paper`, their calibration on those candidates' terms).
@@ -516,6 +546,26 @@ pub fn learn_reporting(
     params: &ScoreParams,
     step: &mut dyn FnMut(&'static str),
 ) -> Result<Learned, ScoreError> {
+    use rayon::prelude::*;
+    let facts: Vec<PathFacts> = input.tracklets.par_iter().map(PathFacts::of).collect();
+    learn_cut_reporting(input, &facts, params, step)
+}
+
+/// [`learn`] of tracklets whose paths may be cut ([`cut_for_learning`]; `facts[i]` are what
+/// `input.tracklets[i]`'s whole path gives), except those of the cameras whose coverage overlaps another's
+/// ([`overlapping_cameras`]), which must be whole: the same models as [`learn`] of the whole tracklets.
+pub fn learn_cut(input: &ScoreInput<'_>, facts: &[PathFacts], params: &ScoreParams) -> Result<Learned, ScoreError> {
+    learn_cut_reporting(input, facts, params, &mut |_| {})
+}
+
+/// [`learn_cut`], calling `step` with each of the [`LEARN_STEPS`] as it begins.
+pub fn learn_cut_reporting(
+    input: &ScoreInput<'_>,
+    facts: &[PathFacts],
+    params: &ScoreParams,
+    step: &mut dyn FnMut(&'static str),
+) -> Result<Learned, ScoreError> {
+    assert_eq!(facts.len(), input.tracklets.len(), "one PathFacts per tracklet");
     params.validate().map_err(ScoreError::Params)?;
     check_tracklets(input.cameras, input.tracklets)?;
     if !input.area_links.is_empty() && input.transits.is_empty() {
@@ -524,10 +574,23 @@ pub fn learn_reporting(
         });
     }
     let mut diagnostics = Diagnostics::default();
-    let tracklets = sorted(input.tracklets);
+    let (tracklets, facts) = sorted_with(input.tracklets, facts);
+    let overlapping = candidates::overlapping_cameras(&tracklets, &facts, params.overlap_max_distance_m);
+    if let Some((t, _)) = tracklets
+        .iter()
+        .zip(&facts)
+        .find(|(t, f)| !f.whole && overlapping.contains_key(t.camera_id.as_str()))
+    {
+        return Err(ScoreError::Model(format!(
+            "tracklet {} has its path cut, but camera {}'s coverage overlaps {}'s; expected the tracklets of overlapping cameras whole",
+            t.tracklet_id,
+            t.camera_id,
+            overlapping[t.camera_id.as_str()].join(", ")
+        )));
+    }
 
     step(LEARN_STEPS[0]);
-    let training = probes::match_probes(&tracklets, input.gps, params, &mut diagnostics);
+    let training = probes::match_probes(&tracklets, &facts, input.gps, params, &mut diagnostics);
     note_missing_models(&tracklets, &training, &mut diagnostics);
     step(LEARN_STEPS[1]);
     let geometry = models::Geometry::new(input, params);
@@ -536,7 +599,6 @@ pub fn learn_reporting(
     let classes = models::learn_classes(&tracklets, &training, input, params, &mut diagnostics);
     let sizes = models::learn_sizes(&tracklets, &training, input.cameras);
     let ends = models::learn_ends(&tracklets, &training, &geometry, params);
-    let overlapping = candidates::overlapping_cameras(&tracklets, params.overlap_max_distance_m);
 
     step(LEARN_STEPS[2]);
     let found = candidates::find(

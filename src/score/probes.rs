@@ -22,6 +22,51 @@ const MAX_FIX_GAP_NS: u64 = 3_000_000_000;
 /// Side of the grid cells that assign fixes to cameras, metres.
 const CELL_M: f64 = 100.0;
 
+/// A box `[min x, min y, max x, max y]` that holds nothing yet.
+const EMPTY_BOX: [f64; 4] = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+
+fn union(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
+}
+
+/// What learning reads of a tracklet's whole path, besides the few detections a cut path keeps
+/// ([`super::cut_for_learning`]): the detections the probe matching compares and the bounding box of its
+/// ground points (the cameras' grounds and coverages are the union of their tracklets' boxes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathFacts {
+    /// Up to [`SAMPLES`] ground points, evenly spaced over the path's; `None` with fewer than [`MIN_POINTS`].
+    pub(crate) probe_samples: Option<Vec<(u64, [f64; 2])>>,
+    /// `[min x, min y, max x, max y]` of the path's ground points, metres; `None` without any.
+    pub(crate) ground_box: Option<[f64; 4]>,
+    /// Whether the tracklet beside these facts has its whole path (else it was cut for learning).
+    pub(crate) whole: bool,
+}
+
+impl PathFacts {
+    /// The facts of `t`'s path, which `t` keeps whole.
+    pub fn of(t: &Tracklet) -> PathFacts {
+        let points: Vec<(u64, [f64; 2])> = t
+            .path
+            .iter()
+            .filter_map(|p| p.point_in_world_m.map(|w| (p.t_ns, w)))
+            .collect();
+        let ground_box = (!points.is_empty()).then(|| {
+            points
+                .iter()
+                .fold(EMPTY_BOX, |b, (_, p)| union(b, [p[0], p[1], p[0], p[1]]))
+        });
+        let probe_samples = (points.len() >= MIN_POINTS).then(|| {
+            let step = points.len().div_ceil(SAMPLES).max(1);
+            points.iter().step_by(step).copied().collect()
+        });
+        PathFacts {
+            probe_samples,
+            ground_box,
+            whole: true,
+        }
+    }
+}
+
 /// Where each camera's tracklets lie on the ground: the only places a GPS fix can match a tracklet. Built
 /// from the tracklets alone, so a reader can keep only the fixes that [`Grounds::keeps`] (a city's GPS is
 /// mostly between cameras) and [`match_probes`] gives the same training set from those.
@@ -34,22 +79,14 @@ pub struct Grounds {
 }
 
 impl Grounds {
-    pub fn new(tracklets: &[&Tracklet], params: &ScoreParams) -> Grounds {
+    /// From the tracklets and what their whole paths give (`facts[i]` of `tracklets[i]`).
+    pub fn new(tracklets: &[&Tracklet], facts: &[&PathFacts], params: &ScoreParams) -> Grounds {
         let mut cameras: BTreeMap<&str, (Vec<usize>, [f64; 4])> = BTreeMap::new();
-        for (i, t) in tracklets.iter().enumerate() {
-            let entry = cameras.entry(t.camera_id.as_str()).or_insert_with(|| {
-                (
-                    Vec::new(),
-                    [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
-                )
-            });
+        for (i, (t, f)) in tracklets.iter().zip(facts).enumerate() {
+            let entry = cameras.entry(t.camera_id.as_str()).or_insert_with(|| (Vec::new(), EMPTY_BOX));
             entry.0.push(i);
-            for p in t.path.iter().filter_map(|p| p.point_in_world_m) {
-                let b = &mut entry.1;
-                b[0] = b[0].min(p[0]);
-                b[1] = b[1].min(p[1]);
-                b[2] = b[2].max(p[0]);
-                b[3] = b[3].max(p[1]);
+            if let Some(g) = f.ground_box {
+                entry.1 = union(entry.1, g);
             }
         }
         let pad = params.probe_match_distance_m + params.probe_match_margin_m;
@@ -95,6 +132,7 @@ impl Grounds {
 /// same.
 pub fn match_probes(
     tracklets: &[&Tracklet],
+    facts: &[&PathFacts],
     gps: &[GpsFix],
     params: &ScoreParams,
     diagnostics: &mut Diagnostics,
@@ -102,7 +140,7 @@ pub fn match_probes(
     if gps.is_empty() {
         return BTreeMap::new();
     }
-    let grounds = Grounds::new(tracklets, params);
+    let grounds = Grounds::new(tracklets, facts, params);
     let mut fixes_of: Vec<Vec<&GpsFix>> = vec![Vec::new(); grounds.cameras.len()];
     for f in gps {
         for k in grounds.holding(f) {
@@ -117,7 +155,7 @@ pub fn match_probes(
         .collect();
     let results: Vec<(Vec<(usize, u64)>, u64)> = jobs
         .into_par_iter()
-        .map(|(indices, fixes)| match_camera(tracklets, indices, fixes, params))
+        .map(|(indices, fixes)| match_camera(tracklets, facts, indices, fixes, params))
         .collect();
     let mut out = BTreeMap::new();
     let mut ambiguous = 0;
@@ -140,6 +178,7 @@ fn cell(v: f64) -> i64 {
 /// Matches one camera's tracklets against the fixes in its part of the ground; also counts the ambiguous.
 fn match_camera(
     tracklets: &[&Tracklet],
+    facts: &[&PathFacts],
     indices: &[usize],
     mut fixes: Vec<&GpsFix>,
     params: &ScoreParams,
@@ -153,25 +192,15 @@ fn match_camera(
     let mut ambiguous = 0;
     for &i in indices {
         let t = tracklets[i];
-        let points: Vec<(u64, [f64; 2])> = t
-            .path
-            .iter()
-            .filter_map(|p| p.point_in_world_m.map(|w| (p.t_ns, w)))
-            .collect();
-        if points.is_empty() {
+        let Some(samples) = facts[i].probe_samples.as_deref() else {
             continue;
-        }
-        if points.len() < MIN_POINTS {
-            continue;
-        }
-        let step = points.len().div_ceil(SAMPLES).max(1);
-        let samples: Vec<(u64, [f64; 2])> = points.iter().step_by(step).copied().collect();
+        };
         let lo = fixes.partition_point(|f| f.t_ns + MAX_FIX_GAP_NS < t.start_ns);
         let hi = fixes.partition_point(|f| f.t_ns <= t.end_ns + MAX_FIX_GAP_NS);
         let vehicles: BTreeSet<u64> = fixes[lo..hi].iter().map(|f| f.vehicle_id).collect();
         let mut distances: Vec<(f64, u64)> = vehicles
             .iter()
-            .filter_map(|v| mean_distance(&tracks[v], &samples).map(|d| (d, *v)))
+            .filter_map(|v| mean_distance(&tracks[v], samples).map(|d| (d, *v)))
             .collect();
         distances.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         match distances.as_slice() {

@@ -79,7 +79,7 @@ pub fn run(
         .into_iter()
         .collect();
     let reading = reading_shown(&mut [(&mut tracklet_reader, &["/tracklets"])], "score: reading", ui);
-    let tracklets = neighbourhood_tracklets(&tracklet_reader, &wanted);
+    let tracklets = cameras_tracklets(&tracklet_reader, &wanted);
     reading_done(&mut [&mut tracklet_reader], reading, ui);
     let tracklets = tracklets?;
 
@@ -187,7 +187,7 @@ pub(crate) fn read_model(reader: &LogReader) -> anyhow::Result<Learned> {
 
 /// The tracklets of the cameras `wanted`, decoded in parallel; the others' are skipped by their camera,
 /// read from the bytes.
-fn neighbourhood_tracklets(reader: &LogReader, wanted: &BTreeSet<String>) -> anyhow::Result<Vec<Tracklet>> {
+pub(super) fn cameras_tracklets(reader: &LogReader, wanted: &BTreeSet<String>) -> anyhow::Result<Vec<Tracklet>> {
     let decoded = reader.read_all_as::<Tracklet, Option<Tracklet>>("/tracklets", |data| {
         let camera = json_bytes::field(data, "camera_id")
             .and_then(|v| v.map_or(Ok(None), json_bytes::string))

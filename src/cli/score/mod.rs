@@ -12,8 +12,10 @@ use argus::log::reader::decode;
 use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
-use argus::score::{self, ScoreInput, ScoreParams};
+use argus::score::{self, PathFacts, ScoreInput, ScoreParams};
+use rayon::prelude::*;
 use argus::tracklets::Tracklet;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -184,14 +186,24 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         || rayon::join(|| tracklet_reader.sha256_hex(), || scene_reader.sha256_hex()),
         || -> anyhow::Result<_> {
             let [cameras, areas, area_links, transits, gps, identities] = SCENE_TOPICS;
-            let tracklets: Vec<Tracklet> = records(&tracklet_reader, "/tracklets")?;
+            let (tracklets, facts) = if args.learn {
+                learned_tracklets(&tracklet_reader, &params)?
+            } else {
+                let tracklets: Vec<Tracklet> = records(&tracklet_reader, "/tracklets")?;
+                let facts: Vec<PathFacts> = tracklets.par_iter().map(PathFacts::of).collect();
+                (tracklets, facts)
+            };
             let cameras: Vec<Camera> = records(&scene_reader, cameras)?;
             let areas: Vec<ImageArea> = records(&scene_reader, areas)?;
             let links: Vec<AreaLink> = records(&scene_reader, area_links)?;
             let transits: Vec<TransitEvent> = records(&scene_reader, transits)?;
             // Only the fixes on some camera's ground are ever compared with a tracklet: a city's GPS is mostly
             // between cameras, and the others are not held.
-            let grounds = score::Grounds::new(&tracklets.iter().collect::<Vec<_>>(), &params);
+            let grounds = score::Grounds::new(
+                &tracklets.iter().collect::<Vec<_>>(),
+                &facts.iter().collect::<Vec<_>>(),
+                &params,
+            );
             let gps: Vec<GpsFix> = scene_reader
                 .read_kept_as::<GpsFix, GpsFix>(gps, |data| {
                     decode::<GpsFix>(data).map(|f| grounds.keeps(&f).then_some(f))
@@ -200,11 +212,11 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
                 .map(|s| s.record)
                 .collect();
             let identities: Vec<CrossCameraIdentity> = records(&scene_reader, identities)?;
-            Ok((tracklets, cameras, areas, links, transits, gps, identities))
+            Ok((tracklets, facts, cameras, areas, links, transits, gps, identities))
         },
     );
     reading_done(&mut [&mut tracklet_reader, &mut scene_reader], reading, ui);
-    let (tracklets, cameras, areas, links, transits, gps, identities) = read?;
+    let (tracklets, facts, cameras, areas, links, transits, gps, identities) = read?;
     let (tracklets_sha, scene_sha) = (tracklets_sha?, scene_sha?);
     expect_made_from(
         &args.tracklets,
@@ -241,7 +253,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     };
     if args.learn {
         let mut steps = ui.steps(score::LEARN_STEPS.len(), "score --learn");
-        let learned = score::learn_reporting(&input, &params, &mut |name| steps.begin(name));
+        let learned = score::learn_cut_reporting(&input, &facts, &params, &mut |name| steps.begin(name));
         steps.done(ui);
         let learned = learned.map_err(stage_error)?;
         for d in &learned.diagnostics {
@@ -271,6 +283,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         ));
         return Ok(Outcome::Success);
     }
+    drop(facts);
     let mut steps = ui.steps(score::SCORE_STEPS, "score");
     let out = score::score_reporting(&input, &params, &mut |name| steps.begin(name));
     steps.done(ui);
@@ -305,6 +318,35 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     report_diagnostics(&provenance, ui);
     note_written(&path, &out.summary, ui);
     Ok(Outcome::Success)
+}
+
+/// The tracklets as `score --learn` holds them, beside their paths' facts: each path cut to the few
+/// detections learning reads of it ([`score::cut_for_learning`]) as it is decoded, so that a city's
+/// tracklets are never held whole; then the tracklets of the cameras whose coverage overlaps another's (their
+/// overlap candidates compare paths) decoded again, whole.
+fn learned_tracklets(reader: &LogReader, params: &ScoreParams) -> anyhow::Result<(Vec<Tracklet>, Vec<PathFacts>)> {
+    let cut = reader.read_all_as::<Tracklet, (Tracklet, PathFacts)>("/tracklets", |data| {
+        decode::<Tracklet>(data).map(score::cut_for_learning)
+    })?;
+    let (mut tracklets, mut facts): (Vec<Tracklet>, Vec<PathFacts>) = cut.into_iter().map(|s| s.record).unzip();
+    let overlapping: BTreeSet<String> = score::overlapping_cameras(&tracklets, &facts, params)
+        .into_iter()
+        .collect();
+    if overlapping.is_empty() {
+        return Ok((tracklets, facts));
+    }
+    let mut whole = apply::cameras_tracklets(reader, &overlapping)?.into_iter();
+    for (t, f) in tracklets.iter_mut().zip(&mut facts) {
+        if overlapping.contains(&t.camera_id) {
+            let w = whole
+                .next()
+                .filter(|w| w.tracklet_id == t.tracklet_id)
+                .ok_or_else(|| anyhow::anyhow!("{}: topic /tracklets read twice gave other tracklets; expected the same file", reader.path().display()))?;
+            *f = PathFacts::of(&w);
+            *t = w;
+        }
+    }
+    Ok((tracklets, facts))
 }
 
 /// The `/score/models/...` topics, in the order of [`score::OUTPUT_TOPICS`].
