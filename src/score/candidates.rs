@@ -310,6 +310,7 @@ pub(crate) fn cut_path(path: &mut Vec<TrackletPoint>) {
         k += 1;
         kept
     });
+    path.shrink_to_fit();
 }
 
 /// Where `a` would be `gap_s` after its end, at its end velocity (its end point when it has no velocity).

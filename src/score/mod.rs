@@ -519,6 +519,7 @@ fn sorted_with<'a>(tracklets: &'a [Tracklet], facts: &'a [PathFacts]) -> (Vec<&'
 pub fn cut_for_learning(mut t: Tracklet) -> (Tracklet, PathFacts) {
     let mut facts = PathFacts::of(&t);
     candidates::cut_path(&mut t.path);
+    t.mean_hsv_histogram.shrink_to_fit();
     facts.whole = false;
     (t, facts)
 }
