@@ -294,7 +294,9 @@ pub(crate) fn end_velocity(t: &Tracklet) -> Option<[f64; 2]> {
 /// first and the last with a ground point and the one [`end_velocity`] takes the velocity from. Its
 /// [`end_velocity`] is the whole path's.
 pub(crate) fn cut_path(path: &mut Vec<TrackletPoint>) {
-    let ground: Vec<usize> = (0..path.len()).filter(|&k| path[k].point_in_world_m.is_some()).collect();
+    let ground: Vec<usize> = (0..path.len())
+        .filter(|&k| path[k].point_in_world_m.is_some())
+        .collect();
     let mut keep: Vec<usize> = Vec::with_capacity(5);
     keep.extend(path.len().checked_sub(1).map(|last| [0, last]).into_iter().flatten());
     if let (Some(&first), Some(&last)) = (ground.first(), ground.last()) {

@@ -83,7 +83,9 @@ impl Grounds {
     pub fn new(tracklets: &[&Tracklet], facts: &[&PathFacts], params: &ScoreParams) -> Grounds {
         let mut cameras: BTreeMap<&str, (Vec<usize>, [f64; 4])> = BTreeMap::new();
         for (i, (t, f)) in tracklets.iter().zip(facts).enumerate() {
-            let entry = cameras.entry(t.camera_id.as_str()).or_insert_with(|| (Vec::new(), EMPTY_BOX));
+            let entry = cameras
+                .entry(t.camera_id.as_str())
+                .or_insert_with(|| (Vec::new(), EMPTY_BOX));
             entry.0.push(i);
             if let Some(g) = f.ground_box {
                 entry.1 = union(entry.1, g);

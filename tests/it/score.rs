@@ -8,7 +8,8 @@ use argus::log::LogReader;
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::{Camera, Detection};
 use argus::score::{
-    self, truth, ColourNormalisation, LinkKind, LinkScore, ScoreInput, ScoreParams, TrackletScore, TransitModel,
+    self, truth, ColourNormalisation, LinkKind, LinkScore, PathFacts, ScoreInput, ScoreParams, Similarity,
+    TrackletScore, TransitModel,
 };
 use argus::tracklets::Tracklet;
 use std::collections::{BTreeMap, BTreeSet};
@@ -826,7 +827,8 @@ fn learning_from_the_fixes_on_the_cameras_ground_learns_what_every_fix_does() {
     let t = town();
     let params = ScoreParams::default();
     let refs: Vec<&Tracklet> = t.tracklets.iter().collect();
-    let grounds = score::Grounds::new(&refs, &params);
+    let facts: Vec<PathFacts> = t.tracklets.iter().map(PathFacts::of).collect();
+    let grounds = score::Grounds::new(&refs, &facts.iter().collect::<Vec<_>>(), &params);
     let kept: Vec<GpsFix> = t.scene.gps.iter().filter(|f| grounds.keeps(f)).cloned().collect();
     assert!(
         !kept.is_empty() && kept.len() < t.scene.gps.len(),
@@ -846,4 +848,88 @@ fn learning_from_the_fixes_on_the_cameras_ground_learns_what_every_fix_does() {
         format!("{:?}", every.diagnostics),
         format!("{:?}", on_ground.diagnostics)
     );
+}
+
+/// `score --learn` holds each tracklet with its path cut to the few detections learning reads of it
+/// (`score::cut_for_learning`), beside what the whole path gives: learning from those makes the same models,
+/// summary, training set and diagnostics as learning from the whole tracklets, with both similarities.
+#[test]
+fn learning_from_cut_paths_learns_what_the_whole_paths_do() {
+    let t = town();
+    let (cut, facts): (Vec<Tracklet>, Vec<PathFacts>) =
+        t.tracklets.iter().cloned().map(score::cut_for_learning).unzip();
+    let points = |ts: &[Tracklet]| ts.iter().map(|t| t.path.len()).sum::<usize>();
+    assert!(
+        points(&cut) * 4 < points(&t.tracklets),
+        "{} of {} detections kept: the cut keeps a few per tracklet",
+        points(&cut),
+        points(&t.tracklets)
+    );
+    for similarity in [Similarity::Ratio, Similarity::Paper] {
+        let params = ScoreParams {
+            similarity,
+            ..ScoreParams::default()
+        };
+        assert!(score::overlapping_cameras(&cut, &facts, &params).is_empty());
+        let whole = score::learn(&t.scene.input(&t.tracklets), &params).unwrap();
+        let from_cut = score::learn_cut(&t.scene.input(&cut), &facts, &params).unwrap();
+        assert!(!whole.training.is_empty());
+        assert_eq!(whole.training, from_cut.training);
+        assert_eq!(format!("{:?}", whole.models), format!("{:?}", from_cut.models));
+        assert_eq!(format!("{:?}", whole.summary), format!("{:?}", from_cut.summary));
+        assert_eq!(
+            format!("{:?}", whole.diagnostics),
+            format!("{:?}", from_cut.diagnostics)
+        );
+    }
+}
+
+/// Cameras whose coverages overlap need their tracklets whole (their overlap candidates compare the
+/// paths): learning refuses them cut, naming the tracklet and the cameras, and with them whole and the
+/// others cut learns what the whole tracklets do.
+#[test]
+fn learning_needs_the_paths_of_overlapping_cameras_whole() {
+    let camera = |id: &str| Camera {
+        camera_id: id.into(),
+        image_width_px: 1920,
+        image_height_px: 1080,
+        frame_rate_hz: 10.0,
+        model: None,
+    };
+    let cameras = [camera("C1"), camera("C2"), camera("C3")];
+    let tracklets = [
+        walker("C1", "C1/a", 0, 50, [0.0, 0.0], [1.5, 0.0]),
+        walker("C2", "C2/a", 10, 50, [1.6, 0.2], [1.5, 0.0]),
+        walker("C1", "C1/a2", 54, 20, [8.1, 0.0], [1.5, 0.0]),
+        walker("C3", "C3/a", 0, 50, [500.0, 0.0], [1.5, 0.0]),
+        walker("C3", "C3/b", 52, 30, [508.0, 0.0], [1.5, 0.0]),
+    ];
+    let input = |tracklets| ScoreInput {
+        cameras: &cameras,
+        tracklets,
+        areas: &[],
+        area_links: &[],
+        transits: &[],
+        gps: &[],
+        identities: &[],
+    };
+    let params = ScoreParams::default();
+    let (cut, facts): (Vec<Tracklet>, Vec<PathFacts>) = tracklets.iter().cloned().map(score::cut_for_learning).unzip();
+    assert_eq!(score::overlapping_cameras(&cut, &facts, &params), ["C1", "C2"]);
+    let e = score::learn_cut(&input(&cut), &facts, &params).unwrap_err().to_string();
+    assert!(
+        e.contains("tracklet C1/a has its path cut, but camera C1's coverage overlaps C2's"),
+        "{e}"
+    );
+    let (mut mixed, mut mixed_facts) = (cut.clone(), facts.clone());
+    for (k, t) in tracklets.iter().enumerate() {
+        if t.camera_id != "C3" {
+            mixed[k] = t.clone();
+            mixed_facts[k] = PathFacts::of(t);
+        }
+    }
+    let whole = score::learn(&input(&tracklets), &params).unwrap();
+    let from_mixed = score::learn_cut(&input(&mixed), &mixed_facts, &params).unwrap();
+    assert_eq!(format!("{:?}", whole.models), format!("{:?}", from_mixed.models));
+    assert_eq!(format!("{:?}", whole.summary), format!("{:?}", from_mixed.summary));
 }

@@ -209,6 +209,27 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
     run(&["-q", "synth", "detections", &scene, "-o", &detected], DETECTOR);
     run(&["-q", "tracklets", &detected, "-o", &tracklets], TRACKLETS);
     run(&["-q", "score", &tracklets, "--scene", &detected, "-o", &scores], SCORE);
+    // `score --learn` cuts the paths it holds but reads the tracklets of these overlapping views whole (their
+    // overlap candidates compare paths): its models are the single run's.
+    let model = p("model.mcap");
+    run(
+        &["-q", "score", &tracklets, "--scene", &detected, "--learn", "-o", &model],
+        SCORE,
+    );
+    let models = |file: &str| -> Vec<String> {
+        let o = run(&["cat", file, "-t", "/score/models/*"], &[]);
+        stdout(&o)
+            .lines()
+            .filter(|l| !l.contains("\"topic\":\"/score/models/summary\""))
+            .map(str::to_string)
+            .collect()
+    };
+    let learned = models(&model);
+    assert!(learned.len() > 10, "{} model records", learned.len());
+    assert!(
+        learned == models(&scores),
+        "the model file's models differ from the single run's"
+    );
     run(&["-q", "associate", &scores, "-o", &trajectories], &[]);
 
     // Score found overlap candidates, and says that colour is neutral and that nothing was trained.

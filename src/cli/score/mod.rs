@@ -13,8 +13,8 @@ use argus::log::{LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
 use argus::scene::Camera;
 use argus::score::{self, PathFacts, ScoreInput, ScoreParams};
-use rayon::prelude::*;
 use argus::tracklets::Tracklet;
+use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -338,10 +338,12 @@ fn learned_tracklets(reader: &LogReader, params: &ScoreParams) -> anyhow::Result
     let mut whole = apply::cameras_tracklets(reader, &overlapping)?.into_iter();
     for (t, f) in tracklets.iter_mut().zip(&mut facts) {
         if overlapping.contains(&t.camera_id) {
-            let w = whole
-                .next()
-                .filter(|w| w.tracklet_id == t.tracklet_id)
-                .ok_or_else(|| anyhow::anyhow!("{}: topic /tracklets read twice gave other tracklets; expected the same file", reader.path().display()))?;
+            let w = whole.next().filter(|w| w.tracklet_id == t.tracklet_id).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: topic /tracklets read twice gave other tracklets; expected the same file",
+                    reader.path().display()
+                )
+            })?;
             *f = PathFacts::of(&w);
             *t = w;
         }
