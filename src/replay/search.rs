@@ -1228,6 +1228,7 @@ impl<'a> Accumulator<'a> {
                         looks: self.sensors[t].len() as u32,
                         look: *x,
                         current,
+                        bracket: (l, u),
                     });
                     lower += l - current;
                     upper += u - current;
@@ -1282,6 +1283,30 @@ impl<'a> Accumulator<'a> {
     fn deepen(&self, interval: &mut GainInterval) {
         let problem = self.problem;
         interval.depth += 1;
+        let depth = interval.depth;
+        for part in &mut interval.parts {
+            if let DeferredPart::Folded {
+                target,
+                looks,
+                look,
+                bracket,
+                ..
+            } = part
+            {
+                let before = &self.sensors[*target as usize][..*looks as usize];
+                let sensors: smallvec::SmallVec<[Sensor; 12]> =
+                    before.iter().copied().chain([self.prep.sensor(look)]).collect();
+                let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, depth);
+                *bracket = (l, u + self.prep.tolerance_nats);
+            }
+        }
+        self.tighten(interval);
+    }
+
+    /// `interval`'s ends made the narrower of what they are and what its parts now give: the exact parts
+    /// as they are, each bracketed target at its bracket.
+    fn tighten(&self, interval: &mut GainInterval) {
+        let problem = self.problem;
         let (mut lower, mut upper, mut scale) = (0.0, 0.0, 0.0);
         for part in &interval.parts {
             match *part {
@@ -1291,17 +1316,10 @@ impl<'a> Accumulator<'a> {
                     scale += v.abs();
                 }
                 DeferredPart::Folded {
-                    target,
-                    looks,
-                    look,
                     current,
+                    bracket: (l, u),
+                    ..
                 } => {
-                    let before = &self.sensors[target as usize][..looks as usize];
-                    let sensors: smallvec::SmallVec<[Sensor; 12]> =
-                        before.iter().copied().chain([self.prep.sensor(&look)]).collect();
-                    let (l, u) =
-                        expected_target_information_bracket(&sensors, problem.exact_max_cameras, interval.depth);
-                    let u = u + self.prep.tolerance_nats;
                     lower += l - current;
                     upper += u - current;
                     scale += u.abs() + 2.0 * current.abs();
@@ -1323,6 +1341,20 @@ impl<'a> Accumulator<'a> {
         // Each bracket holds the gain: the narrower ends of the two.
         interval.lo = interval.lo.max(total(lower) - margin);
         interval.hi = interval.hi.min(total(upper) + margin);
+    }
+
+    /// A bracketed target's part of a gain, computed as [`Accumulator::resolve`] computes it: its term
+    /// with the look on the looks it had when the interval was taken, minus its term then.
+    fn folded_part(&self, target: u32, looks: u32, look: &LookTarget, current: f64) -> f64 {
+        let t = target as usize;
+        let extra = self.prep.sensor(look);
+        if looks as usize == self.sensors[t].len() {
+            // The target's looks are those it had: its term then is its term now.
+            self.folded_target_gain(t, &extra, Some(look.id))
+        } else {
+            let before = &self.sensors[t][..looks as usize];
+            target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
+        }
     }
 
     /// Target t's term with look x where its expectation folds looks in, when the decision's memo knows
@@ -1351,17 +1383,8 @@ impl<'a> Accumulator<'a> {
                     looks,
                     look,
                     current,
-                } => {
-                    let t = target as usize;
-                    let extra = self.prep.sensor(&look);
-                    if looks as usize == self.sensors[t].len() {
-                        // The target's looks are those it had: its term then is its term now.
-                        self.folded_target_gain(t, &extra, Some(look.id))
-                    } else {
-                        let before = &self.sensors[t][..looks as usize];
-                        target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
-                    }
-                }
+                    ..
+                } => self.folded_part(target, looks, &look, current),
             };
         }
         self.problem.total(Terms {
@@ -1784,6 +1807,46 @@ impl GainInterval {
         let g = acc.resolve(self);
         (self.lo, self.hi, self.exact) = (g, g, Some(g));
     }
+
+    /// The interval narrowed by one step of `acc`: its brackets split one level deeper, or past
+    /// [`DEEPEST`] its widest bracketed target computed ([`Accumulator::folded_part`]; the first on ties)
+    /// and the ends tightened; with no bracketed target left, the gain ([`Accumulator::resolve`], the
+    /// parts summed in order: the same bits as [`GainInterval::narrow`]).
+    fn narrow_one(&mut self, acc: &Accumulator<'_>) {
+        if self.exact.is_some() {
+            return;
+        }
+        if self.depth < acc.prep.deepest() {
+            acc.deepen(self);
+            return;
+        }
+        let mut widest: Option<(usize, f64)> = None;
+        for (i, part) in self.parts.iter().enumerate() {
+            if let DeferredPart::Folded { bracket: (l, u), .. } = *part {
+                if widest.is_none_or(|(_, w)| u - l > w) {
+                    widest = Some((i, u - l));
+                }
+            }
+        }
+        if let Some((i, _)) = widest {
+            if let DeferredPart::Folded {
+                target,
+                looks,
+                look,
+                current,
+                ..
+            } = self.parts[i]
+            {
+                self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current));
+            }
+        }
+        if self.parts.iter().any(|p| matches!(p, DeferredPart::Folded { .. })) {
+            acc.tighten(self);
+            return;
+        }
+        let g = acc.resolve(self);
+        (self.lo, self.hi, self.exact) = (g, g, Some(g));
+    }
 }
 
 /// One target's part of a [`GainInterval`].
@@ -1795,6 +1858,8 @@ enum DeferredPart {
         looks: u32,
         look: LookTarget,
         current: f64,
+        /// The bracket of the target's term with the look (raised by the tolerance) at the interval's depth.
+        bracket: (f64, f64),
     },
 }
 
@@ -1993,12 +2058,18 @@ impl<'a> Sweep<'a> {
         ends
     }
 
-    /// Setting `a`'s interval narrowed ([`GainInterval::narrow`]); past its deepest split, its gain
-    /// computed as [`Sweep::gain`] computes it.
+    /// Setting `a`'s interval narrowed by one step ([`GainInterval::narrow_one`]: split deeper, or one
+    /// bracketed target computed), its gain kept once every target is (the same bits as [`Sweep::gain`]);
+    /// without an interval, its gain computed.
     fn narrow(&mut self, a: usize) {
         let r = self.others_acc.prep.rep[self.camera][a];
         match &mut self.intervals[r] {
-            Some(i) if i.exact.is_none() && i.depth < self.others_acc.prep.deepest() => i.narrow(&self.others_acc),
+            Some(i) if i.exact.is_none() => {
+                i.narrow_one(&self.others_acc);
+                if let Some(g) = i.exact {
+                    self.gains[r] = Some(g);
+                }
+            }
             _ => {
                 self.gain(r);
             }
