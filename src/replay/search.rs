@@ -3007,7 +3007,16 @@ fn greedy_search(
                     before.add(c2, a2);
                 }
                 cameras_before = c;
-                sweeps[c] = Some(Sweep::after(before.clone(), &settings, c));
+                // The former sweep's buffers take the looks before it (no fresh pages for its cells).
+                let start = match sweeps[c].take() {
+                    Some(old) => {
+                        let mut acc = old.others_acc;
+                        acc.clone_from(&before);
+                        acc
+                    }
+                    None => before.clone(),
+                };
+                sweeps[c] = Some(Sweep::after(start, &settings, c));
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
