@@ -1794,24 +1794,10 @@ impl Prepared {
 }
 
 impl GainInterval {
-    /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
-    /// exact ([`Accumulator::resolve`]).
-    fn narrow(&mut self, acc: &Accumulator<'_>) {
-        if self.exact.is_some() {
-            return;
-        }
-        if self.depth < acc.prep.deepest() {
-            acc.deepen(self);
-            return;
-        }
-        let g = acc.resolve(self);
-        (self.lo, self.hi, self.exact) = (g, g, Some(g));
-    }
-
     /// The interval narrowed by one step of `acc`: its brackets split one level deeper, or past
     /// [`DEEPEST`] its widest bracketed target computed ([`Accumulator::folded_part`]; the first on ties)
     /// and the ends tightened; with no bracketed target left, the gain ([`Accumulator::resolve`], the
-    /// parts summed in order: the same bits as [`GainInterval::narrow`]).
+    /// parts summed in order: the same bits as [`Accumulator::gain_with`]).
     fn narrow_one(&mut self, acc: &Accumulator<'_>) {
         if self.exact.is_some() {
             return;
@@ -2764,9 +2750,12 @@ fn decomposed(
 /// exact run's top when its lower end ranks above the next candidate's upper end, which ranks above
 /// every other key; a recomputed gain is taken when its lower end ranks above the next key's upper end,
 /// and put back when its upper end ranks below the next's lower end. Otherwise one of the two intervals
-/// is narrowed ([`GainInterval::narrow`]: split deeper, then computed on the looks it was taken on, the same bits as
-/// the exact run's key) and the comparison is made again; two candidates that share an interval (the
-/// same look) tie and rank by camera and setting. So every comparison decides as the exact run's
+/// is narrowed ([`GainInterval::narrow_one`]: split deeper, then one bracketed target at a time computed
+/// on the looks it was taken on, and once all are, the same bits as the exact run's key) and the
+/// comparison is made again; two candidates that share an interval (the same look) tie and rank by
+/// camera and setting once it is exact (while it is open, a third key may lie between its ends, so the
+/// shared interval is narrowed first: without this, per-target narrowing, which leaves many shared
+/// intervals open, took a look below a third key). So every comparison decides as the exact run's
 /// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
 /// current gains where f is not submodular; the run is the same either way).
 fn lazy_greedy_by_intervals(
@@ -2788,10 +2777,13 @@ fn lazy_greedy_by_intervals(
             (g.lo, g.hi, g.exact.is_some())
         }
     };
-    // Whether x's key surely ranks above y's.
+    // Whether x's key surely ranks above y's, and so above every key y's ranks above. Two keys of one
+    // interval tie and rank by camera and setting, but only once it is exact: while it is open, a third
+    // key may lie between its ends, below y's key (the upper end) and above x's gain, and x is not
+    // surely the top.
     let above = |intervals: &[GainInterval], x: &Candidate, y: &Candidate| {
         if x.interval != NO_INTERVAL && x.interval == y.interval {
-            return Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
+            return ends(intervals, x).2 && Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
         }
         Candidate {
             gain: ends(intervals, x).0,
@@ -2826,10 +2818,10 @@ fn lazy_greedy_by_intervals(
             if !above(&intervals, &top, &next) {
                 // Which key is the higher is open: the open one is made exact.
                 if !ends(&intervals, &top).2 {
-                    intervals[top.interval as usize].narrow(acc);
+                    intervals[top.interval as usize].narrow_one(acc);
                 } else {
                     heap.pop();
-                    intervals[next.interval as usize].narrow(acc);
+                    intervals[next.interval as usize].narrow_one(acc);
                     heap.push(next);
                 }
                 heap.push(top);
@@ -2868,10 +2860,10 @@ fn lazy_greedy_by_intervals(
                 break false;
             }
             if !ends(&intervals, &fresh).2 {
-                intervals[fresh.interval as usize].narrow(acc);
+                intervals[fresh.interval as usize].narrow_one(acc);
             } else {
                 heap.pop();
-                intervals[next.interval as usize].narrow(acc);
+                intervals[next.interval as usize].narrow_one(acc);
                 heap.push(next);
             }
         };
