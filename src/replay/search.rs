@@ -48,18 +48,22 @@
 //!   the inverse operator convex), so E[h_r(B + S_{r−1})] ≥ h_r(B + E S_{r−1}) and
 //!   E ≥ g(B) + Σ_r q_r·[g(M_r + K_r) − g(M_r)], M_r = B + Σ_{i<r} q_i K_i. Both cost 2n + 1 determinants;
 //!   the slack of each look is of order q(1 − q). An open interval is narrowed by splitting on which look
-//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then computed
-//!   exactly on the looks it was taken on ([`Accumulator::resolve`]: the same function, the same bits).
+//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then one
+//!   target at a time, the widest bracket first, computed exactly on the looks it was taken on
+//!   ([`GainInterval::narrow_one`]; once every target is, [`Accumulator::resolve`]: the same function,
+//!   the parts summed in order, the same bits), so that a comparison stops computing a zoom-1 view's 200
+//!   targets as soon as it is decided.
 //!   With a tolerance the searched term is the bounded one, which lies up to the tolerance above the
 //!   enumerated term the brackets hold (a subtree bounded above a split's depth is at its own Jensen end,
 //!   above the split's), so each bracket's upper end is raised by the tolerance, and an open interval is
-//!   computed at once, not split (a bounded term costs fewer determinants than a split).
+//!   not split (a bounded term costs fewer determinants than a split) but computed target by target.
 //!   [`lazy_greedy_by_intervals`] runs the exact lazy greedy's pops, recomputations and choices, taking a
 //!   candidate when its lower end ranks above the next key's upper end; the sweeps take a setting when
 //!   its lower end exceeds the best's threshold and skip it when its upper end does not reach it
 //!   ([`ascend_by_intervals`]); the assessment skips what an interval rules out. Every comparison is
 //!   decided as with exact gains, ties included (two keys of one look tie and rank by camera and
-//!   setting), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
+//!   setting, once their shared interval is exact: while it is open a third key may lie between its
+//!   ends), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
 //!   tolerance of 0. A sweep also computes the other cameras' terms once on all of them
 //!   ([`Accumulator::settle_terms`]), not on each prefix as they are added.
 
