@@ -48,18 +48,22 @@
 //!   the inverse operator convex), so E[h_r(B + S_{r−1})] ≥ h_r(B + E S_{r−1}) and
 //!   E ≥ g(B) + Σ_r q_r·[g(M_r + K_r) − g(M_r)], M_r = B + Σ_{i<r} q_i K_i. Both cost 2n + 1 determinants;
 //!   the slack of each look is of order q(1 − q). An open interval is narrowed by splitting on which look
-//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then computed
-//!   exactly on the looks it was taken on ([`Accumulator::resolve`]: the same function, the same bits).
+//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then one
+//!   target at a time, the widest bracket first, computed exactly on the looks it was taken on
+//!   ([`GainInterval::narrow_one`]; once every target is, [`Accumulator::resolve`]: the same function,
+//!   the parts summed in order, the same bits), so that a comparison stops computing a zoom-1 view's 200
+//!   targets as soon as it is decided.
 //!   With a tolerance the searched term is the bounded one, which lies up to the tolerance above the
 //!   enumerated term the brackets hold (a subtree bounded above a split's depth is at its own Jensen end,
 //!   above the split's), so each bracket's upper end is raised by the tolerance, and an open interval is
-//!   computed at once, not split (a bounded term costs fewer determinants than a split).
+//!   not split (a bounded term costs fewer determinants than a split) but computed target by target.
 //!   [`lazy_greedy_by_intervals`] runs the exact lazy greedy's pops, recomputations and choices, taking a
 //!   candidate when its lower end ranks above the next key's upper end; the sweeps take a setting when
 //!   its lower end exceeds the best's threshold and skip it when its upper end does not reach it
 //!   ([`ascend_by_intervals`]); the assessment skips what an interval rules out. Every comparison is
 //!   decided as with exact gains, ties included (two keys of one look tie and rank by camera and
-//!   setting), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
+//!   setting, once their shared interval is exact: while it is open a third key may lie between its
+//!   ends), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
 //!   tolerance of 0. A sweep also computes the other cameras' terms once on all of them
 //!   ([`Accumulator::settle_terms`]), not on each prefix as they are added.
 
@@ -1228,6 +1232,7 @@ impl<'a> Accumulator<'a> {
                         looks: self.sensors[t].len() as u32,
                         look: *x,
                         current,
+                        bracket: (l, u),
                     });
                     lower += l - current;
                     upper += u - current;
@@ -1282,6 +1287,30 @@ impl<'a> Accumulator<'a> {
     fn deepen(&self, interval: &mut GainInterval) {
         let problem = self.problem;
         interval.depth += 1;
+        let depth = interval.depth;
+        for part in &mut interval.parts {
+            if let DeferredPart::Folded {
+                target,
+                looks,
+                look,
+                bracket,
+                ..
+            } = part
+            {
+                let before = &self.sensors[*target as usize][..*looks as usize];
+                let sensors: smallvec::SmallVec<[Sensor; 12]> =
+                    before.iter().copied().chain([self.prep.sensor(look)]).collect();
+                let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, depth);
+                *bracket = (l, u + self.prep.tolerance_nats);
+            }
+        }
+        self.tighten(interval);
+    }
+
+    /// `interval`'s ends made the narrower of what they are and what its parts now give: the exact parts
+    /// as they are, each bracketed target at its bracket.
+    fn tighten(&self, interval: &mut GainInterval) {
+        let problem = self.problem;
         let (mut lower, mut upper, mut scale) = (0.0, 0.0, 0.0);
         for part in &interval.parts {
             match *part {
@@ -1291,17 +1320,10 @@ impl<'a> Accumulator<'a> {
                     scale += v.abs();
                 }
                 DeferredPart::Folded {
-                    target,
-                    looks,
-                    look,
                     current,
+                    bracket: (l, u),
+                    ..
                 } => {
-                    let before = &self.sensors[target as usize][..looks as usize];
-                    let sensors: smallvec::SmallVec<[Sensor; 12]> =
-                        before.iter().copied().chain([self.prep.sensor(&look)]).collect();
-                    let (l, u) =
-                        expected_target_information_bracket(&sensors, problem.exact_max_cameras, interval.depth);
-                    let u = u + self.prep.tolerance_nats;
                     lower += l - current;
                     upper += u - current;
                     scale += u.abs() + 2.0 * current.abs();
@@ -1323,6 +1345,20 @@ impl<'a> Accumulator<'a> {
         // Each bracket holds the gain: the narrower ends of the two.
         interval.lo = interval.lo.max(total(lower) - margin);
         interval.hi = interval.hi.min(total(upper) + margin);
+    }
+
+    /// A bracketed target's part of a gain, computed as [`Accumulator::resolve`] computes it: its term
+    /// with the look on the looks it had when the interval was taken, minus its term then.
+    fn folded_part(&self, target: u32, looks: u32, look: &LookTarget, current: f64) -> f64 {
+        let t = target as usize;
+        let extra = self.prep.sensor(look);
+        if looks as usize == self.sensors[t].len() {
+            // The target's looks are those it had: its term then is its term now.
+            self.folded_target_gain(t, &extra, Some(look.id))
+        } else {
+            let before = &self.sensors[t][..looks as usize];
+            target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
+        }
     }
 
     /// Target t's term with look x where its expectation folds looks in, when the decision's memo knows
@@ -1351,17 +1387,8 @@ impl<'a> Accumulator<'a> {
                     looks,
                     look,
                     current,
-                } => {
-                    let t = target as usize;
-                    let extra = self.prep.sensor(&look);
-                    if looks as usize == self.sensors[t].len() {
-                        // The target's looks are those it had: its term then is its term now.
-                        self.folded_target_gain(t, &extra, Some(look.id))
-                    } else {
-                        let before = &self.sensors[t][..looks as usize];
-                        target_term(self.problem, before, Some(&extra), self.prep.tolerance_nats).value - current
-                    }
-                }
+                    ..
+                } => self.folded_part(target, looks, &look, current),
             };
         }
         self.problem.total(Terms {
@@ -1771,14 +1798,40 @@ impl Prepared {
 }
 
 impl GainInterval {
-    /// The interval narrowed by `acc`: its brackets split one level deeper, or past [`DEEPEST`] made
-    /// exact ([`Accumulator::resolve`]).
-    fn narrow(&mut self, acc: &Accumulator<'_>) {
+    /// The interval narrowed by one step of `acc`: its brackets split one level deeper, or past
+    /// [`DEEPEST`] its widest bracketed target computed ([`Accumulator::folded_part`]; the first on ties)
+    /// and the ends tightened; with no bracketed target left, the gain ([`Accumulator::resolve`], the
+    /// parts summed in order: the same bits as [`Accumulator::gain_with`]).
+    fn narrow_one(&mut self, acc: &Accumulator<'_>) {
         if self.exact.is_some() {
             return;
         }
         if self.depth < acc.prep.deepest() {
             acc.deepen(self);
+            return;
+        }
+        let mut widest: Option<(usize, f64)> = None;
+        for (i, part) in self.parts.iter().enumerate() {
+            if let DeferredPart::Folded { bracket: (l, u), .. } = *part {
+                if widest.is_none_or(|(_, w)| u - l > w) {
+                    widest = Some((i, u - l));
+                }
+            }
+        }
+        if let Some((i, _)) = widest {
+            if let DeferredPart::Folded {
+                target,
+                looks,
+                look,
+                current,
+                ..
+            } = self.parts[i]
+            {
+                self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current));
+            }
+        }
+        if self.parts.iter().any(|p| matches!(p, DeferredPart::Folded { .. })) {
+            acc.tighten(self);
             return;
         }
         let g = acc.resolve(self);
@@ -1795,6 +1848,8 @@ enum DeferredPart {
         looks: u32,
         look: LookTarget,
         current: f64,
+        /// The bracket of the target's term with the look (raised by the tolerance) at the interval's depth.
+        bracket: (f64, f64),
     },
 }
 
@@ -1993,12 +2048,18 @@ impl<'a> Sweep<'a> {
         ends
     }
 
-    /// Setting `a`'s interval narrowed ([`GainInterval::narrow`]); past its deepest split, its gain
-    /// computed as [`Sweep::gain`] computes it.
+    /// Setting `a`'s interval narrowed by one step ([`GainInterval::narrow_one`]: split deeper, or one
+    /// bracketed target computed), its gain kept once every target is (the same bits as [`Sweep::gain`]);
+    /// without an interval, its gain computed.
     fn narrow(&mut self, a: usize) {
         let r = self.others_acc.prep.rep[self.camera][a];
         match &mut self.intervals[r] {
-            Some(i) if i.exact.is_none() && i.depth < self.others_acc.prep.deepest() => i.narrow(&self.others_acc),
+            Some(i) if i.exact.is_none() => {
+                i.narrow_one(&self.others_acc);
+                if let Some(g) = i.exact {
+                    self.gains[r] = Some(g);
+                }
+            }
             _ => {
                 self.gain(r);
             }
@@ -2693,9 +2754,12 @@ fn decomposed(
 /// exact run's top when its lower end ranks above the next candidate's upper end, which ranks above
 /// every other key; a recomputed gain is taken when its lower end ranks above the next key's upper end,
 /// and put back when its upper end ranks below the next's lower end. Otherwise one of the two intervals
-/// is narrowed ([`GainInterval::narrow`]: split deeper, then computed on the looks it was taken on, the same bits as
-/// the exact run's key) and the comparison is made again; two candidates that share an interval (the
-/// same look) tie and rank by camera and setting. So every comparison decides as the exact run's
+/// is narrowed ([`GainInterval::narrow_one`]: split deeper, then one bracketed target at a time computed
+/// on the looks it was taken on, and once all are, the same bits as the exact run's key) and the
+/// comparison is made again; two candidates that share an interval (the same look) tie and rank by
+/// camera and setting once it is exact (while it is open, a third key may lie between its ends, so the
+/// shared interval is narrowed first: without this, per-target narrowing, which leaves many shared
+/// intervals open, took a look below a third key). So every comparison decides as the exact run's
 /// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
 /// current gains where f is not submodular; the run is the same either way).
 fn lazy_greedy_by_intervals(
@@ -2717,10 +2781,13 @@ fn lazy_greedy_by_intervals(
             (g.lo, g.hi, g.exact.is_some())
         }
     };
-    // Whether x's key surely ranks above y's.
+    // Whether x's key surely ranks above y's, and so above every key y's ranks above. Two keys of one
+    // interval tie and rank by camera and setting, but only once it is exact: while it is open, a third
+    // key may lie between its ends, below y's key (the upper end) and above x's gain, and x is not
+    // surely the top.
     let above = |intervals: &[GainInterval], x: &Candidate, y: &Candidate| {
         if x.interval != NO_INTERVAL && x.interval == y.interval {
-            return Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
+            return ends(intervals, x).2 && Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
         }
         Candidate {
             gain: ends(intervals, x).0,
@@ -2755,10 +2822,10 @@ fn lazy_greedy_by_intervals(
             if !above(&intervals, &top, &next) {
                 // Which key is the higher is open: the open one is made exact.
                 if !ends(&intervals, &top).2 {
-                    intervals[top.interval as usize].narrow(acc);
+                    intervals[top.interval as usize].narrow_one(acc);
                 } else {
                     heap.pop();
-                    intervals[next.interval as usize].narrow(acc);
+                    intervals[next.interval as usize].narrow_one(acc);
                     heap.push(next);
                 }
                 heap.push(top);
@@ -2797,10 +2864,10 @@ fn lazy_greedy_by_intervals(
                 break false;
             }
             if !ends(&intervals, &fresh).2 {
-                intervals[fresh.interval as usize].narrow(acc);
+                intervals[fresh.interval as usize].narrow_one(acc);
             } else {
                 heap.pop();
-                intervals[next.interval as usize].narrow(acc);
+                intervals[next.interval as usize].narrow_one(acc);
                 heap.push(next);
             }
         };
@@ -2936,7 +3003,16 @@ fn greedy_search(
                     before.add(c2, a2);
                 }
                 cameras_before = c;
-                sweeps[c] = Some(Sweep::after(before.clone(), &settings, c));
+                // The former sweep's buffers take the looks before it (no fresh pages for its cells).
+                let start = match sweeps[c].take() {
+                    Some(old) => {
+                        let mut acc = old.others_acc;
+                        acc.clone_from(&before);
+                        acc
+                    }
+                    None => before.clone(),
+                };
+                sweeps[c] = Some(Sweep::after(start, &settings, c));
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
