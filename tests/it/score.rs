@@ -841,13 +841,15 @@ fn learning_from_the_fixes_on_the_cameras_ground_learns_what_every_fix_does() {
     input.gps = &kept;
     let on_ground = score::learn(&input, &params).unwrap();
     assert!(!every.training.is_empty());
-    assert_eq!(every.training, on_ground.training);
-    assert_eq!(format!("{:?}", every.models), format!("{:?}", on_ground.models));
-    assert_eq!(format!("{:?}", every.summary), format!("{:?}", on_ground.summary));
-    assert_eq!(
-        format!("{:?}", every.diagnostics),
-        format!("{:?}", on_ground.diagnostics)
-    );
+    assert_learned_alike(&every, &on_ground);
+}
+
+/// Two learnings made the same training set, models, summary and diagnostics.
+fn assert_learned_alike(a: &score::Learned, b: &score::Learned) {
+    assert_eq!(a.training, b.training);
+    assert_eq!(format!("{:?}", a.models), format!("{:?}", b.models));
+    assert_eq!(format!("{:?}", a.summary), format!("{:?}", b.summary));
+    assert_eq!(format!("{:?}", a.diagnostics), format!("{:?}", b.diagnostics));
 }
 
 /// `score --learn` holds each tracklet with its path cut to the few detections learning reads of it
@@ -874,13 +876,7 @@ fn learning_from_cut_paths_learns_what_the_whole_paths_do() {
         let whole = score::learn(&t.scene.input(&t.tracklets), &params).unwrap();
         let from_cut = score::learn_cut(&t.scene.input(&cut), &facts, &params).unwrap();
         assert!(!whole.training.is_empty());
-        assert_eq!(whole.training, from_cut.training);
-        assert_eq!(format!("{:?}", whole.models), format!("{:?}", from_cut.models));
-        assert_eq!(format!("{:?}", whole.summary), format!("{:?}", from_cut.summary));
-        assert_eq!(
-            format!("{:?}", whole.diagnostics),
-            format!("{:?}", from_cut.diagnostics)
-        );
+        assert_learned_alike(&whole, &from_cut);
     }
 }
 
