@@ -641,19 +641,23 @@ fn walker(camera: &str, id: &str, start_frame: u64, frames: u64, from: [f64; 2],
     }
 }
 
+/// A full-HD camera at 10 Hz without a model.
+fn camera(id: &str) -> Camera {
+    Camera {
+        camera_id: id.into(),
+        image_width_px: 1920,
+        image_height_px: 1080,
+        frame_rate_hz: 10.0,
+        model: None,
+    }
+}
+
 /// Overlapping cameras (no areas, no GPS): two views of one walker at the same time are an overlap
 /// candidate with a negative gap and a positive location term; a walker 10 m away is not a candidate; a
 /// fragment that continues the walker in the same camera is a rejoin (location models are the defaults here:
 /// there is no training set without GPS).
 #[test]
 fn overlapping_views_and_fragments_are_candidates() {
-    let camera = |id: &str| Camera {
-        camera_id: id.into(),
-        image_width_px: 1920,
-        image_height_px: 1080,
-        frame_rate_hz: 10.0,
-        model: None,
-    };
     let cameras = [camera("C1"), camera("C2")];
     let tracklets = [
         walker("C1", "C1/a", 0, 50, [0.0, 0.0], [1.5, 0.0]),
@@ -885,13 +889,6 @@ fn learning_from_cut_paths_learns_what_the_whole_paths_do() {
 /// others cut learns what the whole tracklets do.
 #[test]
 fn learning_needs_the_paths_of_overlapping_cameras_whole() {
-    let camera = |id: &str| Camera {
-        camera_id: id.into(),
-        image_width_px: 1920,
-        image_height_px: 1080,
-        frame_rate_hz: 10.0,
-        model: None,
-    };
     let cameras = [camera("C1"), camera("C2"), camera("C3")];
     let tracklets = [
         walker("C1", "C1/a", 0, 50, [0.0, 0.0], [1.5, 0.0]),
