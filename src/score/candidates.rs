@@ -13,7 +13,7 @@
 //! its first kind (network, overlap, rejoin).
 
 use super::models::Geometry;
-use super::probes::PathFacts;
+use super::probes::{union, PathFacts, EMPTY_BOX};
 use super::record::{EndKind, LinkKind, TransitModel};
 use super::ScoreParams;
 use crate::tracklets::{Tracklet, TrackletPoint};
@@ -174,10 +174,7 @@ pub fn overlapping_cameras(tracklets: &[&Tracklet], facts: &[&PathFacts], pad_m:
     let boxes: Vec<(&str, [f64; 4])> = by_camera
         .iter()
         .filter_map(|(c, idx)| {
-            let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-            for g in idx.iter().filter_map(|&i| facts[i].ground_box) {
-                b = [b[0].min(g[0]), b[1].min(g[1]), b[2].max(g[2]), b[3].max(g[3])];
-            }
+            let b = idx.iter().filter_map(|&i| facts[i].ground_box).fold(EMPTY_BOX, union);
             b[0].is_finite()
                 .then_some((*c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m]))
         })

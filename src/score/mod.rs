@@ -499,17 +499,19 @@ fn check_tracklets(cameras: &[Camera], tracklets: &[Tracklet]) -> Result<(), Sco
 /// Tracklets in (start, id) order: the index every later step uses.
 fn sorted(tracklets: &[Tracklet]) -> Vec<&Tracklet> {
     let mut sorted: Vec<&Tracklet> = tracklets.iter().collect();
-    sorted.sort_by(|a, b| (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id)));
+    sorted.sort_by_key(|t| order_key(t));
     sorted
+}
+
+/// The order learning and scoring take tracklets in: (start, id).
+fn order_key(t: &Tracklet) -> (u64, &str) {
+    (t.start_ns, t.tracklet_id.as_str())
 }
 
 /// Tracklets in (start, id) order, each beside its path's facts (`facts[i]` of `tracklets[i]`).
 fn sorted_with<'a>(tracklets: &'a [Tracklet], facts: &'a [PathFacts]) -> (Vec<&'a Tracklet>, Vec<&'a PathFacts>) {
     let mut order: Vec<usize> = (0..tracklets.len()).collect();
-    order.sort_by(|&a, &b| {
-        let (a, b) = (&tracklets[a], &tracklets[b]);
-        (a.start_ns, &a.tracklet_id).cmp(&(b.start_ns, &b.tracklet_id))
-    });
+    order.sort_by_key(|&i| order_key(&tracklets[i]));
     order.iter().map(|&i| (&tracklets[i], &facts[i])).unzip()
 }
 

@@ -23,9 +23,10 @@ const MAX_FIX_GAP_NS: u64 = 3_000_000_000;
 const CELL_M: f64 = 100.0;
 
 /// A box `[min x, min y, max x, max y]` that holds nothing yet.
-const EMPTY_BOX: [f64; 4] = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+pub(crate) const EMPTY_BOX: [f64; 4] = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
 
-fn union(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+/// The smallest box `[min x, min y, max x, max y]` that holds both.
+pub(crate) fn union(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
 }
 
