@@ -320,17 +320,33 @@ workflow-test: build-release
 	bash tools/setup.sh
 	$(PYTHON) tools/workflow_test.py --argus $(ARGUS_RELEASE) --snakemake $(SNAKEMAKE) --out target/workflow-test
 
-## bench-city: per-job costs of the city chain (tools/bench_city.py): a town of CITY_CAMERAS x CITY_MINUTES,
-## single process and in CITY_SHARDS camera shards, each job's wall, CPU, peak memory and bytes in and out;
-## then the workflow's wall and its dry run (Snakemake's own DAG time). Figures for docs/scale.md.
-.PHONY: bench-city
-CITY_CAMERAS ?= 100
+## bench-city: the issue's city benchmark (tools/bench_city.py): a town of CITY_CAMERAS x CITY_MINUTES (1,000 x
+## 60: 9 GB of CSV, about 25 GB of scratch) through workflow/Snakefile on this machine (local executor, 2 cores),
+## every job's wall, CPU and peak memory timed inside the workflow, Snakemake's own cost (the same DAG with jobs
+## that do nothing) and its dry run; beside the single-process chain on a town of CITY_BASELINE cameras in the
+## same run, for the ratio of CPU per camera-hour. Figures for docs/scale.md and docs/benchmarks.md.
+.PHONY: bench-city bench-city-jobs
+CITY_CAMERAS ?= 1000
 CITY_MINUTES ?= 60
-CITY_SHARDS ?= 8
+CITY_SHARDS ?= 80
+CITY_SCORE_SHARDS ?= 8
+CITY_WINDOWS ?= 4
+CITY_BASELINE ?= 100
 bench-city: build-release
 	bash tools/setup.sh
 	$(PYTHON) tools/bench_city.py --argus $(ARGUS_RELEASE) --snakemake $(SNAKEMAKE) --out target/bench-city \
-	  --cameras $(CITY_CAMERAS) --minutes $(CITY_MINUTES) --shards $(CITY_SHARDS)
+	  --cameras $(CITY_CAMERAS) --minutes $(CITY_MINUTES) --shards $(CITY_SHARDS) --score-shards $(CITY_SCORE_SHARDS) \
+	  --windows $(CITY_WINDOWS) --overlap-s 800 --sharded-only --baseline-cameras $(CITY_BASELINE)
+
+## bench-city-jobs: the chain on one town of JOBS_CAMERAS x CITY_MINUTES both ways, job by job: single process
+## and in JOBS_SHARDS camera shards, each job's wall, CPU, peak memory and bytes in and out, the CPU per stage
+## side by side; then the same sharded chain through the workflow.
+JOBS_CAMERAS ?= 100
+JOBS_SHARDS ?= 8
+bench-city-jobs: build-release
+	bash tools/setup.sh
+	$(PYTHON) tools/bench_city.py --argus $(ARGUS_RELEASE) --snakemake $(SNAKEMAKE) --out target/bench-city-jobs \
+	  --cameras $(JOBS_CAMERAS) --minutes $(CITY_MINUTES) --shards $(JOBS_SHARDS)
 
 ## table2: the max-flow paper's Table 2 (section 7.1, overlapping cameras, factors time, location and size) on
 ## `synth rooftop` (seven cameras on one roof over a signalised intersection, seeds TABLE2_SEEDS) and on

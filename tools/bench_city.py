@@ -4,14 +4,17 @@ Runs the chain on a generated town twice: one process per stage (as the Makefile
 workflow/Snakefile runs it (ingest writing the scene and its camera shards, tracklets per shard, merge; score
 --learn, score --model per block of cameras, merge; associate), each job under
 /usr/bin/time: CPU seconds (user + system), peak resident memory, bytes read (its input files) and written.
-Then the workflow itself on the same town (local executor, 2 cores) for its wall time, and a dry run for the
-time Snakemake takes to build its DAG. Prints markdown tables. With --sharded-only, only the sharded chain (a
-city whose single-process jobs do not fit one machine), its CPU per camera-hour and its largest job's peak. `argus split` of the single run's scene is
+Then the chain through the workflow itself (local executor, 2 cores), each job timed from inside it
+(tools/job_timer.py), beside the same DAG run with jobs that do nothing (Snakemake's own cost) and its dry run
+(the DAG alone). With --sharded-only, only the sharded chain (a city whose single-process jobs do not fit one
+machine): its CPU per camera-hour and its largest job's peak, with --baseline-cameras beside the single
+process on a smaller town in the same run. `argus split` of the single run's scene is
 timed beside them (what the workflow ran before ingest wrote the shards; not part of either chain), and its
 shards compared with ingest's byte for byte.
 """
 
 import argparse
+import json
 import subprocess
 import sys
 import time
@@ -95,6 +98,91 @@ def run_sharded(a, args, town, d, score_shards, header=True):
     return jobs
 
 
+def job_name(args):
+    """The workflow rule an argus command of the chain is a job of (its arguments after `argus`)."""
+    cmd = [str(x) for x in args if x != "-q"]
+    out = Path(cmd[cmd.index("-o") + 1]).name if "-o" in cmd else ""
+    if cmd[0] == "score":
+        return "score --learn" if "--learn" in cmd else "score --model"
+    if cmd[0] == "merge":
+        return f"merge ({out.removesuffix('.mcap')})"
+    if cmd[0] == "associate" and "--windows" in cmd:
+        return "associate window"
+    return " ".join(cmd[:2]) if cmd[0] == "ingest" else cmd[0]
+
+
+def run_workflow(a, args, town, score_shards, camera_hours):
+    """The chain through workflow/Snakefile (local executor, 2 cores), every job timed from inside the workflow
+    (tools/job_timer.py); then the same DAG with jobs that do nothing: what Snakemake itself costs."""
+    out = args.out.resolve()
+    timer = [sys.executable, str(ROOT / "tools" / "job_timer.py")]
+
+    def workflow(wf, argus, dry=False):
+        subprocess.run(["rm", "-rf", str(wf)], check=True)
+        wf.mkdir()
+        # The workflow starts from the town already made: link it in, so that synth is up to date.
+        (wf / "town").symlink_to(town)
+        cmd = [str(args.snakemake), "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
+               "--cores", "2", "--quiet", "all"] + (["--dry-run"] if dry else []) + [
+               "--config", f"out={wf}", f"argus={argus}", f"town_cameras={args.cameras}",
+               f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={score_shards}",
+               f"associate_windows={args.windows}", f"associate_overlap_s={args.overlap_s:g}"]
+        start = time.monotonic()
+        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(f"bench_city: the workflow in {wf} failed:\n{r.stderr}")
+        return time.monotonic() - start
+
+    timed_dir = out / "workflow-jobs"
+    subprocess.run(["rm", "-rf", str(timed_dir)], check=True)
+    dag = workflow(out / "workflow", " ".join(timer + [str(timed_dir), str(a)]), dry=True)
+    whole = workflow(out / "workflow", " ".join(timer + [str(timed_dir), str(a)]))
+    jobs = [json.loads(l) for l in (timed_dir / "jobs.jsonl").read_text().splitlines()]
+    null = workflow(out / "workflow-null", " ".join(timer + [str(out / "workflow-null-jobs"), "--null"]))
+    subprocess.run(["rm", "-rf", str(out / "workflow-null")], check=True)
+
+    rules = {}
+    for j in jobs:
+        rules.setdefault(job_name(j["args"]), []).append(j)
+    print(f"\nthe workflow (local executor, 2 cores), {len(jobs)} jobs, each timed inside it\n")
+    print("| rule | jobs | wall s (each) | CPU s (all) | peak MB (each) |\n|---|---|---|---|---|")
+    def span(xs, f):
+        lo, hi = f"{min(xs):{f}}", f"{max(xs):{f}}"
+        return lo if lo == hi else f"{lo}–{hi}"
+
+    for name, js in rules.items():
+        print(f"| {name} | {len(js)} | {span([j['wall_s'] for j in js], '.1f')} | "
+              f"{sum(j['cpu_s'] for j in js):.1f} | {span([j['peak_mb'] for j in js], '.0f')} |")
+    cpu = sum(j["cpu_s"] for j in jobs)
+    top = max(jobs, key=lambda j: j["peak_mb"])
+    print(f"\nthe jobs: {cpu:.1f} CPU s, {cpu / camera_hours:.3f} CPU s per camera-hour ({camera_hours:g} "
+          f"camera-hours), {sum(j['wall_s'] for j in jobs):.1f} s of job wall; largest peak {top['peak_mb']:.0f} MB "
+          f"({job_name(top['args'])})")
+    print(f"the workflow: {whole:.1f} s wall for ingest..associate; Snakemake alone (the same {len(jobs)} jobs doing "
+          f"nothing): {null:.1f} s wall, {null / len(jobs):.2f} s a job; its dry run (the DAG): {dag:.1f} s")
+    return cpu
+
+
+def run_single(a, town, s):
+    """The single-process chain (as the Makefile runs it) on `town`, each job timed and printed; CPU s by stage."""
+    s.mkdir(parents=True, exist_ok=True)
+    scene = s / "scene.mcap"
+    jobs = [
+        ("ingest nocross", [a, "-q", "ingest", "nocross", "--dir", town, "-o", scene], [town], [scene]),
+        ("tracklets", [a, "-q", "tracklets", scene, "-o", s / "tracklets.mcap"], [scene], [s / "tracklets.mcap"]),
+        ("score", [a, "-q", "score", s / "tracklets.mcap", "--scene", scene, "-o", s / "scores.mcap"],
+         [s / "tracklets.mcap", scene], [s / "scores.mcap"]),
+        ("associate", [a, "-q", "associate", s / "scores.mcap", "-o", s / "trajectories.mcap"],
+         [s / "scores.mcap"], [s / "trajectories.mcap"]),
+    ]
+    cpu = {}
+    for name, cmd, i, o in jobs:
+        t = timed(cmd, i, o)
+        cpu[name.split()[0]] = t[1]
+        print(row(name, t), flush=True)
+    return cpu
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--argus", type=Path, required=True)
@@ -110,49 +198,53 @@ def main():
     ap.add_argument("--overlap-s", type=float, default=800.0, help="the windows' overlap (with --windows)")
     ap.add_argument("--sharded-only", action="store_true",
                     help="only the sharded chain, for a city whose single-process jobs do not fit one machine: "
-                         "prints its CPU per camera-hour and its largest job's peak memory")
+                         "prints its CPU per camera-hour and its largest job's peak memory; through the workflow "
+                         "(each job timed inside it) unless --no-workflow, which runs the jobs one by one")
+    ap.add_argument("--baseline-cameras", type=int, default=0,
+                    help="with --sharded-only: also the single-process chain on a town of this many cameras "
+                         "(as many minutes), in the same run, for the ratio of CPU per camera-hour")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
     score_shards = args.score_shards or args.shards
     out.mkdir(parents=True, exist_ok=True)
-    town, scene = out / "town", out / "scene.mcap"
+    town = out / "town"
     header = "| job | wall s | CPU s | peak MB | MB in | MB out |\n|---|---|---|---|---|---|"
     rows = []
     if not town.exists():
         rows.append(row("synth town", timed([a, "-q", "synth", "town", "--cameras", args.cameras, "--duration-min",
                                              args.minutes, "--seed", 1, "--out-dir", town], [], [town])))
+    camera_hours = args.cameras * args.minutes / 60
     if args.sharded_only:
         print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards\n\n"
               + "\n".join([header] + rows), flush=True)
-        d = out / "sharded"
-        jobs = run_sharded(a, args, town, d, score_shards, header=False)
-        camera_hours = args.cameras * args.minutes / 60
-        cpu = sum(t[1] for _, t in jobs)
-        name, peak = max(((n, t[2]) for n, t in jobs), key=lambda j: j[1])
-        print(f"\nsharded chain: {cpu:.1f} CPU s, {cpu / camera_hours:.3f} CPU s per camera-hour "
-              f"({camera_hours:g} camera-hours); largest peak {peak:.0f} MB ({name})")
+        base = None
+        if args.baseline_cameras:
+            base_town = out / f"town-{args.baseline_cameras}"
+            print(f"\nsingle process, a town of {args.baseline_cameras} cameras x {args.minutes} min\n\n{header}")
+            if not base_town.exists():
+                print(row("synth town", timed([a, "-q", "synth", "town", "--cameras", args.baseline_cameras,
+                                               "--duration-min", args.minutes, "--seed", 1, "--out-dir", base_town],
+                                              [], [base_town])), flush=True)
+            base_cpu = sum(run_single(a, base_town, out / "baseline").values())
+            base = base_cpu / (args.baseline_cameras * args.minutes / 60)
+        if args.no_workflow:
+            jobs = run_sharded(a, args, town, out / "sharded", score_shards, header=False)
+            cpu = sum(t[1] for _, t in jobs)
+            name, peak = max(((n, t[2]) for n, t in jobs), key=lambda j: j[1])
+            print(f"\nsharded chain: {cpu:.1f} CPU s, {cpu / camera_hours:.3f} CPU s per camera-hour "
+                  f"({camera_hours:g} camera-hours); largest peak {peak:.0f} MB ({name})")
+        else:
+            cpu = run_workflow(a, args, town, score_shards, camera_hours)
+        if base is not None:
+            print(f"\nCPU s per camera-hour: the city sharded {cpu / camera_hours:.3f}, the single process at "
+                  f"{args.baseline_cameras} cameras {base:.3f} (ratio {cpu / camera_hours / base:.2f})")
         return
-    # Ingest runs every time (the town is kept): it is the first job of both paths, measured in this run.
-    scene.unlink(missing_ok=True)
-    ingest = timed([a, "-q", "ingest", "nocross", "--dir", town, "-o", scene], [town], [scene])
-    rows.append(row("ingest nocross", ingest))
     print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards")
     s = out / "single"
-    s.mkdir(exist_ok=True)
-    single = [
-        ("tracklets", [a, "-q", "tracklets", scene, "-o", s / "tracklets.mcap"], [scene], [s / "tracklets.mcap"]),
-        ("score", [a, "-q", "score", s / "tracklets.mcap", "--scene", scene, "-o", s / "scores.mcap"],
-         [s / "tracklets.mcap", scene], [s / "scores.mcap"]),
-        ("associate", [a, "-q", "associate", s / "scores.mcap", "-o", s / "trajectories.mcap"],
-         [s / "scores.mcap"], [s / "trajectories.mcap"]),
-    ]
     print("\nsingle process\n\n" + header + "\n" + "\n".join(rows))
-    cpu = {"ingest": ingest[1]}
-    for name, cmd, i, o in single:
-        t = timed(cmd, i, o)
-        cpu[name] = t[1]
-        print(row(name, t), flush=True)
+    cpu = run_single(a, town, s)
+    scene = s / "scene.mcap"
 
     d = out / "sharded"
     jobs = dict(run_sharded(a, args, town, d, score_shards))
@@ -199,24 +291,7 @@ def main():
     if args.no_workflow:
         return
 
-    wf = out / "workflow"
-    config = ["--config", f"out={wf}", f"argus={a}", f"town_cameras={args.cameras}",
-              f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={score_shards}"]
-    smk = [str(args.snakemake), "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
-           "--cores", "2", "--quiet", "all"]
-    subprocess.run(["rm", "-rf", str(wf)], check=True)
-    wf.mkdir()
-    # The workflow starts from the town already made: link it in, so that synth is up to date.
-    (wf / "town").symlink_to(town)
-    start = time.monotonic()
-    subprocess.run(smk + ["--dry-run"] + config, cwd=ROOT, check=True, capture_output=True)
-    dag = time.monotonic() - start
-    start = time.monotonic()
-    subprocess.run(smk + config, cwd=ROOT, check=True, capture_output=True)
-    whole = time.monotonic() - start
-    print(f"\nworkflow (local executor, 2 cores): {whole:.1f} s wall for ingest..associate; "
-          f"its dry run (DAG, no jobs): {dag:.1f} s")
-
+    run_workflow(a, args, town, score_shards, camera_hours)
 
 if __name__ == "__main__":
     main()
