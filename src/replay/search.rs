@@ -965,6 +965,16 @@ fn room_and_slope(p: f64, h: f64, p_log_p: f64, state: &CellState, pf: f64) -> (
     )
 }
 
+/// [`Accumulator::refold`]'s buffers, kept for the decision: per cell 0 (not refolded), 1 (refolded, no
+/// look yet) or 2 (refolded, a look added), the cells refolded, and per target whether it is refolded
+/// (all zero and false between calls).
+#[derive(Default)]
+struct RefoldMarks {
+    cell: Vec<u8>,
+    cells: Vec<u32>,
+    target: Vec<bool>,
+}
+
 /// A target's subsets of detecting looks: each with its probability and summed whitened information.
 type Subsets = Vec<(f64, Matrix4<f64>)>;
 
@@ -1673,38 +1683,7 @@ impl<'a> Accumulator<'a> {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         for x in self.prep.targets(c, a) {
-            let (s, t) = (self.prep.sensor(x), x.target as usize);
-            self.sensor_keys[t].push((x.id, s.q.to_bits()));
-            let tolerance = self.prep.tolerance_nats;
-            if self.defer_terms && !self.sensors[t].is_empty() && !self.unsettled.contains(&x.target) {
-                self.unsettled.push(x.target);
-            }
-            let term = if self.defer_terms && !self.sensors[t].is_empty() {
-                Bounded::default()
-            } else if self.sensors[t].is_empty() {
-                target_term(self.problem, &[], Some(&s), tolerance)
-            } else {
-                // The sweeps and the assessment add the same looks of a target in the same order.
-                let mut memo = self.prep.term_memo.borrow_mut();
-                let key = (t, self.sensor_keys[t].clone());
-                *memo
-                    .entry(key)
-                    .or_insert_with(|| target_term(self.problem, &self.sensors[t], Some(&s), tolerance))
-            };
-            self.target_terms[t] = term.value;
-            self.target_gaps[t] = term.gap;
-            self.sensors[t].push(s);
-            if s.q > 0.0 {
-                self.all_information[t] += s.information;
-                self.mean_information[t] += s.information * s.q.min(1.0);
-            }
-            let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
-            let subsets = &mut self.subsets[t];
-            if live >= self.problem.exact_max_cameras {
-                *subsets = None;
-            } else if let Some(subsets) = subsets {
-                add_to_subsets(subsets, &s);
-            }
+            self.add_target(x);
         }
         let (problem, prep) = (self.problem, self.prep);
         let pf = problem.false_alarm_per_cell;
@@ -1714,39 +1693,179 @@ impl<'a> Accumulator<'a> {
         for &(first, end) in prep.runs(c, a) {
             for slot in first as usize..end as usize {
                 let k = slots.cell[slot] as usize;
-                let mut next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
-                // The term is a function of the state's three products alone: recalled, with the state's
-                // number, from the decision's last states of this cell, or computed and numbered anew.
-                let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
-                let ways = &mut term_memo[k];
-                let way = match ways.iter().find(|w| w.key == key) {
-                    Some(w) => *w,
-                    None => {
-                        let (term, log_quiet) = if pf == 0.0 {
-                            cell_term_and_log_quiet(problem.cells[k], prep.p_log_p[k], next.miss, next.log_miss)
-                        } else {
-                            (prep.term(problem, k, &next, &mut entropies), 0.0)
-                        };
-                        let id = prep.next_state.get();
-                        prep.next_state.set(id + 1);
-                        let w = CellWay {
-                            key,
-                            term,
-                            log_quiet,
-                            id,
-                        };
-                        ways.copy_within(0..CELL_WAYS - 1, 1);
-                        ways[0] = w;
-                        w
-                    }
-                };
-                (next.term, next.log_quiet) = (way.term, way.log_quiet);
-                self.cells[k] = next;
-                self.cell_ids[k] = way.id;
-                self.room_slope[k] = room_and_slope(problem.cells[k], prep.h_exist[k], prep.p_log_p[k], &next, pf);
+                let next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
+                self.settle_cell(k, next, &mut term_memo, &mut entropies);
             }
         }
         self.bonus += look.bonus_nats;
+    }
+
+    /// One look's target x added to its target's looks ([`Accumulator::add`]).
+    fn add_target(&mut self, x: &LookTarget) {
+        let (s, t) = (self.prep.sensor(x), x.target as usize);
+        self.sensor_keys[t].push((x.id, s.q.to_bits()));
+        let tolerance = self.prep.tolerance_nats;
+        if self.defer_terms && !self.sensors[t].is_empty() && !self.unsettled.contains(&x.target) {
+            self.unsettled.push(x.target);
+        }
+        let term = if self.defer_terms && !self.sensors[t].is_empty() {
+            Bounded::default()
+        } else if self.sensors[t].is_empty() {
+            target_term(self.problem, &[], Some(&s), tolerance)
+        } else {
+            // The sweeps and the assessment add the same looks of a target in the same order.
+            let mut memo = self.prep.term_memo.borrow_mut();
+            let key = (t, self.sensor_keys[t].clone());
+            *memo
+                .entry(key)
+                .or_insert_with(|| target_term(self.problem, &self.sensors[t], Some(&s), tolerance))
+        };
+        self.target_terms[t] = term.value;
+        self.target_gaps[t] = term.gap;
+        self.sensors[t].push(s);
+        if s.q > 0.0 {
+            self.all_information[t] += s.information;
+            self.mean_information[t] += s.information * s.q.min(1.0);
+        }
+        let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
+        let subsets = &mut self.subsets[t];
+        if live >= self.problem.exact_max_cameras {
+            *subsets = None;
+        } else if let Some(subsets) = subsets {
+            add_to_subsets(subsets, &s);
+        }
+    }
+
+    /// Cell k put at state `next` (its products; its term is a function of them alone): the term, ln of the
+    /// quiet chance and the state's number recalled from the decision's last states of this cell, or
+    /// computed and numbered anew; its room and slope.
+    fn settle_cell(
+        &mut self,
+        k: usize,
+        mut next: CellState,
+        term_memo: &mut [TermWays],
+        entropies: &mut [EntropyMemo; 2],
+    ) {
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
+        let ways = &mut term_memo[k];
+        let way = match ways.iter().find(|w| w.key == key) {
+            Some(w) => *w,
+            None => {
+                let (term, log_quiet) = if pf == 0.0 {
+                    cell_term_and_log_quiet(problem.cells[k], prep.p_log_p[k], next.miss, next.log_miss)
+                } else {
+                    (prep.term(problem, k, &next, entropies), 0.0)
+                };
+                let id = prep.next_state.get();
+                prep.next_state.set(id + 1);
+                let w = CellWay {
+                    key,
+                    term,
+                    log_quiet,
+                    id,
+                };
+                ways.copy_within(0..CELL_WAYS - 1, 1);
+                ways[0] = w;
+                w
+            }
+        };
+        (next.term, next.log_quiet) = (way.term, way.log_quiet);
+        self.cells[k] = next;
+        self.cell_ids[k] = way.id;
+        self.room_slope[k] = room_and_slope(problem.cells[k], prep.h_exist[k], prep.p_log_p[k], &next, pf);
+    }
+
+    /// This accumulator, which holds the looks of `settings` but `skip`'s (or all of them) for every
+    /// cell and target the looks `refold` do not see, made that set of looks everywhere: the cells and
+    /// targets the looks of `refold` see are set back to no look and the looks of `settings` but `skip`'s
+    /// that see them added again in the cameras' order, each cell's state settled once at the end and each
+    /// target's term once on all its looks. Every value is then the one `add` would make from no look,
+    /// adding the cameras in order (the same operations in the same order: the same bits); only the
+    /// states' numbers may differ, which name states for the memos and change no value.
+    fn refold(&mut self, settings: &[usize], skip: Option<usize>, refold: &[(usize, usize)], marks: &mut RefoldMarks) {
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let RefoldMarks { cell, cells, target } = marks;
+        cell.resize(problem.cells.len(), 0);
+        target.resize(problem.targets.len(), false);
+        cells.clear();
+        let mut targets: smallvec::SmallVec<[u32; 64]> = smallvec::SmallVec::new();
+        for &(c, a) in refold {
+            let a = prep.rep[c][a];
+            let slots = prep.slots(c);
+            for &(first, end) in prep.runs(c, a) {
+                for &k in &slots.cell[first as usize..end as usize] {
+                    if cell[k as usize] == 0 {
+                        cell[k as usize] = 1;
+                        cells.push(k);
+                    }
+                }
+            }
+            for x in prep.targets(c, a) {
+                if !target[x.target as usize] {
+                    target[x.target as usize] = true;
+                    targets.push(x.target);
+                }
+            }
+        }
+        for &k in cells.iter() {
+            let k = k as usize;
+            self.cells[k] = CellState::UNSEEN;
+            self.cell_ids[k] = prep.unseen;
+            self.room_slope[k] = prep.unseen_room_slope[k];
+        }
+        let objective = problem.objective;
+        for &t in &targets {
+            let t = t as usize;
+            self.sensors[t].clear();
+            self.sensor_keys[t].clear();
+            self.all_information[t] = Matrix4::zeros();
+            self.mean_information[t] = Matrix4::zeros();
+            self.subsets[t] = (objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
+            self.target_terms[t] = 0.0;
+            self.target_gaps[t] = 0.0;
+        }
+        let defer = std::mem::replace(&mut self.defer_terms, true);
+        self.bonus = 0.0;
+        for (c, &a) in settings.iter().enumerate() {
+            if Some(c) == skip {
+                continue;
+            }
+            let a = prep.rep[c][a];
+            for x in prep.targets(c, a) {
+                if target[x.target as usize] {
+                    self.add_target(x);
+                }
+            }
+            let slots = prep.slots(c);
+            for &(first, end) in prep.runs(c, a) {
+                for slot in first as usize..end as usize {
+                    let k = slots.cell[slot] as usize;
+                    if cell[k] != 0 {
+                        self.cells[k] = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
+                        cell[k] = 2;
+                    }
+                }
+            }
+            self.bonus += problem.looks[c][a].bonus_nats;
+        }
+        let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
+        let mut term_memo = prep.cell_term_memo.borrow_mut();
+        for &k in cells.iter() {
+            let k = k as usize;
+            if cell[k] == 2 {
+                self.settle_cell(k, self.cells[k], &mut term_memo, &mut entropies);
+            }
+            cell[k] = 0;
+        }
+        drop(term_memo);
+        for &t in &targets {
+            target[t as usize] = false;
+        }
+        self.settle_terms();
+        self.defer_terms = defer;
     }
 
     /// How far the weighted objective may lie above the enumerated one: w_t · Σ of the targets' gaps.
@@ -2000,7 +2119,7 @@ impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`, from `before`, the looks of the cameras before
     /// it (the others are added in the cameras' order either way: the same bits).
     fn after(before: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
-        let (problem, prep) = (before.problem, before.prep);
+        let prep = before.prep;
         let mut others_acc = before;
         others_acc.defer_terms = prep.interval;
         for (c2, &a2) in settings.iter().enumerate().skip(c + 1) {
@@ -2008,6 +2127,12 @@ impl<'a> Sweep<'a> {
         }
         others_acc.settle_terms();
         others_acc.defer_terms = false;
+        Sweep::of_others(others_acc, settings, c)
+    }
+
+    /// Camera `c`'s sweep given `others_acc`, the looks of `settings` but camera c's.
+    fn of_others(others_acc: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
+        let (problem, prep) = (others_acc.problem, others_acc.prep);
         let n = problem.looks[c].len();
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
@@ -2990,36 +3115,40 @@ fn greedy_search(
     // A camera's sweep from the same joint setting as its last is that sweep again: it is kept, and
     // counted as the evaluations it made.
     let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
+    // The looks of every camera's setting, kept as the settings change: a sweep's other cameras are this
+    // with the cells and targets its camera's setting sees refolded without it (a zoomed-in setting sees
+    // a part of the cells), not every other camera added anew.
+    let mut whole = Accumulator::new(problem, &prep);
+    whole.defer_terms = true;
+    for (c, &a) in settings.iter().enumerate() {
+        whole.add(c, a);
+    }
+    whole.settle_terms();
+    whole.defer_terms = false;
+    let mut marks = RefoldMarks::default();
     for _ in 0..max_passes {
         let mut changed = false;
-        // The looks of the cameras before the one sweeping (their settings are this pass's), added as the
-        // sweeps need them.
-        let mut before = Accumulator::new(problem, &prep);
-        before.defer_terms = prep.interval;
-        let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
-                for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
-                    before.add(c2, a2);
-                }
-                cameras_before = c;
-                // The former sweep's buffers take the looks before it (no fresh pages for its cells).
-                let start = match sweeps[c].take() {
+                // The former sweep's buffers take the whole set (no fresh pages for its cells).
+                let mut others = match sweeps[c].take() {
                     Some(old) => {
                         let mut acc = old.others_acc;
-                        acc.clone_from(&before);
+                        acc.clone_from(&whole);
                         acc
                     }
-                    None => before.clone(),
+                    None => whole.clone(),
                 };
-                sweeps[c] = Some(Sweep::after(start, &settings, c));
+                others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
+                sweeps[c] = Some(Sweep::of_others(others, &settings, c));
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
                 evaluations += problem.looks[c].len() as u64;
                 let best = ascend_by_intervals(sweep, settings[c]);
                 if best != settings[c] {
-                    settings[c] = best;
+                    let before = std::mem::replace(&mut settings[c], best);
+                    whole.refold(&settings, None, &[(c, before), (c, best)], &mut marks);
                     changed = true;
                 }
                 continue;
@@ -3044,7 +3173,8 @@ fn greedy_search(
                 }
             }
             if best.1 != settings[c] {
-                settings[c] = best.1;
+                let before = std::mem::replace(&mut settings[c], best.1);
+                whole.refold(&settings, None, &[(c, before), (c, best.1)], &mut marks);
                 changed = true;
             }
         }
@@ -3054,7 +3184,7 @@ fn greedy_search(
     }
     let mut d = assess_prepared(problem, &prep, &settings, &mut sweeps);
     d.evaluations += evaluations;
-    drop((sweeps, acc));
+    drop((sweeps, acc, whole));
     prep.recycle(scratch);
     Ok(d)
 }
