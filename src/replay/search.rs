@@ -270,6 +270,9 @@ struct Prepared {
     /// reference. Then a target whose expectation folds looks in has its gains bracketed, not
     /// enumerated, until a choice needs them.
     interval: bool,
+    /// Whether this is [`greedy_reference_in`]'s search, which builds its sweeps and keys as it did
+    /// before the searches decided by intervals (the benchmarks' reference).
+    reference: bool,
     /// `[camera]`, row per setting (filled for representatives): the look's targets, whitened
     /// ([`LookTarget`]).
     look_targets: Vec<Ragged<LookTarget>>,
@@ -561,6 +564,7 @@ impl Prepared {
             submodular,
             tolerance_nats: mode.tolerance_nats,
             interval,
+            reference: mode.reference,
             look_targets,
             whitened,
             layout,
@@ -2137,9 +2141,18 @@ impl<'a> Sweep<'a> {
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
             let slot_bounds = others_acc.slot_bounds(&bounds, c);
-            (0..n)
-                .map(|a| others_acc.upper_gain(&bounds, &slot_bounds, c, a))
-                .collect()
+            let rep = &prep.rep[c];
+            let mut upper: Vec<f64> = Vec::with_capacity(n);
+            for a in 0..n {
+                // A setting's bound is its look's (the same computation), taken once but by the reference.
+                let u = if rep[a] < a && !prep.reference {
+                    upper[rep[a]]
+                } else {
+                    others_acc.upper_gain(&bounds, &slot_bounds, c, a)
+                };
+                upper.push(u);
+            }
+            upper
         } else {
             vec![f64::INFINITY; n]
         };
@@ -2254,10 +2267,21 @@ impl<'a> Sweep<'a> {
             }
             // A gain below this is, added to the base, below the best beyond rounding.
             let beat = v - base - 1e-9 * (1.0 + v.abs() + base.abs());
-            if self.others_acc.prep.interval && self.interval(a).1 < beat {
-                continue;
-            }
-            if let Ok(g) = self.gain_unless_below(a, beat) {
+            let gain = if self.others_acc.prep.interval {
+                // Narrowed one target at a time until it is below `beat` or known.
+                loop {
+                    if self.interval(a).1 < beat {
+                        break Err(());
+                    }
+                    if self.known(a) {
+                        break Ok(self.gain(a));
+                    }
+                    self.narrow(a);
+                }
+            } else {
+                self.gain_unless_below(a, beat).map_err(|_| ())
+            };
+            if let Ok(g) = gain {
                 let value = base + g;
                 if value > v || (value == v && a < b) {
                     best = Some((a, value));
@@ -2337,8 +2361,16 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
                 if upper <= best {
                     break;
                 }
-                // A gain held at most `best` leaves the maximum as it is.
-                if full.prep.interval && full.gain_interval(c, a).hi <= best {
+                // A gain held at most `best` leaves the maximum as it is: its interval is narrowed one
+                // target at a time until it is, or the gain is known.
+                if full.prep.interval {
+                    let mut g = full.gain_interval(c, a);
+                    while g.exact.is_none() && g.hi > best {
+                        g.narrow_one(full);
+                    }
+                    if let Some(g) = g.exact.filter(|_| g.hi > best) {
+                        best = best.max(g);
+                    }
                     continue;
                 }
                 if let Ok(g) = full.gain_unless_below(c, a, best) {
@@ -3034,11 +3066,18 @@ fn greedy_search(
     let empty_bounds = bound_keys.then(|| acc.bounds());
     for (camera, looks) in problem.looks.iter().enumerate() {
         let slot_bounds = empty_bounds.as_ref().map(|b| (b, acc.slot_bounds(b, camera)));
+        // Settings of one look have one gain (the same computation): computed once, but by the reference.
+        let mut gains: Vec<Option<f64>> = vec![None; looks.len()];
         for setting in 0..looks.len() {
             evaluations += 1;
             let (gain, round) = match &slot_bounds {
                 Some((b, s)) => (acc.upper_gain(b, s, camera, setting), NOT_COMPUTED),
-                None => (problem.total(acc.gain(camera, setting)), 0),
+                None if prep.reference => (problem.total(acc.gain(camera, setting)), 0),
+                None => {
+                    let r = prep.rep[camera][setting];
+                    let g = *gains[r].get_or_insert_with(|| problem.total(acc.gain(camera, r)));
+                    (g, 0)
+                }
             };
             heap.push(Candidate {
                 gain,
@@ -3118,29 +3157,46 @@ fn greedy_search(
     // The looks of every camera's setting, kept as the settings change: a sweep's other cameras are this
     // with the cells and targets its camera's setting sees refolded without it (a zoomed-in setting sees
     // a part of the cells), not every other camera added anew.
+    // The reference builds each sweep's other cameras as it did: the cameras before it, added as the
+    // sweeps need them, then the ones after.
     let mut whole = Accumulator::new(problem, &prep);
     whole.defer_terms = true;
-    for (c, &a) in settings.iter().enumerate() {
-        whole.add(c, a);
+    if !prep.reference {
+        for (c, &a) in settings.iter().enumerate() {
+            whole.add(c, a);
+        }
+        whole.settle_terms();
     }
-    whole.settle_terms();
     whole.defer_terms = false;
     let mut marks = RefoldMarks::default();
     for _ in 0..max_passes {
         let mut changed = false;
+        let mut before = Accumulator::new(problem, &prep);
+        let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
                 // The former sweep's buffers take the whole set (no fresh pages for its cells).
+                let start = if prep.reference { &mut before } else { &mut whole };
+                if prep.reference {
+                    for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
+                        start.add(c2, a2);
+                    }
+                    cameras_before = c;
+                }
                 let mut others = match sweeps[c].take() {
                     Some(old) => {
                         let mut acc = old.others_acc;
-                        acc.clone_from(&whole);
+                        acc.clone_from(start);
                         acc
                     }
-                    None => whole.clone(),
+                    None => start.clone(),
                 };
-                others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
-                sweeps[c] = Some(Sweep::of_others(others, &settings, c));
+                sweeps[c] = Some(if prep.reference {
+                    Sweep::after(others, &settings, c)
+                } else {
+                    others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
+                    Sweep::of_others(others, &settings, c)
+                });
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
@@ -3174,7 +3230,9 @@ fn greedy_search(
             }
             if best.1 != settings[c] {
                 let before = std::mem::replace(&mut settings[c], best.1);
-                whole.refold(&settings, None, &[(c, before), (c, best.1)], &mut marks);
+                if !prep.reference {
+                    whole.refold(&settings, None, &[(c, before), (c, best.1)], &mut marks);
+                }
                 changed = true;
             }
         }
