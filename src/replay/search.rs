@@ -65,7 +65,14 @@
 //!   setting, once their shared interval is exact: while it is open a third key may lie between its
 //!   ends), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
 //!   tolerance of 0. A sweep also computes the other cameras' terms once on all of them
-//!   ([`Accumulator::settle_terms`]), not on each prefix as they are added.
+//!   ([`Accumulator::settle_terms`]), not on each prefix as they are added. The sweeps' other cameras
+//!   are the whole set of looks, kept as the settings change, with only the cells and targets that the
+//!   sweeping camera's own setting sees refolded without it ([`Accumulator::refold`]: those cells' states
+//!   made again from no look in the cameras' order and settled once, those targets' looks added again
+//!   and their terms taken once; every other cell and target is the whole set's, the same bits as
+//!   adding the other cameras one by one). The assessment's runner-up and extra-gain passes narrow an
+//!   interval one target at a time too, until it is ruled out or exact, where they computed whole gains.
+//!   Settings of one look take one initial key and one sweep bound, computed once.
 
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
@@ -1705,6 +1712,7 @@ impl<'a> Accumulator<'a> {
     }
 
     /// One look's target x added to its target's looks ([`Accumulator::add`]).
+    #[inline]
     fn add_target(&mut self, x: &LookTarget) {
         let (s, t) = (self.prep.sensor(x), x.target as usize);
         self.sensor_keys[t].push((x.id, s.q.to_bits()));
@@ -1743,6 +1751,7 @@ impl<'a> Accumulator<'a> {
     /// Cell k put at state `next` (its products; its term is a function of them alone): the term, ln of the
     /// quiet chance and the state's number recalled from the decision's last states of this cell, or
     /// computed and numbered anew; its room and slope.
+    #[inline(always)]
     fn settle_cell(
         &mut self,
         k: usize,
@@ -3154,14 +3163,16 @@ fn greedy_search(
     // A camera's sweep from the same joint setting as its last is that sweep again: it is kept, and
     // counted as the evaluations it made.
     let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
-    // The looks of every camera's setting, kept as the settings change: a sweep's other cameras are this
-    // with the cells and targets its camera's setting sees refolded without it (a zoomed-in setting sees
-    // a part of the cells), not every other camera added anew.
-    // The reference builds each sweep's other cameras as it did: the cameras before it, added as the
-    // sweeps need them, then the ones after.
+    // Where the searches decide by intervals, the looks of every camera's setting are kept as the
+    // settings change (`whole`), and a sweep's other cameras are that set with the cells and targets its
+    // camera's setting sees refolded without it ([`Accumulator::refold`]: a zoomed-in setting sees a part
+    // of the cells), not every other camera added anew. Elsewhere (and in the reference) they are built
+    // as before: the cameras before it, added as the sweeps need them, then the ones after (where no
+    // target folds looks in, the refold was not measured faster).
+    let refolds = prep.interval;
     let mut whole = Accumulator::new(problem, &prep);
     whole.defer_terms = true;
-    if !prep.reference {
+    if refolds {
         for (c, &a) in settings.iter().enumerate() {
             whole.add(c, a);
         }
@@ -3176,8 +3187,8 @@ fn greedy_search(
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
                 // The former sweep's buffers take the whole set (no fresh pages for its cells).
-                let start = if prep.reference { &mut before } else { &mut whole };
-                if prep.reference {
+                let start = if refolds { &mut whole } else { &mut before };
+                if !refolds {
                     for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
                         start.add(c2, a2);
                     }
@@ -3191,11 +3202,11 @@ fn greedy_search(
                     }
                     None => start.clone(),
                 };
-                sweeps[c] = Some(if prep.reference {
-                    Sweep::after(others, &settings, c)
-                } else {
+                sweeps[c] = Some(if refolds {
                     others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
                     Sweep::of_others(others, &settings, c)
+                } else {
+                    Sweep::after(others, &settings, c)
                 });
             }
             let sweep = sweeps[c].as_mut().expect("swept");
@@ -3229,10 +3240,7 @@ fn greedy_search(
                 }
             }
             if best.1 != settings[c] {
-                let before = std::mem::replace(&mut settings[c], best.1);
-                if !prep.reference {
-                    whole.refold(&settings, None, &[(c, before), (c, best.1)], &mut marks);
-                }
+                settings[c] = best.1;
                 changed = true;
             }
         }
