@@ -65,7 +65,14 @@
 //!   setting, once their shared interval is exact: while it is open a third key may lie between its
 //!   ends), so the decision is the reference's in every field and its `loss_bound_nats` is 0 with a
 //!   tolerance of 0. A sweep also computes the other cameras' terms once on all of them
-//!   ([`Accumulator::settle_terms`]), not on each prefix as they are added.
+//!   ([`Accumulator::settle_terms`]), not on each prefix as they are added. The sweeps' other cameras
+//!   are the whole set of looks, kept as the settings change, with only the cells and targets that the
+//!   sweeping camera's own setting sees refolded without it ([`Accumulator::refold`]: those cells' states
+//!   made again from no look in the cameras' order and settled once, those targets' looks added again
+//!   and their terms taken once; every other cell and target is the whole set's, the same bits as
+//!   adding the other cameras one by one). The assessment's runner-up and extra-gain passes narrow an
+//!   interval one target at a time too, until it is ruled out or exact, where they computed whole gains.
+//!   Settings of one look take one initial key and one sweep bound, computed once.
 
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
@@ -270,6 +277,9 @@ struct Prepared {
     /// reference. Then a target whose expectation folds looks in has its gains bracketed, not
     /// enumerated, until a choice needs them.
     interval: bool,
+    /// Whether this is [`greedy_reference_in`]'s search, which builds its sweeps and keys as it did
+    /// before the searches decided by intervals (the benchmarks' reference).
+    reference: bool,
     /// `[camera]`, row per setting (filled for representatives): the look's targets, whitened
     /// ([`LookTarget`]).
     look_targets: Vec<Ragged<LookTarget>>,
@@ -561,6 +571,7 @@ impl Prepared {
             submodular,
             tolerance_nats: mode.tolerance_nats,
             interval,
+            reference: mode.reference,
             look_targets,
             whitened,
             layout,
@@ -963,6 +974,16 @@ fn room_and_slope(p: f64, h: f64, p_log_p: f64, state: &CellState, pf: f64) -> (
         room,
         cell_slope(p, p_log_p, state.miss, state.log_miss, state.log_quiet),
     )
+}
+
+/// [`Accumulator::refold`]'s buffers, kept for the decision: per cell 0 (not refolded), 1 (refolded, no
+/// look yet) or 2 (refolded, a look added), the cells refolded, and per target whether it is refolded
+/// (all zero and false between calls).
+#[derive(Default)]
+struct RefoldMarks {
+    cell: Vec<u8>,
+    cells: Vec<u32>,
+    target: Vec<bool>,
 }
 
 /// A target's subsets of detecting looks: each with its probability and summed whitened information.
@@ -1673,38 +1694,7 @@ impl<'a> Accumulator<'a> {
         let a = self.prep.rep[c][a];
         let look = &self.problem.looks[c][a];
         for x in self.prep.targets(c, a) {
-            let (s, t) = (self.prep.sensor(x), x.target as usize);
-            self.sensor_keys[t].push((x.id, s.q.to_bits()));
-            let tolerance = self.prep.tolerance_nats;
-            if self.defer_terms && !self.sensors[t].is_empty() && !self.unsettled.contains(&x.target) {
-                self.unsettled.push(x.target);
-            }
-            let term = if self.defer_terms && !self.sensors[t].is_empty() {
-                Bounded::default()
-            } else if self.sensors[t].is_empty() {
-                target_term(self.problem, &[], Some(&s), tolerance)
-            } else {
-                // The sweeps and the assessment add the same looks of a target in the same order.
-                let mut memo = self.prep.term_memo.borrow_mut();
-                let key = (t, self.sensor_keys[t].clone());
-                *memo
-                    .entry(key)
-                    .or_insert_with(|| target_term(self.problem, &self.sensors[t], Some(&s), tolerance))
-            };
-            self.target_terms[t] = term.value;
-            self.target_gaps[t] = term.gap;
-            self.sensors[t].push(s);
-            if s.q > 0.0 {
-                self.all_information[t] += s.information;
-                self.mean_information[t] += s.information * s.q.min(1.0);
-            }
-            let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
-            let subsets = &mut self.subsets[t];
-            if live >= self.problem.exact_max_cameras {
-                *subsets = None;
-            } else if let Some(subsets) = subsets {
-                add_to_subsets(subsets, &s);
-            }
+            self.add_target(x);
         }
         let (problem, prep) = (self.problem, self.prep);
         let pf = problem.false_alarm_per_cell;
@@ -1714,39 +1704,181 @@ impl<'a> Accumulator<'a> {
         for &(first, end) in prep.runs(c, a) {
             for slot in first as usize..end as usize {
                 let k = slots.cell[slot] as usize;
-                let mut next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
-                // The term is a function of the state's three products alone: recalled, with the state's
-                // number, from the decision's last states of this cell, or computed and numbered anew.
-                let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
-                let ways = &mut term_memo[k];
-                let way = match ways.iter().find(|w| w.key == key) {
-                    Some(w) => *w,
-                    None => {
-                        let (term, log_quiet) = if pf == 0.0 {
-                            cell_term_and_log_quiet(problem.cells[k], prep.p_log_p[k], next.miss, next.log_miss)
-                        } else {
-                            (prep.term(problem, k, &next, &mut entropies), 0.0)
-                        };
-                        let id = prep.next_state.get();
-                        prep.next_state.set(id + 1);
-                        let w = CellWay {
-                            key,
-                            term,
-                            log_quiet,
-                            id,
-                        };
-                        ways.copy_within(0..CELL_WAYS - 1, 1);
-                        ways[0] = w;
-                        w
-                    }
-                };
-                (next.term, next.log_quiet) = (way.term, way.log_quiet);
-                self.cells[k] = next;
-                self.cell_ids[k] = way.id;
-                self.room_slope[k] = room_and_slope(problem.cells[k], prep.h_exist[k], prep.p_log_p[k], &next, pf);
+                let next = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
+                self.settle_cell(k, next, &mut term_memo, &mut entropies);
             }
         }
         self.bonus += look.bonus_nats;
+    }
+
+    /// One look's target x added to its target's looks ([`Accumulator::add`]).
+    #[inline]
+    fn add_target(&mut self, x: &LookTarget) {
+        let (s, t) = (self.prep.sensor(x), x.target as usize);
+        self.sensor_keys[t].push((x.id, s.q.to_bits()));
+        let tolerance = self.prep.tolerance_nats;
+        if self.defer_terms && !self.sensors[t].is_empty() && !self.unsettled.contains(&x.target) {
+            self.unsettled.push(x.target);
+        }
+        let term = if self.defer_terms && !self.sensors[t].is_empty() {
+            Bounded::default()
+        } else if self.sensors[t].is_empty() {
+            target_term(self.problem, &[], Some(&s), tolerance)
+        } else {
+            // The sweeps and the assessment add the same looks of a target in the same order.
+            let mut memo = self.prep.term_memo.borrow_mut();
+            let key = (t, self.sensor_keys[t].clone());
+            *memo
+                .entry(key)
+                .or_insert_with(|| target_term(self.problem, &self.sensors[t], Some(&s), tolerance))
+        };
+        self.target_terms[t] = term.value;
+        self.target_gaps[t] = term.gap;
+        self.sensors[t].push(s);
+        if s.q > 0.0 {
+            self.all_information[t] += s.information;
+            self.mean_information[t] += s.information * s.q.min(1.0);
+        }
+        let live = self.sensors[t].iter().filter(|s| s.q > 0.0).count();
+        let subsets = &mut self.subsets[t];
+        if live >= self.problem.exact_max_cameras {
+            *subsets = None;
+        } else if let Some(subsets) = subsets {
+            add_to_subsets(subsets, &s);
+        }
+    }
+
+    /// Cell k put at state `next` (its products; its term is a function of them alone): the term, ln of the
+    /// quiet chance and the state's number recalled from the decision's last states of this cell, or
+    /// computed and numbered anew; its room and slope.
+    #[inline(always)]
+    fn settle_cell(
+        &mut self,
+        k: usize,
+        mut next: CellState,
+        term_memo: &mut [TermWays],
+        entropies: &mut [EntropyMemo; 2],
+    ) {
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let key = [next.miss.to_bits(), next.log_miss.to_bits(), next.quiet.to_bits()];
+        let ways = &mut term_memo[k];
+        let way = match ways.iter().find(|w| w.key == key) {
+            Some(w) => *w,
+            None => {
+                let (term, log_quiet) = if pf == 0.0 {
+                    cell_term_and_log_quiet(problem.cells[k], prep.p_log_p[k], next.miss, next.log_miss)
+                } else {
+                    (prep.term(problem, k, &next, entropies), 0.0)
+                };
+                let id = prep.next_state.get();
+                prep.next_state.set(id + 1);
+                let w = CellWay {
+                    key,
+                    term,
+                    log_quiet,
+                    id,
+                };
+                ways.copy_within(0..CELL_WAYS - 1, 1);
+                ways[0] = w;
+                w
+            }
+        };
+        (next.term, next.log_quiet) = (way.term, way.log_quiet);
+        self.cells[k] = next;
+        self.cell_ids[k] = way.id;
+        self.room_slope[k] = room_and_slope(problem.cells[k], prep.h_exist[k], prep.p_log_p[k], &next, pf);
+    }
+
+    /// This accumulator, which holds the looks of `settings` but `skip`'s (or all of them) for every
+    /// cell and target the looks `refold` do not see, made that set of looks everywhere: the cells and
+    /// targets the looks of `refold` see are set back to no look and the looks of `settings` but `skip`'s
+    /// that see them added again in the cameras' order, each cell's state settled once at the end and each
+    /// target's term once on all its looks. Every value is then the one `add` would make from no look,
+    /// adding the cameras in order (the same operations in the same order: the same bits); only the
+    /// states' numbers may differ, which name states for the memos and change no value.
+    fn refold(&mut self, settings: &[usize], skip: Option<usize>, refold: &[(usize, usize)], marks: &mut RefoldMarks) {
+        let (problem, prep) = (self.problem, self.prep);
+        let pf = problem.false_alarm_per_cell;
+        let RefoldMarks { cell, cells, target } = marks;
+        cell.resize(problem.cells.len(), 0);
+        target.resize(problem.targets.len(), false);
+        cells.clear();
+        let mut targets: smallvec::SmallVec<[u32; 64]> = smallvec::SmallVec::new();
+        for &(c, a) in refold {
+            let a = prep.rep[c][a];
+            let slots = prep.slots(c);
+            for &(first, end) in prep.runs(c, a) {
+                for &k in &slots.cell[first as usize..end as usize] {
+                    if cell[k as usize] == 0 {
+                        cell[k as usize] = 1;
+                        cells.push(k);
+                    }
+                }
+            }
+            for x in prep.targets(c, a) {
+                if !target[x.target as usize] {
+                    target[x.target as usize] = true;
+                    targets.push(x.target);
+                }
+            }
+        }
+        for &k in cells.iter() {
+            let k = k as usize;
+            self.cells[k] = CellState::UNSEEN;
+            self.cell_ids[k] = prep.unseen;
+            self.room_slope[k] = prep.unseen_room_slope[k];
+        }
+        let objective = problem.objective;
+        for &t in &targets {
+            let t = t as usize;
+            self.sensors[t].clear();
+            self.sensor_keys[t].clear();
+            self.all_information[t] = Matrix4::zeros();
+            self.mean_information[t] = Matrix4::zeros();
+            self.subsets[t] = (objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
+            self.target_terms[t] = 0.0;
+            self.target_gaps[t] = 0.0;
+        }
+        let defer = std::mem::replace(&mut self.defer_terms, true);
+        self.bonus = 0.0;
+        for (c, &a) in settings.iter().enumerate() {
+            if Some(c) == skip {
+                continue;
+            }
+            let a = prep.rep[c][a];
+            for x in prep.targets(c, a) {
+                if target[x.target as usize] {
+                    self.add_target(x);
+                }
+            }
+            let slots = prep.slots(c);
+            for &(first, end) in prep.runs(c, a) {
+                for slot in first as usize..end as usize {
+                    let k = slots.cell[slot] as usize;
+                    if cell[k] != 0 {
+                        self.cells[k] = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
+                        cell[k] = 2;
+                    }
+                }
+            }
+            self.bonus += problem.looks[c][a].bonus_nats;
+        }
+        let mut entropies = [EntropyMemo::new(), EntropyMemo::new()];
+        let mut term_memo = prep.cell_term_memo.borrow_mut();
+        for &k in cells.iter() {
+            let k = k as usize;
+            if cell[k] == 2 {
+                self.settle_cell(k, self.cells[k], &mut term_memo, &mut entropies);
+            }
+            cell[k] = 0;
+        }
+        drop(term_memo);
+        for &t in &targets {
+            target[t as usize] = false;
+        }
+        self.settle_terms();
+        self.defer_terms = defer;
     }
 
     /// How far the weighted objective may lie above the enumerated one: w_t · Σ of the targets' gaps.
@@ -2000,7 +2132,7 @@ impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`, from `before`, the looks of the cameras before
     /// it (the others are added in the cameras' order either way: the same bits).
     fn after(before: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
-        let (problem, prep) = (before.problem, before.prep);
+        let prep = before.prep;
         let mut others_acc = before;
         others_acc.defer_terms = prep.interval;
         for (c2, &a2) in settings.iter().enumerate().skip(c + 1) {
@@ -2008,13 +2140,28 @@ impl<'a> Sweep<'a> {
         }
         others_acc.settle_terms();
         others_acc.defer_terms = false;
+        Sweep::of_others(others_acc, settings, c)
+    }
+
+    /// Camera `c`'s sweep given `others_acc`, the looks of `settings` but camera c's.
+    fn of_others(others_acc: Accumulator<'a>, settings: &[usize], c: usize) -> Sweep<'a> {
+        let (problem, prep) = (others_acc.problem, others_acc.prep);
         let n = problem.looks[c].len();
         let upper = if prep.bounded {
             let bounds = others_acc.bounds();
             let slot_bounds = others_acc.slot_bounds(&bounds, c);
-            (0..n)
-                .map(|a| others_acc.upper_gain(&bounds, &slot_bounds, c, a))
-                .collect()
+            let rep = &prep.rep[c];
+            let mut upper: Vec<f64> = Vec::with_capacity(n);
+            for a in 0..n {
+                // A setting's bound is its look's (the same computation), taken once but by the reference.
+                let u = if rep[a] < a && !prep.reference {
+                    upper[rep[a]]
+                } else {
+                    others_acc.upper_gain(&bounds, &slot_bounds, c, a)
+                };
+                upper.push(u);
+            }
+            upper
         } else {
             vec![f64::INFINITY; n]
         };
@@ -2129,10 +2276,21 @@ impl<'a> Sweep<'a> {
             }
             // A gain below this is, added to the base, below the best beyond rounding.
             let beat = v - base - 1e-9 * (1.0 + v.abs() + base.abs());
-            if self.others_acc.prep.interval && self.interval(a).1 < beat {
-                continue;
-            }
-            if let Ok(g) = self.gain_unless_below(a, beat) {
+            let gain = if self.others_acc.prep.interval {
+                // Narrowed one target at a time until it is below `beat` or known.
+                loop {
+                    if self.interval(a).1 < beat {
+                        break Err(());
+                    }
+                    if self.known(a) {
+                        break Ok(self.gain(a));
+                    }
+                    self.narrow(a);
+                }
+            } else {
+                self.gain_unless_below(a, beat).map_err(|_| ())
+            };
+            if let Ok(g) = gain {
                 let value = base + g;
                 if value > v || (value == v && a < b) {
                     best = Some((a, value));
@@ -2212,8 +2370,16 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
                 if upper <= best {
                     break;
                 }
-                // A gain held at most `best` leaves the maximum as it is.
-                if full.prep.interval && full.gain_interval(c, a).hi <= best {
+                // A gain held at most `best` leaves the maximum as it is: its interval is narrowed one
+                // target at a time until it is, or the gain is known.
+                if full.prep.interval {
+                    let mut g = full.gain_interval(c, a);
+                    while g.exact.is_none() && g.hi > best {
+                        g.narrow_one(full);
+                    }
+                    if let Some(g) = g.exact.filter(|_| g.hi > best) {
+                        best = best.max(g);
+                    }
                     continue;
                 }
                 if let Ok(g) = full.gain_unless_below(c, a, best) {
@@ -2909,11 +3075,18 @@ fn greedy_search(
     let empty_bounds = bound_keys.then(|| acc.bounds());
     for (camera, looks) in problem.looks.iter().enumerate() {
         let slot_bounds = empty_bounds.as_ref().map(|b| (b, acc.slot_bounds(b, camera)));
+        // Settings of one look have one gain (the same computation): computed once, but by the reference.
+        let mut gains: Vec<Option<f64>> = vec![None; looks.len()];
         for setting in 0..looks.len() {
             evaluations += 1;
             let (gain, round) = match &slot_bounds {
                 Some((b, s)) => (acc.upper_gain(b, s, camera, setting), NOT_COMPUTED),
-                None => (problem.total(acc.gain(camera, setting)), 0),
+                None if prep.reference => (problem.total(acc.gain(camera, setting)), 0),
+                None => {
+                    let r = prep.rep[camera][setting];
+                    let g = *gains[r].get_or_insert_with(|| problem.total(acc.gain(camera, r)));
+                    (g, 0)
+                }
             };
             heap.push(Candidate {
                 gain,
@@ -2990,36 +3163,59 @@ fn greedy_search(
     // A camera's sweep from the same joint setting as its last is that sweep again: it is kept, and
     // counted as the evaluations it made.
     let mut sweeps: Vec<Option<Sweep>> = vec![None; n];
+    // Where the searches decide by intervals, the looks of every camera's setting are kept as the
+    // settings change (`whole`), and a sweep's other cameras are that set with the cells and targets its
+    // camera's setting sees refolded without it ([`Accumulator::refold`]: a zoomed-in setting sees a part
+    // of the cells), not every other camera added anew. Elsewhere (and in the reference) they are built
+    // as before: the cameras before it, added as the sweeps need them, then the ones after (where no
+    // target folds looks in, the refold was not measured faster).
+    let refolds = prep.interval;
+    let mut whole = Accumulator::new(problem, &prep);
+    whole.defer_terms = true;
+    if refolds {
+        for (c, &a) in settings.iter().enumerate() {
+            whole.add(c, a);
+        }
+        whole.settle_terms();
+    }
+    whole.defer_terms = false;
+    let mut marks = RefoldMarks::default();
     for _ in 0..max_passes {
         let mut changed = false;
-        // The looks of the cameras before the one sweeping (their settings are this pass's), added as the
-        // sweeps need them.
         let mut before = Accumulator::new(problem, &prep);
-        before.defer_terms = prep.interval;
         let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
-                for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
-                    before.add(c2, a2);
+                // The former sweep's buffers take the whole set (no fresh pages for its cells).
+                let start = if refolds { &mut whole } else { &mut before };
+                if !refolds {
+                    for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
+                        start.add(c2, a2);
+                    }
+                    cameras_before = c;
                 }
-                cameras_before = c;
-                // The former sweep's buffers take the looks before it (no fresh pages for its cells).
-                let start = match sweeps[c].take() {
+                let mut others = match sweeps[c].take() {
                     Some(old) => {
                         let mut acc = old.others_acc;
-                        acc.clone_from(&before);
+                        acc.clone_from(start);
                         acc
                     }
-                    None => before.clone(),
+                    None => start.clone(),
                 };
-                sweeps[c] = Some(Sweep::after(start, &settings, c));
+                sweeps[c] = Some(if refolds {
+                    others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
+                    Sweep::of_others(others, &settings, c)
+                } else {
+                    Sweep::after(others, &settings, c)
+                });
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
                 evaluations += problem.looks[c].len() as u64;
                 let best = ascend_by_intervals(sweep, settings[c]);
                 if best != settings[c] {
-                    settings[c] = best;
+                    let before = std::mem::replace(&mut settings[c], best);
+                    whole.refold(&settings, None, &[(c, before), (c, best)], &mut marks);
                     changed = true;
                 }
                 continue;
@@ -3054,7 +3250,7 @@ fn greedy_search(
     }
     let mut d = assess_prepared(problem, &prep, &settings, &mut sweeps);
     d.evaluations += evaluations;
-    drop((sweeps, acc));
+    drop((sweeps, acc, whole));
     prep.recycle(scratch);
     Ok(d)
 }
