@@ -15,6 +15,9 @@ shards: 4
 # Blocks of from-cameras (`argus score --model --shards`): score's apply runs once per block, after one
 # `score --learn`.
 score_shards: 4
+# Blocks of cameras score --learn runs in (`argus score --learn --shards`), before one
+# `score --learn --from-shards` fits the models from their parts.
+learn_shards: 4
 # Time windows of associate (`argus associate --windows`, then `argus stitch`); 0: associate is one job.
 associate_windows: 0
 # How far each window reaches past its core, seconds: past the longest candidate link's gap for no link cut

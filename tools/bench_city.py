@@ -2,7 +2,7 @@
 
 Runs the chain on a generated town twice: one process per stage (as the Makefile does), and sharded as
 workflow/Snakefile runs it (ingest writing the scene and its camera shards, tracklets per shard, merge; score
---learn, score --model per block of cameras, merge; associate), each job under
+--learn per block of cameras and --from-shards, score --model per block of cameras, merge; associate), each job under
 /usr/bin/time: CPU seconds (user + system), peak resident memory, bytes read (its input files) and written.
 Then the workflow itself on the same town (local executor, 2 cores) for its wall time, and a dry run for the
 time Snakemake takes to build its DAG. Prints markdown tables. With --sharded-only, only the sharded chain (a
@@ -69,9 +69,21 @@ def run_sharded(a, args, town, d, score_shards, header=True):
         parts.append(part)
     tracklets = d / "tracklets.mcap"
     job("merge", [a, "-q", "merge", *parts, "-o", tracklets], parts, [tracklets])
-    model = d / "score-model.mcap"
-    job("score --learn", [a, "-q", "score", tracklets, "--scene", d / "scene.mcap", "--learn", "-o", model],
-        [tracklets, d / "scene.mcap"], [model])
+    model, scene = d / "score-model.mcap", d / "scene.mcap"
+    learned = []
+    for k in range(args.learn_shards):
+        part = d / f"learn-{k}.mcap"
+        job(f"score --learn shard {k}", [a, "-q", "score", tracklets, "--scene", scene, "--learn", "--shards",
+                                         args.learn_shards, "--shard", k, "-o", part], [tracklets, scene], [part])
+        learned.append(part)
+    job("score --learn --from-shards", [a, "-q", "score", tracklets, "--scene", scene, "--learn", "--from-shards",
+                                        *learned, "-o", model], [tracklets, scene, *learned], [model])
+    if args.single_learn:
+        single = d / "score-model-single.mcap"
+        job("score --learn (single, in neither chain)",
+            [a, "-q", "score", tracklets, "--scene", scene, "--learn", "-o", single], [tracklets, scene], [single])
+        print(f"\nthe model file of {args.learn_shards} learn shards is the single learn's bytes: "
+              f"{single.read_bytes() == model.read_bytes()}\n", flush=True)
     applied = []
     for k in range(score_shards):
         part = d / f"scores-{k}.mcap"
@@ -104,6 +116,11 @@ def main():
     ap.add_argument("--minutes", type=int, default=60)
     ap.add_argument("--shards", type=int, default=8)
     ap.add_argument("--score-shards", type=int, default=None, help="blocks of score's apply (default: --shards)")
+    ap.add_argument("--learn-shards", type=int, default=None,
+                    help="blocks of score --learn (default: the score shards)")
+    ap.add_argument("--single-learn", action="store_true",
+                    help="also time the single score --learn on the same tracklets, beside its shards, and "
+                         "compare the model files' bytes")
     ap.add_argument("--no-workflow", action="store_true", help="skip the Snakemake run (the jobs' figures only)")
     ap.add_argument("--windows", type=int, default=0,
                     help="also run associate as this many time windows of the merged scores, and their stitch")
@@ -115,6 +132,7 @@ def main():
     a = args.argus.resolve()
     out = args.out.resolve()
     score_shards = args.score_shards or args.shards
+    args.learn_shards = args.learn_shards or score_shards
     out.mkdir(parents=True, exist_ok=True)
     town, scene = out / "town", out / "scene.mcap"
     header = "| job | wall s | CPU s | peak MB | MB in | MB out |\n|---|---|---|---|---|---|"
@@ -128,6 +146,7 @@ def main():
         d = out / "sharded"
         jobs = run_sharded(a, args, town, d, score_shards, header=False)
         camera_hours = args.cameras * args.minutes / 60
+        jobs = [(n, t) for n, t in jobs if "in neither chain" not in n]
         cpu = sum(t[1] for _, t in jobs)
         name, peak = max(((n, t[2]) for n, t in jobs), key=lambda j: j[1])
         print(f"\nsharded chain: {cpu:.1f} CPU s, {cpu / camera_hours:.3f} CPU s per camera-hour "
@@ -158,7 +177,9 @@ def main():
     jobs = dict(run_sharded(a, args, town, d, score_shards))
     sharded = {"ingest": jobs["ingest nocross --shards"][1],
                "shards": sum(t[1] for n, t in jobs.items() if n.startswith("tracklets shard")),
-               "merge": jobs["merge"][1], "learn": jobs["score --learn"][1],
+               "merge": jobs["merge"][1],
+               "learn": sum(t[1] for n, t in jobs.items() if n.startswith("score --learn shard"))
+               + jobs["score --learn --from-shards"][1],
                "apply": sum(t[1] for n, t in jobs.items() if n.startswith("score --model shard")),
                "merge scores": jobs["merge (scores)"][1]}
 
@@ -185,7 +206,7 @@ def main():
           f"{(sharded['shards'] + sharded['merge']) / cpu['tracklets']:.2f} |")
     print(f"| ingest and tracklets | {ingest_tracklets_single:.1f} | {ingest_tracklets_sharded:.1f} | "
           f"{ingest_tracklets_sharded / ingest_tracklets_single:.2f} |")
-    print(f"| score (sharded: learn {sharded['learn']:.1f} + {score_shards} applies {sharded['apply']:.1f} + "
+    print(f"| score (sharded: {args.learn_shards} learn shards and their reduce {sharded['learn']:.1f} + {score_shards} applies {sharded['apply']:.1f} + "
           f"merge {sharded['merge scores']:.1f}) | {cpu['score']:.1f} | {score_sharded:.1f} | "
           f"{score_sharded / cpu['score']:.2f} |")
     print(f"| chain (ingest, tracklets, score, associate) | {single_chain:.1f} | {sharded_chain:.1f} | "
@@ -201,7 +222,8 @@ def main():
 
     wf = out / "workflow"
     config = ["--config", f"out={wf}", f"argus={a}", f"town_cameras={args.cameras}",
-              f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={score_shards}"]
+              f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={score_shards}",
+              f"learn_shards={args.learn_shards}"]
     smk = [str(args.snakemake), "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
            "--cores", "2", "--quiet", "all"]
     subprocess.run(["rm", "-rf", str(wf)], check=True)

@@ -2,8 +2,9 @@
 
 1. The chain run by hand, one process per stage (as the Makefile runs it): synth town, ingest, tracklets,
    score, associate; and `argus split` of the scene, and associate in time windows stitched.
-2. The workflow, local executor, 2 cores, ingest writing the scene and its camera shards in one job and score
-   applied per block of cameras: the scene and every shard byte-identical to the single run's scene and its
+2. The workflow, local executor, 2 cores, ingest writing the scene and its camera shards in one job, score
+   learned per block of cameras (the model file the single `score --learn` of its tracklets writes, byte for
+   byte) and applied per block of cameras: the scene and every shard byte-identical to the single run's scene and its
    split; tracklets, links and trajectories carrying the same messages (`argus cat`: topic, log time, data) as
    the single run's (the provenance differs: the merges name the shards). Then the workflow with associate in
    time windows (`associate_windows`) and `argus stitch`: its trajectories carry the messages of the windows
@@ -54,7 +55,8 @@ def snakemake_cmd(args, out, *extra):
         args.snakemake, "--snakefile", "workflow/Snakefile", "--workflow-profile", "workflow/profiles/local",
         "--cores", "2", "--quiet", "rules",
         "--config", f"out={out}", f"argus={args.argus}", f"town_cameras={args.cameras}",
-        f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={args.shards}", *extra,
+        f"town_duration_min={args.minutes}", f"shards={args.shards}", f"score_shards={args.shards}",
+        f"learn_shards={args.shards}", *extra,
     ]
 
 
@@ -137,6 +139,12 @@ def main():
         if cat(a, city / name) != cat(a, single / name):
             fail(f"{what}: {city / name} does not carry the single run's messages")
         print(f"  {what}: the same messages as the single run")
+    # The model file learned in blocks is the single `score --learn`'s on the same tracklets, byte for byte.
+    run([a, "-q", "score", city / "tracklets.mcap", "--scene", city / "scene.mcap", "--learn", "-o",
+         out / "score-model.mcap"])
+    if (out / "score-model.mcap").read_bytes() != (city / "score-model.mcap").read_bytes():
+        fail("the workflow's score-model.mcap (learned in blocks) is not the single score --learn's bytes")
+    print(f"  score-model.mcap of {args.shards} learn shards: the single score --learn's bytes")
 
     # 2b. Associate in time windows and stitched, from the scores already made (copied with their times):
     # at --overlap-s, the messages of the same windows stitched by hand, and the gap to the single run's
@@ -144,7 +152,7 @@ def main():
     whole_s = args.minutes * 60
     for overlap_s in [args.overlap_s, whole_s]:
         windowed = out / f"city-w{overlap_s}"
-        start_from_scene(city, windowed, ["tracklets", "tracklets.mcap", "score-model.mcap", "scores",
+        start_from_scene(city, windowed, ["tracklets", "tracklets.mcap", "learn", "score-model.mcap", "scores",
                                           "scores.mcap"])
         start = time.monotonic()
         run(snakemake_cmd(args, windowed, f"associate_windows={args.windows}", f"associate_overlap_s={overlap_s}"))
@@ -188,7 +196,7 @@ def main():
     if proc.returncode != 0:
         fail(f"the workflow did not recover from the killed job (pid {victim}):\n{log}")
     for rel in ["tracklets.mcap", "score-model.mcap", "scores.mcap", "trajectories.mcap"] + [
-        f"{stage}/shard-{k}.mcap" for stage in ["tracklets", "scores"] for k in range(args.shards)
+        f"{stage}/shard-{k}.mcap" for stage in ["tracklets", "learn", "scores"] for k in range(args.shards)
     ]:
         if (killed / rel).read_bytes() != (city / rel).read_bytes():
             fail(f"after the kill, {rel} is not the undisturbed run's bytes")

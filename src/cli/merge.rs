@@ -84,6 +84,17 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         })?;
         provenances.push(p);
     }
+    if let Some((r, _)) = readers
+        .iter()
+        .zip(&provenances)
+        .find(|(_, p)| p.stage == score::LEARN_SHARD_STAGE)
+    {
+        anyhow::bail!(
+            "{}: a learn shard (stage `{}`); expected `argus score --learn --from-shards` to fit the models from learn shards (merge puts shards of outputs together)",
+            r.path().display(),
+            score::LEARN_SHARD_STAGE
+        );
+    }
     if provenances
         .iter()
         .any(|p| p.stage == score::LEARN_STAGE || p.stage == score::APPLY_STAGE)

@@ -46,7 +46,7 @@ const OVERLAP_SAMPLES: usize = 10;
 const VELOCITY_SPAN_NS: u64 = 1_000_000_000;
 
 /// The candidates from every tracklet `from` accepts, of the sorted tracklets; overlap candidates between the
-/// cameras `overlapping` pairs ([`overlapping_cameras`] of all the tracklets).
+/// cameras `overlapping` pairs ([`overlapping_cameras`] of all the tracklets' boxes).
 pub fn find(
     tracklets: &[&Tracklet],
     from: impl Fn(usize) -> bool + Sync,
@@ -166,19 +166,31 @@ pub(crate) fn gap_s(a: &Tracklet, b: &Tracklet) -> f64 {
     (b.start_ns as f64 - a.end_ns as f64) * 1e-9
 }
 
-/// Camera → the other cameras whose ground coverage (their tracklets' ground points, widened by `pad_m`)
-/// overlaps its own, both sorted.
-/// `facts[i]` are what `tracklets[i]`'s whole path gives.
-pub fn overlapping_cameras(tracklets: &[&Tracklet], facts: &[&PathFacts], pad_m: f64) -> BTreeMap<String, Vec<String>> {
-    let by_camera = by_camera(tracklets);
-    let boxes: Vec<(&str, [f64; 4])> = by_camera
-        .iter()
-        .filter_map(|(c, idx)| {
+/// Camera → the bounding box of its tracklets' ground points, `[min x, min y, max x, max y]`, metres, for
+/// the cameras with tracklets (by id; `None` without any ground point). `facts[i]` are what
+/// `tracklets[i]`'s whole path gives. Minima and maxima: per camera, so a block of cameras gives its boxes
+/// exactly as the whole does.
+pub fn ground_boxes<'a>(tracklets: &[&'a Tracklet], facts: &[&PathFacts]) -> BTreeMap<&'a str, Option<[f64; 4]>> {
+    by_camera(tracklets)
+        .into_iter()
+        .map(|(c, idx)| {
             let b = idx.iter().filter_map(|&i| facts[i].ground_box).fold(EMPTY_BOX, union);
-            b[0].is_finite()
-                .then_some((*c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m]))
+            (c, b[0].is_finite().then_some(b))
         })
+        .collect()
+}
+
+/// Camera → the other cameras whose ground coverage (their [`ground_boxes`], widened by `pad_m`) overlaps
+/// its own, both sorted.
+pub fn overlapping_cameras<'a>(
+    boxes: impl IntoIterator<Item = (&'a str, Option<[f64; 4]>)>,
+    pad_m: f64,
+) -> BTreeMap<String, Vec<String>> {
+    let mut boxes: Vec<(&str, [f64; 4])> = boxes
+        .into_iter()
+        .filter_map(|(c, b)| b.map(|b| (c, [b[0] - pad_m, b[1] - pad_m, b[2] + pad_m, b[3] + pad_m])))
         .collect();
+    boxes.sort_by(|a, b| a.0.cmp(b.0));
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (x, (cx, bx)) in boxes.iter().enumerate() {
         for (cy, by) in &boxes[x + 1..] {

@@ -232,8 +232,58 @@ fn scale_unit(h: &[f64; GROUP], gain: f64) -> [f64; GROUP] {
     out
 }
 
-/// Learns every camera's normalisation (the brightness parameters always, the transfer when asked for).
+/// One camera's brightness sums over all its tracklets with a histogram, in their (start, id) order: the
+/// means of the saturation and value groups, the count, the grey-weighted hue histogram and its weight.
+/// Per camera, so a block of cameras gives its cameras' sums exactly as the whole does.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BrightnessSums {
+    pub saturation: f64,
+    pub value: f64,
+    pub count: u64,
+    pub grey_hue: [f64; GROUP],
+    pub grey: f64,
+}
+
+impl BrightnessSums {
+    /// Adds one tracklet's histogram.
+    fn add(&mut self, h: &[f64; BINS]) {
+        self.saturation += group_mean(&group(h, 1));
+        self.value += group_mean(&group(h, 2));
+        self.count += 1;
+        let grey = h[GROUP] + h[GROUP + 1];
+        for (acc, x) in self.grey_hue.iter_mut().zip(&h[..GROUP]) {
+            *acc += grey * x;
+        }
+        self.grey += grey;
+    }
+}
+
+/// A tracklet's histogram, when it has one of [`BINS`] bins.
+fn histogram(t: &Tracklet) -> Option<[f64; BINS]> {
+    (t.mean_hsv_histogram.len() == BINS).then(|| {
+        let mut h = [0.0; BINS];
+        h.copy_from_slice(&t.mean_hsv_histogram);
+        h
+    })
+}
+
+/// The [`BrightnessSums`] of each of `cameras` (in their order) over `tracklets`, which are in (start, id)
+/// order.
+pub fn brightness_sums(tracklets: &[&Tracklet], cameras: &[&str]) -> Vec<BrightnessSums> {
+    let index: BTreeMap<&str, usize> = cameras.iter().enumerate().map(|(i, c)| (*c, i)).collect();
+    let mut sums = vec![BrightnessSums::default(); cameras.len()];
+    for t in tracklets {
+        if let (Some(h), Some(&c)) = (histogram(t), index.get(t.camera_id.as_str())) {
+            sums[c].add(&h);
+        }
+    }
+    sums
+}
+
+/// Learns every camera's normalisation (the brightness parameters always, the transfer when asked for):
+/// `sums` are every tracklet's ([`brightness_sums`]), the transfers are fitted to the training tracklets.
 pub fn learn(
+    sums: &[BrightnessSums],
     tracklets: &[&Tracklet],
     training: &BTreeMap<usize, u64>,
     cameras: &[Camera],
@@ -245,29 +295,10 @@ pub fn learn(
         .enumerate()
         .map(|(i, c)| (c.camera_id.clone(), i))
         .collect();
-    let histogram = |t: &Tracklet| -> Option<[f64; BINS]> {
-        (t.mean_hsv_histogram.len() == BINS).then(|| {
-            let mut h = [0.0; BINS];
-            h.copy_from_slice(&t.mean_hsv_histogram);
-            h
-        })
-    };
-    // Brightness: per camera, mean saturation and value, and the grey-weighted hue histogram.
-    let mut sums = vec![(0.0, 0.0, 0u64, [0.0; GROUP], 0.0); cameras.len()];
-    for t in tracklets {
-        let (Some(h), Some(&c)) = (histogram(t), index.get(&t.camera_id)) else {
-            continue;
-        };
-        let s = &mut sums[c];
-        s.0 += group_mean(&group(&h, 1));
-        s.1 += group_mean(&group(&h, 2));
-        s.2 += 1;
-        let grey = h[GROUP] + h[GROUP + 1];
-        for (acc, x) in s.3.iter_mut().zip(&h[..GROUP]) {
-            *acc += grey * x;
-        }
-        s.4 += grey;
-    }
+    let sums: Vec<(f64, f64, u64, [f64; GROUP], f64)> = sums
+        .iter()
+        .map(|s| (s.saturation, s.value, s.count, s.grey_hue, s.grey))
+        .collect();
     let with_data: Vec<usize> = (0..cameras.len()).filter(|&c| sums[c].2 > 0).collect();
     let n = with_data.len().max(1) as f64;
     let ref_s = with_data.iter().map(|&c| sums[c].0 / sums[c].2 as f64).sum::<f64>() / n;

@@ -71,8 +71,6 @@ pub struct Context<'a> {
     class_obs: Vec<Option<Vec<f64>>>,
     log_size: Vec<Option<[f64; 3]>>,
     detections: Vec<u64>,
-    /// RMS per axis of the tracklets' end velocities, m/s.
-    velocity_sd_mps: Option<f64>,
     sizes: &'a SizeModels,
     prior: Vec<f64>,
     params: &'a ScoreParams,
@@ -119,15 +117,7 @@ impl<'a> Context<'a> {
             .iter()
             .map(|t| t.size_m.filter(|s| s.iter().all(|x| *x > 0.0)).map(|s| s.map(f64::ln)))
             .collect();
-        let speeds2: Vec<f64> = tracklets
-            .iter()
-            .filter_map(|t| end_velocity(t))
-            .map(|v| (v[0] * v[0] + v[1] * v[1]) / 2.0)
-            .collect();
-        let velocity_sd_mps =
-            (!speeds2.is_empty()).then(|| (speeds2.iter().sum::<f64>() / speeds2.len() as f64).sqrt());
         Context {
-            velocity_sd_mps,
             detections: tracklets.iter().map(|t| t.detection_count).collect(),
             camera,
             histogram,
@@ -255,14 +245,28 @@ impl LinkModels {
     }
 }
 
+/// A tracklet's term of [`velocity_sd_mps`]: half its squared end speed, m²/s² (`None` without an end
+/// velocity).
+pub fn half_squared_end_speed(t: &Tracklet) -> Option<f64> {
+    end_velocity(t).map(|v| (v[0] * v[0] + v[1] * v[1]) / 2.0)
+}
+
+/// RMS per axis of the tracklets' end velocities, m/s, from every tracklet's
+/// [`half_squared_end_speed`] in (start, id) order (a floating sum: the order is the single pass's).
+pub fn velocity_sd_mps(terms: &[f64]) -> Option<f64> {
+    (!terms.is_empty()).then(|| (terms.iter().sum::<f64>() / terms.len() as f64).sqrt())
+}
+
 /// Learns, per link kind, the prior, the colour distributions and the location spread from the candidates
 /// whose from-tracklet is in the training set; for network links also the prior per number of hops.
+/// `velocity_sd_mps` is every tracklet's ([`velocity_sd_mps`]).
 pub fn learn_links(
     found: &[Candidate],
     tracklets: &[&Tracklet],
     transits: &[TransitModel],
     training: &BTreeMap<usize, u64>,
     context: &Context<'_>,
+    velocity_sd_mps: Option<f64>,
     diagnostics: &mut Diagnostics,
 ) -> LinkModels {
     let mut out = BTreeMap::new();
@@ -336,7 +340,7 @@ pub fn learn_links(
             LinkKind::Rejoin => {
                 let (sd, growth) = fit_location(&located, true).unwrap_or(REJOIN_DEFAULT);
                 let gap = (gaps.len() >= MIN_SAMPLES).then(|| gaussian(&gaps).0.max(MIN_GAP_MEAN_S));
-                (Some(sd), Some(growth), context.velocity_sd_mps, gap, None)
+                (Some(sd), Some(growth), velocity_sd_mps, gap, None)
             }
             LinkKind::Overlap => {
                 let (sd, growth) = fit_location(&located, false).unwrap_or(OVERLAP_DEFAULT);

@@ -30,6 +30,7 @@
 //! Everything that reaches the output is sorted; the parallel parts (per camera, per tracklet) are collected
 //! in index order, so the output does not depend on the number of threads.
 
+mod blocks;
 mod calibration;
 mod candidates;
 mod colour;
@@ -40,10 +41,12 @@ pub mod record;
 pub mod truth;
 mod viz;
 
+pub use blocks::{learn_block, learn_from_blocks, learn_neighbourhood, overlapping_of, transit_models, BlockPart};
 pub use probes::{Grounds, PathFacts};
 pub use record::{
-    ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LinkKind, LinkModel,
-    LinkScore, LinkTerms, ModelSource, ModelSummary, PaperFit, ScoreSummary, SizeModel, TrackletScore, TransitModel,
+    ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LearnCamera, LearnLabel,
+    LearnSpeed, LinkKind, LinkModel, LinkScore, LinkTerms, ModelSource, ModelSummary, PaperFit, ScoreSummary,
+    SizeModel, TrackletScore, TransitModel,
 };
 pub use viz::{link_scene, LinkViz};
 
@@ -70,6 +73,9 @@ pub fn record_kinds() -> Vec<RecordKind> {
         RecordKind::of::<EndModel>(),
         RecordKind::of::<ScoreSummary>(),
         RecordKind::of::<ModelSummary>(),
+        RecordKind::of::<LearnCamera>(),
+        RecordKind::of::<LearnLabel>(),
+        RecordKind::of::<LearnSpeed>(),
     ]
 }
 
@@ -78,6 +84,20 @@ pub const LEARN_STAGE: &str = "score learn";
 /// The stage name in an apply shard's provenance (`score --model`): `argus merge` of the model file and the
 /// apply shards writes the stage `score`.
 pub const APPLY_STAGE: &str = "score apply";
+
+/// The stage name in a learn shard's provenance (`score --learn --shards N --shard K`): `score --learn
+/// --from-shards` of the shards writes the stage `score learn`.
+pub const LEARN_SHARD_STAGE: &str = "score learn shard";
+
+/// The topics of a learn shard ([`BlockPart`]), in the order it writes them: the block's training
+/// tracklets and their candidates' ends (`argus.Tracklet`, cut), its labels, its cameras, its tracklets'
+/// end-speed terms.
+pub const LEARN_SHARD_TOPICS: [&str; 4] = [
+    "/score/learn/tracklets",
+    "/score/learn/labels",
+    "/score/learn/cameras",
+    "/score/learn/speeds",
+];
 
 /// The topics the stage writes, in the order it writes them.
 pub const OUTPUT_TOPICS: [&str; 10] = [
@@ -107,6 +127,19 @@ pub struct ApplyParams {
     /// The block's cameras.
     pub cameras: Vec<String>,
     /// The parameters the model was learned with.
+    pub score: ScoreParams,
+}
+
+/// What a learn shard's provenance records as its parameters: its block and the learning's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnShardParams {
+    /// Block `shard` of `shards` ([`camera_blocks`]).
+    pub shard: usize,
+    pub shards: usize,
+    /// The block's cameras.
+    pub cameras: Vec<String>,
+    /// The parameters of the learning.
     pub score: ScoreParams,
 }
 
@@ -531,9 +564,12 @@ pub fn cut_for_learning(mut t: Tracklet) -> (Tracklet, PathFacts) {
 /// these cameras' tracklets whole (their overlap candidates compare the paths).
 pub fn overlapping_cameras(tracklets: &[Tracklet], facts: &[PathFacts], params: &ScoreParams) -> Vec<String> {
     let (tracklets, facts) = sorted_with(tracklets, facts);
-    candidates::overlapping_cameras(&tracklets, &facts, params.overlap_max_distance_m)
-        .into_keys()
-        .collect()
+    candidates::overlapping_cameras(
+        candidates::ground_boxes(&tracklets, &facts),
+        params.overlap_max_distance_m,
+    )
+    .into_keys()
+    .collect()
 }
 
 /// Learns the models from every tracklet (`score --learn`): the training set, transit, class, size, colour
@@ -578,7 +614,10 @@ pub fn learn_cut_reporting(
     }
     let mut diagnostics = Diagnostics::default();
     let (tracklets, facts) = sorted_with(input.tracklets, facts);
-    let overlapping = candidates::overlapping_cameras(&tracklets, &facts, params.overlap_max_distance_m);
+    let overlapping = candidates::overlapping_cameras(
+        candidates::ground_boxes(&tracklets, &facts),
+        params.overlap_max_distance_m,
+    );
     if let Some((t, _)) = tracklets
         .iter()
         .zip(&facts)
@@ -594,39 +633,104 @@ pub fn learn_cut_reporting(
 
     step(LEARN_STEPS[0]);
     let training = probes::match_probes(&tracklets, &facts, input.gps, params, &mut diagnostics);
-    note_missing_models(&tracklets, &training, &mut diagnostics);
+    let camera_ids: Vec<&str> = input.cameras.iter().map(|c| c.camera_id.as_str()).collect();
+    let speeds: Vec<f64> = tracklets
+        .iter()
+        .filter_map(|t| factors::half_squared_end_speed(t))
+        .collect();
+    let every = EveryTracklet {
+        tracklets: tracklets.len() as u64,
+        brightness: colour::brightness_sums(&tracklets, &camera_ids),
+        class_labels: models::class_labels(tracklets.iter().copied()),
+        velocity_sd_mps: factors::velocity_sd_mps(&speeds),
+        overlapping,
+    };
+    fit(input, &tracklets, &training, every, params, diagnostics, step)
+}
+
+/// What learning reads of every tracklet, beside the training set and its candidates. A single pass takes
+/// it from every tracklet; a sharded one from its camera blocks' parts ([`blocks`]).
+pub(crate) struct EveryTracklet {
+    pub tracklets: u64,
+    /// Each camera's, in the scene's order.
+    pub brightness: Vec<colour::BrightnessSums>,
+    /// The labels the tracklets' class votes name.
+    pub class_labels: std::collections::BTreeSet<String>,
+    /// RMS per axis of the end velocities ([`factors::velocity_sd_mps`]).
+    pub velocity_sd_mps: Option<f64>,
+    /// Which cameras' coverages overlap ([`ModelSummary::overlapping_cameras`]).
+    pub overlapping: BTreeMap<String, Vec<String>>,
+}
+
+/// The models from the training set (`training`: index into `tracklets` → probe vehicle) and what learning
+/// reads of every tracklet. `tracklets` are in (start, id) order and hold at least the training tracklets,
+/// the tracklets their candidates reach and every tracklet of an overlapping camera (whole): the
+/// candidates are found among them.
+pub(crate) fn fit(
+    input: &ScoreInput<'_>,
+    tracklets: &[&Tracklet],
+    training: &BTreeMap<usize, u64>,
+    every: EveryTracklet,
+    params: &ScoreParams,
+    mut diagnostics: Diagnostics,
+    step: &mut dyn FnMut(&'static str),
+) -> Result<Learned, ScoreError> {
+    let histograms: u64 = every.brightness.iter().map(|b| b.count).sum();
+    note_missing_models(every.tracklets, histograms, training.is_empty(), &mut diagnostics);
     step(LEARN_STEPS[1]);
     let geometry = models::Geometry::new(input, params);
     let transits = models::learn_transits(input, &geometry, params, &mut diagnostics);
-    let colours = colour::learn(&tracklets, &training, input.cameras, params, &mut diagnostics);
-    let classes = models::learn_classes(&tracklets, &training, input, params, &mut diagnostics);
-    let sizes = models::learn_sizes(&tracklets, &training, input.cameras);
-    let ends = models::learn_ends(&tracklets, &training, &geometry, params);
+    let colours = colour::learn(
+        &every.brightness,
+        tracklets,
+        training,
+        input.cameras,
+        params,
+        &mut diagnostics,
+    );
+    let classes = models::learn_classes(
+        &every.class_labels,
+        tracklets,
+        training,
+        input,
+        params,
+        &mut diagnostics,
+    );
+    let sizes = models::learn_sizes(tracklets, training, input.cameras);
+    let ends = models::learn_ends(tracklets, training, &geometry, params);
 
     step(LEARN_STEPS[2]);
     let found = candidates::find(
-        &tracklets,
+        tracklets,
         |i| training.contains_key(&i),
         &transits,
-        &overlapping,
+        &every.overlapping,
         &geometry,
         params,
     );
     step(LEARN_STEPS[3]);
-    let context = factors::Context::new(&tracklets, &colours, &classes, &sizes, input.cameras, params);
-    let mut links = factors::learn_links(&found, &tracklets, &transits, &training, &context, &mut diagnostics);
+    let context = factors::Context::new(tracklets, &colours, &classes, &sizes, input.cameras, params);
+    let mut links = factors::learn_links(
+        &found,
+        tracklets,
+        &transits,
+        training,
+        &context,
+        every.velocity_sd_mps,
+        &mut diagnostics,
+    );
     if params.similarity == Similarity::Paper {
-        factors::fit_paper(&found, &tracklets, &context, &mut links, &transits, &training, params);
+        factors::fit_paper(&found, tracklets, &context, &mut links, &transits, training, params);
     }
     let training_vehicles: std::collections::BTreeSet<u64> = training.values().copied().collect();
     let summary = ModelSummary {
         similarity: params.similarity.name().into(),
         colour_normalisation: params.colour_normalisation,
-        tracklets: tracklets.len() as u64,
+        tracklets: every.tracklets,
         training_tracklets: training.len() as u64,
         training_vehicles: training_vehicles.len() as u64,
         transit_models: transits.len() as u64,
-        overlapping_cameras: overlapping,
+        overlapping_cameras: every.overlapping,
     };
     Ok(Learned {
         models: Models {
@@ -840,20 +944,21 @@ pub fn camera_blocks(cameras: &[Camera], shards: usize) -> Vec<Vec<String>> {
 }
 
 /// Says which models a scene cannot give (a scene without images or GPS, such as WILDTRACK with simulated
-/// detections): their factors stay neutral rather than failing or being invented.
-fn note_missing_models(tracklets: &[&Tracklet], training: &BTreeMap<usize, u64>, diagnostics: &mut Diagnostics) {
-    if !tracklets.is_empty() && tracklets.iter().all(|t| t.mean_hsv_histogram.len() != colour::BINS) {
+/// detections): their factors stay neutral rather than failing or being invented. `histograms`: the
+/// tracklets with a colour histogram.
+fn note_missing_models(tracklets: u64, histograms: u64, no_training: bool, diagnostics: &mut Diagnostics) {
+    if tracklets > 0 && histograms == 0 {
         diagnostics.add(
             "colour_factor_neutral",
-            tracklets.len() as u64,
+            tracklets,
             "no tracklet has a colour histogram (the scene's detections carry none: no images); the colour factor is \
              left out of every link (0)",
         );
     }
-    if !tracklets.is_empty() && training.is_empty() {
+    if tracklets > 0 && no_training {
         diagnostics.add(
             "training_set_empty",
-            tracklets.len() as u64,
+            tracklets,
             "no tracklet matched a GPS probe (none in /scene/gps): link priors, entry and exit probabilities, \
              location spreads, class and colour models keep their untrained defaults",
         );

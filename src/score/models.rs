@@ -335,18 +335,17 @@ impl ClassModels {
 
 /// Class confusion per camera: from the configuration, else from the training tracklets (rows the probe
 /// vehicle's true class as the identities give it, each tracklet adding its vote shares), with a
-/// pseudo-count in every cell. The prior of the true classes comes from the training vehicles.
+/// pseudo-count in every cell. The prior of the true classes comes from the training vehicles. `labels` are
+/// the class labels of every tracklet ([`class_labels`]).
 pub fn learn_classes(
+    labels: &BTreeSet<String>,
     tracklets: &[&Tracklet],
     training: &BTreeMap<usize, u64>,
     input: &ScoreInput<'_>,
     params: &ScoreParams,
     diagnostics: &mut Diagnostics,
 ) -> ClassModels {
-    let mut classes: BTreeSet<String> = BTreeSet::new();
-    for t in tracklets {
-        classes.extend(t.class_votes.keys().cloned());
-    }
+    let mut classes: BTreeSet<String> = labels.clone();
     classes.extend(input.identities.iter().filter_map(|i| i.class.clone()));
     for c in params.confusion.values() {
         classes.extend(c.classes.iter().cloned());
@@ -511,6 +510,15 @@ impl SizeModels {
 const MIN_SD_LOG: f64 = 0.01;
 /// A camera's size noise when it has too few training vehicles.
 const DEFAULT_SD_LOG: f64 = 0.1;
+
+/// The class labels the tracklets' votes name.
+pub fn class_labels<'t>(tracklets: impl IntoIterator<Item = &'t Tracklet>) -> BTreeSet<String> {
+    let mut labels = BTreeSet::new();
+    for t in tracklets {
+        labels.extend(t.class_votes.keys().cloned());
+    }
+    labels
+}
 
 /// The size model from the training vehicles seen by at least two cameras: per vehicle and camera, its
 /// longest tracklet's median log-size; a vehicle's log-size is their mean over its cameras, and a camera's

@@ -649,3 +649,97 @@ impl Record for ScoreSummary {
         }]
     }
 }
+
+/// One camera's part of what learning reads of every tracklet, as a block of `score --learn --shards N
+/// --shard K` writes it for the reduce (`score --learn --from-shards`): its tracklet count, ground box,
+/// class labels and colour brightness sums.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LearnCamera {
+    pub camera_id: String,
+    /// The camera's tracklets.
+    pub tracklets: u64,
+    /// `[min x, min y, max x, max y]` of its tracklets' ground points, metres; absent without any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_box_m: Option<[f64; 4]>,
+    /// The class labels its tracklets' votes name, sorted.
+    pub class_labels: Vec<String>,
+    /// Its tracklets with a colour histogram, and their sums in (start, id) order: the mean saturation,
+    /// the mean value, the 8 hue bins weighted by the grey (lowest two saturation bins) mass, and that mass.
+    pub histograms: u64,
+    pub saturation_sum: f64,
+    pub value_sum: f64,
+    pub grey_hue_sums: Vec<f64>,
+    pub grey_sum: f64,
+}
+
+impl Record for LearnCamera {
+    const SCHEMA_NAME: &'static str = "argus.LearnCamera";
+    fn examples() -> Vec<Self> {
+        vec![
+            LearnCamera {
+                camera_id: "cam_1".into(),
+                tracklets: 412,
+                ground_box_m: Some([-12.5, 40.0, 31.25, 88.0]),
+                class_labels: vec!["bus".into(), "car".into()],
+                histograms: 409,
+                saturation_sum: 120.5,
+                value_sum: 230.25,
+                grey_hue_sums: vec![1.5, 0.25, 0.0, 0.5, 2.0, 0.125, 0.0, 0.75],
+                grey_sum: 5.125,
+            },
+            LearnCamera {
+                camera_id: "cam_2".into(),
+                tracklets: 0,
+                ground_box_m: None,
+                class_labels: Vec::new(),
+                histograms: 0,
+                saturation_sum: 0.0,
+                value_sum: 0.0,
+                grey_hue_sums: vec![0.0; 8],
+                grey_sum: 0.0,
+            },
+        ]
+    }
+}
+
+/// A training tracklet of a learn block: the probe vehicle it was matched to.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LearnLabel {
+    pub tracklet_id: String,
+    pub vehicle_id: u64,
+}
+
+impl Record for LearnLabel {
+    const SCHEMA_NAME: &'static str = "argus.LearnLabel";
+    fn examples() -> Vec<Self> {
+        vec![LearnLabel {
+            tracklet_id: "cam_1/1000000000/0".into(),
+            vehicle_id: 17,
+        }]
+    }
+}
+
+/// A tracklet's term of the spread of end velocities: half its squared end speed (learn blocks write one
+/// per tracklet with an end velocity; the reduce adds them in (start, id) order, as the single pass does).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LearnSpeed {
+    pub tracklet_id: String,
+    /// The tracklet's first detection, nanoseconds.
+    pub start_ns: u64,
+    /// (v_x² + v_y²) / 2 of its end velocity, m²/s².
+    pub half_squared_speed_m2ps2: f64,
+}
+
+impl Record for LearnSpeed {
+    const SCHEMA_NAME: &'static str = "argus.LearnSpeed";
+    fn examples() -> Vec<Self> {
+        vec![LearnSpeed {
+            tracklet_id: "cam_1/1000000000/0".into(),
+            start_ns: 1_000_000_000,
+            half_squared_speed_m2ps2: 48.5,
+        }]
+    }
+}

@@ -926,3 +926,121 @@ fn learning_needs_the_paths_of_overlapping_cameras_whole() {
     assert_eq!(format!("{:?}", whole.models), format!("{:?}", from_mixed.models));
     assert_eq!(format!("{:?}", whole.summary), format!("{:?}", from_mixed.summary));
 }
+
+/// `score --learn` in blocks of cameras: each block's part ([`score::learn_block`], reading its
+/// neighbourhood's tracklets, cut, and the fixes on its ground), then the reduce of the parts
+/// ([`score::learn_from_blocks`], with the overlapping cameras' tracklets whole), learned as in the CLI.
+fn learned_in_blocks(input: &ScoreInput<'_>, shards: usize, params: &ScoreParams) -> score::Learned {
+    let transits = score::transit_models(input, params);
+    let mut parts = Vec::new();
+    for block in score::camera_blocks(input.cameras, shards) {
+        let block: Vec<&str> = block.iter().map(String::as_str).collect();
+        let wanted = score::learn_neighbourhood(&block, &transits);
+        let (tracklets, facts): (Vec<Tracklet>, Vec<PathFacts>) = input
+            .tracklets
+            .iter()
+            .filter(|t| wanted.contains(&t.camera_id))
+            .cloned()
+            .map(score::cut_for_learning)
+            .unzip();
+        let own: Vec<usize> = (0..tracklets.len())
+            .filter(|&i| block.contains(&tracklets[i].camera_id.as_str()))
+            .collect();
+        let grounds = score::Grounds::new(
+            &own.iter().map(|&i| &tracklets[i]).collect::<Vec<_>>(),
+            &own.iter().map(|&i| &facts[i]).collect::<Vec<_>>(),
+            params,
+        );
+        let gps: Vec<GpsFix> = input.gps.iter().filter(|f| grounds.keeps(f)).cloned().collect();
+        let block_input = ScoreInput {
+            tracklets: &tracklets,
+            gps: &gps,
+            identities: &[],
+            ..*input
+        };
+        parts.push(score::learn_block(&block_input, &facts, &block, params).unwrap());
+    }
+    let cameras: Vec<score::LearnCamera> = parts.iter().flat_map(|p| p.cameras.clone()).collect();
+    let overlapping = score::overlapping_of(&cameras, params);
+    let mut tracklets: BTreeMap<String, Tracklet> = parts
+        .iter()
+        .flat_map(|p| p.tracklets.iter().map(|t| (t.tracklet_id.clone(), t.clone())))
+        .collect();
+    tracklets.retain(|_, t| !overlapping.contains_key(&t.camera_id));
+    for t in input
+        .tracklets
+        .iter()
+        .filter(|t| overlapping.contains_key(&t.camera_id))
+    {
+        tracklets.insert(t.tracklet_id.clone(), t.clone());
+    }
+    let tracklets: Vec<Tracklet> = tracklets.into_values().collect();
+    assert!(tracklets.len() < input.tracklets.len() || !overlapping.is_empty() || input.tracklets.is_empty());
+    let reduce_input = ScoreInput {
+        tracklets: &tracklets,
+        gps: &[],
+        ..*input
+    };
+    let speeds = parts.iter().flat_map(|p| p.speeds.clone()).collect();
+    let labels: Vec<score::LearnLabel> = parts.iter().flat_map(|p| p.labels.clone()).collect();
+    let diagnostics: Vec<argus::log::Diagnostic> = parts.iter().flat_map(|p| p.diagnostics.clone()).collect();
+    score::learn_from_blocks(
+        &reduce_input,
+        &cameras,
+        speeds,
+        &labels,
+        &diagnostics,
+        params,
+        &mut |_| {},
+    )
+    .unwrap()
+}
+
+/// Learning in 1 to 5 blocks of cameras and reducing their parts learns what one pass over every tracklet
+/// does (training set, models, summary, diagnostics), with both similarities: the sums a part adds are per
+/// camera, or added up by the reduce in the single pass's order.
+#[test]
+fn learning_in_camera_blocks_learns_what_one_pass_does() {
+    let t = town();
+    for similarity in [Similarity::Ratio, Similarity::Paper] {
+        let params = ScoreParams {
+            similarity,
+            ..ScoreParams::default()
+        };
+        let whole = score::learn(&t.scene.input(&t.tracklets), &params).unwrap();
+        assert!(!whole.training.is_empty());
+        for shards in [1, 3, 5] {
+            let blocks = learned_in_blocks(&t.scene.input(&t.tracklets), shards, &params);
+            assert_learned_alike(&whole, &blocks);
+        }
+    }
+}
+
+/// With cameras whose coverages overlap (their overlap candidates found by the reduce, among their
+/// tracklets read whole), learning in blocks learns what one pass does.
+#[test]
+fn learning_in_camera_blocks_with_overlapping_cameras_learns_what_one_pass_does() {
+    let cameras = [camera("C1"), camera("C2"), camera("C3")];
+    let tracklets = [
+        walker("C1", "C1/a", 0, 50, [0.0, 0.0], [1.5, 0.0]),
+        walker("C2", "C2/a", 10, 50, [1.6, 0.2], [1.5, 0.0]),
+        walker("C1", "C1/a2", 54, 20, [8.1, 0.0], [1.5, 0.0]),
+        walker("C3", "C3/a", 0, 50, [500.0, 0.0], [1.5, 0.0]),
+        walker("C3", "C3/b", 52, 30, [508.0, 0.0], [1.5, 0.0]),
+    ];
+    let input = ScoreInput {
+        cameras: &cameras,
+        tracklets: &tracklets,
+        areas: &[],
+        area_links: &[],
+        transits: &[],
+        gps: &[],
+        identities: &[],
+    };
+    let params = ScoreParams::default();
+    let whole = score::learn(&input, &params).unwrap();
+    assert_eq!(whole.summary.overlapping_cameras.len(), 2);
+    for shards in [1, 2, 3] {
+        assert_learned_alike(&whole, &learned_in_blocks(&input, shards, &params));
+    }
+}

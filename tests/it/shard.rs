@@ -630,3 +630,175 @@ fn score_shards_refuse_what_does_not_belong_together() {
         &["b1.mcap: applies another model", "none with", "model-2.mcap's content"],
     );
 }
+
+/// `score --learn --shards N --shard K` for every block, then `score --learn --from-shards` of the learn
+/// shards, with `flags` on every score: (the model file, the learn shards).
+fn learn_sharded(d: &Path, tracklets: &Path, scene: &Path, shards: usize, flags: &[&str]) -> (PathBuf, Vec<PathBuf>) {
+    let args = |extra: Vec<OsArg>| -> Vec<OsArg> {
+        let mut v: Vec<OsArg> = vec![
+            "-q".into(),
+            "score".into(),
+            tracklets.into(),
+            "--scene".into(),
+            scene.into(),
+            "--learn".into(),
+        ];
+        v.extend(extra);
+        v.extend(flags.iter().map(OsArg::from));
+        v
+    };
+    let parts: Vec<PathBuf> = (0..shards)
+        .map(|k| {
+            let part = d.join(format!("learn-{k}-of-{shards}.mcap"));
+            ok(&argus(args(vec![
+                "--shards".into(),
+                shards.to_string().into(),
+                "--shard".into(),
+                k.to_string().into(),
+                "-o".into(),
+                part.clone().into(),
+            ])));
+            part
+        })
+        .collect();
+    let model = d.join(format!("model-from-{shards}-shards.mcap"));
+    let mut reduce: Vec<OsArg> = vec!["--from-shards".into()];
+    reduce.extend(parts.iter().map(OsArg::from));
+    reduce.extend(["-o".into(), model.clone().into()]);
+    ok(&argus(args(reduce)));
+    (model, parts)
+}
+
+/// The model file of `score --learn` learned in 1 to 4 blocks of cameras and reduced is the single
+/// `score --learn`'s, byte for byte (provenance included), on the town and on the paper's preset with
+/// `--similarity paper`.
+#[test]
+fn score_learned_in_camera_blocks_writes_the_single_learns_model_file() {
+    let dir = scratch();
+    let d = dir.path();
+    for (name, flags, score_flags) in [
+        (
+            "town",
+            &["--cameras", "6", "--duration-min", "4", "--seed", "5"][..],
+            &[][..],
+        ),
+        (
+            "paper",
+            &["--preset", "nocross-paper", "--duration-min", "6", "--seed", "2"][..],
+            &["--similarity", "paper"][..],
+        ),
+    ] {
+        let d = d.join(name);
+        std::fs::create_dir(&d).unwrap();
+        let scene = town_of(&d, flags);
+        let tracklets = d.join("tracklets.mcap");
+        run(&[&"-q", &"tracklets", &scene, &"-o", &tracklets]);
+        let single = d.join("model.mcap");
+        let mut learn: Vec<OsArg> = vec!["-q".into(), "score".into(), tracklets.clone().into()];
+        learn.extend([
+            "--scene".into(),
+            scene.clone().into(),
+            "--learn".into(),
+            "-o".into(),
+            single.clone().into(),
+        ]);
+        learn.extend(score_flags.iter().map(OsArg::from));
+        ok(&argus(learn));
+        for shards in [1, 2, 4] {
+            let (model, _) = learn_sharded(&d, &tracklets, &scene, shards, score_flags);
+            assert!(
+                std::fs::read(&single).unwrap() == std::fs::read(&model).unwrap(),
+                "{name}: the model file of {shards} learn shards differs from the single learn's"
+            );
+        }
+    }
+}
+
+/// Learn shards given out of order, incomplete, of other tracklets or of other parameters, or a file that is
+/// not a learn shard, fail the reduce with one line naming the file, and write nothing.
+#[test]
+fn learn_shards_refuse_what_does_not_belong_together() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let tracklets = d.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &scene, &"-o", &tracklets]);
+    let (model, parts) = learn_sharded(d, &tracklets, &scene, 2, &[]);
+    let other_dir = d.join("other");
+    std::fs::create_dir(&other_dir).unwrap();
+    let other_scene = town_of(&other_dir, &["--cameras", "6", "--duration-min", "3", "--seed", "9"]);
+    let other_tracklets = other_dir.join("tracklets.mcap");
+    run(&[&"-q", &"tracklets", &other_scene, &"-o", &other_tracklets]);
+    let (_, other_parts) = learn_sharded(&other_dir, &other_tracklets, &other_scene, 2, &[]);
+    let out = d.join("out.mcap");
+    let reduce = |files: &[&Path], extra: &[&str]| -> Vec<OsArg> {
+        let mut v: Vec<OsArg> = vec![
+            "score".into(),
+            tracklets.clone().into(),
+            "--scene".into(),
+            scene.clone().into(),
+            "--learn".into(),
+            "--from-shards".into(),
+        ];
+        v.extend(files.iter().map(|f| OsArg::from(*f)));
+        v.extend(extra.iter().map(OsArg::from));
+        v.extend(["-o".into(), out.clone().into()]);
+        v
+    };
+    let fails = |args: Vec<OsArg>, expected: &[&str]| {
+        let o = argus(args);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        for x in expected {
+            assert!(e.contains(x), "expected {x:?} in: {e}");
+        }
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        assert!(!out.exists());
+    };
+    let (p0, p1) = (parts[0].as_path(), parts[1].as_path());
+    fails(
+        reduce(&[p1, p0], &[]),
+        &["learn-1-of-2.mcap: block 1 of 2 given as file 0 of --from-shards; expected the blocks in order"],
+    );
+    fails(
+        reduce(&[p0], &[]),
+        &["learn-0-of-2.mcap: block 0 of 2, but --from-shards gives 1 files; expected every block"],
+    );
+    fails(
+        reduce(&[p0, &other_parts[1]], &[]),
+        &[
+            "other/learn-1-of-2.mcap: learned from other inputs",
+            "tracklets.mcap's content",
+        ],
+    );
+    fails(
+        reduce(&[p0, p1], &["--window-sigmas", "4"]),
+        &["learn-0-of-2.mcap: learned with other parameters"],
+    );
+    fails(
+        reduce(&[&model, p1], &[]),
+        &["model-from-2-shards.mcap: not a learn shard; expected what `argus score --learn --shards N --shard K` writes"],
+    );
+    fails(
+        vec!["merge".into(), p0.into(), p1.into(), "-o".into(), out.clone().into()],
+        &[
+            "learn-0-of-2.mcap: a learn shard",
+            "expected `argus score --learn --from-shards`",
+        ],
+    );
+    fails(
+        vec![
+            "score".into(),
+            tracklets.clone().into(),
+            "--scene".into(),
+            scene.clone().into(),
+            "--shards".into(),
+            "2".into(),
+            "--shard".into(),
+            "0".into(),
+            "-o".into(),
+            out.clone().into(),
+        ],
+        &["--shards 2 --shard 0: expected --model (an apply block) or --learn (a learn shard)"],
+    );
+}

@@ -230,6 +230,32 @@ fn wildtrack_cross_camera_chain_finds_overlap_links_and_identities() {
         learned == models(&scores),
         "the model file's models differ from the single run's"
     );
+    // Learned in 3 blocks of views and reduced (every view overlaps another: the reduce reads them all
+    // whole): the single learn's model file, byte for byte.
+    let mut reduce = vec![
+        "-q",
+        "score",
+        &tracklets,
+        "--scene",
+        &detected,
+        "--learn",
+        "--from-shards",
+    ];
+    let parts: Vec<String> = (0..3).map(|k| p(&format!("learn-{k}.mcap"))).collect();
+    for (k, part) in parts.iter().enumerate() {
+        let k = k.to_string();
+        let block = [
+            "-q", "score", &tracklets, "--scene", &detected, "--learn", "--shards", "3", "--shard", &k,
+        ];
+        run(&[&block[..], &["-o", part]].concat(), SCORE);
+        reduce.push(part);
+    }
+    let from_blocks = p("model-from-blocks.mcap");
+    run(&[&reduce[..], &["-o", &from_blocks]].concat(), SCORE);
+    assert!(
+        std::fs::read(&model).unwrap() == std::fs::read(&from_blocks).unwrap(),
+        "the model file learned in blocks differs from the single learn's"
+    );
     run(&["-q", "associate", &scores, "-o", &trajectories], &[]);
 
     // Score found overlap candidates, and says that colour is neutral and that nothing was trained.

@@ -3,6 +3,7 @@
 //! file to the candidates from a block of cameras (`--model`, an apply shard for `argus merge`).
 
 mod apply;
+mod learn;
 
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, expect_made_from, read_config, reading_done, reading_shown, records, Kind};
@@ -55,12 +56,17 @@ pub struct Args {
     /// candidates from a block of cameras (--shards, --shard; all cameras without them).
     #[arg(long, value_name = "FILE")]
     pub(crate) model: Option<PathBuf>,
-    /// Number of camera blocks the candidates are applied in (with --model).
-    #[arg(long, value_name = "N", requires = "model", requires = "shard")]
+    /// Number of camera blocks: with --model, the candidates are applied in N blocks; with --learn, the
+    /// models are learned in N blocks' parts (learn shards) and then `--learn --from-shards`.
+    #[arg(long, value_name = "N", requires = "shard")]
     pub(crate) shards: Option<usize>,
-    /// The block of this apply, 0 to N − 1 (with --shards).
+    /// The block of this apply or learn shard, 0 to N − 1 (with --shards).
     #[arg(long, value_name = "K", requires = "shards")]
     pub(crate) shard: Option<usize>,
+    /// With --learn: fit the models from these learn shards (what `--learn --shards N --shard K` wrote for
+    /// K = 0 to N − 1, in that order) and write the model file the single `--learn` writes.
+    #[arg(long, value_name = "FILE", num_args = 1.., requires = "learn", conflicts_with = "shards")]
+    pub(crate) from_shards: Vec<PathBuf>,
     /// Output scores file.
     #[arg(short, long, value_name = "FILE")]
     pub(crate) out: PathBuf,
@@ -153,6 +159,15 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         return apply::run(&args, model, &params, config_input, ui);
     }
     let scene = args.scene.as_deref().expect("clap requires --scene without --model");
+    if let (Some(shards), Some(shard)) = (args.shards, args.shard) {
+        if !args.learn {
+            anyhow::bail!("score: --shards {shards} --shard {shard}: expected --model (an apply block) or --learn (a learn shard)");
+        }
+        return learn::run_block(&args, scene, (shards, shard), &params, config_input, ui);
+    }
+    if !args.from_shards.is_empty() {
+        return learn::run_reduce(&args, scene, &args.from_shards, &params, config_input, ui);
+    }
 
     let mut provenance = Provenance::new(if args.learn { score::LEARN_STAGE } else { "score" }, &params);
     if let Some((name, text)) = config_input {
@@ -242,45 +257,13 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         gps: &gps,
         identities: &identities,
     };
-    let stage_error = |e: score::ScoreError| match e {
-        score::ScoreError::UnknownCamera { .. } | score::ScoreError::DuplicateTracklet { .. } => {
-            anyhow::anyhow!("score: {}: topic /tracklets: {e}", args.tracklets.display())
-        }
-        score::ScoreError::NoTransits { .. } => {
-            anyhow::anyhow!("score: {}: topic /scene/transits: {e}", scene.display())
-        }
-        score::ScoreError::Params(_) | score::ScoreError::Model(_) => anyhow::anyhow!("score: {e}"),
-    };
+    let stage_error = |e: score::ScoreError| learn::stage_error(&args, scene, e);
     if args.learn {
         let mut steps = ui.steps(score::LEARN_STEPS.len(), "score --learn");
         let learned = score::learn_cut_reporting(&input, &facts, &params, &mut |name| steps.begin(name));
         steps.done(ui);
         let learned = learned.map_err(stage_error)?;
-        for d in &learned.diagnostics {
-            provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
-        }
-        let mut w = LogWriter::create(&args.out)?;
-        write_models(&mut w, &learned.models)?;
-        write_all(
-            &mut w,
-            score::MODEL_SUMMARY_TOPIC,
-            std::iter::once((0, &learned.summary)),
-        )?;
-        write_all(&mut w, "/scene/cameras", cameras.iter().map(|c| (0, c)))?;
-        write_all(&mut w, "/scene/areas", areas.iter().map(|a| (0, a)))?;
-        write_all(&mut w, "/scene/area_links", links.iter().map(|l| (0, l)))?;
-        let path = w.finish(&provenance)?;
-        report_diagnostics(&provenance, ui);
-        let s = &learned.summary;
-        ui.note(&format!(
-            "wrote {}: the models of {} tracklets ({} transit models, {} training tracklets of {} probe vehicles, {} cameras with overlapping coverage)",
-            path.display(),
-            s.tracklets,
-            s.transit_models,
-            s.training_tracklets,
-            s.training_vehicles,
-            s.overlapping_cameras.len(),
-        ));
+        learn::write_model_file(&args.out, &learned, (&cameras, &areas, &links), provenance, ui)?;
         return Ok(Outcome::Success);
     }
     drop(facts);
