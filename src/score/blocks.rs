@@ -9,7 +9,9 @@
 //!   block writes each of its tracklets' term, and the reduce adds them in that order;
 //! - *from the training set and its candidates:* everything else. A block writes its training tracklets
 //!   (cut, [`super::cut_for_learning`]) with their labels and the tracklets their network and rejoin
-//!   candidates reach (found among the block's neighbourhood: the cameras a transit model leads to).
+//!   candidates reach (found among the block's neighbourhood: the cameras a transit model leads to), of
+//!   which the models read only what the candidate search does (but with `--similarity paper`, whose
+//!   calibration scores every training candidate).
 //!
 //! The reduce holds the union of the blocks' tracklets (the training set and its candidates' ends) and,
 //! whole, every tracklet of the cameras whose coverage overlaps another's (known only once every block's
@@ -32,9 +34,13 @@ use std::collections::{BTreeMap, BTreeSet};
 /// What a block of cameras learns for the reduce ([`learn_block`]).
 #[derive(Clone, Debug, Default)]
 pub struct BlockPart {
-    /// The block's training tracklets and the tracklets their network and rejoin candidates reach, as
-    /// given (cut or whole), in (start, id) order.
+    /// The block's training tracklets, as given (cut or whole), in (start, id) order.
     pub tracklets: Vec<Tracklet>,
+    /// The other tracklets the training tracklets' network and rejoin candidates reach, in (start, id)
+    /// order: as given with `Similarity::Paper` (its calibration scores every training candidate), else
+    /// only what the candidate search reads of them ([`reached`]; the models read only the candidates
+    /// whose ends are both training tracklets, and count the others).
+    pub reached: Vec<Tracklet>,
     /// The block's training labels, in the tracklets' order.
     pub labels: Vec<LearnLabel>,
     /// Each of the block's cameras, in the block's order.
@@ -106,7 +112,11 @@ pub fn learn_block(
         &geometry,
         params,
     );
-    let kept: BTreeSet<usize> = training.keys().copied().chain(found.iter().map(|c| c.to)).collect();
+    let reached: BTreeSet<usize> = found
+        .iter()
+        .map(|c| c.to)
+        .filter(|i| !training.contains_key(i))
+        .collect();
 
     let boxes = candidates::ground_boxes(&own_tracklets, &own_facts);
     let sums = colour::brightness_sums(&own_tracklets, block);
@@ -138,8 +148,19 @@ pub fn learn_block(
             })
         })
         .collect();
+    let whole = params.similarity == super::Similarity::Paper;
     Ok(BlockPart {
-        tracklets: kept.iter().map(|&i| tracklets[i].clone()).collect(),
+        tracklets: training.keys().map(|&i| tracklets[i].clone()).collect(),
+        reached: reached
+            .iter()
+            .map(|&i| {
+                if whole {
+                    tracklets[i].clone()
+                } else {
+                    self::reached(tracklets[i])
+                }
+            })
+            .collect(),
         labels: training
             .iter()
             .map(|(&i, &v)| LearnLabel {
@@ -151,6 +172,31 @@ pub fn learn_block(
         speeds,
         diagnostics: diagnostics.into_sorted(),
     })
+}
+
+/// What the candidate search reads of a tracklet a candidate reaches (its ids, times, frames, areas, ground
+/// end points, counts and first detection: [`models::Geometry::end_kind`] of its start): the reduce's
+/// candidates from the training set are the same with it as with the whole tracklet.
+fn reached(t: &Tracklet) -> Tracklet {
+    Tracklet {
+        tracklet_id: t.tracklet_id.clone(),
+        camera_id: t.camera_id.clone(),
+        start_ns: t.start_ns,
+        end_ns: t.end_ns,
+        first_frame: t.first_frame,
+        last_frame: t.last_frame,
+        enter_area_id: t.enter_area_id.clone(),
+        exit_area_id: t.exit_area_id.clone(),
+        start_point_in_world_m: t.start_point_in_world_m,
+        end_point_in_world_m: t.end_point_in_world_m,
+        path: t.path.first().cloned().into_iter().collect(),
+        class_votes: BTreeMap::new(),
+        size_m: None,
+        mean_hsv_histogram: Vec::new(),
+        detection_count: t.detection_count,
+        span_frames: t.span_frames,
+        miss_rate: t.miss_rate,
+    }
 }
 
 /// Which cameras' coverages overlap ([`super::ModelSummary::overlapping_cameras`]), from every block's
@@ -165,9 +211,29 @@ pub fn overlapping_of(cameras: &[LearnCamera], params: &ScoreParams) -> BTreeMap
     )
 }
 
+/// The tracklets the reduce learns from: the blocks' training tracklets, the tracklets they reach that are
+/// no block's training tracklet (once), and every tracklet of the [`overlapping_of`] cameras, `whole`, in
+/// place of theirs. Any order.
+pub fn reduce_tracklets(
+    training: Vec<Tracklet>,
+    mut reached: Vec<Tracklet>,
+    overlapping: &BTreeMap<String, Vec<String>>,
+    whole: Vec<Tracklet>,
+) -> Vec<Tracklet> {
+    let ids: BTreeSet<&str> = training.iter().map(|t| t.tracklet_id.as_str()).collect();
+    reached.sort_by(|a, b| a.tracklet_id.cmp(&b.tracklet_id));
+    reached.dedup_by(|a, b| a.tracklet_id == b.tracklet_id);
+    reached.retain(|t| !ids.contains(t.tracklet_id.as_str()));
+    drop(ids);
+    let mut out = training;
+    out.append(&mut reached);
+    out.retain(|t| !overlapping.contains_key(&t.camera_id));
+    out.extend(whole);
+    out
+}
+
 /// The reduce: the models from every block's part, as [`super::learn`] of every tracklet learns them.
-/// `input.tracklets` are the blocks' tracklets (any order, each once) with every tracklet of the
-/// [`overlapping_of`] cameras whole in place of theirs; `cameras`, `speeds`, `labels` and `diagnostics` the
+/// `input.tracklets` are [`reduce_tracklets`]; `cameras`, `speeds`, `labels` and `diagnostics` the
 /// blocks' (any order). Fails, saying what is wrong, on parts that do not make one learning of the scene.
 pub fn learn_from_blocks(
     input: &ScoreInput<'_>,

@@ -41,7 +41,9 @@ pub mod record;
 pub mod truth;
 mod viz;
 
-pub use blocks::{learn_block, learn_from_blocks, learn_neighbourhood, overlapping_of, transit_models, BlockPart};
+pub use blocks::{
+    learn_block, learn_from_blocks, learn_neighbourhood, overlapping_of, reduce_tracklets, transit_models, BlockPart,
+};
 pub use probes::{Grounds, PathFacts};
 pub use record::{
     ClassModel, ColourModel, ColourNormalisation, EndKind, EndModel, Gaussian, HopPrior, LearnCamera, LearnLabel,
@@ -90,10 +92,11 @@ pub const APPLY_STAGE: &str = "score apply";
 pub const LEARN_SHARD_STAGE: &str = "score learn shard";
 
 /// The topics of a learn shard ([`BlockPart`]), in the order it writes them: the block's training
-/// tracklets and their candidates' ends (`argus.Tracklet`, cut), its labels, its cameras, its tracklets'
-/// end-speed terms.
-pub const LEARN_SHARD_TOPICS: [&str; 4] = [
+/// tracklets (`argus.Tracklet`, cut), the tracklets their candidates reach, its labels, its cameras, its
+/// tracklets' end-speed terms.
+pub const LEARN_SHARD_TOPICS: [&str; 5] = [
     "/score/learn/tracklets",
+    "/score/learn/reached",
     "/score/learn/labels",
     "/score/learn/cameras",
     "/score/learn/speeds",

@@ -962,19 +962,18 @@ fn learned_in_blocks(input: &ScoreInput<'_>, shards: usize, params: &ScoreParams
     }
     let cameras: Vec<score::LearnCamera> = parts.iter().flat_map(|p| p.cameras.clone()).collect();
     let overlapping = score::overlapping_of(&cameras, params);
-    let mut tracklets: BTreeMap<String, Tracklet> = parts
-        .iter()
-        .flat_map(|p| p.tracklets.iter().map(|t| (t.tracklet_id.clone(), t.clone())))
-        .collect();
-    tracklets.retain(|_, t| !overlapping.contains_key(&t.camera_id));
-    for t in input
+    let whole = input
         .tracklets
         .iter()
         .filter(|t| overlapping.contains_key(&t.camera_id))
-    {
-        tracklets.insert(t.tracklet_id.clone(), t.clone());
-    }
-    let tracklets: Vec<Tracklet> = tracklets.into_values().collect();
+        .cloned()
+        .collect();
+    let tracklets = score::reduce_tracklets(
+        parts.iter().flat_map(|p| p.tracklets.clone()).collect(),
+        parts.iter().flat_map(|p| p.reached.clone()).collect(),
+        &overlapping,
+        whole,
+    );
     assert!(tracklets.len() < input.tracklets.len() || !overlapping.is_empty() || input.tracklets.is_empty());
     let reduce_input = ScoreInput {
         tracklets: &tracklets,

@@ -164,22 +164,23 @@ pub fn run_block(
     for d in &part.diagnostics {
         provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
     }
-    let [tracklet_topic, label_topic, camera_topic, speed_topic] = score::LEARN_SHARD_TOPICS;
+    let [tracklet_topic, reached_topic, label_topic, camera_topic, speed_topic] = score::LEARN_SHARD_TOPICS;
     let mut w = LogWriter::create_shard(&args.out)?;
     write_all(&mut w, tracklet_topic, part.tracklets.iter().map(|t| (t.start_ns, t)))?;
+    write_all(&mut w, reached_topic, part.reached.iter().map(|t| (t.start_ns, t)))?;
     write_all(&mut w, label_topic, part.labels.iter().map(|l| (0, l)))?;
     write_all(&mut w, camera_topic, part.cameras.iter().map(|c| (0, c)))?;
     write_all(&mut w, speed_topic, part.speeds.iter().map(|s| (s.start_ns, s)))?;
     let path = w.finish(&provenance)?;
     report_diagnostics(&provenance, ui);
     ui.note(&format!(
-        "wrote {}: block {shard} of {shards} (cameras {} to {}; the tracklets of {wanted} of {} cameras read): {} training tracklets and {} tracklets in all for the reduce",
+        "wrote {}: block {shard} of {shards} (cameras {} to {}; the tracklets of {wanted} of {} cameras read): {} training tracklets and {} tracklets their candidates reach, for the reduce",
         path.display(),
         block[0],
         block[block.len() - 1],
         s.cameras.len(),
-        part.labels.len(),
         part.tracklets.len(),
+        part.reached.len(),
     ));
     Ok(Outcome::Success)
 }
@@ -202,6 +203,7 @@ fn cut_tracklets(reader: &LogReader, wanted: &BTreeSet<String>) -> anyhow::Resul
 /// What the reduce reads of one learn shard.
 struct Part {
     tracklets: Vec<Tracklet>,
+    reached: Vec<Tracklet>,
     labels: Vec<LearnLabel>,
     cameras: Vec<LearnCamera>,
     speeds: Vec<LearnSpeed>,
@@ -280,9 +282,10 @@ fn read_part(
             );
         }
     }
-    let [tracklets, labels, cameras, speeds] = score::LEARN_SHARD_TOPICS;
+    let [tracklets, reached, labels, cameras, speeds] = score::LEARN_SHARD_TOPICS;
     Ok(Part {
         tracklets: records(&reader, tracklets)?,
+        reached: records(&reader, reached)?,
         labels: records(&reader, labels)?,
         cameras: records(&reader, cameras)?,
         speeds: records(&reader, speeds)?,
@@ -347,8 +350,8 @@ pub fn run_reduce(
         );
     }
     let blocks = score::camera_blocks(&s.cameras, n);
-    let (mut tracklets, mut labels, mut cameras, mut speeds, mut diagnostics) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut tracklets, mut reached, mut labels, mut cameras, mut speeds, mut diagnostics) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (k, path) in shard_files.iter().enumerate() {
         let digests = [
             (args.tracklets.as_path(), tracklets_sha.as_str()),
@@ -356,21 +359,21 @@ pub fn run_reduce(
         ];
         let part = read_part(path, (k, n), &blocks, digests, params)?;
         tracklets.extend(part.tracklets);
+        reached.extend(part.reached);
         labels.extend(part.labels);
         cameras.extend(part.cameras);
         speeds.extend(part.speeds);
         diagnostics.extend(part.diagnostics);
     }
-    // A tracklet several blocks' candidates reach comes from each of them: kept once.
-    tracklets.sort_by(|a, b| a.tracklet_id.cmp(&b.tracklet_id));
-    tracklets.dedup_by(|a, b| a.tracklet_id == b.tracklet_id);
     // The cameras whose coverage overlaps another's: their overlap candidates compare whole paths, so all
     // their tracklets are read again, whole.
-    let overlapping: BTreeSet<String> = score::overlapping_of(&cameras, params).into_keys().collect();
-    if !overlapping.is_empty() {
-        tracklets.retain(|t| !overlapping.contains(&t.camera_id));
-        tracklets.extend(apply::cameras_tracklets(&tracklet_reader, &overlapping)?);
-    }
+    let overlapping = score::overlapping_of(&cameras, params);
+    let whole = if overlapping.is_empty() {
+        Vec::new()
+    } else {
+        apply::cameras_tracklets(&tracklet_reader, &overlapping.keys().cloned().collect())?
+    };
+    let tracklets = score::reduce_tracklets(tracklets, reached, &overlapping, whole);
     let input = ScoreInput {
         cameras: &s.cameras,
         tracklets: &tracklets,
