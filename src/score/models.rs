@@ -131,6 +131,9 @@ fn on_border(b: &BoxPx, [w, h]: [f64; 2], margin: f64) -> bool {
         || b.top_px + b.height_px >= h - margin
 }
 
+/// Vehicle → its crossings of one geographic area, in time order.
+type CrossingsOf = BTreeMap<u64, Vec<(u64, TransitKind)>>;
+
 /// Transit times of every area pair within `max_hops` links, from the probes' transit events: from leaving
 /// the exit area's geographic area to the next entry into the enter area's, before the vehicle is back in
 /// the exit area. Sorted by (from camera, from area, to camera, to area).
@@ -140,18 +143,21 @@ pub fn learn_transits(
     params: &ScoreParams,
     diagnostics: &mut Diagnostics,
 ) -> Vec<TransitModel> {
-    // (vehicle, geographic area) → the vehicle's crossings of it in time order.
-    let mut crossings: BTreeMap<(u64, &str), Vec<(u64, TransitKind)>> = BTreeMap::new();
+    // Geographic area → vehicle → the vehicle's crossings of it in time order. A pair of areas reads the
+    // vehicles that crossed both, not every vehicle: a city has thousands of area pairs and of probes.
+    let mut crossings: BTreeMap<&str, CrossingsOf> = BTreeMap::new();
     for e in input.transits {
         crossings
-            .entry((e.vehicle_id, e.geo_area_id.as_str()))
+            .entry(e.geo_area_id.as_str())
+            .or_default()
+            .entry(e.vehicle_id)
             .or_default()
             .push((e.t_ns, e.event));
     }
-    for c in crossings.values_mut() {
+    for c in crossings.values_mut().flat_map(|by_vehicle| by_vehicle.values_mut()) {
         c.sort();
     }
-    let vehicles: BTreeSet<u64> = crossings.keys().map(|(v, _)| *v).collect();
+    let no_crossings = CrossingsOf::new();
     let mut out = Vec::new();
     for (&(from_camera, from_area), targets) in &geometry.pairs {
         let Some(from_geo) = geometry
@@ -179,10 +185,10 @@ pub fn learn_transits(
                 continue;
             };
             let mut samples = Vec::new();
-            for &v in &vehicles {
-                let (Some(from), Some(to)) = (crossings.get(&(v, from_geo)), crossings.get(&(v, to_geo))) else {
-                    continue;
-                };
+            let into = crossings.get(to_geo).unwrap_or(&no_crossings);
+            // In vehicle order, as every sum over the samples is taken.
+            for (v, from) in crossings.get(from_geo).unwrap_or(&no_crossings) {
+                let Some(to) = into.get(v) else { continue };
                 let leaves: Vec<u64> = from.iter().filter(|e| e.1 == TransitKind::Leave).map(|e| e.0).collect();
                 let enters: Vec<u64> = to.iter().filter(|e| e.1 == TransitKind::Enter).map(|e| e.0).collect();
                 for (k, &t1) in leaves.iter().enumerate() {
