@@ -330,13 +330,14 @@ CITY_CAMERAS ?= 1000
 CITY_MINUTES ?= 60
 CITY_SHARDS ?= 80
 CITY_SCORE_SHARDS ?= 8
+CITY_LEARN_SHARDS ?= 8
 CITY_WINDOWS ?= 4
 CITY_BASELINE ?= 100
 bench-city: build-release
 	bash tools/setup.sh
 	$(PYTHON) tools/bench_city.py --argus $(ARGUS_RELEASE) --snakemake $(SNAKEMAKE) --out target/bench-city \
 	  --cameras $(CITY_CAMERAS) --minutes $(CITY_MINUTES) --shards $(CITY_SHARDS) --score-shards $(CITY_SCORE_SHARDS) \
-	  --windows $(CITY_WINDOWS) --overlap-s 800 --sharded-only --baseline-cameras $(CITY_BASELINE)
+	  --learn-shards $(CITY_LEARN_SHARDS) --windows $(CITY_WINDOWS) --overlap-s 800 --sharded-only --baseline-cameras $(CITY_BASELINE)
 
 ## bench-city-jobs: the chain on one town of JOBS_CAMERAS x CITY_MINUTES both ways, job by job: single process
 ## and in JOBS_SHARDS camera shards, each job's wall, CPU, peak memory and bytes in and out, the CPU per stage
