@@ -1,7 +1,7 @@
 //! `argus score --model MODEL --shards N --shard K`: a model file applied to the candidates from one block of
 //! cameras, reading only the tracklets of the block's neighbourhood (an apply shard for `argus merge`).
 
-use super::{note_written, require_topic, Args};
+use super::{note_written, require_topic, shard_provenance, Args};
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_kind, reading_done, reading_shown, records, Kind};
 use crate::cli::{Outcome, Ui};
@@ -100,18 +100,13 @@ pub fn run(
         cameras: blocks[shard].clone(),
         score: params.clone(),
     };
-    let mut provenance = Provenance::new(score::APPLY_STAGE, &apply_params);
-    if let Some((name, text)) = config {
-        provenance.add_input(name, text);
-    }
-    provenance.add_input_digest(&args.tracklets, tracklets_sha);
-    provenance.add_input_digest(model, model_sha);
-    if let Some(p) = &tracklets_provenance {
-        provenance.carry_sources(p);
-    }
-    for d in &out.diagnostics {
-        provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
-    }
+    let provenance = shard_provenance(
+        Provenance::new(score::APPLY_STAGE, &apply_params),
+        config,
+        [(&args.tracklets, tracklets_sha), (model, model_sha)],
+        tracklets_provenance.as_ref(),
+        &out.diagnostics,
+    );
     // A shard, for merge to read: at the shards' zstd level, as split's and the tracklets of a shard are.
     let mut w = LogWriter::create_shard(&args.out)?;
     write_all(

@@ -2,9 +2,9 @@
 //! shard), `--from-shards` fits the models from every block's part and writes the model file the single
 //! `score --learn` writes, byte for byte.
 
-use super::{apply, require_topic, Args, SCENE_TOPICS};
+use super::{apply, open_inputs, shard_provenance, Args, SCENE_TOPICS};
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{expect_kind, expect_made_from, reading_done, reading_shown, records, Kind};
+use crate::cli::input::{expect_made_from, reading_done, reading_shown, records};
 use crate::cli::{Outcome, Ui};
 use argus::log::reader::decode;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
@@ -33,28 +33,6 @@ fn read_scene(reader: &LogReader) -> anyhow::Result<Scene> {
     })
 }
 
-/// The tracklets file and the scene, opened and checked as `score` checks them.
-fn open_inputs(args: &Args, scene: &Path) -> anyhow::Result<(LogReader, LogReader, Option<Provenance>)> {
-    let tracklet_reader = LogReader::open(&args.tracklets)?;
-    let scene_reader = LogReader::open(scene)?;
-    require_topic(
-        &tracklet_reader,
-        &args.tracklets,
-        "/tracklets",
-        "argus.Tracklet records (what `argus tracklets` writes)",
-    )?;
-    require_topic(
-        &scene_reader,
-        scene,
-        "/scene/cameras",
-        "the scene's argus.Camera records (what `argus ingest` writes)",
-    )?;
-    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
-    expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
-    Ok((tracklet_reader, scene_reader, tracklets_provenance))
-}
-
-/// `score --learn --shards N --shard K`: block K's part of learning, as a learn shard.
 pub fn run_block(
     args: &Args,
     scene: &Path,
@@ -152,18 +130,13 @@ pub fn run_block(
         cameras: block.clone(),
         score: params.clone(),
     };
-    let mut provenance = Provenance::new(score::LEARN_SHARD_STAGE, &shard_params);
-    if let Some((name, text)) = config {
-        provenance.add_input(name, text);
-    }
-    provenance.add_input_digest(&args.tracklets, tracklets_sha);
-    provenance.add_input_digest(scene, scene_sha);
-    if let Some(p) = &tracklets_provenance {
-        provenance.carry_sources(p);
-    }
-    for d in &part.diagnostics {
-        provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
-    }
+    let provenance = shard_provenance(
+        Provenance::new(score::LEARN_SHARD_STAGE, &shard_params),
+        config,
+        [(&args.tracklets, tracklets_sha), (scene, scene_sha)],
+        tracklets_provenance.as_ref(),
+        &part.diagnostics,
+    );
     let [tracklet_topic, reached_topic, label_topic, camera_topic, speed_topic] = score::LEARN_SHARD_TOPICS;
     let mut w = LogWriter::create_shard(&args.out)?;
     write_all(&mut w, tracklet_topic, part.tracklets.iter().map(|t| (t.start_ns, t)))?;

@@ -173,22 +173,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     if let Some((name, text)) = config_input {
         provenance.add_input(name, text);
     }
-    let mut tracklet_reader = LogReader::open(&args.tracklets)?;
-    let mut scene_reader = LogReader::open(scene)?;
-    require_topic(
-        &tracklet_reader,
-        &args.tracklets,
-        "/tracklets",
-        "argus.Tracklet records (what `argus tracklets` writes)",
-    )?;
-    require_topic(
-        &scene_reader,
-        scene,
-        "/scene/cameras",
-        "the scene's argus.Camera records (what `argus ingest` writes)",
-    )?;
-    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
-    expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
+    let (mut tracklet_reader, mut scene_reader, tracklets_provenance) = open_inputs(&args, scene)?;
     let reading = reading_shown(
         &mut [
             (&mut tracklet_reader, &["/tracklets"]),
@@ -303,6 +288,53 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
+/// A score shard's provenance (a learn shard's or an apply block's): `provenance` (its stage and parameters)
+/// with the config file, the two inputs by digest (the tracklets first), the tracklets' sources and the
+/// shard's diagnostics.
+pub(super) fn shard_provenance(
+    mut provenance: Provenance,
+    config: Option<(&Path, &[u8])>,
+    inputs: [(&Path, String); 2],
+    tracklets_provenance: Option<&Provenance>,
+    diagnostics: &[argus::log::Diagnostic],
+) -> Provenance {
+    if let Some((name, text)) = config {
+        provenance.add_input(name, text);
+    }
+    for (path, sha256) in inputs {
+        provenance.add_input_digest(path, sha256);
+    }
+    if let Some(p) = tracklets_provenance {
+        provenance.carry_sources(p);
+    }
+    for d in diagnostics {
+        provenance.add_diagnostic(&d.code, d.count, d.detail.clone());
+    }
+    provenance
+}
+
+/// The tracklets file and the scene, opened and checked as `score` checks them.
+pub(super) fn open_inputs(args: &Args, scene: &Path) -> anyhow::Result<(LogReader, LogReader, Option<Provenance>)> {
+    let tracklet_reader = LogReader::open(&args.tracklets)?;
+    let scene_reader = LogReader::open(scene)?;
+    require_topic(
+        &tracklet_reader,
+        &args.tracklets,
+        "/tracklets",
+        "argus.Tracklet records (what `argus tracklets` writes)",
+    )?;
+    require_topic(
+        &scene_reader,
+        scene,
+        "/scene/cameras",
+        "the scene's argus.Camera records (what `argus ingest` writes)",
+    )?;
+    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
+    expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
+    Ok((tracklet_reader, scene_reader, tracklets_provenance))
+}
+
+/// `score --learn --shards N --shard K`: block K's part of learning, as a learn shard.
 /// The tracklets as `score --learn` holds them, beside their paths' facts: each path cut to the few
 /// detections learning reads of it ([`score::cut_for_learning`]) as it is decoded, so that a city's
 /// tracklets are never held whole; then the tracklets of the cameras whose coverage overlaps another's (their
