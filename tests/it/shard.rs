@@ -532,16 +532,7 @@ fn score_shards_refuse_what_does_not_belong_together() {
     let other_tracklets = other_dir.join("tracklets.mcap");
     run(&[&"-q", &"tracklets", &other_scene, &"-o", &other_tracklets]);
     let out = d.join("out.mcap");
-    let fails = |args: Vec<OsArg>, expected: &[&str]| {
-        let o = argus(args);
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        let e = stderr(&o);
-        for x in expected {
-            assert!(e.contains(x), "expected {x:?} in: {e}");
-        }
-        assert_eq!(e.trim().lines().count(), 1, "{e}");
-        assert!(!out.exists());
-    };
+    let fails = |args: Vec<OsArg>, expected: &[&str]| fails_in_one_line(args, expected, &out);
     let apply = |t: &Path, extra: &[&str]| -> Vec<OsArg> {
         let mut v: Vec<OsArg> = vec!["score".into(), t.into(), "--model".into(), model.clone().into()];
         v.extend(extra.iter().map(OsArg::from));
@@ -745,16 +736,7 @@ fn learn_shards_refuse_what_does_not_belong_together() {
         v.extend(["-o".into(), out.clone().into()]);
         v
     };
-    let fails = |args: Vec<OsArg>, expected: &[&str]| {
-        let o = argus(args);
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        let e = stderr(&o);
-        for x in expected {
-            assert!(e.contains(x), "expected {x:?} in: {e}");
-        }
-        assert_eq!(e.trim().lines().count(), 1, "{e}");
-        assert!(!out.exists());
-    };
+    let fails = |args: Vec<OsArg>, expected: &[&str]| fails_in_one_line(args, expected, &out);
     let (p0, p1) = (parts[0].as_path(), parts[1].as_path());
     fails(
         reduce(&[p1, p0], &[]),
@@ -801,4 +783,16 @@ fn learn_shards_refuse_what_does_not_belong_together() {
         ],
         &["--shards 2 --shard 0: expected --model (an apply block) or --learn (a learn shard)"],
     );
+}
+
+/// Runs argus with `args`: it fails (exit 2) with one line naming each of `expected`, and writes no `out`.
+fn fails_in_one_line(args: Vec<OsArg>, expected: &[&str], out: &Path) {
+    let o = argus(args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    for x in expected {
+        assert!(e.contains(x), "expected {x:?} in: {e}");
+    }
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(!out.exists());
 }

@@ -1,9 +1,9 @@
 //! `argus score --model MODEL --shards N --shard K`: a model file applied to the candidates from one block of
 //! cameras, reading only the tracklets of the block's neighbourhood (an apply shard for `argus merge`).
 
-use super::{note_written, require_topic, shard_provenance, Args};
+use super::{note_written, open_tracklets, shard_provenance, Args};
 use crate::cli::ingest::{report_diagnostics, write_all};
-use crate::cli::input::{expect_kind, reading_done, reading_shown, records, Kind};
+use crate::cli::input::{reading_done, reading_shown, records};
 use crate::cli::{Outcome, Ui};
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
 use argus::scene::traffic::{AreaLink, ImageArea};
@@ -33,14 +33,7 @@ pub fn run(
         })?;
     expect_same_params(model, &model_provenance, params)?;
 
-    let mut tracklet_reader = LogReader::open(&args.tracklets)?;
-    require_topic(
-        &tracklet_reader,
-        &args.tracklets,
-        "/tracklets",
-        "argus.Tracklet records (what `argus tracklets` writes)",
-    )?;
-    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
+    let (mut tracklet_reader, tracklets_provenance) = open_tracklets(args)?;
     let (tracklets_sha, model_sha) = rayon::join(|| tracklet_reader.sha256_hex(), || model_reader.sha256_hex());
     let (tracklets_sha, model_sha) = (tracklets_sha?, model_sha?);
     if !model_provenance.inputs.iter().any(|i| i.sha256 == tracklets_sha) {

@@ -315,23 +315,29 @@ pub(super) fn shard_provenance(
 
 /// The tracklets file and the scene, opened and checked as `score` checks them.
 pub(super) fn open_inputs(args: &Args, scene: &Path) -> anyhow::Result<(LogReader, LogReader, Option<Provenance>)> {
-    let tracklet_reader = LogReader::open(&args.tracklets)?;
+    let (tracklet_reader, tracklets_provenance) = open_tracklets(args)?;
     let scene_reader = LogReader::open(scene)?;
-    require_topic(
-        &tracklet_reader,
-        &args.tracklets,
-        "/tracklets",
-        "argus.Tracklet records (what `argus tracklets` writes)",
-    )?;
     require_topic(
         &scene_reader,
         scene,
         "/scene/cameras",
         "the scene's argus.Camera records (what `argus ingest` writes)",
     )?;
-    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
     expect_kind(&scene_reader, "score --scene", Kind::Scene)?;
     Ok((tracklet_reader, scene_reader, tracklets_provenance))
+}
+
+/// The tracklets file, opened and checked as `score` checks it, with its provenance.
+pub(super) fn open_tracklets(args: &Args) -> anyhow::Result<(LogReader, Option<Provenance>)> {
+    let tracklet_reader = LogReader::open(&args.tracklets)?;
+    require_topic(
+        &tracklet_reader,
+        &args.tracklets,
+        "/tracklets",
+        "argus.Tracklet records (what `argus tracklets` writes)",
+    )?;
+    let tracklets_provenance = expect_kind(&tracklet_reader, "score", Kind::Tracklets)?;
+    Ok((tracklet_reader, tracklets_provenance))
 }
 
 /// `score --learn --shards N --shard K`: block K's part of learning, as a learn shard.
