@@ -9,6 +9,7 @@
 use super::record::AssociateWindow;
 use super::AssociateError;
 use crate::hash::FastMap;
+use crate::log::json_bytes;
 use crate::score::{LinkScore, TrackletScore};
 
 /// Which window of how many, and how far it reaches past its core.
@@ -107,6 +108,18 @@ impl<'a> Window<'a> {
     /// Whether the window owns the tracklet (it ends in the core).
     pub fn owns(&self, t: &TrackletScore) -> bool {
         self.place.get(t.tracklet_id.as_str()).is_some_and(|p| p.owned)
+    }
+
+    /// Whether the window must decode a link, given its JSON bytes: unless its `from_tracklet_id` names a
+    /// tracklet outside the window. Such a link is neither in the window nor out of a tracklet it owns, so
+    /// [`take`](Self::take) would pass it over; the window that owns its from-tracklet decodes and checks it
+    /// (every link whose from-tracklet is known is decoded by at least that window, and a link that names
+    /// no known tracklet, or whose bytes do not say, by every window, which refuses it as the whole does).
+    pub fn decodes(&self, link: &[u8]) -> bool {
+        let from = json_bytes::field(link, "from_tracklet_id").ok().flatten();
+        let from = from.and_then(|v| json_bytes::string(v).ok().flatten());
+        from.and_then(|id| self.place.get(id.as_ref()).copied())
+            .is_none_or(|p| p.inside)
     }
 
     /// Whether link `index` of the scores is in the window (both its ends are), counting it; a link out of

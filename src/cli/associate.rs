@@ -148,7 +148,8 @@ struct WindowScores {
 }
 
 /// Reads window `spec` of a scores file: every tracklet (checked as the whole network's), then the links one
-/// at a time, keeping the window's as arcs; with the file's SHA-256.
+/// at a time, keeping the window's as arcs (a link out of a tracklet outside the window is passed over
+/// undecoded: [`Window::decodes`]); with the file's SHA-256.
 fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Network, String, WindowScores)> {
     let reader = LogReader::open(path)?;
     expect_kind(&reader, "associate", Kind::Scores)?;
@@ -162,12 +163,20 @@ fn read_window(path: &Path, spec: &WindowSpec) -> anyhow::Result<(Network, Strin
             let tracklets: Vec<TrackletScore> = all.iter().filter(|t| window.holds(t)).cloned().collect();
             let index = TrackletIndex::new(&tracklets).expect("a part of checked tracklets is checked");
             let (mut arcs, mut link_index) = (Vec::new(), Vec::new());
-            for (k, m) in reader.read::<LinkScore>("/score/links")?.enumerate() {
-                let l = m?.record;
-                if window.take(k, &l).with_context(context)? {
-                    arcs.push(index.arc(k, &l).expect("the window holds both ends of its links"));
-                    link_index.push(k);
+            let mut links = reader.read::<LinkScore>("/score/links")?;
+            let mut k = 0;
+            while let Some(m) = links.next_if(|data| window.decodes(data)) {
+                if let Some(m) = m? {
+                    if window.take(k, &m.record).with_context(context)? {
+                        arcs.push(
+                            index
+                                .arc(k, &m.record)
+                                .expect("the window holds both ends of its links"),
+                        );
+                        link_index.push(k);
+                    }
                 }
+                k += 1;
             }
             let record = window.record().clone();
             let owned = all.iter().filter(|t| window.owns(t)).cloned().collect();

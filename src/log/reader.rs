@@ -683,16 +683,21 @@ pub struct Records<'a, T> {
     _type: PhantomData<fn() -> T>,
 }
 
-impl<T: Record> Iterator for Records<'_, T> {
-    type Item = Result<Stamped<T>, LogError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
+impl<T: Record> Records<'_, T> {
+    /// The next message, decoded if `wanted` says so of its bytes (`Ok(None)` when it does not: the message
+    /// is passed over undecoded, so what its record would refuse is not seen).
+    pub fn next_if(&mut self, wanted: impl FnOnce(&[u8]) -> bool) -> Option<Result<Option<Stamped<T>>, LogError>> {
         let path = &self.raw.reader.path;
         let decoded = self.raw.next_with(|m| {
+            if !wanted(m.data) {
+                return Ok(None);
+            }
             decode::<T>(m.data)
-                .map(|record| Stamped {
-                    log_time_ns: m.log_time_ns,
-                    record,
+                .map(|record| {
+                    Some(Stamped {
+                        log_time_ns: m.log_time_ns,
+                        record,
+                    })
                 })
                 .map_err(|(json_path, message)| LogError::Decode {
                     path: path.clone(),
@@ -704,6 +709,15 @@ impl<T: Record> Iterator for Records<'_, T> {
                 })
         });
         decoded.map(|r| r.and_then(|inner| inner))
+    }
+}
+
+impl<T: Record> Iterator for Records<'_, T> {
+    type Item = Result<Stamped<T>, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_if(|_| true)
+            .map(|r| r.map(|kept| kept.expect("every message is wanted")))
     }
 }
 

@@ -354,3 +354,83 @@ fn stitch_refuses_windows_that_do_not_belong_together() {
     );
     assert!(!out.exists());
 }
+
+/// A window passes over the links out of tracklets outside it undecoded; the window that owns a link's
+/// from-tracklet decodes it, and refuses a bad one as the single run does, naming the file, the message and
+/// the field. So every link of the scores is checked by some window.
+#[test]
+fn a_bad_link_is_refused_by_the_window_that_owns_its_from_tracklet() {
+    use argus::log::{LogWriter, Provenance, RecordKind};
+    let dir = scratch();
+    let scores = scores(dir.path());
+    let tracklets: Vec<TrackletScore> = read(&scores, "/score/tracklets");
+    let links: Vec<LinkScore> = read(&scores, "/score/links");
+    // The cores of 2 windows meet at first + ⌊span / 2⌋ (as `argus associate --windows` cuts them).
+    let first = tracklets.iter().map(|t| t.start_ns).min().unwrap();
+    let last = tracklets.iter().map(|t| t.end_ns.max(t.start_ns)).max().unwrap();
+    let boundary = first + (last + 1 - first) / 2;
+    let overlap_s = 1.0;
+    let tracklet = |id: &str| tracklets.iter().find(|t| t.tracklet_id == id).unwrap();
+    // A link whose from-tracklet starts after window 0 ends: window 1 owns it, window 0 never holds it.
+    let bad = links
+        .iter()
+        .position(|l| tracklet(&l.from_tracklet_id).start_ns > boundary + 1_000_000_000)
+        .expect("a link out of a tracklet of the second half");
+
+    let broken = dir.path().join("broken-scores.mcap");
+    let mut w = LogWriter::create(&broken).unwrap();
+    let mut t = w.channel::<TrackletScore>("/score/tracklets").unwrap();
+    for s in &tracklets {
+        w.write(&mut t, s.start_ns, s).unwrap();
+    }
+    let mut l = w.channel_of("/score/links", &RecordKind::of::<LinkScore>()).unwrap();
+    for (k, link) in links.iter().enumerate() {
+        let mut json = serde_json::to_value(link).unwrap();
+        if k == bad {
+            json["cost"] = serde_json::json!("cheap");
+        }
+        w.write_json(&mut l, 0, &serde_json::to_vec(&json).unwrap()).unwrap();
+    }
+    w.finish(&Provenance::new("score", &serde_json::json!({}))).unwrap();
+
+    let attempt = |k: &str| {
+        let out = dir.path().join(format!("window-{k}.mcap"));
+        let o = argus([
+            OsString::from("-q"),
+            "associate".into(),
+            broken.clone().into(),
+            "--windows".into(),
+            "2".into(),
+            "--window".into(),
+            k.into(),
+            "--overlap-s".into(),
+            overlap_s.to_string().into(),
+            "-o".into(),
+            out.clone().into(),
+        ]);
+        (o, out)
+    };
+    let (o, out) = attempt("0");
+    ok(&o);
+    assert!(out.exists());
+    let (o, out) = attempt("1");
+    assert!(!o.status.success(), "window 1 took the bad link");
+    let message = stderr(&o);
+    for needed in [broken.display().to_string(), "/score/links".into(), "cost".into()] {
+        assert!(message.contains(&needed), "{needed} missing from: {message}");
+    }
+    assert!(!out.exists(), "a failed window left its output");
+    let whole = argus([
+        OsString::from("-q"),
+        "associate".into(),
+        broken.clone().into(),
+        "-o".into(),
+        dir.path().join("whole.mcap").into(),
+    ]);
+    assert!(!whole.status.success());
+    assert_eq!(
+        stderr(&whole),
+        message,
+        "the window refuses the link as the single run does"
+    );
+}
