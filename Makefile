@@ -324,13 +324,15 @@ workflow-test: build-release
 ## 60: 9 GB of CSV, about 25 GB of scratch) through workflow/Snakefile on this machine (local executor, 2 cores),
 ## every job's wall, CPU and peak memory timed inside the workflow, Snakemake's own cost (the same DAG with jobs
 ## that do nothing) and its dry run; beside the single-process chain on a town of CITY_BASELINE cameras in the
-## same run, for the ratio of CPU per camera-hour. Figures for docs/scale.md and docs/benchmarks.md.
+## same run (before the city and after it), for the ratio of CPU per camera-hour. Figures for docs/scale.md and
+## docs/benchmarks.md. Learning runs in the fewest blocks whose jobs stay under 2 GB at 1,000 cameras: 2 (each
+## about 1.4 GB; 8 blocks take 0.44 GB each but twice the CPU: docs/scale.md).
 .PHONY: bench-city bench-city-jobs
 CITY_CAMERAS ?= 1000
 CITY_MINUTES ?= 60
 CITY_SHARDS ?= 80
 CITY_SCORE_SHARDS ?= 8
-CITY_LEARN_SHARDS ?= 8
+CITY_LEARN_SHARDS ?= 2
 CITY_WINDOWS ?= 4
 CITY_BASELINE ?= 100
 bench-city: build-release

@@ -8,7 +8,7 @@ Then the chain through the workflow itself (local executor, 2 cores), each job t
 (tools/job_timer.py), beside the same DAG run with jobs that do nothing (Snakemake's own cost) and its dry run
 (the DAG alone). With --sharded-only, only the sharded chain (a city whose single-process jobs do not fit one
 machine): its CPU per camera-hour and its largest job's peak, with --baseline-cameras beside the single
-process on a smaller town in the same run. `argus split` of the single run's scene is
+process on a smaller town in the same run, before the city and again after it. `argus split` of the single run's scene is
 timed beside them (what the workflow ran before ingest wrote the shards; not part of either chain), and its
 shards compared with ingest's byte for byte.
 """
@@ -224,7 +224,7 @@ def main():
                          "(each job timed inside it) unless --no-workflow, which runs the jobs one by one")
     ap.add_argument("--baseline-cameras", type=int, default=0,
                     help="with --sharded-only: also the single-process chain on a town of this many cameras "
-                         "(as many minutes), in the same run, for the ratio of CPU per camera-hour")
+                         "(as many minutes), in the same run, before and after the city, for the ratio of CPU per camera-hour")
     args = ap.parse_args()
     a = args.argus.resolve()
     out = args.out.resolve()
@@ -241,7 +241,6 @@ def main():
     if args.sharded_only:
         print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards\n\n"
               + "\n".join([header] + rows), flush=True)
-        base = None
         if args.baseline_cameras:
             base_town = out / f"town-{args.baseline_cameras}"
             print(f"\nsingle process, a town of {args.baseline_cameras} cameras x {args.minutes} min\n\n{header}")
@@ -249,8 +248,8 @@ def main():
                 print(row("synth town", timed([a, "-q", "synth", "town", "--cameras", args.baseline_cameras,
                                                "--duration-min", args.minutes, "--seed", 1, "--out-dir", base_town],
                                               [], [base_town])), flush=True)
-            base_cpu = sum(run_single(a, base_town, out / "baseline").values())
-            base = base_cpu / (args.baseline_cameras * args.minutes / 60)
+            base_hours = args.baseline_cameras * args.minutes / 60
+            before = sum(run_single(a, base_town, out / "baseline").values()) / base_hours
         if args.no_workflow:
             jobs = run_sharded(a, args, town, out / "sharded", score_shards, header=False)
             jobs = [(n, t) for n, t in jobs if "in neither chain" not in n]
@@ -260,9 +259,16 @@ def main():
                   f"({camera_hours:g} camera-hours); largest peak {peak:.0f} MB ({name})")
         else:
             cpu = run_workflow(a, args, town, score_shards, camera_hours)
-        if base is not None:
+        if args.baseline_cameras:
+            # The single process again after the city: CPU seconds swell with the machine's load, so the ratio
+            # is taken against the mean of the two, and both are printed.
+            print(f"\nsingle process again, after the city\n\n{header}")
+            after = sum(run_single(a, base_town, out / "baseline").values()) / base_hours
+            base = (before + after) / 2
             print(f"\nCPU s per camera-hour: the city sharded {cpu / camera_hours:.3f}, the single process at "
-                  f"{args.baseline_cameras} cameras {base:.3f} (ratio {cpu / camera_hours / base:.2f})")
+                  f"{args.baseline_cameras} cameras {before:.3f} before and {after:.3f} after (ratio "
+                  f"{cpu / camera_hours / base:.2f} to their mean, {cpu / camera_hours / max(before, after):.2f} to "
+                  f"{cpu / camera_hours / min(before, after):.2f})")
         return
     print(f"town {args.cameras} cameras x {args.minutes} min, {args.shards} shards")
     s = out / "single"
