@@ -57,20 +57,28 @@ fn run(args: &[&std::ffi::OsStr]) {
 
 /// Window `k` of `n` of `scores` with `overlap_s`: the file.
 fn window(dir: &Path, scores: &Path, n: usize, k: usize, overlap_s: f64) -> PathBuf {
-    let out = dir.join(format!("window-{k}-of-{n}-{overlap_s}.mcap"));
-    run(&[
-        "associate".as_ref(),
-        scores.as_os_str(),
-        "--windows".as_ref(),
-        n.to_string().as_ref(),
-        "--window".as_ref(),
-        k.to_string().as_ref(),
-        "--overlap-s".as_ref(),
-        overlap_s.to_string().as_ref(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
+    let (o, out) = try_window(dir, scores, n, k, overlap_s);
+    ok(&o);
     out
+}
+
+/// `argus associate --windows n --window k` of `scores`: the command's output and the output's path.
+fn try_window(dir: &Path, scores: &Path, n: usize, k: usize, overlap_s: f64) -> (std::process::Output, PathBuf) {
+    let out = dir.join(format!("window-{k}-of-{n}-{overlap_s}.mcap"));
+    let o = argus([
+        OsString::from("-q"),
+        "associate".into(),
+        scores.into(),
+        "--windows".into(),
+        n.to_string().into(),
+        "--window".into(),
+        k.to_string().into(),
+        "--overlap-s".into(),
+        overlap_s.to_string().into(),
+        "-o".into(),
+        out.clone().into(),
+    ]);
+    (o, out)
 }
 
 /// `argus stitch` of `windows`: the output's path and the command's output.
@@ -393,27 +401,10 @@ fn a_bad_link_is_refused_by_the_window_that_owns_its_from_tracklet() {
     }
     w.finish(&Provenance::new("score", &serde_json::json!({}))).unwrap();
 
-    let attempt = |k: &str| {
-        let out = dir.path().join(format!("window-{k}.mcap"));
-        let o = argus([
-            OsString::from("-q"),
-            "associate".into(),
-            broken.clone().into(),
-            "--windows".into(),
-            "2".into(),
-            "--window".into(),
-            k.into(),
-            "--overlap-s".into(),
-            overlap_s.to_string().into(),
-            "-o".into(),
-            out.clone().into(),
-        ]);
-        (o, out)
-    };
-    let (o, out) = attempt("0");
+    let (o, out) = try_window(dir.path(), &broken, 2, 0, overlap_s);
     ok(&o);
     assert!(out.exists());
-    let (o, out) = attempt("1");
+    let (o, out) = try_window(dir.path(), &broken, 2, 1, overlap_s);
     assert!(!o.status.success(), "window 1 took the bad link");
     let message = stderr(&o);
     for needed in [broken.display().to_string(), "/score/links".into(), "cost".into()] {
