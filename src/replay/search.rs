@@ -188,6 +188,10 @@ struct CameraSlots {
     pd: Vec<f64>,
     /// Per slot: ln(1 − p_d) of the pair (−∞ for p_d = 1), what a look adds to a cell's ln Π (1 − p_d,c).
     log_miss: Vec<f64>,
+    /// Whether every setting's cells are in increasing order (as [`Look::cells`] are), so that a
+    /// setting's slots, read run by run, name increasing cells ([`Accumulator::refold`] reads only those
+    /// between two cells).
+    ascending: bool,
 }
 
 impl std::fmt::Debug for SlotLayout {
@@ -675,6 +679,7 @@ impl CameraSlots {
             cell: cells.iter().map(|&(k, _)| k as u32).collect(),
             pd: cells.iter().map(|&(_, pd)| pd).collect(),
             log_miss,
+            ascending: looks.iter().all(|l| l.windows(2).all(|w| w[0].0 < w[1].0)),
         }
     }
 }
@@ -1229,10 +1234,14 @@ impl<'a> Accumulator<'a> {
         for x in prep.targets(c, a) {
             let t = x.target as usize;
             let current = self.target_terms[t];
-            let known = if self.sensors[t].is_empty() || self.subsets[t].is_some() {
-                Some(self.target_part(x, true))
-            } else {
-                self.folded_known(t, x).map(|with| with - current)
+            let known = match &self.subsets[t] {
+                _ if self.sensors[t].is_empty() => Some(self.target_part(x, true)),
+                // Few subsets cost less than a bracket; a look that cannot see adds 0.
+                Some(subsets) if subsets.len() < ENUMERATED_BRACKETED || x.q <= 0.0 || self.enumerated_known(t, x) => {
+                    Some(self.target_part(x, true))
+                }
+                Some(_) => None,
+                None => self.folded_known(t, x).map(|with| with - current),
             };
             match known {
                 Some(v) => {
@@ -1243,17 +1252,16 @@ impl<'a> Accumulator<'a> {
                     scale += v.abs() + current.abs();
                 }
                 None => {
-                    let sensors: smallvec::SmallVec<[Sensor; 12]> =
-                        self.sensors[t].iter().copied().chain([prep.sensor(x)]).collect();
-                    let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, 0);
-                    // A bounded term lies up to the tolerance above the exact one the bracket holds.
-                    let u = u + prep.tolerance_nats;
+                    let looks = self.sensors[t].len() as u32;
+                    let enumerated = self.subsets[t].is_some();
+                    let (l, u) = self.part_bracket(x.target, looks, x, current, enumerated, 0);
                     parts.push(DeferredPart::Folded {
                         target: x.target,
-                        looks: self.sensors[t].len() as u32,
+                        looks,
                         look: *x,
                         current,
                         bracket: (l, u),
+                        enumerated,
                     });
                     lower += l - current;
                     upper += u - current;
@@ -1306,26 +1314,65 @@ impl<'a> Accumulator<'a> {
     /// `interval` with its bracketed targets split one level deeper on their first detections
     /// ([`crate::replay::information::conditioned_bracket`]), on the looks each had when it was taken.
     fn deepen(&self, interval: &mut GainInterval) {
-        let problem = self.problem;
         interval.depth += 1;
         let depth = interval.depth;
         for part in &mut interval.parts {
+            // An enumerated target's bracket stays: split twice it costs about what its subsets do.
             if let DeferredPart::Folded {
                 target,
                 looks,
                 look,
+                current,
                 bracket,
-                ..
+                enumerated: false,
             } = part
             {
-                let before = &self.sensors[*target as usize][..*looks as usize];
-                let sensors: smallvec::SmallVec<[Sensor; 12]> =
-                    before.iter().copied().chain([self.prep.sensor(look)]).collect();
-                let (l, u) = expected_target_information_bracket(&sensors, problem.exact_max_cameras, depth);
-                *bracket = (l, u + self.prep.tolerance_nats);
+                *bracket = self.part_bracket(*target, *looks, look, *current, false, depth);
             }
         }
         self.tighten(interval);
+    }
+
+    /// The bracket of a target's term with look x, on its first `looks` looks and with the term `current`
+    /// they had, split `depth` levels on the first detections: where its expectation folds looks in, the
+    /// term ([`expected_target_information_bracket`], raised by the tolerance: a bounded term lies up to
+    /// it above the exact one the bracket holds); where it is `enumerated` over its subsets D, the term as
+    /// [`Accumulator::target_gain`] adds to it, q·with + (1 − q)·current with with = Σ_D w_D·g(J_D + K_x)
+    /// (with itself where q ≥ 1), with bracketed as the expectation over those looks with x certain. So
+    /// the part, that term minus `current`, lies in the bracket minus `current` either way.
+    fn part_bracket(
+        &self,
+        target: u32,
+        looks: u32,
+        x: &LookTarget,
+        current: f64,
+        enumerated: bool,
+        depth: usize,
+    ) -> (f64, f64) {
+        let (prep, max) = (self.prep, self.problem.exact_max_cameras);
+        let before = &self.sensors[target as usize][..looks as usize];
+        let mut look = prep.sensor(x);
+        if !enumerated {
+            let sensors: smallvec::SmallVec<[Sensor; 12]> = before.iter().copied().chain([look]).collect();
+            let (l, u) = expected_target_information_bracket(&sensors, max, depth);
+            return (l, u + prep.tolerance_nats);
+        }
+        let q = look.q;
+        look.q = 1.0;
+        let sensors: smallvec::SmallVec<[Sensor; 12]> = before.iter().copied().chain([look]).collect();
+        let (l, u) = expected_target_information_bracket(&sensors, max, depth);
+        if q >= 1.0 {
+            (l, u)
+        } else {
+            (q * l + (1.0 - q) * current, q * u + (1.0 - q) * current)
+        }
+    }
+
+    /// Whether the decision's memo knows target t's sum over its subsets with look x on its present looks
+    /// ([`Accumulator::target_gain`]'s memo).
+    fn enumerated_known(&self, t: usize, x: &LookTarget) -> bool {
+        let memo = self.prep.target_memo.borrow();
+        matches!(memo.get(&(t, x.id)), Some((keys, _)) if *keys == self.sensor_keys[t])
     }
 
     /// `interval`'s ends made the narrower of what they are and what its parts now give: the exact parts
@@ -1370,9 +1417,20 @@ impl<'a> Accumulator<'a> {
 
     /// A bracketed target's part of a gain, computed as [`Accumulator::resolve`] computes it: its term
     /// with the look on the looks it had when the interval was taken, minus its term then.
-    fn folded_part(&self, target: u32, looks: u32, look: &LookTarget, current: f64) -> f64 {
+    fn folded_part(&self, target: u32, looks: u32, look: &LookTarget, current: f64, enumerated: bool) -> f64 {
         let t = target as usize;
         let extra = self.prep.sensor(look);
+        if enumerated {
+            if looks as usize == self.sensors[t].len() {
+                return self.target_part(look, true);
+            }
+            // The subsets of the looks it had, made again as `add_target` made them (the same bits).
+            let mut subsets: Subsets = vec![(1.0, Matrix4::zeros())];
+            for s in &self.sensors[t][..looks as usize] {
+                add_to_subsets(&mut subsets, s);
+            }
+            return enumerated_gain(subsets_sum(&subsets, &extra), current, &extra);
+        }
         if looks as usize == self.sensors[t].len() {
             // The target's looks are those it had: its term then is its term now.
             self.folded_target_gain(t, &extra, Some(look.id))
@@ -1408,8 +1466,9 @@ impl<'a> Accumulator<'a> {
                     looks,
                     look,
                     current,
+                    enumerated,
                     ..
-                } => self.folded_part(target, looks, &look, current),
+                } => self.folded_part(target, looks, &look, current, enumerated),
             };
         }
         self.problem.total(Terms {
@@ -1640,21 +1699,12 @@ impl<'a> Accumulator<'a> {
         if extra.q <= 0.0 {
             return 0.0;
         }
-        let compute = || -> f64 {
-            subsets
-                .iter()
-                .map(|(w, j)| w * whitened_information(&(j + extra.information)))
-                .sum()
-        };
+        let compute = || subsets_sum(subsets, extra);
         let with = match id {
             None => compute(),
             Some(id) => self.recall(&self.prep.target_memo, (t, id), t, compute),
         };
-        if extra.q >= 1.0 {
-            with - current
-        } else {
-            extra.q * (with - current)
-        }
+        enumerated_gain(with, current, extra)
     }
 
     /// Target t's gain from one more (whitened) look where its expectation folds the least likely looks
@@ -1823,7 +1873,11 @@ impl<'a> Accumulator<'a> {
                 }
             }
         }
+        // The refolded cells lie from `lowest` to `highest`: a setting whose cells ascend has none before
+        // or after them.
+        let (mut lowest, mut highest) = (u32::MAX, 0u32);
         for &k in cells.iter() {
+            (lowest, highest) = (lowest.min(k), highest.max(k));
             let k = k as usize;
             self.cells[k] = CellState::UNSEEN;
             self.cell_ids[k] = prep.unseen;
@@ -1853,9 +1907,20 @@ impl<'a> Accumulator<'a> {
                 }
             }
             let slots = prep.slots(c);
-            for &(first, end) in prep.runs(c, a) {
-                for slot in first as usize..end as usize {
-                    let k = slots.cell[slot] as usize;
+            'runs: for &(first, end) in prep.runs(c, a) {
+                let (mut first, end) = (first as usize, end as usize);
+                if slots.ascending {
+                    if slots.cell[first] > highest {
+                        break;
+                    }
+                    first += slots.cell[first..end].partition_point(|&k| k < lowest);
+                }
+                for slot in first..end {
+                    let k = slots.cell[slot];
+                    if slots.ascending && k > highest {
+                        break 'runs;
+                    }
+                    let k = k as usize;
                     if cell[k] != 0 {
                         self.cells[k] = self.cells[k].after(slots.pd[slot], slots.log_miss[slot], pf);
                         cell[k] = 2;
@@ -1912,6 +1977,11 @@ struct GainInterval {
     depth: usize,
 }
 
+/// The fewest subsets of detecting looks at which a gain interval brackets a target whose expectation
+/// enumerates them, rather than summing them (the bracket costs 2n + 1 determinants for n uncertain looks,
+/// the sum 2^n).
+const ENUMERATED_BRACKETED: usize = 32;
+
 /// How deep [`GainInterval::narrow`] splits brackets before it enumerates, with a tolerance of 0
 /// ([`Prepared::deepest`]).
 const DEEPEST: usize = 2;
@@ -1956,10 +2026,11 @@ impl GainInterval {
                 looks,
                 look,
                 current,
+                enumerated,
                 ..
             } = self.parts[i]
             {
-                self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current));
+                self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current, enumerated));
             }
         }
         if self.parts.iter().any(|p| matches!(p, DeferredPart::Folded { .. })) {
@@ -1982,6 +2053,8 @@ enum DeferredPart {
         current: f64,
         /// The bracket of the target's term with the look (raised by the tolerance) at the interval's depth.
         bracket: (f64, f64),
+        /// Whether the target's expectation enumerates its subsets ([`Accumulator::part_bracket`]).
+        enumerated: bool,
     },
 }
 
@@ -2006,6 +2079,25 @@ fn add_to_subsets(subsets: &mut Subsets, s: &Sensor) {
     }
     subsets[..n].iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
     subsets.retain(|(w, _)| *w > 0.0);
+}
+
+/// Σ_D w_D·½·ln|I + J_D + K| over a target's subsets D of detecting looks, for one more look of
+/// whitened information K ([`Accumulator::target_gain`]).
+fn subsets_sum(subsets: &[(f64, Matrix4<f64>)], extra: &Sensor) -> f64 {
+    subsets
+        .iter()
+        .map(|(w, j)| w * whitened_information(&(j + extra.information)))
+        .sum()
+}
+
+/// An enumerated target's gain from one more look (visibility q > 0) given `with`
+/// ([`subsets_sum`]) and its term `current`: E[I(S ∪ x)] − E[I(S)] = q·(with − current).
+fn enumerated_gain(with: f64, current: f64, extra: &Sensor) -> f64 {
+    if extra.q >= 1.0 {
+        with - current
+    } else {
+        extra.q * (with - current)
+    }
 }
 
 /// One camera's part of a decision.
@@ -3259,6 +3351,65 @@ fn greedy_search(
 mod tests {
     use super::*;
     use crate::replay::information::cell_information;
+
+    /// A gain interval brackets an enumerated target (its subsets summed in [`subsets_sum`]) without
+    /// summing them, holds the gain, and resolves to the gain's bits, also once the target has more looks
+    /// (as a lazy key from an earlier round does).
+    #[test]
+    fn enumerated_targets_are_bracketed_and_resolve_to_the_gain() {
+        let looks = (0..7)
+            .map(|c| {
+                let information = Matrix4::from_diagonal(&nalgebra::Vector4::new(
+                    40.0 * (c + 1) as f64,
+                    25.0 + 5.0 * c as f64,
+                    1.0,
+                    0.5,
+                ));
+                vec![Look {
+                    targets: vec![TargetLook {
+                        target: 0,
+                        w: 0.55 + 0.06 * c as f64,
+                        information,
+                    }],
+                    cells: Vec::new(),
+                    bonus_nats: 0.0,
+                }]
+            })
+            .collect();
+        let problem = Problem {
+            targets: vec![Matrix4::identity() * 0.02],
+            cells: Vec::new(),
+            looks,
+            objective: Objective::Exact,
+            weight_targets: 1.0,
+            weight_exploration: 1.0,
+            exact_max_cameras: 10,
+            false_alarm_per_cell: 0.0,
+            layout: None,
+        };
+        let prep = Prepared::new(&problem, &mut Scratch::default(), Mode::EXACT).expect("the priors are definite");
+        let mut acc = Accumulator::new(&problem, &prep);
+        for c in 0..5 {
+            acc.add(c, 0);
+        }
+        assert!(acc.subsets[0].as_ref().is_some_and(|s| s.len() >= ENUMERATED_BRACKETED));
+        let mut interval = acc.gain_interval(5, 0);
+        assert!(interval.exact.is_none(), "the target is bracketed");
+        let gain = problem.total(acc.gain_with(5, 0, true));
+        assert!(
+            interval.lo <= gain && gain <= interval.hi,
+            "{} <= {gain} <= {}",
+            interval.lo,
+            interval.hi
+        );
+        assert_eq!(acc.resolve(&interval).to_bits(), gain.to_bits());
+        acc.add(6, 0);
+        assert_eq!(acc.resolve(&interval).to_bits(), gain.to_bits());
+        while interval.exact.is_none() {
+            interval.narrow_one(&acc);
+        }
+        assert_eq!(interval.exact.map(f64::to_bits), Some(gain.to_bits()));
+    }
 
     /// The one-logarithm form of eq. (10) is the four-logarithm one, to rounding, over existence and miss
     /// chances from 0 to 1 (ln m given as the sum of the looks' ln(1 − p_d), as `Accumulator::add` keeps it).
