@@ -38,9 +38,12 @@
 //! - **Decisions by intervals, where a target folds looks in** (`Prepared::interval`: the exact objective,
 //!   a target more cameras may see than its expectation enumerates; never the reference). A gain is then
 //!   held as an interval ([`Accumulator::gain_interval`]): every part as the exact gain computes it but a
-//!   folded target's term with the look, which is bracketed without its 2^m subsets. With g(A) =
-//!   ½·ln|I + A| and the looks' detections independent (look r with chance q_r, whitened information
-//!   K_r), the term is E_D[g(B + Σ_{r∈D} K_r)] (B: the certain and folded looks). Above, Jensen on the
+//!   folded target's term with the look, which is bracketed without its 2^m subsets, and an enumerated
+//!   target's part where it has [`ENUMERATED_BRACKETED`] subsets or more ([`Accumulator::part_bracket`]:
+//!   the part is q·(with − current), with = Σ_D w_D·g(J_D + K_x) the expectation over its looks with x
+//!   certain, bracketed the same way but not split deeper, where it costs about what its subsets do).
+//!   With g(A) = ½·ln|I + A| and the looks' detections independent (look r with chance q_r, whitened
+//!   information K_r), the term is E_D[g(B + Σ_{r∈D} K_r)] (B: the certain and folded looks). Above, Jensen on the
 //!   concave g: g(B + Σ q_r K_r), the looks weighted by their visibilities (also the folded targets'
 //!   upper bound in [`Accumulator::upper_gain`], in place of ½·ln|I + Σ K + K_x|). Below, the mean field:
 //!   the expectation telescopes, E = g(B) + Σ_r q_r·E[h_r(B + S_{r−1})] with S_r the detected information
@@ -51,7 +54,8 @@
 //!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then one
 //!   target at a time, the widest bracket first, computed exactly on the looks it was taken on
 //!   ([`GainInterval::narrow_one`]; once every target is, [`Accumulator::resolve`]: the same function,
-//!   the parts summed in order, the same bits), so that a comparison stops computing a zoom-1 view's 200
+//!   the parts summed in order, the same bits; an enumerated target's subsets are made again from the
+//!   looks it had where it has more now), so that a comparison stops computing a zoom-1 view's 200
 //!   targets as soon as it is decided.
 //!   With a tolerance the searched term is the bounded one, which lies up to the tolerance above the
 //!   enumerated term the brackets hold (a subtree bounded above a split's depth is at its own Jensen end,
@@ -68,8 +72,9 @@
 //!   ([`Accumulator::settle_terms`]), not on each prefix as they are added. The sweeps' other cameras
 //!   are the whole set of looks, kept as the settings change, with only the cells and targets that the
 //!   sweeping camera's own setting sees refolded without it ([`Accumulator::refold`]: those cells' states
-//!   made again from no look in the cameras' order and settled once, those targets' looks added again
-//!   and their terms taken once; every other cell and target is the whole set's, the same bits as
+//!   made again from no look in the cameras' order and settled once, each other camera's slots read only
+//!   from the lowest of those cells to the highest where its settings' cells ascend, those targets' looks
+//!   added again and their terms taken once; every other cell and target is the whole set's, the same bits as
 //!   adding the other cameras one by one). The assessment's runner-up and extra-gain passes narrow an
 //!   interval one target at a time too, until it is ruled out or exact, where they computed whole gains.
 //!   Settings of one look take one initial key and one sweep bound, computed once.
@@ -628,10 +633,14 @@ impl CameraSlots {
         // Per slot: its detection chance's bits and the cell's slot before it.
         let mut chain: Vec<(u64, u32)> = Vec::new();
         let mut cells: Vec<(usize, f64)> = Vec::new();
+        let mut ascending = true;
         for &a in &order {
             let first_run = runs.len() as u32;
             let mut run = (NO_SLOT, NO_SLOT);
+            let mut before = None;
             for &(k, pd) in looks[a] {
+                ascending &= before.is_none_or(|b| b < k);
+                before = Some(k);
                 let bits = pd.to_bits();
                 // The head's chance is kept beside it: most cells find their slot there.
                 let (head_bits, head) = last_slot[k];
@@ -679,7 +688,7 @@ impl CameraSlots {
             cell: cells.iter().map(|&(k, _)| k as u32).collect(),
             pd: cells.iter().map(|&(_, pd)| pd).collect(),
             log_miss,
-            ascending: looks.iter().all(|l| l.windows(2).all(|w| w[0].0 < w[1].0)),
+            ascending,
         }
     }
 }
