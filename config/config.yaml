@@ -16,7 +16,9 @@ shards: 4
 # `score --learn`.
 score_shards: 4
 # Blocks of cameras score --learn runs in (`argus score --learn --shards`), before one
-# `score --learn --from-shards` fits the models from their parts.
+# `score --learn --from-shards` fits the models from their parts. Each block reads the whole scene for its
+# GPS fixes, so the fewest blocks whose jobs fit mem_mb cost the least CPU (2 at 1,000 cameras x 1 h, each
+# about 1.4 GB: docs/scale.md).
 learn_shards: 4
 # Time windows of associate (`argus associate --windows`, then `argus stitch`); 0: associate is one job.
 associate_windows: 0
