@@ -2,13 +2,13 @@
 //! shard), `--from-shards` fits the models from every block's part and writes the model file the single
 //! `score --learn` writes, byte for byte.
 
-use super::{apply, open_inputs, shard_provenance, Args, SCENE_TOPICS};
+use super::{apply, gps_on, open_inputs, shard_provenance, Args, SCENE_TOPICS};
 use crate::cli::ingest::{report_diagnostics, write_all};
 use crate::cli::input::{expect_made_from, reading_done, reading_shown, records};
 use crate::cli::{Outcome, Ui};
 use argus::log::reader::decode;
 use argus::log::{json_bytes, LogReader, LogWriter, Provenance};
-use argus::scene::traffic::{AreaLink, CrossCameraIdentity, GpsFix, ImageArea, TransitEvent};
+use argus::scene::traffic::{AreaLink, CrossCameraIdentity, ImageArea, TransitEvent};
 use argus::scene::Camera;
 use argus::score::{self, LearnCamera, LearnLabel, LearnShardParams, LearnSpeed, PathFacts, ScoreInput, ScoreParams};
 use argus::tracklets::Tracklet;
@@ -91,13 +91,7 @@ pub fn run_block(
                 &own.iter().map(|&i| &facts[i]).collect::<Vec<_>>(),
                 params,
             );
-            let gps: Vec<GpsFix> = scene_reader
-                .read_kept_as::<GpsFix, GpsFix>(SCENE_TOPICS[4], |data| {
-                    decode::<GpsFix>(data).map(|f| grounds.keeps(&f).then_some(f))
-                })?
-                .into_iter()
-                .map(|s| s.record)
-                .collect();
+            let gps = gps_on(&scene_reader, SCENE_TOPICS[4], &grounds)?;
             Ok((s, block, wanted.len(), tracklets, facts, gps))
         },
     );

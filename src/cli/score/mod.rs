@@ -204,13 +204,7 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
                 &facts.iter().collect::<Vec<_>>(),
                 &params,
             );
-            let gps: Vec<GpsFix> = scene_reader
-                .read_kept_as::<GpsFix, GpsFix>(gps, |data| {
-                    decode::<GpsFix>(data).map(|f| grounds.keeps(&f).then_some(f))
-                })?
-                .into_iter()
-                .map(|s| s.record)
-                .collect();
+            let gps = gps_on(&scene_reader, gps, &grounds)?;
             let identities: Vec<CrossCameraIdentity> = records(&scene_reader, identities)?;
             Ok((tracklets, facts, cameras, areas, links, transits, gps, identities))
         },
@@ -407,4 +401,13 @@ pub(crate) fn require_topic(reader: &LogReader, path: &Path, topic: &str, expect
             path.display()
         )
     }
+}
+
+/// The GPS fixes of the scene's `topic` that some camera's ground in `grounds` keeps (only those are ever
+/// compared with a tracklet; a city's GPS is mostly between cameras), decoded in parallel.
+pub(super) fn gps_on(reader: &LogReader, topic: &str, grounds: &score::Grounds) -> anyhow::Result<Vec<GpsFix>> {
+    let kept = reader.read_kept_as::<GpsFix, GpsFix>(topic, |data| {
+        decode::<GpsFix>(data).map(|f| grounds.keeps(&f).then_some(f))
+    })?;
+    Ok(kept.into_iter().map(|s| s.record).collect())
 }
