@@ -796,3 +796,75 @@ fn fails_in_one_line(args: Vec<OsArg>, expected: &[&str], out: &Path) {
     assert_eq!(e.trim().lines().count(), 1, "{e}");
     assert!(!out.exists());
 }
+
+/// `argus bench shards` walks every message of the shards it is given (a split's: read and written again, no
+/// merge; a stage's: also written into one file about the size `argus merge` writes), and leaves no file
+/// behind.
+#[test]
+fn bench_shards_counts_every_message_and_leaves_nothing() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let split = d.join("split");
+    run(&[
+        &"-q",
+        &"split",
+        &scene,
+        &"--by",
+        &"camera",
+        &"--shards",
+        &"2",
+        &"--out-dir",
+        &split,
+    ]);
+    let shards = [split.join("shard-0.mcap"), split.join("shard-1.mcap")];
+    let tracklets = [d.join("t0.mcap"), d.join("t1.mcap")];
+    for (s, t) in shards.iter().zip(&tracklets) {
+        run(&[&"-q", &"tracklets", s, &"-o", t]);
+    }
+    let merged = d.join("merged.mcap");
+    run(&[&"-q", &"merge", &tracklets[0], &tracklets[1], &"-o", &merged]);
+    let out = d.join("bench");
+    let bench = |files: &[PathBuf], flags: &[&str]| -> serde_json::Value {
+        let mut args: Vec<std::ffi::OsString> = vec!["bench".into(), "shards".into()];
+        args.extend(files.iter().map(|f| f.clone().into_os_string()));
+        args.extend(flags.iter().map(|f| f.into()));
+        args.extend(["--out-dir".into(), out.clone().into_os_string(), "--json".into()]);
+        let o = argus(args);
+        ok(&o);
+        serde_json::from_slice(&o.stdout).expect("bench shards --json prints one JSON object")
+    };
+    let count = |files: &[PathBuf]| files.iter().map(|f| messages(f).len() as u64).sum::<u64>();
+
+    let of_split = bench(&shards, &[]);
+    assert_eq!(of_split["split"], true, "{of_split}");
+    assert_eq!(of_split["messages"].as_u64(), Some(count(&shards)), "{of_split}");
+    assert!(of_split["again_bytes"].as_u64().is_some_and(|b| b > 0), "{of_split}");
+    assert!(
+        of_split["read_and_write_merged"].is_null(),
+        "a split is never merged: {of_split}"
+    );
+
+    let of_stage = bench(&tracklets, &[]);
+    assert_eq!(of_stage["split"], false, "{of_stage}");
+    assert_eq!(of_stage["messages"].as_u64(), Some(count(&tracklets)), "{of_stage}");
+    let (bench_merged, merge_wrote) = (
+        of_stage["merged_bytes"].as_u64().expect("a stage's shards are merged") as f64,
+        std::fs::metadata(&merged).unwrap().len() as f64,
+    );
+    // One shard after the other compresses a little better than merge's interleaving in log time.
+    assert!(
+        (0.8..=1.0).contains(&(bench_merged / merge_wrote)),
+        "the one file is about the size merge writes: {bench_merged} against {merge_wrote}"
+    );
+
+    let read_only = bench(&[merged.clone()], &["--read-only"]);
+    assert_eq!(read_only["messages"].as_u64(), Some(count(&[merged])), "{read_only}");
+    assert!(read_only["read_and_write_again"].is_null(), "{read_only}");
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert!(left.is_empty(), "bench shards left {left:?} in its --out-dir");
+}

@@ -10,6 +10,7 @@ mod flow;
 mod ingest;
 mod log;
 mod replay;
+mod shards;
 mod tracklets;
 
 use crate::cli::{Outcome, Ui};
@@ -50,6 +51,10 @@ enum What {
     /// Time `argus export mot`'s phases on one core (read the tracklets, read the ground truth, write the
     /// text, write the folder), beside the generic reader's decode of the same messages.
     Export(export::ExportBenchArgs),
+    /// What shards cost under the stage contract beyond the stage's work, on one core: read them (decompress,
+    /// walk the messages), write them again through the writer that wrote them, and write them into one
+    /// file (the least `argus merge` costs)
+    Shards(shards::ShardsBenchArgs),
 }
 
 pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
@@ -61,5 +66,6 @@ pub fn run(args: Args, ui: &Ui) -> anyhow::Result<Outcome> {
         What::Tracklets(a) => tracklets::bench_tracklets(a),
         What::Flow(a) => flow::bench_flow(a),
         What::Export(a) => export::bench_export(a, ui),
+        What::Shards(a) => shards::bench_shards(a),
     }
 }
