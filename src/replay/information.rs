@@ -132,11 +132,11 @@ pub struct Bounded {
 /// in at their expected information; of the enumerated, the certain ones (q = 1) are in every term with
 /// weight 1, so they are folded in exactly too. Returns the folded information, the enumerated looks and
 /// the index of the first uncertain one among them.
-fn enumerated_looks<'s>(
-    sensors: impl IntoIterator<Item = &'s Sensor>,
+fn enumerated_looks(
+    sensors: &[Sensor],
     exact_max_cameras: usize,
-) -> (Matrix4<f64>, smallvec::SmallVec<[&'s Sensor; 12]>, usize) {
-    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.into_iter().filter(|s| s.q > 0.0).collect();
+) -> (Matrix4<f64>, smallvec::SmallVec<[&Sensor; 12]>, usize) {
+    let mut live: smallvec::SmallVec<[&Sensor; 12]> = sensors.iter().filter(|s| s.q > 0.0).collect();
     live.sort_by(|a, b| b.q.total_cmp(&a.q));
     let exact = live.len().min(exact_max_cameras);
     let certain = live[..exact].iter().take_while(|s| s.q >= 1.0).count();
@@ -164,8 +164,8 @@ fn enumerated_looks<'s>(
 /// at most `gap` ≤ `tolerance_nats` above it, and is exactly it, bit for bit, when nothing is bounded
 /// (always with a tolerance of 0). Each bounded node is taken at its own Jensen end, so by concavity the
 /// value is at most Jensen's bound of the whole, g(B + Σ q K).
-pub fn expected_target_information_bounded<'s>(
-    sensors: impl IntoIterator<Item = &'s Sensor>,
+pub fn expected_target_information_bounded(
+    sensors: &[Sensor],
     exact_max_cameras: usize,
     tolerance_nats: f64,
 ) -> Bounded {
@@ -235,11 +235,7 @@ fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
 ///
 /// `depth` conditions on the first detections: 0 is the mean-field bracket of every enumerated look,
 /// d > 0 splits on which look detects first ([`conditioned_bracket`]).
-pub fn expected_target_information_bracket<'s>(
-    sensors: impl IntoIterator<Item = &'s Sensor>,
-    exact_max_cameras: usize,
-    depth: usize,
-) -> (f64, f64) {
+pub fn expected_target_information_bracket(sensors: &[Sensor], exact_max_cameras: usize, depth: usize) -> (f64, f64) {
     let (base, live, first_uncertain) = enumerated_looks(sensors, exact_max_cameras);
     conditioned_bracket(&base, &live[first_uncertain..], depth)
 }

@@ -75,11 +75,7 @@
 //!   made again from no look in the cameras' order and settled once, each other camera's slots read only
 //!   from the lowest of those cells to the highest where its settings' cells ascend, those targets' looks
 //!   added again and their terms taken once; every other cell and target is the whole set's, the same bits as
-//!   adding the other cameras one by one). A camera's sweep made again in a later pass is its former
-//!   sweep moved on ([`Sweep::moved_on`]): the same sweep where no other camera changed setting since (a
-//!   camera's own setting is not in its others), else its others refolded only on what the other cameras'
-//!   settings before and after their changes see, or made from the whole set as above, whichever
-//!   refolds fewer cells. The assessment's runner-up and extra-gain passes narrow an
+//!   adding the other cameras one by one). The assessment's runner-up and extra-gain passes narrow an
 //!   interval one target at a time too, until it is ruled out or exact, where they computed whole gains.
 //!   Settings of one look take one initial key and one sweep bound, computed once.
 
@@ -748,20 +744,17 @@ fn same_look(x: &Look, y: &Look) -> bool {
 /// enumerates) has its unlikely subsets bounded ([`expected_target_information_bounded`]): the value is
 /// then at most `gap` above the enumerated one.
 fn target_term(problem: &Problem, looks: &[Sensor], extra: Option<&Sensor>, tolerance_nats: f64) -> Bounded {
-    let sensors = looks.iter().chain(extra);
+    let sensors: smallvec::SmallVec<[Sensor; 12]> = looks.iter().chain(extra).copied().collect();
     match problem.objective {
         Objective::Exact => {
-            let folds = sensors.clone().filter(|s| s.q > 0.0).count() > problem.exact_max_cameras;
+            let folds = sensors.iter().filter(|s| s.q > 0.0).count() > problem.exact_max_cameras;
             let tolerance = if folds { tolerance_nats } else { 0.0 };
-            expected_target_information_bounded(sensors, problem.exact_max_cameras, tolerance)
+            expected_target_information_bounded(&sensors, problem.exact_max_cameras, tolerance)
         }
-        Objective::Paper => {
-            let sensors: smallvec::SmallVec<[Sensor; 12]> = sensors.copied().collect();
-            Bounded {
-                value: paper_target_information(&Matrix4::identity(), &sensors),
-                gap: 0.0,
-            }
-        }
+        Objective::Paper => Bounded {
+            value: paper_target_information(&Matrix4::identity(), &sensors),
+            gap: 0.0,
+        },
     }
 }
 
@@ -1365,25 +1358,23 @@ impl<'a> Accumulator<'a> {
         enumerated: bool,
         depth: usize,
     ) -> (f64, f64) {
-        let mut look = self.prep.sensor(x);
+        let (prep, max) = (self.prep, self.problem.exact_max_cameras);
+        let before = &self.sensors[target as usize][..looks as usize];
+        let mut look = prep.sensor(x);
         if !enumerated {
-            let (l, u) = self.term_bracket(target, looks, &look, depth);
-            return (l, u + self.prep.tolerance_nats);
+            let sensors: smallvec::SmallVec<[Sensor; 12]> = before.iter().copied().chain([look]).collect();
+            let (l, u) = expected_target_information_bracket(&sensors, max, depth);
+            return (l, u + prep.tolerance_nats);
         }
         let q = look.q;
         look.q = 1.0;
-        let (l, u) = self.term_bracket(target, looks, &look, depth);
+        let sensors: smallvec::SmallVec<[Sensor; 12]> = before.iter().copied().chain([look]).collect();
+        let (l, u) = expected_target_information_bracket(&sensors, max, depth);
         if q >= 1.0 {
             (l, u)
         } else {
             (q * l + (1.0 - q) * current, q * u + (1.0 - q) * current)
         }
-    }
-
-    /// [`expected_target_information_bracket`] of a target's first `looks` looks and `look`.
-    fn term_bracket(&self, target: u32, looks: u32, look: &Sensor, depth: usize) -> (f64, f64) {
-        let before = &self.sensors[target as usize][..looks as usize];
-        expected_target_information_bracket(before.iter().chain([look]), self.problem.exact_max_cameras, depth)
     }
 
     /// Whether the decision's memo knows target t's sum over its subsets with look x on its present looks
@@ -2226,12 +2217,7 @@ struct Sweep<'a> {
     /// Per representative setting, an interval that holds its gain when one was taken
     /// ([`Accumulator::gain_interval`]; only where the searches decide by intervals).
     intervals: Vec<Option<GainInterval>>,
-    /// How many of the search's setting changes (`SettingChange`) its others' looks hold.
-    seen: usize,
 }
-
-/// A camera's change of setting in coordinate ascent: the camera, its setting before and after.
-type SettingChange = (usize, usize, usize);
 
 impl<'a> Sweep<'a> {
     /// Camera `c`'s sweep given the others of `settings`.
@@ -2288,53 +2274,7 @@ impl<'a> Sweep<'a> {
             upper,
             gains: vec![None; n],
             intervals: vec![None; n],
-            seen: 0,
         }
-    }
-
-    /// This sweep made camera c's sweep given the others of `settings`, where `changes` are the search's
-    /// changes of setting so far: where no other camera changed since it was made, the sweep itself (a
-    /// camera's own setting is not in its others); elsewhere its others made the others of `settings`,
-    /// refolded ([`Accumulator::refold`]) on the cells and targets that the looks other cameras left or
-    /// took since then see, or copied from `whole` (the looks of `settings`) with camera c's own cells and
-    /// targets refolded as a sweep is first made, whichever refolds fewer cells (the copy counted as a
-    /// quarter of the grid). Either is the same looks in the same order, so the same bits (the refold's
-    /// promise), and its gains and bounds are taken anew.
-    fn moved_on(
-        self,
-        settings: &[usize],
-        changes: &[SettingChange],
-        whole: &Accumulator<'a>,
-        marks: &mut RefoldMarks,
-    ) -> Sweep<'a> {
-        let (c, prep) = (self.camera, self.others_acc.prep);
-        let looks: Vec<(usize, usize)> = changes[self.seen..]
-            .iter()
-            .filter(|change| change.0 != c)
-            .flat_map(|&(c2, from, to)| [(c2, from), (c2, to)])
-            .collect();
-        if looks.is_empty() {
-            return Sweep {
-                settings: settings.to_vec(),
-                seen: changes.len(),
-                ..self
-            };
-        }
-        let mut others = self.others_acc;
-        let cells_of = |c2: usize, a2: usize| -> usize {
-            let runs = prep.runs(c2, prep.rep[c2][a2]);
-            runs.iter().map(|&(first, end)| (end - first) as usize).sum()
-        };
-        let moved: usize = looks.iter().map(|&(c2, a2)| cells_of(c2, a2)).sum();
-        if moved <= cells_of(c, settings[c]) + others.problem.cells.len() / 4 {
-            others.refold(settings, Some(c), &looks, marks);
-        } else {
-            others.clone_from(whole);
-            others.refold(settings, Some(c), &[(c, settings[c])], marks);
-        }
-        let mut sweep = Sweep::of_others(others, settings, c);
-        sweep.seen = changes.len();
-        sweep
     }
 
     /// An interval that holds setting `a`'s weighted gain given the others: the gain where it is known
@@ -3327,9 +3267,7 @@ fn greedy_search(
     // Where the searches decide by intervals, the looks of every camera's setting are kept as the
     // settings change (`whole`), and a sweep's other cameras are that set with the cells and targets its
     // camera's setting sees refolded without it ([`Accumulator::refold`]: a zoomed-in setting sees a part
-    // of the cells), not every other camera added anew; in later passes a sweep moves on from its former
-    // one where that refolds fewer cells ([`Sweep::moved_on`], `changes` the changes of setting so far).
-    // Elsewhere (and in the reference) they are built
+    // of the cells), not every other camera added anew. Elsewhere (and in the reference) they are built
     // as before: the cameras before it, added as the sweeps need them, then the ones after (where no
     // target folds looks in, the refold was not measured faster).
     let refolds = prep.interval;
@@ -3343,45 +3281,34 @@ fn greedy_search(
     }
     whole.defer_terms = false;
     let mut marks = RefoldMarks::default();
-    let mut changes: Vec<SettingChange> = Vec::new();
     for _ in 0..max_passes {
         let mut changed = false;
-        // The cameras before the sweeping one, where the sweeps are not refolded from the whole set.
-        let mut before = (!refolds).then(|| Accumulator::new(problem, &prep));
+        let mut before = Accumulator::new(problem, &prep);
         let mut cameras_before = 0;
         for c in 0..n {
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
-                if let Some(old) = sweeps[c].take_if(|_| refolds) {
-                    sweeps[c] = Some(old.moved_on(&settings, &changes, &whole, &mut marks));
-                } else {
-                    // The former sweep's buffers take the whole set (no fresh pages for its cells).
-                    let start = match before.as_mut() {
-                        Some(before) => before,
-                        None => &mut whole,
-                    };
-                    if !refolds {
-                        for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
-                            start.add(c2, a2);
-                        }
-                        cameras_before = c;
+                // The former sweep's buffers take the whole set (no fresh pages for its cells).
+                let start = if refolds { &mut whole } else { &mut before };
+                if !refolds {
+                    for (c2, &a2) in settings.iter().enumerate().take(c).skip(cameras_before) {
+                        start.add(c2, a2);
                     }
-                    let mut others = match sweeps[c].take() {
-                        Some(old) => {
-                            let mut acc = old.others_acc;
-                            acc.clone_from(start);
-                            acc
-                        }
-                        None => start.clone(),
-                    };
-                    sweeps[c] = Some(if refolds {
-                        others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
-                        let mut sweep = Sweep::of_others(others, &settings, c);
-                        sweep.seen = changes.len();
-                        sweep
-                    } else {
-                        Sweep::after(others, &settings, c)
-                    });
+                    cameras_before = c;
                 }
+                let mut others = match sweeps[c].take() {
+                    Some(old) => {
+                        let mut acc = old.others_acc;
+                        acc.clone_from(start);
+                        acc
+                    }
+                    None => start.clone(),
+                };
+                sweeps[c] = Some(if refolds {
+                    others.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
+                    Sweep::of_others(others, &settings, c)
+                } else {
+                    Sweep::after(others, &settings, c)
+                });
             }
             let sweep = sweeps[c].as_mut().expect("swept");
             if prep.interval {
@@ -3390,7 +3317,6 @@ fn greedy_search(
                 if best != settings[c] {
                     let before = std::mem::replace(&mut settings[c], best);
                     whole.refold(&settings, None, &[(c, before), (c, best)], &mut marks);
-                    changes.push((c, before, best));
                     changed = true;
                 }
                 continue;
@@ -3492,74 +3418,6 @@ mod tests {
             interval.narrow_one(&acc);
         }
         assert_eq!(interval.exact.map(f64::to_bits), Some(gain.to_bits()));
-    }
-
-    /// A sweep moved on past other cameras' changes of setting ([`Sweep::moved_on`]: its others refolded
-    /// where the changed looks see, or copied from the whole set and refolded on its own camera's cells)
-    /// has the others' terms and every setting's gain of a sweep made anew, bit for bit; so has one moved
-    /// on past its own camera's change only (the sweep kept).
-    #[test]
-    fn a_sweep_moved_on_is_the_sweep_made_anew() {
-        let mut problem = crate::bench::replay_problem(9, 24, 40, 900, 5);
-        problem.exact_max_cameras = 3;
-        let prep = Prepared::new(&problem, &mut Scratch::default(), Mode::EXACT).expect("the priors are definite");
-        assert!(prep.interval, "targets fold looks in");
-        let (n, settings_per_camera) = (problem.looks.len(), problem.looks[0].len());
-        let whole_of = |settings: &[usize]| {
-            let mut whole = Accumulator::new(&problem, &prep);
-            whole.defer_terms = true;
-            for (c2, &a2) in settings.iter().enumerate() {
-                whole.add(c2, a2);
-            }
-            whole.settle_terms();
-            whole.defer_terms = false;
-            whole
-        };
-        let anew = |settings: &[usize], c: usize| {
-            let mut others = whole_of(settings);
-            others.refold(settings, Some(c), &[(c, settings[c])], &mut RefoldMarks::default());
-            Sweep::of_others(others, settings, c)
-        };
-        let bits = |t: Terms| [t.targets_nats, t.exploration_nats, t.bonus_nats].map(f64::to_bits);
-        let mut settings: Vec<usize> = (0..n).map(|c| (c * 7 + 3) % settings_per_camera).collect();
-        let c = 2;
-        let mut sweep = anew(&settings, c);
-        let (mut changes, mut marks) = (Vec::new(), RefoldMarks::default());
-        // Zoom 1 (settings 0 and 12) and zoomed-in settings, the sweeping camera's own changes among them.
-        let steps = [
-            (5, 0),
-            (0, 7),
-            (2, 12),
-            (7, 19),
-            (5, 3),
-            (1, 12),
-            (8, 22),
-            (2, 5),
-            (3, 0),
-            (6, 9),
-            (4, 11),
-            (0, 1),
-        ];
-        for (step, &(c2, to)) in steps.iter().enumerate() {
-            changes.push((c2, settings[c2], to));
-            settings[c2] = to;
-            let whole = whole_of(&settings);
-            sweep = sweep.moved_on(&settings, &changes, &whole, &mut marks);
-            let mut fresh = anew(&settings, c);
-            assert_eq!(bits(sweep.others), bits(fresh.others), "step {step}");
-            for a in 0..settings_per_camera {
-                while !sweep.known(a) {
-                    sweep.narrow(a);
-                }
-                let (lo, hi) = fresh.interval(a);
-                let gain = sweep.gain(a);
-                assert_eq!(gain.to_bits(), fresh.gain(a).to_bits(), "step {step}, setting {a}");
-                assert!(
-                    lo <= gain && gain <= hi,
-                    "step {step}, setting {a}: {lo} <= {gain} <= {hi}"
-                );
-            }
-        }
     }
 
     /// The one-logarithm form of eq. (10) is the four-logarithm one, to rounding, over existence and miss
