@@ -341,6 +341,17 @@ bench-city: build-release
 	  --cameras $(CITY_CAMERAS) --minutes $(CITY_MINUTES) --shards $(CITY_SHARDS) --score-shards $(CITY_SCORE_SHARDS) \
 	  --learn-shards $(CITY_LEARN_SHARDS) --windows $(CITY_WINDOWS) --overlap-s 800 --sharded-only --baseline-cameras $(CITY_BASELINE)
 
+## bench-shard-floor: the floor sharding sets under the stage contract (tools/bench_shard_floor.py), on the files
+## `make bench-city` leaves in target/bench-city/workflow: what any sharded run of those records pays beyond the
+## single process (the shards written beside the scene, the merges, the files the blocks and windows read again,
+## the links the windows' overlaps hold twice), each part at its least on one core, against the single process
+## on the CITY_BASELINE town in the same run. docs/scale.md, "The floor sharding sets".
+.PHONY: bench-shard-floor
+bench-shard-floor: build-release
+	$(PYTHON) tools/bench_shard_floor.py --argus $(ARGUS_RELEASE) --city target/bench-city/workflow \
+	  --cameras $(CITY_CAMERAS) --minutes $(CITY_MINUTES) --baseline-town target/bench-city/town-$(CITY_BASELINE) \
+	  --baseline-cameras $(CITY_BASELINE)
+
 ## bench-city-jobs: the chain on one town of JOBS_CAMERAS x CITY_MINUTES both ways, job by job: single process
 ## and in JOBS_SHARDS camera shards, each job's wall, CPU, peak memory and bytes in and out, the CPU per stage
 ## side by side; then the same sharded chain through the workflow.
