@@ -22,6 +22,7 @@ per camera-hour.
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -82,7 +83,7 @@ def main():
     read_scores = bench(d / "scores.mcap", flags=["--read-only"])["read"]["cpu_s"]
     r = subprocess.run([str(a), "bench", "associate", str(d / "scores.mcap"), "--runs", "1", "--json", "-o",
                         str(scratch / "associate.mcap")], capture_output=True, text=True,
-                       env={"RAYON_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+                       env={**os.environ, "RAYON_NUM_THREADS": "1"})
     if r.returncode != 0:
         sys.exit(f"bench_shard_floor: argus bench associate failed:\n{r.stderr}")
     associate = json.loads(r.stdout)

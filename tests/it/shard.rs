@@ -858,7 +858,7 @@ fn bench_shards_counts_every_message_and_leaves_nothing() {
         "the one file is about the size merge writes: {bench_merged} against {merge_wrote}"
     );
 
-    let read_only = bench(&[merged.clone()], &["--read-only"]);
+    let read_only = bench(std::slice::from_ref(&merged), &["--read-only"]);
     assert_eq!(read_only["messages"].as_u64(), Some(count(&[merged])), "{read_only}");
     assert!(read_only["read_and_write_again"].is_null(), "{read_only}");
     let left: Vec<_> = std::fs::read_dir(&out)
