@@ -309,11 +309,8 @@ fn ingest_refuses_shards_it_cannot_write() {
 
 /// Shards that do not belong together, or a corrupt one, fail with one line naming the file, and nothing is
 /// written.
-#[test]
-fn merge_refuses_mixed_or_corrupt_shards_naming_the_file() {
-    let dir = scratch();
-    let d = dir.path();
-    let scene = town(d);
+/// `argus split` of `scene` by camera into 2 shards in `d/split`: their paths.
+fn split_in_two(d: &Path, scene: &Path) -> [PathBuf; 2] {
     let split = d.join("split");
     run(&[
         &"-q",
@@ -326,7 +323,15 @@ fn merge_refuses_mixed_or_corrupt_shards_naming_the_file() {
         &"--out-dir",
         &split,
     ]);
-    let (s0, s1) = (split.join("shard-0.mcap"), split.join("shard-1.mcap"));
+    [split.join("shard-0.mcap"), split.join("shard-1.mcap")]
+}
+
+#[test]
+fn merge_refuses_mixed_or_corrupt_shards_naming_the_file() {
+    let dir = scratch();
+    let d = dir.path();
+    let scene = town(d);
+    let [s0, s1] = split_in_two(d, &scene);
     let t0 = d.join("t0.mcap");
     run(&[&"-q", &"tracklets", &s0, &"-o", &t0]);
     let out = d.join("out.mcap");
@@ -805,19 +810,7 @@ fn bench_shards_counts_every_message_and_leaves_nothing() {
     let dir = scratch();
     let d = dir.path();
     let scene = town(d);
-    let split = d.join("split");
-    run(&[
-        &"-q",
-        &"split",
-        &scene,
-        &"--by",
-        &"camera",
-        &"--shards",
-        &"2",
-        &"--out-dir",
-        &split,
-    ]);
-    let shards = [split.join("shard-0.mcap"), split.join("shard-1.mcap")];
+    let shards = split_in_two(d, &scene);
     let tracklets = [d.join("t0.mcap"), d.join("t1.mcap")];
     for (s, t) in shards.iter().zip(&tracklets) {
         run(&[&"-q", &"tracklets", s, &"-o", t]);
