@@ -1,12 +1,13 @@
 //! `argus bench shards`: what shards cost under the stage contract beyond the stage's own work, on one core.
 //! Given one set of shards (a split's, or one stage's outputs for the shards of a split), three steps, each
-//! alone, after one untimed read: read them (decompress their chunks and walk their messages, decoding no JSON), read them and write
-//! every message again through the writer that wrote them (a shard's zstd level for a split's, a whole
-//! file's otherwise), and read them and write every message once into one file at a whole file's level (what
-//! `argus merge` writes, in its order, with its checks and its scene updates combined). The second step less the
-//! first is what writing those shards beside the whole costs at the least (`ingest --shards`); the third is
-//! the least a merge of them costs. Both are floors the contract sets: any sharded run of the same records
-//! pays them, however its stages are written.
+//! alone, after one untimed read: read them (decompress their chunks and walk their messages, decoding no
+//! JSON); read them and write every message again through the writer that wrote them (a shard's zstd level
+//! for a split's, a whole file's otherwise); read them and write every message once into one file at a whole
+//! file's level (what `argus merge` writes, without its log-time order, its checks and its combined scene
+//! updates). The second step less the first is the least that writing those shards beside the whole costs
+//! (`ingest --shards`); the third is the least a merge of them costs. Both are floors the contract sets: any
+//! sharded run of the same records pays them, however its stages are written. `--read-only` times the first
+//! step alone: what each further job reading the same files pays.
 
 use super::clock::timed;
 use crate::cli::merge::{channels_in_order, kind_of};
@@ -65,7 +66,7 @@ fn each_message(
     Ok(())
 }
 
-/// Writes `messages` (topic, kind, log time, bytes) through `w`, a channel per topic as they come.
+/// A file being written again from messages (topic, kind, log time, bytes), a channel per topic as they come.
 struct Rewrite {
     w: LogWriter,
     channels: Vec<(String, argus::log::Channel<argus::log::Encoded>)>,
@@ -168,8 +169,8 @@ fn run(args: ShardsBenchArgs) -> anyhow::Result<Outcome> {
         })
         .transpose()?;
     // A split's shards are a stage's inputs, which nothing merges (`argus merge` refuses them). The merge's
-    // floor writes every message once into one file; the order (a merge's is log time) leaves the work the
-    // same, so the shards are taken one after another.
+    // floor writes every message once into one file, the shards one after another: a merge's order (log
+    // time) is work of its own, and one shard after another compresses a little better (within 20 %).
     let merged = (!args.read_only && !split)
         .then(|| {
             step(|| {
