@@ -3,6 +3,7 @@
 mod cli;
 
 use clap::Parser;
+use std::io::Write;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -13,7 +14,10 @@ fn main() -> ExitCode {
         // A closed pipe (`argus cat f | head`) ends the output early; that is not an error.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("argus: error: {e:#}");
+            // One write of the whole line: stderr is unbuffered, so `eprintln!` writes its pieces apart, and
+            // a workflow engine's messages on the same stream could land inside the line.
+            let line = format!("argus: error: {e:#}\n");
+            let _ = std::io::stderr().lock().write_all(line.as_bytes());
             ExitCode::from(2)
         }
     }
