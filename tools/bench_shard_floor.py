@@ -74,10 +74,10 @@ def main():
     before = single("before the floor")
     bench = lambda *files, flags=(): argus_json(a, "bench", "shards", *files, *flags, "--out-dir", scratch)
 
-    applies, learn = shards(d, "scores"), shards(d, "learn")
+    tracklet_shards, applies, learn = shards(d, "tracklets"), shards(d, "scores"), shards(d, "learn")
     windows = sorted((d / "associate").glob("window-*.mcap"))
     split = bench(*shards(d, "split"))
-    tracklets = bench(*shards(d, "tracklets"))
+    tracklets = bench(*tracklet_shards)
     scores = bench(d / "score-model.mcap", *applies)
     read_tracklets = bench(d / "tracklets.mcap", flags=["--read-only"])["read"]["cpu_s"]
     read_scores = bench(d / "scores.mcap", flags=["--read-only"])["read"]["cpu_s"]
@@ -99,7 +99,7 @@ def main():
 
     parts = [
         ("ingest's shards: the camera records written again (zstd level 1)", split["write_again_cpu_s"]),
-        (f"merge of {len(shards(d, 'tracklets'))} tracklet shards: read, written into one file",
+        (f"merge of {len(tracklet_shards)} tracklet shards: read, written into one file",
          tracklets["read_and_write_merged"]["cpu_s"]),
         (f"merge of the model and {len(applies)} apply blocks: read, written into one file",
          scores["read_and_write_merged"]["cpu_s"]),

@@ -111,11 +111,10 @@ fn run(args: ShardsBenchArgs) -> anyhow::Result<Outcome> {
         .iter()
         .map(|p| LogReader::open(p))
         .collect::<Result<_, _>>()?;
-    let split = readers
-        .iter()
-        .map(|r| Ok(r.provenance()?.is_some_and(|p| p.stage == SPLIT_STAGE)))
-        .collect::<anyhow::Result<Vec<bool>>>()?;
-    let split = split.iter().all(|s| *s);
+    let mut split = true;
+    for r in &readers {
+        split &= r.provenance()?.is_some_and(|p| p.stage == SPLIT_STAGE);
+    }
     let kinds = argus::record_kinds();
     let in_bytes: u64 = args
         .shards
