@@ -301,6 +301,39 @@ pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
     (lower, at_mean)
 }
 
+/// Both sides of a target's expected information with one more look x, given the term without it
+/// (`current`) and the mean information of its looks M = Σ min(q_r, 1)·K_r (the live ones), in two
+/// determinants where [`mean_field_bracket`] costs 2n + 1 for n looks; g = ½·ln|I + ·|,
+/// h(A) = g(A + K_x) − g(A).
+///
+/// - Below: current + q_x·h(M). Over the looks' detections D, E_D[g(J_D + K_x)] = current + E_D[h(J_D)],
+///   and h is convex (see [`mean_field_bracket`]), so E_D[h(J_D)] ≥ h(E J_D) = h(M). Where x is
+///   enumerated beside the looks the term with it is current + q_x·E_D[h(J_D)]; where a look is folded at
+///   its mean instead (x, or the look x pushes out of the `exact_max_cameras` enumerated), the term is
+///   above the expectation with that look's detection random (Jensen on the concave g), and x folded adds
+///   g(J_D + q_x·K_x) − g(J_D) ≥ q_x·h(J_D) (g is concave along K_x). So the bound holds either way.
+/// - Above, Jensen on g: g(M + q_x·K_x) in general; where every look and x are enumerated (`enumerated`:
+///   the term is q_x·with + (1 − q_x)·current, with = E_D[g(J_D + K_x)] ≤ g(M + K_x)),
+///   q_x·g(M + K_x) + (1 − q_x)·current, which is lower.
+///
+/// The width is about q_x times the term's own Jensen slack, g(M) − current: small where the looks almost
+/// surely see, as most of a zoomed-out view's do.
+pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumerated: bool) -> (f64, f64) {
+    let identity = Matrix4::identity();
+    let q = x.q.min(1.0);
+    let at_mean = information_of(&identity, mean);
+    let certain = information_of(&identity, &(mean + x.information));
+    let lower = current + q * (certain - at_mean);
+    let upper = if q >= 1.0 {
+        certain
+    } else if enumerated {
+        q * certain + (1.0 - q) * current
+    } else {
+        information_of(&identity, &(mean + x.information * q))
+    };
+    (lower, upper)
+}
+
 /// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
 /// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
 /// weights and sums are shared; None where the weight is 0. A subtree that `bounding` allows is one term
@@ -645,6 +678,75 @@ mod tests {
             }
         }
         assert!(tight >= 10, "only {tight} brackets narrower than 1e-3");
+    }
+
+    /// Guards the bracket at the mean of a target's term with one more look: it holds the enumerated
+    /// term (folded beyond the enumerated looks or not), and a bounded one once its ends are moved by the
+    /// gaps (the term without the look down by its gap, the term with it up by the tolerance).
+    #[test]
+    fn one_more_look_lies_in_the_bracket_at_the_mean() {
+        let mut narrower = 0;
+        for case in 0..80u32 {
+            let n = 1 + (case % 14) as usize;
+            let draw = |i: u32| {
+                let x = (case * 37 + i * 23) % 101;
+                let q = match x % 5 {
+                    0 => 1.0,
+                    1 => 1.0 - 1e-6 * (1.0 + x as f64),
+                    2 => 1e-4 * (1.0 + x as f64),
+                    _ => 0.05 + 0.9 * (x as f64 / 101.0),
+                };
+                sensor(q, 0.3 + (x % 11) as f64)
+            };
+            let sensors: Vec<Sensor> = (0..n as u32).map(draw).collect();
+            let x = draw(n as u32 + 7);
+            let mean: Matrix4<f64> = sensors
+                .iter()
+                .filter(|s| s.q > 0.0)
+                .map(|s| s.information * s.q.min(1.0))
+                .sum();
+            let with: Vec<Sensor> = sensors.iter().copied().chain([x]).collect();
+            let live = with.iter().filter(|s| s.q > 0.0).count();
+            for max in [4, 10] {
+                let current = expected_target_information_whitened(&sensors, max);
+                let exact = expected_target_information_whitened(&with, max);
+                let rounding = 1e-12 * (1.0 + exact.abs());
+                let mut sides = vec![false];
+                if live <= max {
+                    sides.push(true);
+                }
+                for enumerated in sides {
+                    let (lower, upper) = added_look_bracket(&mean, current, &x, enumerated);
+                    assert!(
+                        lower <= exact + rounding,
+                        "case {case}, max {max}: lower {lower} above {exact}"
+                    );
+                    assert!(
+                        upper >= exact - rounding,
+                        "case {case}, max {max}: upper {upper} below {exact}"
+                    );
+                    let (l, u) = expected_target_information_bracket(&with, max, 0);
+                    narrower += usize::from(upper - lower < u - l);
+                }
+                for tolerance in [1e-6, 1e-4] {
+                    let before = expected_target_information_bounded(&sensors, max, tolerance);
+                    let after = expected_target_information_bounded(&with, max, tolerance);
+                    let (lower, upper) = added_look_bracket(&mean, before.value, &x, false);
+                    assert!(
+                        after.value >= lower - before.gap - rounding,
+                        "case {case}, tolerance {tolerance}"
+                    );
+                    assert!(
+                        after.value <= upper + tolerance + rounding,
+                        "case {case}, tolerance {tolerance}"
+                    );
+                }
+            }
+        }
+        assert!(
+            narrower >= 40,
+            "only {narrower} brackets narrower than the mean field's"
+        );
     }
 
     #[test]

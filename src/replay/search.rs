@@ -50,9 +50,14 @@
 //!   of the first r looks and h_r(A) = g(A + K_r) − g(A); h_r is convex (½·∫₀¹ tr((I + A + tK_r)⁻¹K_r) dt,
 //!   the inverse operator convex), so E[h_r(B + S_{r−1})] ≥ h_r(B + E S_{r−1}) and
 //!   E ≥ g(B) + Σ_r q_r·[g(M_r + K_r) − g(M_r)], M_r = B + Σ_{i<r} q_i K_i. Both cost 2n + 1 determinants;
-//!   the slack of each look is of order q(1 − q). An open interval is narrowed by splitting on which look
-//!   detects first (two levels, [`crate::replay::information::conditioned_bracket`]) and then one
-//!   target at a time, the widest bracket first, computed exactly on the looks it was taken on
+//!   the slack of each look is of order q(1 − q). An interval is first taken with every bracket at the
+//!   looks' mean M = Σ q_r K_r ([`Accumulator::mean_bracket`]): the term with x lies between the term
+//!   without it plus q_x·[g(M + K_x) − g(M)] (the same convexity, once) and Jensen's end, two
+//!   determinants per target instead of 2n + 1, and about as tight. An open interval is narrowed by
+//!   splitting on which look detects first (two levels,
+//!   [`crate::replay::information::conditioned_bracket`]) and then one target at a time, the widest
+//!   bracket first, its mean-field bracket where it still has the one at the mean, else computed
+//!   exactly on the looks it was taken on
 //!   ([`GainInterval::narrow_one`]; once every target is, [`Accumulator::resolve`]: the same function,
 //!   the parts summed in order, the same bits; an enumerated target's subsets are made again from the
 //!   looks it had where it has more now), so that a comparison stops computing a zoom-1 view's 200
@@ -82,8 +87,8 @@
 use crate::hash::FastMap;
 use crate::kalman::KalmanError;
 use crate::replay::information::{
-    binary_entropy, expected_target_information_bounded, expected_target_information_bracket, paper_target_information,
-    prior_factor, whiten, whitened_information, Bounded, Sensor,
+    added_look_bracket, binary_entropy, expected_target_information_bounded, expected_target_information_bracket,
+    paper_target_information, prior_factor, whiten, whitened_information, Bounded, Sensor,
 };
 use crate::replay::params::Objective;
 use nalgebra::Matrix4;
@@ -1230,7 +1235,7 @@ impl<'a> Accumulator<'a> {
     /// Δ((c, a) | S) weighted, as an interval that holds it ([`GainInterval`]): the exploration, the
     /// rewards and every target part as [`Accumulator::gain_with`] computes them, but for a target whose
     /// expectation folds looks in and whose term with the look the memo does not know: that target's
-    /// term with the look is bracketed ([`expected_target_information_bracket`]), not enumerated. Where
+    /// term with the look is bracketed at its looks' mean ([`Accumulator::mean_bracket`]), not enumerated. Where
     /// nothing is bracketed the interval is the gain, the same bits as `gain_with(c, a, true)`.
     fn gain_interval(&self, c: usize, a: usize) -> GainInterval {
         let (problem, prep) = (self.problem, self.prep);
@@ -1263,7 +1268,7 @@ impl<'a> Accumulator<'a> {
                 None => {
                     let looks = self.sensors[t].len() as u32;
                     let enumerated = self.subsets[t].is_some();
-                    let (l, u) = self.part_bracket(x.target, looks, x, current, enumerated, 0);
+                    let (l, u) = self.mean_bracket(t, x, current, enumerated);
                     parts.push(DeferredPart::Folded {
                         target: x.target,
                         looks,
@@ -1271,6 +1276,7 @@ impl<'a> Accumulator<'a> {
                         current,
                         bracket: (l, u),
                         enumerated,
+                        at_mean: true,
                     });
                     lower += l - current;
                     upper += u - current;
@@ -1334,12 +1340,26 @@ impl<'a> Accumulator<'a> {
                 current,
                 bracket,
                 enumerated: false,
+                at_mean,
             } = part
             {
-                *bracket = self.part_bracket(*target, *looks, look, *current, false, depth);
+                let (l, u) = self.part_bracket(*target, *looks, look, *current, false, depth);
+                *bracket = (bracket.0.max(l), bracket.1.min(u));
+                *at_mean = false;
             }
         }
         self.tighten(interval);
+    }
+
+    /// The bracket of target t's term with look x on its present looks, at their mean information
+    /// ([`added_look_bracket`]: two determinants, three where the expectation folds looks in), as
+    /// [`Accumulator::part_bracket`]'s: with a tolerance the term without x lies up to its gap above the
+    /// enumerated one, and a folded term with it up to the tolerance (an enumerated one sums its subsets).
+    fn mean_bracket(&self, t: usize, x: &LookTarget, current: f64, enumerated: bool) -> (f64, f64) {
+        let s = self.prep.sensor(x);
+        let (lower, upper) = added_look_bracket(&self.mean_information[t], current, &s, enumerated);
+        let raise = if enumerated { 0.0 } else { self.prep.tolerance_nats };
+        (lower - self.target_gaps[t], upper + raise)
     }
 
     /// The bracket of a target's term with look x, on its first `looks` looks and with the term `current`
@@ -2036,10 +2056,25 @@ impl GainInterval {
                 look,
                 current,
                 enumerated,
-                ..
+                at_mean,
+                bracket,
             } = self.parts[i]
             {
-                self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current, enumerated));
+                if at_mean {
+                    // The two-determinant bracket first gives way to the mean field's.
+                    let (l, u) = acc.part_bracket(target, looks, &look, current, enumerated, 0);
+                    self.parts[i] = DeferredPart::Folded {
+                        target,
+                        looks,
+                        look,
+                        current,
+                        bracket: (bracket.0.max(l), bracket.1.min(u)),
+                        enumerated,
+                        at_mean: false,
+                    };
+                } else {
+                    self.parts[i] = DeferredPart::Exact(acc.folded_part(target, looks, &look, current, enumerated));
+                }
             }
         }
         if self.parts.iter().any(|p| matches!(p, DeferredPart::Folded { .. })) {
@@ -2064,6 +2099,8 @@ enum DeferredPart {
         bracket: (f64, f64),
         /// Whether the target's expectation enumerates its subsets ([`Accumulator::part_bracket`]).
         enumerated: bool,
+        /// Whether the bracket is still the one at the mean ([`Accumulator::mean_bracket`]).
+        at_mean: bool,
     },
 }
 
