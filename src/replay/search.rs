@@ -3066,6 +3066,14 @@ fn decomposed(
 /// intervals open, took a look below a third key). So every comparison decides as the exact run's
 /// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
 /// current gains where f is not submodular; the run is the same either way).
+/// Where a candidate stands against the lazy queue ([`lazy_greedy_by_intervals`]): its key surely the
+/// highest, surely not, or open against the key of the interval named.
+enum Verdict {
+    Above,
+    Below,
+    Open(u32),
+}
+
 fn lazy_greedy_by_intervals(
     acc: &mut Accumulator<'_>,
     heap: &mut BinaryHeap<Candidate>,
@@ -3117,24 +3125,51 @@ fn lazy_greedy_by_intervals(
             break;
         }
     };
+    // Where x stands against the queue (x not in it): the keys of x's own interval tie with it and rank
+    // by camera and setting whatever the interval's width, so they are passed over, and x ranks below
+    // one of them that ranks above it; against the first key of another interval (the queue tidied),
+    // above, below or open.
+    let versus =
+        |heap: &mut BinaryHeap<Candidate>, intervals: &[GainInterval], settings: &[Option<usize>], x: &Candidate| {
+            let mut passed: smallvec::SmallVec<[Candidate; 8]> = smallvec::SmallVec::new();
+            let verdict = loop {
+                tidy(heap, intervals, settings);
+                let Some(&next) = heap.peek() else { break Verdict::Above };
+                if x.interval != NO_INTERVAL && next.interval == x.interval {
+                    if (Candidate { gain: 0.0, ..next }) > (Candidate { gain: 0.0, ..*x }) {
+                        break Verdict::Below;
+                    }
+                    passed.push(heap.pop().expect("peeked"));
+                    continue;
+                }
+                break if above(intervals, x, &next) {
+                    Verdict::Above
+                } else if above(intervals, &next, x) {
+                    Verdict::Below
+                } else {
+                    Verdict::Open(next.interval)
+                };
+            };
+            heap.extend(passed);
+            verdict
+        };
+    // Narrows x's interval where it is open, else the other's.
+    let narrow = |intervals: &mut [GainInterval], x: &Candidate, other: u32, acc: &Accumulator<'_>| {
+        if !ends(intervals, x).2 {
+            intervals[x.interval as usize].narrow_one(acc);
+        } else {
+            intervals[other as usize].narrow_one(acc);
+        }
+    };
     let mut assigned = 0;
     while assigned < n {
         tidy(heap, &intervals, settings);
         let Some(top) = heap.pop() else { break };
-        tidy(heap, &intervals, settings);
-        if let Some(&next) = heap.peek() {
-            if !above(&intervals, &top, &next) {
-                // Which key is the higher is open: the open one is made exact.
-                if !ends(&intervals, &top).2 {
-                    intervals[top.interval as usize].narrow_one(acc);
-                } else {
-                    heap.pop();
-                    intervals[next.interval as usize].narrow_one(acc);
-                    heap.push(next);
-                }
-                heap.push(top);
-                continue;
-            }
+        // Which key is the higher is open: the open one is narrowed.
+        if let Verdict::Open(other) = versus(heap, &intervals, settings, &top) {
+            narrow(&mut intervals, &top, other, acc);
+            heap.push(top);
+            continue;
         }
         // `top` is the exact run's top: current, or recomputed (once per look and round).
         let fresh = if top.round == assigned {
@@ -3159,20 +3194,10 @@ fn lazy_greedy_by_intervals(
         };
         *evaluations += 1;
         let take = loop {
-            tidy(heap, &intervals, settings);
-            let Some(&next) = heap.peek() else { break true };
-            if above(&intervals, &fresh, &next) {
-                break true;
-            }
-            if above(&intervals, &next, &fresh) {
-                break false;
-            }
-            if !ends(&intervals, &fresh).2 {
-                intervals[fresh.interval as usize].narrow_one(acc);
-            } else {
-                heap.pop();
-                intervals[next.interval as usize].narrow_one(acc);
-                heap.push(next);
+            match versus(heap, &intervals, settings, &fresh) {
+                Verdict::Above => break true,
+                Verdict::Below => break false,
+                Verdict::Open(other) => narrow(&mut intervals, &fresh, other, acc),
             }
         };
         if take {
