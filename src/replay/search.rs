@@ -2448,8 +2448,10 @@ impl<'a> Sweep<'a> {
 fn ascend_by_intervals(sweep: &mut Sweep<'_>, current: usize) -> usize {
     let threshold = |b: f64| b + 1e-12 * b.abs().max(1.0);
     let mut best = current;
+    let rep = &sweep.others_acc.prep.rep[sweep.camera];
     for a in 0..sweep.upper.len() {
-        if a == current {
+        // A setting of the best's look has its gain, bit for bit: no strict improvement.
+        if a == current || rep[a] == rep[best] {
             continue;
         }
         loop {
