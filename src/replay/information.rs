@@ -637,6 +637,19 @@ mod tests {
         );
     }
 
+    /// Look i of test case `case`: visibilities 1, near 1, near 0 and between, information of scales 0.3 to
+    /// 10.3.
+    fn drawn_sensor(case: u32, i: u32) -> Sensor {
+        let x = (case * 37 + i * 23) % 101;
+        let q = match x % 5 {
+            0 => 1.0,
+            1 => 1.0 - 1e-6 * (1.0 + x as f64),
+            2 => 1e-4 * (1.0 + x as f64),
+            _ => 0.05 + 0.9 * (x as f64 / 101.0),
+        };
+        sensor(q, 0.3 + (x % 11) as f64)
+    }
+
     /// Guards the mean-field bracket: the enumerated expectation (every subset, or folded beyond the
     /// enumerated looks) lies between its two sides, over visibilities near 0, ½ and 1.
     #[test]
@@ -644,18 +657,7 @@ mod tests {
         let mut tight = 0;
         for case in 0..60u32 {
             let n = 1 + (case % 14) as usize;
-            let sensors: Vec<Sensor> = (0..n)
-                .map(|i| {
-                    let x = (case * 37 + i as u32 * 23) % 101;
-                    let q = match x % 5 {
-                        0 => 1.0,
-                        1 => 1.0 - 1e-6 * (1.0 + x as f64),
-                        2 => 1e-4 * (1.0 + x as f64),
-                        _ => 0.05 + 0.9 * (x as f64 / 101.0),
-                    };
-                    sensor(q, 0.3 + (x % 11) as f64)
-                })
-                .collect();
+            let sensors: Vec<Sensor> = (0..n as u32).map(|i| drawn_sensor(case, i)).collect();
             for max in [4, 10] {
                 let exact = expected_target_information_whitened(&sensors, max);
                 let mut upper_before = f64::INFINITY;
@@ -688,18 +690,8 @@ mod tests {
         let mut narrower = 0;
         for case in 0..80u32 {
             let n = 1 + (case % 14) as usize;
-            let draw = |i: u32| {
-                let x = (case * 37 + i * 23) % 101;
-                let q = match x % 5 {
-                    0 => 1.0,
-                    1 => 1.0 - 1e-6 * (1.0 + x as f64),
-                    2 => 1e-4 * (1.0 + x as f64),
-                    _ => 0.05 + 0.9 * (x as f64 / 101.0),
-                };
-                sensor(q, 0.3 + (x % 11) as f64)
-            };
-            let sensors: Vec<Sensor> = (0..n as u32).map(draw).collect();
-            let x = draw(n as u32 + 7);
+            let sensors: Vec<Sensor> = (0..n as u32).map(|i| drawn_sensor(case, i)).collect();
+            let x = drawn_sensor(case, n as u32 + 7);
             let mean: Matrix4<f64> = sensors
                 .iter()
                 .filter(|s| s.q > 0.0)
