@@ -3049,6 +3049,14 @@ fn decomposed(
     Ok(whole)
 }
 
+/// Where a candidate stands against the lazy queue ([`lazy_greedy_by_intervals`]): its key surely the
+/// highest, surely not, or open against the key of the interval named.
+enum Verdict {
+    Above,
+    Below,
+    Open(u32),
+}
+
 /// The lazy greedy of [`greedy_search`] where the searches decide by intervals (`Prepared::interval`):
 /// the same pops, recomputations, choices and evaluation count as the lazy greedy over exact gains, with
 /// a recomputed gain held as an interval ([`Accumulator::gain_interval`]) and made exact only where
@@ -3062,20 +3070,13 @@ fn decomposed(
 /// and put back when its upper end ranks below the next's lower end. Otherwise one of the two intervals
 /// is narrowed ([`GainInterval::narrow_one`]: split deeper, then one bracketed target at a time computed
 /// on the looks it was taken on, and once all are, the same bits as the exact run's key) and the
-/// comparison is made again; two candidates that share an interval (the same look) tie and rank by
-/// camera and setting once it is exact (while it is open, a third key may lie between its ends, so the
-/// shared interval is narrowed first: without this, per-target narrowing, which leaves many shared
-/// intervals open, took a look below a third key). So every comparison decides as the exact run's
+/// comparison is made again. Two candidates that share an interval (the same look) tie and rank by
+/// camera and setting whatever its width, but while it is open a third key may lie between its ends: so
+/// a candidate is compared with the first key of another interval, its own interval's keys passed over
+/// (without the third key, per-target narrowing, which leaves many shared intervals open, once took a
+/// look below it; before, the shared interval was narrowed until exact). So every comparison decides as the exact run's
 /// does — exactly, with no tolerance — and stale keys stay the exact run's (they need not bound the
 /// current gains where f is not submodular; the run is the same either way).
-/// Where a candidate stands against the lazy queue ([`lazy_greedy_by_intervals`]): its key surely the
-/// highest, surely not, or open against the key of the interval named.
-enum Verdict {
-    Above,
-    Below,
-    Open(u32),
-}
-
 fn lazy_greedy_by_intervals(
     acc: &mut Accumulator<'_>,
     heap: &mut BinaryHeap<Candidate>,
