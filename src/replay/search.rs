@@ -53,8 +53,8 @@
 //!   the slack of each look is of order q(1 − q). An interval is first taken with every bracket at the
 //!   looks' mean M = Σ q_r K_r ([`Accumulator::mean_bracket`]): the term with x lies between the term
 //!   without it plus q_x·[g(M + K_x) − g(M)] (the same convexity, once) and Jensen's end, two
-//!   determinants per target instead of 2n + 1, and about as tight. An open interval is narrowed by
-//!   splitting on which look detects first (two levels,
+//!   determinants per target instead of 2n + 1 (narrower than the mean field's in 111 of the 232
+//!   brackets of its test). An open interval is narrowed by splitting on which look detects first (two levels,
 //!   [`crate::replay::information::conditioned_bracket`]) and then one target at a time, the widest
 //!   bracket first, its mean-field bracket where it still has the one at the mean, else computed
 //!   exactly on the looks it was taken on
@@ -3096,14 +3096,9 @@ fn lazy_greedy_by_intervals(
             (g.lo, g.hi, g.exact.is_some())
         }
     };
-    // Whether x's key surely ranks above y's, and so above every key y's ranks above. Two keys of one
-    // interval tie and rank by camera and setting, but only once it is exact: while it is open, a third
-    // key may lie between its ends, below y's key (the upper end) and above x's gain, and x is not
-    // surely the top.
+    // Whether x's key surely ranks above y's, and so above every key y's ranks above (x and y of two
+    // intervals: `versus` passes over the keys of x's own).
     let above = |intervals: &[GainInterval], x: &Candidate, y: &Candidate| {
-        if x.interval != NO_INTERVAL && x.interval == y.interval {
-            return ends(intervals, x).2 && Candidate { gain: 0.0, ..*x } > Candidate { gain: 0.0, ..*y };
-        }
         Candidate {
             gain: ends(intervals, x).0,
             ..*x
