@@ -173,15 +173,17 @@ pub fn expected_target_information_bounded(
     let uncertain = &live[first_uncertain..];
     // Each subset D (bit i of its mask: whether the i-th uncertain camera detects) has the weight
     // Π q_i or (1 − q_i) and the information base + Σ_{i∈D} K_i, both built in the order of i; the
-    // subsets' terms are summed in the order of their masks.
-    let mut terms: smallvec::SmallVec<[Option<f64>; 16]> = smallvec::smallvec![None; 1 << uncertain.len()];
+    // subsets' terms (one per mask, a bounded subtree's at its first) are summed in the order of their
+    // masks: kept as they come, depth first, then sorted (with bounding, far fewer than 2^n).
+    let mut terms: smallvec::SmallVec<[(u64, f64); 64]> = smallvec::SmallVec::new();
     let mut bounding = Bounding {
         tolerance_nats,
         gap: 0.0,
     };
     subset_terms(uncertain, 0, 0, 1.0, base, f64::INFINITY, &mut terms, &mut bounding);
+    terms.sort_unstable_by_key(|&(mask, _)| mask);
     let mut total = 0.0;
-    for term in terms.into_iter().flatten() {
+    for (_, term) in terms {
         total += term;
     }
     Bounded {
@@ -335,8 +337,8 @@ pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumera
 }
 
 /// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
-/// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
-/// weights and sums are shared; None where the weight is 0. A subtree that `bounding` allows is one term
+/// weight `weight` and information `j` so far) onto `terms` with their masks, depth first, so that the
+/// partial weights and sums are shared; none where the weight is 0. A subtree that `bounding` allows is one term
 /// at the upper end of its bracket ([`expected_target_information_bounded`]); `width` is the width of
 /// the last bracket tried above this node (infinite when none was), what a bracket here is expected to
 /// be: one is tried only where the weight times that fits, or at the root.
@@ -344,16 +346,16 @@ pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumera
 fn subset_terms(
     uncertain: &[&Sensor],
     i: usize,
-    mask: usize,
+    mask: u64,
     weight: f64,
     j: Matrix4<f64>,
     mut width: f64,
-    terms: &mut [Option<f64>],
+    terms: &mut smallvec::SmallVec<[(u64, f64); 64]>,
     bounding: &mut Bounding,
 ) {
     let Some(s) = uncertain.get(i) else {
         if weight > 0.0 {
-            terms[mask] = Some(weight * information_of(&Matrix4::identity(), &j));
+            terms.push((mask, weight * information_of(&Matrix4::identity(), &j)));
         }
         return;
     };
@@ -368,7 +370,7 @@ fn subset_terms(
         // A width of 0 or below is rounding: enumerated, and no bracket tried below, so that a gap of 0
         // means nothing was bounded.
         if width > 0.0 && bounding.fits(weight, width) {
-            terms[mask] = Some(weight * upper);
+            terms.push((mask, weight * upper));
             bounding.gap += weight * width;
             return;
         }
