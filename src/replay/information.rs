@@ -180,7 +180,17 @@ pub fn expected_target_information_bounded(
         tolerance_nats,
         gap: 0.0,
     };
-    subset_terms(uncertain, 0, 0, 1.0, base, f64::INFINITY, &mut terms, &mut bounding);
+    subset_terms(
+        uncertain,
+        0,
+        0,
+        1.0,
+        base,
+        f64::INFINITY,
+        &[],
+        &mut terms,
+        &mut bounding,
+    );
     terms.sort_unstable_by_key(|&(mask, _)| mask);
     let mut total = 0.0;
     for (_, term) in terms {
@@ -210,21 +220,35 @@ impl Bounding {
 /// above, Jensen on the concave g, g(J + Σ q_r K_r); below, the looks in order, each adding at least its
 /// gain with every look before it detecting (g has diminishing returns):
 /// g(J) + Σ_r q_r·[g(J + K_1 + … + K_r) − g(J + K_1 + … + K_{r−1})].
-fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
+///
+/// The lower end takes g(J), g(J + K_1), …, g(J + K_1 + … + K_n): `path` where it is not empty, else
+/// they are computed onto `own`.
+fn bracket(j: &Matrix4<f64>, rest: &[&Sensor], path: &[f64], own: &mut Path) -> (f64, f64) {
     let identity = Matrix4::identity();
     let mean: Matrix4<f64> = j + rest.iter().map(|s| s.information * s.q).sum::<Matrix4<f64>>();
     let upper = information_of(&identity, &mean);
-    let mut sum = *j;
-    let mut before = information_of(&identity, &sum);
-    let mut lower = before;
-    for s in rest {
-        sum += s.information;
-        let now = information_of(&identity, &sum);
-        lower += s.q * (now - before);
-        before = now;
+    let path = if path.is_empty() {
+        let mut sum = *j;
+        own.push(information_of(&identity, &sum));
+        for s in rest {
+            sum += s.information;
+            own.push(information_of(&identity, &sum));
+        }
+        &own[..]
+    } else {
+        path
+    };
+    let mut lower = path[0];
+    for (s, g) in rest.iter().zip(path.windows(2)) {
+        lower += s.q * (g[1] - g[0]);
     }
     (lower, upper)
 }
+
+/// The determinants along a chain of looks that all detect ([`bracket`]'s lower end): a node of
+/// [`subset_terms`] hands the part after its own look to the subtree where that look detects, whose
+/// information is the same sum in the same order.
+type Path = smallvec::SmallVec<[f64; 16]>;
 
 /// Both sides of a target's expected information without enumerating its subsets, nats: `(lower, upper)`
 /// around [`expected_target_information_whitened`] of the same whitened sensors (the same folding of the
@@ -341,7 +365,9 @@ pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumera
 /// partial weights and sums are shared; none where the weight is 0. A subtree that `bounding` allows is one term
 /// at the upper end of its bracket ([`expected_target_information_bounded`]); `width` is the width of
 /// the last bracket tried above this node (infinite when none was), what a bracket here is expected to
-/// be: one is tried only where the weight times that fits, or at the root.
+/// be: one is tried only where the weight times that fits, or at the root. `path`, where not empty, is
+/// g(j), g(j + K_i), …, g(j + K_i + … + K_n) ([`Path`]), as a bracket above on the same chain computed
+/// them.
 #[allow(clippy::too_many_arguments)]
 fn subset_terms(
     uncertain: &[&Sensor],
@@ -350,12 +376,17 @@ fn subset_terms(
     weight: f64,
     j: Matrix4<f64>,
     mut width: f64,
+    path: &[f64],
     terms: &mut smallvec::SmallVec<[(u64, f64); 64]>,
     bounding: &mut Bounding,
 ) {
     let Some(s) = uncertain.get(i) else {
         if weight > 0.0 {
-            terms.push((mask, weight * information_of(&Matrix4::identity(), &j)));
+            let g = path.first().copied();
+            terms.push((
+                mask,
+                weight * g.unwrap_or_else(|| information_of(&Matrix4::identity(), &j)),
+            ));
         }
         return;
     };
@@ -363,9 +394,10 @@ fn subset_terms(
         // Every subset below has weight 0 (the weights are finite products).
         return;
     }
+    let mut own = Path::new();
     // Below three looks a bracket costs about what enumerating the subsets does.
     if bounding.tolerance_nats > 0.0 && uncertain.len() - i >= 3 && (i == 0 || bounding.fits(weight, width)) {
-        let (lower, upper) = bracket(&j, &uncertain[i..]);
+        let (lower, upper) = bracket(&j, &uncertain[i..], path, &mut own);
         width = upper - lower;
         // A width of 0 or below is rounding: enumerated, and no bracket tried below, so that a gap of 0
         // means nothing was bounded.
@@ -378,7 +410,17 @@ fn subset_terms(
             width = f64::INFINITY;
         }
     }
-    subset_terms(uncertain, i + 1, mask, weight * (1.0 - s.q), j, width, terms, bounding);
+    subset_terms(
+        uncertain,
+        i + 1,
+        mask,
+        weight * (1.0 - s.q),
+        j,
+        width,
+        &[],
+        terms,
+        bounding,
+    );
     subset_terms(
         uncertain,
         i + 1,
@@ -386,6 +428,7 @@ fn subset_terms(
         weight * s.q,
         j + s.information,
         width,
+        if own.is_empty() { path } else { &own }.get(1..).unwrap_or(&[]),
         terms,
         bounding,
     );
