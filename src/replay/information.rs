@@ -45,15 +45,11 @@ pub fn prior_factor(prior_p: &Matrix4<f64>) -> Result<Matrix4<f64>, KalmanError>
         })
 }
 
-/// ½·ln|I + Lᵀ J L| = ½·ln(|P⁻|/|P⁺|) for P⁻ = L Lᵀ and the added information J (the determinant in closed
-/// form: the matrix is symmetric with eigenvalues ≥ 1, so its determinant is ≥ 1 and well conditioned).
-fn information_of(l: &Matrix4<f64>, j: &Matrix4<f64>) -> f64 {
-    let m = if *l == Matrix4::identity() {
-        Matrix4::identity() + j
-    } else {
-        Matrix4::identity() + l.transpose() * j * l
-    };
-    let det = spd_determinant(&m);
+/// ½·ln|I + J| = ½·ln(|P⁻|/|P⁺|) for information J in the prior's whitened coordinates (the prior P⁻ is
+/// the identity; the determinant in closed form: the matrix is symmetric with eigenvalues ≥ 1, so its
+/// determinant is ≥ 1 and well conditioned).
+fn information_of(j: &Matrix4<f64>) -> f64 {
+    let det = spd_determinant(&(Matrix4::identity() + j));
     if det > 1.0 {
         0.5 * det.ln()
     } else {
@@ -63,7 +59,7 @@ fn information_of(l: &Matrix4<f64>, j: &Matrix4<f64>) -> f64 {
 
 /// ½·ln|I + J| of information J in a prior's whitened coordinates (the prior is the identity).
 pub fn whitened_information(j: &Matrix4<f64>) -> f64 {
-    information_of(&Matrix4::identity(), j)
+    information_of(j)
 }
 
 /// The determinant of a symmetric positive definite 4 × 4 matrix as the product of its LDLᵀ pivots
@@ -71,9 +67,10 @@ pub fn whitened_information(j: &Matrix4<f64>) -> f64 {
 // Rows i and j of the same array are read and written: index loops say it best.
 #[allow(clippy::needless_range_loop)]
 fn spd_determinant(m: &Matrix4<f64>) -> f64 {
+    // The pivots read the lower triangle only.
     let mut a = [[0.0f64; 4]; 4];
     for (r, row) in a.iter_mut().enumerate() {
-        for (c, v) in row.iter_mut().enumerate() {
+        for (c, v) in row.iter_mut().enumerate().take(r + 1) {
             *v = 0.5 * (m[(r, c)] + m[(c, r)]);
         }
     }
@@ -224,15 +221,14 @@ impl Bounding {
 /// The lower end takes g(J), g(J + K_1), …, g(J + K_1 + … + K_n): `path` where it is not empty, else
 /// they are computed onto `own`.
 fn bracket(j: &Matrix4<f64>, rest: &[&Sensor], path: &[f64], own: &mut Path) -> (f64, f64) {
-    let identity = Matrix4::identity();
     let mean: Matrix4<f64> = j + rest.iter().map(|s| s.information * s.q).sum::<Matrix4<f64>>();
-    let upper = information_of(&identity, &mean);
+    let upper = information_of(&mean);
     let path = if path.is_empty() {
         let mut sum = *j;
-        own.push(information_of(&identity, &sum));
+        own.push(information_of(&sum));
         for s in rest {
             sum += s.information;
-            own.push(information_of(&identity, &sum));
+            own.push(information_of(&sum));
         }
         &own[..]
     } else {
@@ -288,7 +284,7 @@ pub fn conditioned_bracket(j: &Matrix4<f64>, looks: &[&Sensor], depth: usize) ->
         miss *= 1.0 - s.q.min(1.0);
     }
     if miss > 0.0 {
-        let none = miss * information_of(&Matrix4::identity(), j);
+        let none = miss * information_of(j);
         lower += none;
         upper += none;
     }
@@ -312,17 +308,16 @@ pub fn conditioned_bracket(j: &Matrix4<f64>, looks: &[&Sensor], depth: usize) ->
 /// the looks are taken most certain first (by q·(1 − q)), so that the uncertain ones, last, spread their
 /// variance into no later look's increment.
 pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
-    let identity = Matrix4::identity();
     let mut order: smallvec::SmallVec<[&Sensor; 12]> = looks.iter().copied().collect();
     order.sort_by(|a, b| (a.q * (1.0 - a.q)).total_cmp(&(b.q * (1.0 - b.q))));
     let mut mean = *j;
-    let mut at_mean = information_of(&identity, &mean);
+    let mut at_mean = information_of(&mean);
     let mut lower = at_mean;
     for s in order {
         let q = s.q.min(1.0);
-        lower += q * (information_of(&identity, &(mean + s.information)) - at_mean);
+        lower += q * (information_of(&(mean + s.information)) - at_mean);
         mean += s.information * q;
-        at_mean = information_of(&identity, &mean);
+        at_mean = information_of(&mean);
     }
     (lower, at_mean)
 }
@@ -345,17 +340,16 @@ pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
 /// The width is about q_x times the term's own Jensen slack, g(M) − current: small where the looks almost
 /// surely see, as most of a zoomed-out view's do.
 pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumerated: bool) -> (f64, f64) {
-    let identity = Matrix4::identity();
     let q = x.q.min(1.0);
-    let at_mean = information_of(&identity, mean);
-    let certain = information_of(&identity, &(mean + x.information));
+    let at_mean = information_of(mean);
+    let certain = information_of(&(mean + x.information));
     let lower = current + q * (certain - at_mean);
     let upper = if q >= 1.0 {
         certain
     } else if enumerated {
         q * certain + (1.0 - q) * current
     } else {
-        information_of(&identity, &(mean + x.information * q))
+        information_of(&(mean + x.information * q))
     };
     (lower, upper)
 }
@@ -383,10 +377,7 @@ fn subset_terms(
     let Some(s) = uncertain.get(i) else {
         if weight > 0.0 {
             let g = path.first().copied();
-            terms.push((
-                mask,
-                weight * g.unwrap_or_else(|| information_of(&Matrix4::identity(), &j)),
-            ));
+            terms.push((mask, weight * g.unwrap_or_else(|| information_of(&j))));
         }
         return;
     };
