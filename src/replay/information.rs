@@ -170,27 +170,15 @@ pub fn expected_target_information_bounded(
     let uncertain = &live[first_uncertain..];
     // Each subset D (bit i of its mask: whether the i-th uncertain camera detects) has the weight
     // Π q_i or (1 − q_i) and the information base + Σ_{i∈D} K_i, both built in the order of i; the
-    // subsets' terms (one per mask, a bounded subtree's at its first) are summed in the order of their
-    // masks: kept as they come, depth first, then sorted (with bounding, far fewer than 2^n).
-    let mut terms: smallvec::SmallVec<[(u64, f64); 64]> = smallvec::SmallVec::new();
+    // subsets' terms are summed in the order of their masks.
+    let mut terms: smallvec::SmallVec<[Option<f64>; 16]> = smallvec::smallvec![None; 1 << uncertain.len()];
     let mut bounding = Bounding {
         tolerance_nats,
         gap: 0.0,
     };
-    subset_terms(
-        uncertain,
-        0,
-        0,
-        1.0,
-        base,
-        f64::INFINITY,
-        &[],
-        &mut terms,
-        &mut bounding,
-    );
-    terms.sort_unstable_by_key(|&(mask, _)| mask);
+    subset_terms(uncertain, 0, 0, 1.0, base, f64::INFINITY, &mut terms, &mut bounding);
     let mut total = 0.0;
-    for (_, term) in terms {
+    for term in terms.into_iter().flatten() {
         total += term;
     }
     Bounded {
@@ -217,34 +205,20 @@ impl Bounding {
 /// above, Jensen on the concave g, g(J + Σ q_r K_r); below, the looks in order, each adding at least its
 /// gain with every look before it detecting (g has diminishing returns):
 /// g(J) + Σ_r q_r·[g(J + K_1 + … + K_r) − g(J + K_1 + … + K_{r−1})].
-///
-/// The lower end takes g(J), g(J + K_1), …, g(J + K_1 + … + K_n): `path` where it is not empty, else
-/// they are computed onto `own`.
-fn bracket(j: &Matrix4<f64>, rest: &[&Sensor], path: &[f64], own: &mut Path) -> (f64, f64) {
+fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
     let mean: Matrix4<f64> = j + rest.iter().map(|s| s.information * s.q).sum::<Matrix4<f64>>();
     let upper = information_of(&mean);
-    let path = if path.is_empty() {
-        let mut sum = *j;
-        own.push(information_of(&sum));
-        for s in rest {
-            sum += s.information;
-            own.push(information_of(&sum));
-        }
-        &own[..]
-    } else {
-        path
-    };
-    let mut lower = path[0];
-    for (s, g) in rest.iter().zip(path.windows(2)) {
-        lower += s.q * (g[1] - g[0]);
+    let mut sum = *j;
+    let mut before = information_of(&sum);
+    let mut lower = before;
+    for s in rest {
+        sum += s.information;
+        let now = information_of(&sum);
+        lower += s.q * (now - before);
+        before = now;
     }
     (lower, upper)
 }
-
-/// The determinants along a chain of looks that all detect ([`bracket`]'s lower end): a node of
-/// [`subset_terms`] hands the part after its own look to the subtree where that look detects, whose
-/// information is the same sum in the same order.
-type Path = smallvec::SmallVec<[f64; 16]>;
 
 /// Both sides of a target's expected information without enumerating its subsets, nats: `(lower, upper)`
 /// around [`expected_target_information_whitened`] of the same whitened sensors (the same folding of the
@@ -355,29 +329,25 @@ pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumera
 }
 
 /// The terms w_D·½·ln|I + J_D| of the subsets that extend `mask` (the choices for cameras before `i`, of
-/// weight `weight` and information `j` so far) onto `terms` with their masks, depth first, so that the
-/// partial weights and sums are shared; none where the weight is 0. A subtree that `bounding` allows is one term
+/// weight `weight` and information `j` so far) into `terms[mask]`, depth first, so that the partial
+/// weights and sums are shared; None where the weight is 0. A subtree that `bounding` allows is one term
 /// at the upper end of its bracket ([`expected_target_information_bounded`]); `width` is the width of
 /// the last bracket tried above this node (infinite when none was), what a bracket here is expected to
-/// be: one is tried only where the weight times that fits, or at the root. `path`, where not empty, is
-/// g(j), g(j + K_i), …, g(j + K_i + … + K_n) ([`Path`]), as a bracket above on the same chain computed
-/// them.
+/// be: one is tried only where the weight times that fits, or at the root.
 #[allow(clippy::too_many_arguments)]
 fn subset_terms(
     uncertain: &[&Sensor],
     i: usize,
-    mask: u64,
+    mask: usize,
     weight: f64,
     j: Matrix4<f64>,
     mut width: f64,
-    path: &[f64],
-    terms: &mut smallvec::SmallVec<[(u64, f64); 64]>,
+    terms: &mut [Option<f64>],
     bounding: &mut Bounding,
 ) {
     let Some(s) = uncertain.get(i) else {
         if weight > 0.0 {
-            let g = path.first().copied();
-            terms.push((mask, weight * g.unwrap_or_else(|| information_of(&j))));
+            terms[mask] = Some(weight * information_of(&j));
         }
         return;
     };
@@ -385,15 +355,14 @@ fn subset_terms(
         // Every subset below has weight 0 (the weights are finite products).
         return;
     }
-    let mut own = Path::new();
     // Below three looks a bracket costs about what enumerating the subsets does.
     if bounding.tolerance_nats > 0.0 && uncertain.len() - i >= 3 && (i == 0 || bounding.fits(weight, width)) {
-        let (lower, upper) = bracket(&j, &uncertain[i..], path, &mut own);
+        let (lower, upper) = bracket(&j, &uncertain[i..]);
         width = upper - lower;
         // A width of 0 or below is rounding: enumerated, and no bracket tried below, so that a gap of 0
         // means nothing was bounded.
         if width > 0.0 && bounding.fits(weight, width) {
-            terms.push((mask, weight * upper));
+            terms[mask] = Some(weight * upper);
             bounding.gap += weight * width;
             return;
         }
@@ -401,17 +370,7 @@ fn subset_terms(
             width = f64::INFINITY;
         }
     }
-    subset_terms(
-        uncertain,
-        i + 1,
-        mask,
-        weight * (1.0 - s.q),
-        j,
-        width,
-        &[],
-        terms,
-        bounding,
-    );
+    subset_terms(uncertain, i + 1, mask, weight * (1.0 - s.q), j, width, terms, bounding);
     subset_terms(
         uncertain,
         i + 1,
@@ -419,7 +378,6 @@ fn subset_terms(
         weight * s.q,
         j + s.information,
         width,
-        if own.is_empty() { path } else { &own }.get(1..).unwrap_or(&[]),
         terms,
         bounding,
     );
