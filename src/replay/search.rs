@@ -1453,9 +1453,13 @@ impl<'a> Accumulator<'a> {
             if looks as usize == self.sensors[t].len() {
                 return self.target_part(look, true);
             }
-            // The subsets of the looks it had, made again as `add_target` made them (the same bits).
-            let mut subsets: Subsets = vec![(1.0, Matrix4::zeros())];
-            for s in &self.sensors[t][..looks as usize] {
+            // The subsets of the looks it had, made again as `add_target` made them (the same bits), in a
+            // buffer of the most they may number (up to 2^12; beyond, it grows).
+            let before = &self.sensors[t][..looks as usize];
+            let uncertain = before.iter().filter(|s| s.q > 0.0 && s.q < 1.0).count();
+            let mut subsets: Subsets = Vec::with_capacity(1 << uncertain.min(12));
+            subsets.push((1.0, Matrix4::zeros()));
+            for s in before {
                 add_to_subsets(&mut subsets, s);
             }
             return enumerated_gain(subsets_sum(&subsets, &extra), current, &extra);
@@ -1919,7 +1923,14 @@ impl<'a> Accumulator<'a> {
             self.sensor_keys[t].clear();
             self.all_information[t] = Matrix4::zeros();
             self.mean_information[t] = Matrix4::zeros();
-            self.subsets[t] = (objective == Objective::Exact).then(|| vec![(1.0, Matrix4::zeros())]);
+            // The subsets start again from the empty set in the buffer they had.
+            match (&mut self.subsets[t], objective == Objective::Exact) {
+                (Some(subsets), true) => {
+                    subsets.clear();
+                    subsets.push((1.0, Matrix4::zeros()));
+                }
+                (slot, exact) => *slot = exact.then(|| vec![(1.0, Matrix4::zeros())]),
+            }
             self.target_terms[t] = 0.0;
             self.target_gaps[t] = 0.0;
         }
@@ -2114,16 +2125,16 @@ fn add_to_subsets(subsets: &mut Subsets, s: &Sensor) {
         subsets.iter_mut().for_each(|(_, j)| *j += s.information);
         return;
     }
-    // The subsets that miss it, then those that detect it (in the same order), each without weight left
-    // out.
+    // The subsets that miss it, then those that detect it (in the same order, copied in one piece), each
+    // without weight left out.
     let n = subsets.len();
-    for i in 0..n {
-        let (w, j) = subsets[i];
-        if w * s.q > 0.0 {
-            subsets.push((w * s.q, j + s.information));
-        }
+    subsets.extend_from_within(..);
+    let (miss, detect) = subsets.split_at_mut(n);
+    miss.iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
+    for (w, j) in detect {
+        *w *= s.q;
+        *j += s.information;
     }
-    subsets[..n].iter_mut().for_each(|(w, _)| *w *= 1.0 - s.q);
     subsets.retain(|(w, _)| *w > 0.0);
 }
 
