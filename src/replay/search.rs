@@ -2547,62 +2547,6 @@ fn best_extra_gain(full: &Accumulator<'_>, bounds: Option<&Bounds>, c: usize, sw
     best
 }
 
-/// Per camera, the targets and cells any of its settings sees, as bits: a camera's gains depend on the
-/// other cameras only through the states of these, so its step of coordinate ascent is the same until a
-/// camera whose old or new setting sees one of them changes.
-struct Reach {
-    /// Words per camera: the targets' first, then the cells'.
-    target_words: usize,
-    words: usize,
-    bits: Vec<u64>,
-}
-
-impl Reach {
-    fn new(problem: &Problem, prep: &Prepared) -> Reach {
-        let n = problem.looks.len();
-        let target_words = problem.targets.len().div_ceil(64);
-        let words = target_words + problem.cells.len().div_ceil(64);
-        let mut reach = Reach {
-            target_words,
-            words,
-            bits: vec![0; words * n],
-        };
-        for c in 0..n {
-            let row = &mut reach.bits[c * words..(c + 1) * words];
-            let reps = (0..problem.looks[c].len()).filter(|&a| prep.rep[c][a] == a);
-            for x in reps.flat_map(|a| prep.targets(c, a)) {
-                row[x.target as usize / 64] |= 1 << (x.target % 64);
-            }
-            for &k in &prep.slots(c).cell {
-                row[target_words + k as usize / 64] |= 1 << (k % 64);
-            }
-        }
-        reach
-    }
-
-    /// Marks `stale` every camera that may see what camera `c`'s `settings` see.
-    fn touch(&self, prep: &Prepared, c: usize, settings: &[usize], stale: &mut [bool]) {
-        let mut seen = vec![0u64; self.words];
-        for &a in settings {
-            let a = prep.rep[c][a];
-            for x in prep.targets(c, a) {
-                seen[x.target as usize / 64] |= 1 << (x.target % 64);
-            }
-            let slots = prep.slots(c);
-            for &(first, end) in prep.runs(c, a) {
-                for &k in &slots.cell[first as usize..end as usize] {
-                    seen[self.target_words + k as usize / 64] |= 1 << (k % 64);
-                }
-            }
-        }
-        for (other, row) in self.bits.chunks_exact(self.words).enumerate() {
-            if other != c && row.iter().zip(&seen).any(|(r, s)| r & s != 0) {
-                stale[other] = true;
-            }
-        }
-    }
-}
-
 /// `sweeps[c]`, when given, is camera c's sweep; it is used when it started from `settings` (the same
 /// computation, so the same bits).
 fn assess_prepared<'a>(
@@ -3408,19 +3352,11 @@ fn greedy_search(
     }
     whole.defer_terms = false;
     let mut marks = RefoldMarks::default();
-    // Where they decide by intervals, a camera's step is taken again only once a camera whose old or new
-    // setting sees what the camera may see has changed (`Reach`); until then it is its last step.
-    let reach = refolds.then(|| Reach::new(problem, &prep));
-    let mut stale = vec![true; n];
     for _ in 0..max_passes {
         let mut changed = false;
         let mut before = Accumulator::new(problem, &prep);
         let mut cameras_before = 0;
         for c in 0..n {
-            if refolds && !stale[c] {
-                evaluations += problem.looks[c].len() as u64;
-                continue;
-            }
             if sweeps[c].as_ref().is_none_or(|s| s.settings != settings) {
                 // The former sweep's buffers take the whole set (no fresh pages for its cells).
                 let start = if refolds { &mut whole } else { &mut before };
@@ -3449,13 +3385,9 @@ fn greedy_search(
             if prep.interval {
                 evaluations += problem.looks[c].len() as u64;
                 let best = ascend_by_intervals(sweep, settings[c]);
-                stale[c] = false;
                 if best != settings[c] {
                     let before = std::mem::replace(&mut settings[c], best);
                     whole.refold(&settings, None, &[(c, before), (c, best)], &mut marks);
-                    if let Some(reach) = &reach {
-                        reach.touch(&prep, c, &[before, best], &mut stale);
-                    }
                     changed = true;
                 }
                 continue;
@@ -3486,19 +3418,6 @@ fn greedy_search(
         }
         if !changed {
             break;
-        }
-    }
-    // A step not taken again kept its gains, which are the same given the final settings: its sweep
-    // takes the final others, not made anew.
-    for (c, sweep) in sweeps.iter_mut().enumerate() {
-        if let Some(s) = sweep
-            .as_mut()
-            .filter(|s| refolds && !stale[c] && s.settings != settings)
-        {
-            s.others_acc.clone_from(&whole);
-            s.others_acc.refold(&settings, Some(c), &[(c, settings[c])], &mut marks);
-            s.others = s.others_acc.terms();
-            s.settings.clone_from(&settings);
         }
     }
     let mut d = assess_prepared(problem, &prep, &settings, &mut sweeps);
