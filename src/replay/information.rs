@@ -48,18 +48,13 @@ pub fn prior_factor(prior_p: &Matrix4<f64>) -> Result<Matrix4<f64>, KalmanError>
 /// ½·ln|I + J| = ½·ln(|P⁻|/|P⁺|) for information J in the prior's whitened coordinates (the prior P⁻ is
 /// the identity; the determinant in closed form: the matrix is symmetric with eigenvalues ≥ 1, so its
 /// determinant is ≥ 1 and well conditioned).
-fn information_of(j: &Matrix4<f64>) -> f64 {
+pub fn whitened_information(j: &Matrix4<f64>) -> f64 {
     let det = spd_determinant(&(Matrix4::identity() + j));
     if det > 1.0 {
         0.5 * det.ln()
     } else {
         0.0
     }
-}
-
-/// ½·ln|I + J| of information J in a prior's whitened coordinates (the prior is the identity).
-pub fn whitened_information(j: &Matrix4<f64>) -> f64 {
-    information_of(j)
 }
 
 /// The determinant of a symmetric positive definite 4 × 4 matrix as the product of its LDLᵀ pivots
@@ -207,13 +202,13 @@ impl Bounding {
 /// g(J) + Σ_r q_r·[g(J + K_1 + … + K_r) − g(J + K_1 + … + K_{r−1})].
 fn bracket(j: &Matrix4<f64>, rest: &[&Sensor]) -> (f64, f64) {
     let mean: Matrix4<f64> = j + rest.iter().map(|s| s.information * s.q).sum::<Matrix4<f64>>();
-    let upper = information_of(&mean);
+    let upper = whitened_information(&mean);
     let mut sum = *j;
-    let mut before = information_of(&sum);
+    let mut before = whitened_information(&sum);
     let mut lower = before;
     for s in rest {
         sum += s.information;
-        let now = information_of(&sum);
+        let now = whitened_information(&sum);
         lower += s.q * (now - before);
         before = now;
     }
@@ -258,7 +253,7 @@ pub fn conditioned_bracket(j: &Matrix4<f64>, looks: &[&Sensor], depth: usize) ->
         miss *= 1.0 - s.q.min(1.0);
     }
     if miss > 0.0 {
-        let none = miss * information_of(j);
+        let none = miss * whitened_information(j);
         lower += none;
         upper += none;
     }
@@ -285,13 +280,13 @@ pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
     let mut order: smallvec::SmallVec<[&Sensor; 12]> = looks.iter().copied().collect();
     order.sort_by(|a, b| (a.q * (1.0 - a.q)).total_cmp(&(b.q * (1.0 - b.q))));
     let mut mean = *j;
-    let mut at_mean = information_of(&mean);
+    let mut at_mean = whitened_information(&mean);
     let mut lower = at_mean;
     for s in order {
         let q = s.q.min(1.0);
-        lower += q * (information_of(&(mean + s.information)) - at_mean);
+        lower += q * (whitened_information(&(mean + s.information)) - at_mean);
         mean += s.information * q;
-        at_mean = information_of(&mean);
+        at_mean = whitened_information(&mean);
     }
     (lower, at_mean)
 }
@@ -315,15 +310,15 @@ pub fn mean_field_bracket(j: &Matrix4<f64>, looks: &[&Sensor]) -> (f64, f64) {
 /// surely see, as most of a zoomed-out view's do.
 pub fn added_look_bracket(mean: &Matrix4<f64>, current: f64, x: &Sensor, enumerated: bool) -> (f64, f64) {
     let q = x.q.min(1.0);
-    let at_mean = information_of(mean);
-    let certain = information_of(&(mean + x.information));
+    let at_mean = whitened_information(mean);
+    let certain = whitened_information(&(mean + x.information));
     let lower = current + q * (certain - at_mean);
     let upper = if q >= 1.0 {
         certain
     } else if enumerated {
         q * certain + (1.0 - q) * current
     } else {
-        information_of(&(mean + x.information * q))
+        whitened_information(&(mean + x.information * q))
     };
     (lower, upper)
 }
@@ -347,7 +342,7 @@ fn subset_terms(
 ) {
     let Some(s) = uncertain.get(i) else {
         if weight > 0.0 {
-            terms[mask] = Some(weight * information_of(&j));
+            terms[mask] = Some(weight * whitened_information(&j));
         }
         return;
     };
