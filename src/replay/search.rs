@@ -3162,13 +3162,15 @@ fn lazy_greedy_by_intervals(
             heap.extend(passed);
             verdict
         };
-    // Narrows x's interval where it is open, else the other's.
+    // Narrows the wider of x's interval and the other's where both are open, else the open one.
     let narrow = |intervals: &mut [GainInterval], x: &Candidate, other: u32, acc: &Accumulator<'_>| {
-        if !ends(intervals, x).2 {
-            intervals[x.interval as usize].narrow_one(acc);
-        } else {
-            intervals[other as usize].narrow_one(acc);
-        }
+        let open = |i: u32| (i != NO_INTERVAL && intervals[i as usize].exact.is_none()).then(|| &intervals[i as usize]);
+        let id = match (open(x.interval), open(other)) {
+            (Some(g), Some(h)) if h.hi - h.lo > g.hi - g.lo => other,
+            (Some(_), _) => x.interval,
+            _ => other,
+        };
+        intervals[id as usize].narrow_one(acc);
     };
     let mut assigned = 0;
     while assigned < n {
