@@ -1238,20 +1238,10 @@ impl<'a> Accumulator<'a> {
     /// term with the look is bracketed at its looks' mean ([`Accumulator::mean_bracket`]), not enumerated. Where
     /// nothing is bracketed the interval is the gain, the same bits as `gain_with(c, a, true)`.
     fn gain_interval(&self, c: usize, a: usize) -> GainInterval {
-        self.gain_interval_within(c, a, None)
-    }
-
-    /// [`Accumulator::gain_interval`], but where `exploration_at_most` is given, the exploration is not
-    /// computed: the interval holds it between 0 and that bound (a cell's term rises with the looks that
-    /// cover it), and [`GainInterval::settle_exploration`] puts it in later.
-    fn gain_interval_within(&self, c: usize, a: usize, exploration_at_most: Option<f64>) -> GainInterval {
         let (problem, prep) = (self.problem, self.prep);
         let a = prep.rep[c][a];
         let bonus = problem.looks[c][a].bonus_nats;
-        let exploration = match exploration_at_most {
-            Some(_) => 0.0,
-            None => self.exploration_gain::<true>(c, a),
-        };
+        let exploration = self.exploration_gain::<true>(c, a);
         let mut parts = Vec::new();
         let (mut exact, mut lower, mut upper, mut scale) = (0.0, 0.0, 0.0, 0.0);
         let mut bracketed = false;
@@ -1295,7 +1285,7 @@ impl<'a> Accumulator<'a> {
                 }
             }
         }
-        if !bracketed && exploration_at_most.is_none() {
+        if !bracketed {
             let g = problem.total(Terms {
                 targets_nats: exact,
                 exploration_nats: exploration,
@@ -1307,33 +1297,30 @@ impl<'a> Accumulator<'a> {
                 exact: Some(g),
                 parts,
                 exploration,
-                exploration_at_most: None,
                 bonus,
                 depth: 0,
             };
         }
-        let total = |targets: f64, exploration: f64| {
+        let total = |targets: f64| {
             problem.total(Terms {
                 targets_nats: targets,
                 exploration_nats: exploration,
                 bonus_nats: bonus,
             })
         };
-        let exploration_hi = exploration_at_most.unwrap_or(exploration);
         // The enumeration and the bracket each round within 10⁻¹² of the magnitudes they sum; the
         // margin is wider, so that the interval holds the computed gain, not only the exact one.
         let margin = 1e-9
             * (1.0
                 + problem.weight_targets * scale
-                + problem.weight_exploration * (exploration_hi.abs() + 2.0 * prep.h_total)
+                + problem.weight_exploration * (exploration.abs() + 2.0 * prep.h_total)
                 + bonus.abs());
         GainInterval {
-            lo: total(lower, exploration) - margin,
-            hi: total(upper, exploration_hi) + margin,
+            lo: total(lower) - margin,
+            hi: total(upper) + margin,
             exact: None,
             parts,
             exploration,
-            exploration_at_most,
             bonus,
             depth: 0,
         }
@@ -1587,38 +1574,6 @@ impl<'a> Accumulator<'a> {
                 }
                 exploration += more;
             }
-        }
-        exploration
-    }
-
-    /// The cells look a of camera c covers, each with its state and the state's number as they are.
-    fn cells_of(&self, c: usize, a: usize) -> Vec<(u32, CellState, u64)> {
-        let (prep, a) = (self.prep, self.prep.rep[c][a]);
-        let cell = &prep.slots(c).cell;
-        let mut cells = Vec::new();
-        for &(first, end) in prep.runs(c, a) {
-            for &k in &cell[first as usize..end as usize] {
-                cells.push((k, self.cells[k as usize], self.cell_ids[k as usize]));
-            }
-        }
-        cells
-    }
-
-    /// [`Accumulator::exploration_gain`] of look a of camera c on the cells as they were before the looks
-    /// whose changes `later` lists ([`Accumulator::cells_of`] taken before each was added, in order):
-    /// those cells set back, newest first, and then forward again (each entry swapped with the cell's
-    /// state, so that it holds what it took), so that the accumulator is as it was.
-    fn exploration_in_round(&mut self, c: usize, a: usize, later: &mut [Vec<(u32, CellState, u64)>]) -> f64 {
-        fn swap(cells: &mut [CellState], ids: &mut [u64], (k, state, id): &mut (u32, CellState, u64)) {
-            std::mem::swap(&mut cells[*k as usize], state);
-            std::mem::swap(&mut ids[*k as usize], id);
-        }
-        for entry in later.iter_mut().rev().flat_map(|l| l.iter_mut().rev()) {
-            swap(&mut self.cells, &mut self.cell_ids, entry);
-        }
-        let exploration = self.exploration_gain::<true>(c, a);
-        for entry in later.iter_mut().flat_map(|l| l.iter_mut()) {
-            swap(&mut self.cells, &mut self.cell_ids, entry);
         }
         exploration
     }
@@ -2057,9 +2012,6 @@ struct GainInterval {
     exact: Option<f64>,
     parts: Vec<DeferredPart>,
     exploration: f64,
-    /// Where the exploration is not computed yet, what it is at most (`exploration` is then 0, its
-    /// least).
-    exploration_at_most: Option<f64>,
     bonus: f64,
     /// How deep its brackets split on the first detections.
     depth: usize,
@@ -2093,10 +2045,6 @@ impl GainInterval {
     /// and the ends tightened; with no bracketed target left, the gain ([`Accumulator::resolve`], the
     /// parts summed in order: the same bits as [`Accumulator::gain_with`]).
     fn narrow_one(&mut self, acc: &Accumulator<'_>) {
-        debug_assert!(
-            self.exploration_at_most.is_none(),
-            "an interval's exploration is settled on the looks it was taken on"
-        );
         if self.exact.is_some() {
             return;
         }
@@ -2146,23 +2094,6 @@ impl GainInterval {
         }
         let g = acc.resolve(self);
         (self.lo, self.hi, self.exact) = (g, g, Some(g));
-    }
-}
-
-impl GainInterval {
-    /// The exploration put in where the interval held it only within its bound: `exploration`, computed
-    /// as [`Accumulator::gain_interval`] computes it on the looks the interval was taken on; the ends
-    /// narrowed to what the parts give with it, and the gain known where no target is bracketed (the
-    /// same bits as computing it then).
-    fn settle_exploration(&mut self, exploration: f64, acc: &Accumulator<'_>) {
-        self.exploration = exploration;
-        self.exploration_at_most = None;
-        if self.parts.iter().any(|p| matches!(p, DeferredPart::Folded { .. })) {
-            acc.tighten(self);
-        } else {
-            let g = acc.resolve(self);
-            (self.lo, self.hi, self.exact) = (g, g, Some(g));
-        }
     }
 }
 
@@ -3231,36 +3162,15 @@ fn lazy_greedy_by_intervals(
             heap.extend(passed);
             verdict
         };
-    // A stale look's exploration is at most what it was when last computed (without false alarms a
-    // cell's term is concave in Σ −ln(1 − p_d), so what a look adds to it falls as the looks that cover
-    // it grow): a recomputed interval holds it between 0 and that, and it is computed only where a
-    // comparison needs it ([`GainInterval::settle_exploration`]), on the cells as they were in the
-    // interval's round. So each interval's camera, look and round are kept, and each round's changed
-    // cells with their states before, for setting the cells back.
-    let staged = problem.false_alarm_per_cell == 0.0 && problem.weight_exploration >= 0.0;
-    let mut taken: Vec<(u32, u32, u32)> = Vec::new();
-    let mut changed: Vec<Vec<(u32, CellState, u64)>> = Vec::new();
-    // Narrows the wider of x's interval and the other's where both are open, else the open one: an open
-    // exploration first.
-    let narrow = |intervals: &mut [GainInterval],
-                  x: &Candidate,
-                  other: u32,
-                  acc: &mut Accumulator<'_>,
-                  taken: &[(u32, u32, u32)],
-                  changed: &mut [Vec<(u32, CellState, u64)>]| {
+    // Narrows the wider of x's interval and the other's where both are open, else the open one.
+    let narrow = |intervals: &mut [GainInterval], x: &Candidate, other: u32, acc: &Accumulator<'_>| {
         let open = |i: u32| (i != NO_INTERVAL && intervals[i as usize].exact.is_none()).then(|| &intervals[i as usize]);
         let id = match (open(x.interval), open(other)) {
             (Some(g), Some(h)) if h.hi - h.lo > g.hi - g.lo => other,
             (Some(_), _) => x.interval,
             _ => other,
-        } as usize;
-        if intervals[id].exploration_at_most.is_some() {
-            let (c, a, round) = taken[id];
-            let exploration = acc.exploration_in_round(c as usize, a as usize, &mut changed[round as usize..]);
-            intervals[id].settle_exploration(exploration, acc);
-        } else {
-            intervals[id].narrow_one(acc);
-        }
+        };
+        intervals[id as usize].narrow_one(acc);
     };
     let mut assigned = 0;
     while assigned < n {
@@ -3268,7 +3178,7 @@ fn lazy_greedy_by_intervals(
         let Some(top) = heap.pop() else { break };
         // Which key is the higher is open: the open one is narrowed.
         if let Verdict::Open(other) = versus(heap, &intervals, settings, &top) {
-            narrow(&mut intervals, &top, other, acc, &taken, &mut changed);
+            narrow(&mut intervals, &top, other, acc);
             heap.push(top);
             continue;
         }
@@ -3280,12 +3190,7 @@ fn lazy_greedy_by_intervals(
             let id = match this_round[top.camera][r] {
                 Some(id) => id,
                 None => {
-                    let at_most = (staged && top.interval != NO_INTERVAL).then(|| {
-                        let old = &intervals[top.interval as usize];
-                        old.exploration_at_most.unwrap_or(old.exploration)
-                    });
-                    intervals.push(acc.gain_interval_within(top.camera, r, at_most));
-                    taken.push((top.camera as u32, r as u32, assigned as u32));
+                    intervals.push(acc.gain_interval(top.camera, r));
                     let id = intervals.len() as u32 - 1;
                     this_round[top.camera][r] = Some(id);
                     id
@@ -3303,13 +3208,10 @@ fn lazy_greedy_by_intervals(
             match versus(heap, &intervals, settings, &fresh) {
                 Verdict::Above => break true,
                 Verdict::Below => break false,
-                Verdict::Open(other) => narrow(&mut intervals, &fresh, other, acc, &taken, &mut changed),
+                Verdict::Open(other) => narrow(&mut intervals, &fresh, other, acc),
             }
         };
         if take {
-            if staged {
-                changed.push(acc.cells_of(fresh.camera, fresh.setting));
-            }
             acc.add(fresh.camera, fresh.setting);
             settings[fresh.camera] = Some(fresh.setting);
             assigned += 1;
